@@ -1,0 +1,1 @@
+"""Pure functions on arrays: resampling, frames, orientation, integration, metrics, baselines."""

@@ -1,0 +1,1 @@
+"""ONNX models: loading with their self-description, windowing, batched onnxruntime runs."""

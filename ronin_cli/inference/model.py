@@ -1,0 +1,119 @@
+"""Loading a RoNIN ONNX model and the metadata it describes itself with.
+
+Every key is prefixed ``ronin.`` in the ONNX ``metadata_props``:
+
+=================  ==========================================================================
+task               ``velocity`` (2-D velocity) or ``heading`` (sin, cos of the body heading)
+architecture       ``resnet`` / ``lstm`` / ``tcn`` / anything descriptive
+sample_rate_hz     the rate the log is resampled to
+window             frames per input window
+stride             default frames between window starts at inference
+channels           ``gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z`` (the only order supported)
+channel_units      ``rad/s`` for gyro, ``m/s^2`` for acceleration (gravity included)
+frame              ``hacf``: gravity-aligned world, z up, yaw of the device orientation
+output_timing      ``window_mean``: output (B, 2) is the window's mean velocity, m/s;
+                   ``per_frame``: output (B, window, 2) is one vector per frame
+version            the model's version
+training_data      what it was trained on
+=================  ==========================================================================
+
+Input ``imu`` float32 (batch, 6, window); output ``velocity`` (or ``heading``) float32.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+from ronin_cli.core.frame import CHANNELS
+from ronin_cli.errors import RoninError
+
+PREFIX = "ronin."
+REQUIRED_KEYS = ("task", "architecture", "sample_rate_hz", "window", "stride", "channels", "frame",
+                 "output_timing", "version", "training_data")
+TASKS = ("velocity", "heading")
+TIMINGS = ("window_mean", "per_frame")
+
+
+@dataclass(frozen=True)
+class ModelInfo:
+    path: str
+    task: str
+    architecture: str
+    sample_rate_hz: float
+    window: int
+    stride: int
+    channels: tuple[str, ...]
+    frame: str
+    output_timing: str
+    version: str
+    training_data: str
+    input_name: str
+    output_name: str
+    metadata: dict[str, str]
+
+
+@dataclass
+class LoadedModel:
+    info: ModelInfo
+    session: object  # onnxruntime.InferenceSession
+
+
+def _not_ronin(path: str, why: str) -> RoninError:
+    return RoninError(f"not a ronin model: {why}", path=path,
+                      hint="Export one with `ronin export CHECKPOINT -o model.onnx`, or pass "
+                      "--method pdr|ndi")
+
+
+def load_model(path: str, threads: int | None = None) -> LoadedModel:
+    """Open an ONNX model with onnxruntime (CPU) and read its ``ronin.*`` metadata."""
+    import onnxruntime as ort
+
+    if not os.path.exists(path):
+        raise RoninError("model file not found", path=path)
+    if os.path.getsize(path) == 0:
+        raise _not_ronin(path, "file is empty")
+    options = ort.SessionOptions()
+    if threads:
+        options.intra_op_num_threads = int(threads)
+        options.inter_op_num_threads = 1
+    options.log_severity_level = 3
+    try:
+        session = ort.InferenceSession(path, sess_options=options, providers=["CPUExecutionProvider"])
+    except Exception as exc:  # onnxruntime raises its own exception types for unreadable files
+        raise _not_ronin(path, f"onnxruntime cannot load it ({str(exc).splitlines()[0][:120]})") from None
+    meta = session.get_modelmeta().custom_metadata_map
+    ronin_meta = {k[len(PREFIX):]: v for k, v in meta.items() if k.startswith(PREFIX)}
+    missing = [k for k in REQUIRED_KEYS if k not in ronin_meta]
+    if missing:
+        raise _not_ronin(path, f"metadata lacks {', '.join(PREFIX + k for k in missing)}")
+    info = _parse_info(path, ronin_meta, session)
+    return LoadedModel(info=info, session=session)
+
+
+def _parse_info(path: str, meta: dict[str, str], session) -> ModelInfo:
+    try:
+        rate, window, stride = float(meta["sample_rate_hz"]), int(meta["window"]), int(meta["stride"])
+    except ValueError:
+        raise _not_ronin(path, "sample_rate_hz / window / stride are not numbers") from None
+    channels = tuple(c.strip() for c in meta["channels"].split(","))
+    if channels != CHANNELS:
+        raise _not_ronin(path, f"channels {','.join(channels)} (supported: {','.join(CHANNELS)})")
+    if meta["task"] not in TASKS:
+        raise _not_ronin(path, f"task '{meta['task']}' (supported: {', '.join(TASKS)})")
+    if meta["output_timing"] not in TIMINGS:
+        raise _not_ronin(path, f"output_timing '{meta['output_timing']}' "
+                         f"(supported: {', '.join(TIMINGS)})")
+    inputs, outputs = session.get_inputs(), session.get_outputs()
+    if len(inputs) != 1 or len(outputs) < 1:
+        raise _not_ronin(path, f"expected one input, has {len(inputs)}")
+    shape = inputs[0].shape
+    if len(shape) != 3 or shape[1] != 6:
+        raise _not_ronin(path, f"input '{inputs[0].name}' has shape {shape}, expected (batch, 6, window)")
+    return ModelInfo(
+        path=path, task=meta["task"], architecture=meta["architecture"], sample_rate_hz=rate,
+        window=window, stride=stride, channels=channels, frame=meta["frame"],
+        output_timing=meta["output_timing"], version=meta["version"],
+        training_data=meta["training_data"], input_name=inputs[0].name,
+        output_name=outputs[0].name, metadata={PREFIX + k: v for k, v in meta.items()},
+    )

@@ -1,0 +1,79 @@
+"""Running a model over a whole log: windows at the model's stride, batched onnxruntime calls,
+each output placed at the right time, then interpolated to every frame."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ronin_cli.errors import RoninError
+from ronin_cli.inference.model import LoadedModel
+
+DEFAULT_BATCH = 512
+
+
+def window_starts(n_frames: int, window: int, stride: int) -> np.ndarray:
+    """Start frames of the windows ``[s, s + window)`` that fit, every ``stride`` frames."""
+    if n_frames < window:
+        raise RoninError(f"the log has {n_frames} frames at the model rate, shorter than one "
+                         f"model window ({window} frames)",
+                         hint="Record a longer log, or use --method pdr|ndi")
+    return np.arange(0, n_frames - window + 1, stride)
+
+
+def run_windows(model: LoadedModel, features: np.ndarray, starts: np.ndarray,
+                batch_size: int = DEFAULT_BATCH) -> np.ndarray:
+    """Model outputs for the windows of (N, 6) ``features`` starting at (K,) ``starts``.
+
+    Windows are strided views of the features; only one batch at a time is copied out.
+    Returns (K, 2) for ``window_mean`` models, (K, window, 2) for ``per_frame`` ones.
+    """
+    info = model.info
+    views = np.lib.stride_tricks.sliding_window_view(features, info.window, axis=0)  # (N-W+1, 6, W)
+    outputs = []
+    for begin in range(0, starts.shape[0], batch_size):
+        batch = np.ascontiguousarray(views[starts[begin:begin + batch_size]], dtype=np.float32)
+        outputs.append(model.session.run([info.output_name], {info.input_name: batch})[0])
+    out = np.concatenate(outputs, axis=0).astype(np.float64)
+    expected = (starts.shape[0], 2) if info.output_timing == "window_mean" else (
+        starts.shape[0], info.window, 2)
+    if out.shape != expected:
+        raise RoninError(f"model output has shape {out.shape}, expected {expected} for "
+                         f"output_timing={info.output_timing}", path=info.path)
+    return out
+
+
+def predict_per_frame(model: LoadedModel, time_s: np.ndarray, features: np.ndarray,
+                      stride: int | None = None, batch_size: int = DEFAULT_BATCH) -> np.ndarray:
+    """(N, 2) model output at every frame of (N, 6) features on the uniform (N,) clock.
+
+    ``window_mean`` outputs (the window's mean velocity) belong to the window's centre time; they
+    are linearly interpolated between centres and held at the ends. For ``per_frame`` outputs each
+    frame takes its value from the last window that covers it with the most history: the first
+    window supplies its whole span, every later window its last ``stride`` frames, and a final
+    window flush with the end covers the tail.
+    """
+    info = model.info
+    stride = int(stride or info.stride)
+    if stride < 1:
+        raise RoninError(f"stride must be >= 1, got {stride}")
+    n = features.shape[0]
+    starts = window_starts(n, info.window, stride)
+    if info.output_timing == "window_mean":
+        out = run_windows(model, features, starts, batch_size)
+        centre_s = 0.5 * (time_s[starts] + time_s[starts + info.window - 1])
+        return np.stack([np.interp(time_s, centre_s, out[:, c]) for c in range(2)], axis=1)
+    stride = min(stride, info.window)
+    if starts[-1] + info.window < n:
+        starts = np.append(starts, n - info.window)
+    out = run_windows(model, features, starts, batch_size)
+    result = np.empty((n, 2))
+    result[: info.window] = out[0]
+    regular = starts[1:-1] if starts[-1] != starts[0] + stride * (starts.shape[0] - 1) else starts[1:]
+    if regular.shape[0]:
+        tail = out[1: 1 + regular.shape[0], info.window - stride:]  # (K, stride, 2)
+        first = info.window
+        result[first: first + tail.shape[0] * stride] = tail.reshape(-1, 2)
+    last_end = info.window + regular.shape[0] * stride
+    if last_end < n:
+        result[last_end:] = out[-1][info.window - (n - last_end):]
+    return result

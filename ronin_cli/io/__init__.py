@@ -1,0 +1,108 @@
+"""Readers (one per input format, each returning :class:`ImuLog`) and writers.
+
+``read_log`` detects the format from the content; ``--format`` forces one.
+"""
+
+from __future__ import annotations
+
+import os
+
+
+from ronin_cli.errors import RoninError
+from ronin_cli.imulog import GroundTruth, ImuLog
+from ronin_cli.io.oxiod import read_oxiod, read_oxiod_ground_truth
+from ronin_cli.io.ronin_csv import (GT_COLUMNS, IMU_COLUMNS, read_ground_truth_csv,
+                                    read_ronin_csv)
+from ronin_cli.io.ronin_hdf5 import HDF5_MAGIC, read_ronin_hdf5
+from ronin_cli.io.table import first_line, require_file
+from ronin_cli.io.validate import validate_log
+
+READERS = {"ronin-csv": read_ronin_csv, "ronin-hdf5": read_ronin_hdf5, "oxiod": read_oxiod}
+LOG_FORMATS = tuple(READERS)
+SUPPORTED = ("ronin CSV (header time_s,gyro_x,...,acc_z[,qw,qx,qy,qz]), RoNIN HDF5 (data.hdf5), "
+             "OxIOD (imuN.csv or its folder)")
+
+
+def detect_format(path: str) -> str:
+    """Name of the reader for ``path``, judged from its content (not its extension)."""
+    if not os.path.exists(path):
+        raise RoninError("file not found", path=path, hint="Check the path")
+    if os.path.isdir(path):
+        if os.path.exists(os.path.join(path, "data.hdf5")):
+            return "ronin-hdf5"
+        if any(n.startswith("imu") and n.endswith(".csv") for n in os.listdir(path)):
+            return "oxiod"
+        raise RoninError("folder holds neither data.hdf5 (RoNIN) nor imuN.csv (OxIOD)", path=path)
+    require_file(path)
+    with open(path, "rb") as handle:
+        if handle.read(8) == HDF5_MAGIC:
+            return "ronin-hdf5"
+    line = first_line(path).strip()
+    cells = [c.strip() for c in line.split(",")]
+    if "gyro_x" in cells or "acc_x" in cells:
+        return "ronin-csv"
+    if line and all(_is_number(c) for c in cells) and len(cells) in (10, 16):
+        return "oxiod"
+    if line and not all(_is_number(c) for c in cells):
+        # A header row, but not ours: tell the user which columns are expected.
+        raise RoninError(
+            f"unknown format: header row '{line[:80]}' lacks the ronin CSV columns",
+            path=path, hint=f"Expected a header with {','.join(IMU_COLUMNS)}[,qw,qx,qy,qz], "
+            f"or use --format ({', '.join(LOG_FORMATS)})")
+    raise RoninError("unknown format", path=path,
+                     hint=f"Supported: {SUPPORTED}; force one with --format")
+
+
+def _is_number(cell: str) -> bool:
+    try:
+        float(cell)
+    except ValueError:
+        return False
+    return True
+
+
+def read_log(path: str, fmt: str | None = None, *, max_gap_s: float = 1.0) -> ImuLog:
+    """Read and validate an IMU log.
+
+    Args:
+        path: a file or sequence folder.
+        fmt: one of ``LOG_FORMATS``, or None to detect from the content.
+        max_gap_s: longer gaps between samples are an error; shorter ones are interpolated later.
+    """
+    fmt = fmt or detect_format(path)
+    if fmt not in READERS:
+        raise RoninError(f"unknown format '{fmt}'", hint=f"Choose one of {', '.join(LOG_FORMATS)}")
+    log = READERS[fmt](path)
+    return validate_log(log, max_gap_s=max_gap_s)
+
+
+def read_ground_truth(path: str) -> tuple[float, GroundTruth]:
+    """Read ground truth alone: returns (absolute t0 of its clock, GroundTruth relative to it).
+
+    Accepts a ground-truth CSV (``time_s,x_m,y_m[,z_m]``), a RoNIN HDF5 file or folder with
+    ``pose/``, an OxIOD sequence folder, or an OxIOD ``viN/tangoN/handN.csv``.
+    """
+    if not os.path.exists(path):
+        raise RoninError("file not found", path=path, hint="Check the path")
+    if not os.path.isdir(path):
+        require_file(path)
+        with open(path, "rb") as handle:
+            is_hdf5 = handle.read(8) == HDF5_MAGIC
+        if not is_hdf5:
+            line = first_line(path)
+            cells = [c.strip() for c in line.split(",")]
+            if "x_m" in cells or "time_s" in cells:
+                return read_ground_truth_csv(path)
+            if len(cells) == 9 and all(_is_number(c) for c in cells):
+                return 0.0, read_oxiod_ground_truth(path)
+            raise RoninError("unknown ground-truth format", path=path,
+                             hint=f"Expected a CSV with header {','.join(GT_COLUMNS)}[,z_m], a RoNIN "
+                             "data.hdf5 with pose/tango_pos, or an OxIOD sequence")
+    log = read_log(path)
+    if log.ground_truth is None:
+        raise RoninError("holds no ground truth", path=path,
+                         hint="RoNIN HDF5 needs pose/tango_pos; OxIOD needs viN/tangoN/handN.csv")
+    return log.t0_s, log.ground_truth
+
+
+__all__ = ["LOG_FORMATS", "detect_format", "read_ground_truth", "read_log"]

@@ -1,0 +1,78 @@
+"""The project's own documented CSV formats ("ronin CSV").
+
+IMU log: header row ``time_s,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z[,qw,qx,qy,qz]``:
+time in seconds (any origin), gyro in rad/s and acceleration in m/s^2 including gravity, both in
+the device frame; optional device orientation quaternion (device -> gravity-aligned world, z up).
+
+Ground truth: header row ``time_s,x_m,y_m[,z_m]`` on the same clock as the IMU log.
+
+Trajectory (what ``ronin predict`` writes): ``time_s,x_m,y_m,vx_m_s,vy_m_s[,heading_rad]``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ronin_cli.errors import RoninError
+from ronin_cli.imulog import GroundTruth, ImuLog
+from ronin_cli.io.table import read_numeric_csv
+from ronin_cli.io.validate import check_finite
+
+IMU_COLUMNS = ["time_s", "gyro_x", "gyro_y", "gyro_z", "acc_x", "acc_y", "acc_z"]
+QUAT_COLUMNS = ["qw", "qx", "qy", "qz"]
+GT_COLUMNS = ["time_s", "x_m", "y_m"]
+TRAJECTORY_COLUMNS = ["time_s", "x_m", "y_m", "vx_m_s", "vy_m_s"]
+
+
+def _require_columns(columns: list[str], required: list[str], path: str, what: str) -> None:
+    missing = [c for c in required if c not in columns]
+    if missing:
+        raise RoninError(
+            f"missing column(s) {', '.join(missing)} for a {what}",
+            path=path, hint=f"Expected a header row with {','.join(required)}",
+        )
+
+
+def read_ronin_csv(path: str) -> ImuLog:
+    """Read an IMU log in the ronin CSV format (see module docstring)."""
+    columns, data = read_numeric_csv(path, header=True)
+    _require_columns(columns, IMU_COLUMNS, path, "ronin CSV IMU log "
+                     "(optional qw,qx,qy,qz for the orientation)")
+    col = {name: i for i, name in enumerate(columns)}
+    has_quat = all(c in col for c in QUAT_COLUMNS)
+    used = IMU_COLUMNS + (QUAT_COLUMNS if has_quat else [])
+    values = data[:, [col[c] for c in used]]
+    check_finite("the log", values, used, path)
+    time_abs = values[:, 0]
+    return ImuLog(
+        source=path,
+        format="ronin-csv",
+        t0_s=float(time_abs[0]),
+        time_s=time_abs - time_abs[0],
+        gyro_rad_s=values[:, 1:4].copy(),
+        acc_m_s2=values[:, 4:7].copy(),
+        quat_wxyz=values[:, 7:11].copy() if has_quat else None,
+    )
+
+
+def read_ground_truth_csv(path: str) -> tuple[float, GroundTruth]:
+    """Read a ``time_s,x_m,y_m[,z_m]`` file; returns (absolute t0 of the file, GroundTruth)."""
+    columns, data = read_numeric_csv(path, header=True)
+    _require_columns(columns, GT_COLUMNS, path, "ground-truth CSV (optional z_m)")
+    col = {name: i for i, name in enumerate(columns)}
+    used = GT_COLUMNS + (["z_m"] if "z_m" in col else [])
+    values = data[:, [col[c] for c in used]]
+    check_finite("the ground truth", values, used, path)
+    pos = np.zeros((values.shape[0], 3))
+    pos[:, : values.shape[1] - 1] = values[:, 1:]
+    return float(values[0, 0]), GroundTruth(time_s=values[:, 0] - values[0, 0], pos_m=pos)
+
+
+def read_trajectory_csv(path: str) -> tuple[np.ndarray, np.ndarray]:
+    """Read a trajectory written by ``ronin predict``: returns (time_s (N,), xy_m (N, 2))."""
+    columns, data = read_numeric_csv(path, header=True)
+    _require_columns(columns, ["time_s", "x_m", "y_m"], path, "trajectory CSV")
+    col = {name: i for i, name in enumerate(columns)}
+    values = data[:, [col["time_s"], col["x_m"], col["y_m"]]]
+    check_finite("the trajectory", values, ["time_s", "x_m", "y_m"], path)
+    return values[:, 0], values[:, 1:3]

@@ -1,0 +1,126 @@
+"""The RoNIN dataset layout: ``data.hdf5`` with an optional ``info.json`` beside it.
+
+Groups used: ``synced/time`` (s), ``synced/gyro_uncalib`` (or ``synced/gyro``, rad/s),
+``synced/acce`` (m/s^2 incl. gravity), ``synced/game_rv`` (device orientation, quaternion w,x,y,z;
+Android's game rotation vector), and when present ``pose/tango_pos`` (m), ``pose/tango_ori``
+(quaternion w,x,y,z) and ``pose/body_heading`` (rad, this project's simulator). ``info.json``
+calibration, when present: ``gyro = gyro_uncalib - imu_init_gyro_bias``,
+``acc = imu_acce_scale * (acce - imu_acce_bias)``; identity otherwise. A file without ``pose/`` is
+a valid input to ``ronin predict``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+
+import numpy as np
+
+from ronin_cli.errors import RoninError
+from ronin_cli.imulog import GroundTruth, ImuLog
+from ronin_cli.io.table import require_file
+from ronin_cli.io.validate import check_finite
+
+HDF5_MAGIC = b"\x89HDF\r\n\x1a\n"
+
+
+def resolve_paths(path: str) -> tuple[str, str | None]:
+    """(data.hdf5, info.json or None) for a sequence folder or an HDF5 file."""
+    data_path = os.path.join(path, "data.hdf5") if os.path.isdir(path) else path
+    require_file(data_path)
+    info_path = os.path.join(os.path.dirname(os.path.abspath(data_path)), "info.json")
+    return data_path, info_path if os.path.exists(info_path) else None
+
+
+def _read_info(info_path: str | None) -> dict:
+    if info_path is None:
+        return {}
+    try:
+        with open(info_path, encoding="utf-8") as handle:
+            info = json.load(handle)
+    except (OSError, json.JSONDecodeError) as exc:
+        raise RoninError(f"cannot read info.json ({exc})", path=info_path) from None
+    if not isinstance(info, dict):
+        raise RoninError("info.json must hold a JSON object", path=info_path)
+    return info
+
+
+def _vector(info: dict, key: str, default: float, info_path: str | None) -> np.ndarray:
+    value = np.asarray(info.get(key, [default] * 3), dtype=np.float64).reshape(-1)
+    if value.shape != (3,):
+        raise RoninError(f"'{key}' must be 3 numbers, got {value.shape[0]}", path=info_path)
+    return value
+
+
+def read_ronin_hdf5(path: str) -> ImuLog:
+    """Read a RoNIN-format sequence (see module docstring)."""
+    import h5py
+
+    data_path, info_path = resolve_paths(path)
+    with open(data_path, "rb") as handle:
+        if handle.read(8) != HDF5_MAGIC:
+            raise RoninError("is not an HDF5 file", path=data_path)
+    info = _read_info(info_path)
+    with h5py.File(data_path, "r") as f:
+        if "synced" not in f:
+            raise RoninError(
+                f"HDF5 file has no 'synced' group (groups: {', '.join(sorted(f.keys())) or 'none'})",
+                path=data_path, hint="Expected the RoNIN layout: synced/time, synced/gyro_uncalib "
+                "or synced/gyro, synced/acce, synced/game_rv")
+        synced = f["synced"]
+        gyro_key = "gyro_uncalib" if "gyro_uncalib" in synced else "gyro"
+        missing = [k for k in ("time", gyro_key, "acce") if k not in synced]
+        if missing:
+            raise RoninError(
+                f"HDF5 group 'synced' lacks {', '.join('synced/' + m for m in missing)}",
+                path=data_path, hint="Expected synced/time, synced/gyro_uncalib (or synced/gyro), "
+                "synced/acce and optionally synced/game_rv")
+        time_abs = np.asarray(synced["time"], dtype=np.float64).reshape(-1)
+        gyro = np.asarray(synced[gyro_key], dtype=np.float64)
+        acc = np.asarray(synced["acce"], dtype=np.float64)
+        quat = np.asarray(synced["game_rv"], dtype=np.float64) if "game_rv" in synced else None
+        gt = None
+        if "pose" in f and "tango_pos" in f["pose"]:
+            pose = f["pose"]
+            gt_pos = np.asarray(pose["tango_pos"], dtype=np.float64)
+            gt_ori = np.asarray(pose["tango_ori"], dtype=np.float64) if "tango_ori" in pose else None
+            heading = (np.asarray(pose["body_heading"], dtype=np.float64).reshape(-1)
+                       if "body_heading" in pose else None)
+            gt = (gt_pos, gt_ori, heading)
+    n = time_abs.shape[0]
+    for name, arr, width in (("synced/" + gyro_key, gyro, 3), ("synced/acce", acc, 3),
+                             ("synced/game_rv", quat, 4)):
+        if arr is not None and arr.shape != (n, width):
+            raise RoninError(f"{name} has shape {arr.shape}, expected ({n}, {width}) to match "
+                             f"synced/time", path=data_path)
+    check_finite("synced/time", time_abs[:, None], ["time"], data_path)
+    check_finite("synced/" + gyro_key, gyro, ["x", "y", "z"], data_path)
+    check_finite("synced/acce", acc, ["x", "y", "z"], data_path)
+    if quat is not None:
+        check_finite("synced/game_rv", quat, ["w", "x", "y", "z"], data_path)
+
+    notes = [f"RoNIN HDF5 ({gyro_key})"]
+    if gyro_key == "gyro_uncalib":
+        gyro = gyro - _vector(info, "imu_init_gyro_bias", 0.0, info_path)
+    acc = _vector(info, "imu_acce_scale", 1.0, info_path) * (
+        acc - _vector(info, "imu_acce_bias", 0.0, info_path))
+    notes.append("calibration from info.json applied" if info_path and any(
+        k in info for k in ("imu_init_gyro_bias", "imu_acce_bias", "imu_acce_scale"))
+        else "no calibration (identity)")
+
+    ground_truth = None
+    if gt is not None:
+        gt_pos, gt_ori, heading = gt
+        if gt_pos.shape != (n, 3):
+            raise RoninError(f"pose/tango_pos has shape {gt_pos.shape}, expected ({n}, 3)",
+                             path=data_path)
+        check_finite("pose/tango_pos", gt_pos, ["x", "y", "z"], data_path)
+        if gt_ori is not None:
+            gt_ori = gt_ori / np.linalg.norm(gt_ori, axis=1, keepdims=True)
+        ground_truth = GroundTruth(time_s=time_abs - time_abs[0], pos_m=gt_pos, quat_wxyz=gt_ori,
+                                   heading_rad=heading)
+    return ImuLog(
+        source=data_path, format="ronin-hdf5", t0_s=float(time_abs[0]),
+        time_s=time_abs - time_abs[0], gyro_rad_s=gyro, acc_m_s2=acc, quat_wxyz=quat,
+        ground_truth=ground_truth, notes=tuple(notes),
+    )

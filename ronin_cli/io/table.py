@@ -1,0 +1,68 @@
+"""Reading numeric CSV tables with errors a user can act on."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pandas as pd
+
+from ronin_cli.errors import RoninError
+
+
+def require_file(path: str) -> None:
+    """Raise unless ``path`` is an existing, non-empty file."""
+    if not os.path.exists(path):
+        raise RoninError("file not found", path=path, hint="Check the path")
+    if os.path.isdir(path):
+        raise RoninError("is a folder, expected a file", path=path)
+    if os.path.getsize(path) == 0:
+        raise RoninError("file is empty", path=path, hint="The logger may have crashed before writing")
+
+
+def read_numeric_csv(path: str, *, header: bool, min_rows: int = 2) -> tuple[list[str], np.ndarray]:
+    """Read a comma-separated table of numbers.
+
+    Returns the column names (from the header row, or ``col0..`` without one) and a (N, C)
+    float64 array. Raises on an unreadable, empty, header-only or non-numeric table, naming the
+    first bad cell.
+    """
+    require_file(path)
+    try:
+        frame = pd.read_csv(path, header=0 if header else None, skipinitialspace=True,
+                            comment=None, low_memory=False)
+    except pd.errors.EmptyDataError:
+        raise RoninError("file has no data", path=path) from None
+    except (pd.errors.ParserError, UnicodeDecodeError) as exc:
+        raise RoninError(f"cannot parse as CSV ({str(exc).splitlines()[0]})", path=path,
+                         hint="Expected comma-separated numbers") from None
+    if header:
+        frame.columns = [str(c).strip() for c in frame.columns]
+    else:
+        frame.columns = [f"col{i}" for i in range(frame.shape[1])]
+    if frame.shape[0] == 0:
+        raise RoninError("file has a header row but no data rows", path=path)
+    if frame.shape[0] < min_rows:
+        raise RoninError(f"file has only {frame.shape[0]} data row(s)", path=path)
+    for column in frame.columns:
+        series = frame[column]
+        if series.dtype == object or pd.api.types.is_string_dtype(series.dtype):
+            numeric = pd.to_numeric(series, errors="coerce")
+            bad = numeric.isna() & series.notna()
+            if bad.any():
+                row = int(np.nonzero(bad.to_numpy())[0][0])
+                raise RoninError(
+                    f"non-numeric value {series.iloc[row]!r} in column '{column}' at data row "
+                    f"{row + 1}", path=path, hint="Every cell must be a number")
+            frame[column] = numeric
+    return list(frame.columns), frame.to_numpy(dtype=np.float64)
+
+
+def first_line(path: str) -> str:
+    """The first line of a text file (empty string for a binary or empty file)."""
+    with open(path, "rb") as handle:
+        head = handle.read(4096)
+    try:
+        return head.decode("utf-8").splitlines()[0] if head else ""
+    except (UnicodeDecodeError, IndexError):
+        return ""

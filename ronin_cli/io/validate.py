@@ -1,0 +1,165 @@
+"""Checks every reader runs on what it read, so that bad logs fail early with a useful message.
+
+Each check raises :class:`RoninError` naming the file, what is wrong (with the row where it
+helps) and how to fix it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from ronin_cli.errors import RoninError
+from ronin_cli.imulog import GRAVITY_M_S2, ImuLog
+
+# Phones clip their gyros at 2000 deg/s = 35 rad/s; walking rarely exceeds 10 rad/s. A 99th
+# percentile above this is a log written in deg/s.
+GYRO_DEG_S_SUSPECT_RAD_S = 25.0
+QUAT_NORM_TOLERANCE = 1e-2
+
+
+def check_finite(name: str, values: np.ndarray, columns: list[str], path: str,
+                 first_row: int = 1) -> None:
+    """Raise if ``values`` (N, C) holds NaN or inf; names the first bad row (1-based) and column."""
+    bad = ~np.isfinite(values)
+    if bad.any():
+        rows, cols = np.nonzero(bad)
+        count = int(bad.sum())
+        raise RoninError(
+            f"{name} has {count} NaN/inf value(s), first at data row {int(rows[0]) + first_row} "
+            f"column '{columns[int(cols[0])]}'",
+            path=path,
+            hint="Remove or repair those rows (a logger dropout usually shows as empty cells)",
+        )
+
+
+def check_time(time_s: np.ndarray, path: str, first_row: int = 1) -> None:
+    """Raise unless timestamps are strictly increasing."""
+    if time_s.shape[0] < 2:
+        return
+    dt = np.diff(time_s)
+    dup = np.nonzero(dt == 0)[0]
+    back = np.nonzero(dt < 0)[0]
+    if back.size:
+        i = int(back[0])
+        raise RoninError(
+            f"timestamps go backwards at data row {i + 1 + first_row} "
+            f"({time_s[i]:.6f} s then {time_s[i + 1]:.6f} s; {back.size} place(s) in all)",
+            path=path, hint="Sort the rows by time or fix the logger's clock",
+        )
+    if dup.size:
+        i = int(dup[0])
+        raise RoninError(
+            f"duplicated timestamp {time_s[i]:.6f} s at data rows {i + first_row} and "
+            f"{i + 1 + first_row} ({dup.size} duplicate(s) in all)",
+            path=path, hint="Drop the duplicated rows",
+        )
+
+
+def find_gaps(time_s: np.ndarray, min_gap_s: float) -> list[tuple[float, float]]:
+    """(start_s, length_s) of every interval between samples longer than ``min_gap_s``."""
+    dt = np.diff(time_s)
+    idx = np.nonzero(dt > min_gap_s)[0]
+    return [(float(time_s[i]), float(dt[i])) for i in idx]
+
+
+def check_gaps(time_s: np.ndarray, path: str, max_gap_s: float) -> list[str]:
+    """Raise on gaps longer than ``max_gap_s``; return notes about short gaps that get interpolated."""
+    long_gaps = find_gaps(time_s, max_gap_s)
+    if long_gaps:
+        listed = ", ".join(f"{length:.2f} s at t={start:.2f} s" for start, length in long_gaps[:5])
+        more = f" and {len(long_gaps) - 5} more" if len(long_gaps) > 5 else ""
+        raise RoninError(
+            f"{len(long_gaps)} gap(s) longer than {max_gap_s:g} s in the timestamps: {listed}{more}",
+            path=path,
+            hint="Split the log at the gaps, or raise the limit with --max-gap",
+        )
+    nominal = float(np.median(np.diff(time_s))) if time_s.shape[0] > 1 else 0.0
+    short = find_gaps(time_s, 2.5 * nominal) if nominal > 0 else []
+    if short:
+        return [f"{len(short)} short gap(s) (longest {max(g for _, g in short):.3f} s) interpolated"]
+    return []
+
+
+def check_units(gyro_rad_s: np.ndarray, acc_m_s2: np.ndarray, path: str,
+                quat_wxyz: np.ndarray | None = None, time_s: np.ndarray | None = None) -> None:
+    """Raise when gyro looks like deg/s or acceleration looks like g.
+
+    The accelerometer's typical magnitude is gravity: ~9.8 in m/s^2, ~1 in g. A gyro in deg/s is
+    57x too large: either its 99th percentile exceeds any plausible rad/s rate, or, when the log
+    has orientations, it disagrees with how fast those orientations turn.
+    """
+    acc_norm = np.linalg.norm(acc_m_s2, axis=1)
+    median_acc = float(np.median(acc_norm))
+    if 0.4 < median_acc < 2.5:
+        raise RoninError(
+            f"accelerometer magnitude is {median_acc:.2f} (median), which looks like units of g, "
+            f"not m/s^2",
+            path=path, hint=f"Multiply the acc columns by {GRAVITY_M_S2} (m/s^2 expected)",
+        )
+    if not 4.0 < median_acc < 25.0:
+        raise RoninError(
+            f"accelerometer magnitude is {median_acc:.3g} m/s^2 (median); a phone at walking pace "
+            f"reads about 9.8",
+            path=path,
+            hint="The acc columns must be m/s^2 including gravity (not gravity-removed, not g)",
+        )
+    gyro_norm = np.linalg.norm(gyro_rad_s, axis=1)
+    p99 = float(np.percentile(gyro_norm, 99))
+    hint = "Multiply the gyro columns by pi/180 (rad/s expected)"
+    if p99 > GYRO_DEG_S_SUSPECT_RAD_S:
+        raise RoninError(
+            f"gyro 99th-percentile magnitude is {p99:.1f}, impossible in rad/s: it looks like deg/s",
+            path=path, hint=hint,
+        )
+    if quat_wxyz is not None and time_s is not None and quat_wxyz.shape[0] > 10:
+        ratio = _gyro_to_orientation_rate_ratio(gyro_rad_s, quat_wxyz, time_s)
+        if ratio is not None and ratio > 20.0:
+            raise RoninError(
+                f"gyro turns {ratio:.0f}x faster than the log's orientations do: it looks like "
+                f"deg/s", path=path, hint=hint,
+            )
+
+
+def _gyro_to_orientation_rate_ratio(gyro_rad_s, quat_wxyz, time_s) -> float | None:
+    rot = Rotation.from_quat(quat_wxyz, scalar_first=True)
+    dt = np.diff(time_s)
+    rel = (rot[:-1].inv() * rot[1:]).as_rotvec()
+    omega = np.linalg.norm(rel, axis=1) / dt
+    moving = omega > 0.3
+    if moving.sum() < 20:
+        return None
+    return float(np.median(np.linalg.norm(gyro_rad_s[1:][moving], axis=1)) /
+                 np.median(omega[moving]))
+
+
+def check_quaternions(quat_wxyz: np.ndarray, path: str, first_row: int = 1) -> np.ndarray:
+    """Raise when quaternions are far from unit norm; return them renormalised."""
+    norm = np.linalg.norm(quat_wxyz, axis=1)
+    bad = np.nonzero(np.abs(norm - 1.0) > QUAT_NORM_TOLERANCE)[0]
+    if bad.size:
+        i = int(bad[0])
+        raise RoninError(
+            f"orientation quaternions are not normalised: |q| = {norm[i]:.4f} at data row "
+            f"{i + first_row} ({bad.size} row(s) off by more than {QUAT_NORM_TOLERANCE})",
+            path=path,
+            hint="Write unit quaternions in the order qw,qx,qy,qz (device -> world)",
+        )
+    return quat_wxyz / norm[:, None]
+
+
+def validate_log(log: ImuLog, max_gap_s: float = 1.0) -> ImuLog:
+    """Run every check on a freshly read log; returns it with renormalised quaternions and notes."""
+    path = log.source
+    if log.n_frames < 2:
+        raise RoninError(f"the log has {log.n_frames} sample(s)", path=path,
+                         hint="A log needs at least a few seconds of IMU data")
+    check_time(log.time_s, path)
+    notes = check_gaps(log.time_s, path, max_gap_s)
+    quat = log.quat_wxyz
+    if quat is not None:
+        quat = check_quaternions(quat, path)
+    check_units(log.gyro_rad_s, log.acc_m_s2, path, quat, log.time_s)
+    return replace(log, quat_wxyz=quat, notes=log.notes + tuple(notes))

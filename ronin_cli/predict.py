@@ -1,0 +1,145 @@
+"""``ronin predict`` as a library function: IMU log -> trajectory."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ronin_cli.core.baselines import PdrConfig, ndi_velocity, pdr_positions
+from ronin_cli.core.frame import world_frame_features
+from ronin_cli.core.integrate import integrate_velocity, velocity_from_positions
+from ronin_cli.core.orientation import estimate_orientation
+from ronin_cli.core.resample import resample_log
+from ronin_cli.errors import RoninError
+from ronin_cli.imulog import ImuLog
+from ronin_cli.shipped import DEFAULT_MODEL, resolve_model, shipped_model_path
+
+METHODS = ("model", "pdr", "ndi")
+ORIENTATIONS = ("auto", "device", "ahrs", "ahrs-mag")
+
+
+@dataclass(frozen=True)
+class PredictConfig:
+    """How to turn a log into a trajectory.
+
+    method: ``model`` (an ONNX network), ``pdr`` or ``ndi``.
+    model: shipped name or ONNX path (method ``model``); None = the shipped default.
+    stride: frames between windows (None = the model's default).
+    threads: onnxruntime intra-op threads (None = onnxruntime's choice).
+    orientation: ``auto`` (device orientation when the log has one, else AHRS without
+        magnetometer), ``device``, ``ahrs`` or ``ahrs-mag`` (AHRS with magnetometer).
+    rate_hz: resampling rate for the baselines (None = the log's own rate, rounded).
+    start_xy_m: the trajectory's first position.
+    """
+
+    method: str = "model"
+    model: str | None = None
+    stride: int | None = None
+    threads: int | None = None
+    orientation: str = "auto"
+    rate_hz: float | None = None
+    start_xy_m: tuple[float, float] = (0.0, 0.0)
+    batch_size: int = 512
+    pdr: PdrConfig = field(default_factory=PdrConfig)
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """A predicted trajectory on a uniform clock.
+
+    time_s: (N,) absolute seconds (the log's t0 + offset); xy_m (N, 2) positions and v_m_s (N, 2)
+    velocities in the world frame of the orientation used; heading_rad (N,) or None.
+    """
+
+    time_s: np.ndarray
+    xy_m: np.ndarray
+    v_m_s: np.ndarray
+    heading_rad: np.ndarray | None
+    method: str
+    rate_hz: float
+    notes: tuple[str, ...]
+    timings_s: dict[str, float]
+
+
+def default_method() -> str:
+    """``model`` once a default model is shipped, PDR until then."""
+    return "model" if shipped_model_path(DEFAULT_MODEL) else "pdr"
+
+
+def choose_orientation(log: ImuLog, mode: str) -> tuple[np.ndarray, str]:
+    """(N, 4) device->world quaternions for a resampled log, and a note saying where they came from."""
+    if mode not in ORIENTATIONS:
+        raise RoninError(f"unknown orientation source '{mode}'",
+                         hint=f"Choose one of {', '.join(ORIENTATIONS)}")
+    if mode in ("auto", "device") and log.quat_wxyz is not None:
+        return log.quat_wxyz, "orientation: the device's own (game rotation vector / attitude)"
+    if mode == "device":
+        raise RoninError("the log has no device orientation", path=log.source,
+                         hint="Use --orientation ahrs to estimate one from gyro and accelerometer")
+    use_mag = mode == "ahrs-mag"
+    if use_mag and log.mag_uT is None:
+        raise RoninError("the log has no magnetometer", path=log.source,
+                         hint="Use --orientation ahrs")
+    quat = estimate_orientation(log.time_s, log.gyro_rad_s, log.acc_m_s2,
+                                log.mag_uT if use_mag else None)
+    source = "with" if use_mag else "without"
+    reason = "" if mode != "auto" else " (the log has no orientation)"
+    return quat, f"orientation: estimated by AHRS (imufusion) {source} magnetometer{reason}"
+
+
+def predict(log: ImuLog, config: PredictConfig = PredictConfig()) -> Trajectory:
+    """Trajectory of a validated log by the configured method."""
+    if config.method not in METHODS:
+        raise RoninError(f"unknown method '{config.method}'", hint=f"Choose one of {', '.join(METHODS)}")
+    timings: dict[str, float] = {}
+    tick = time.perf_counter()
+    model = None
+    if config.method == "model":
+        from ronin_cli.inference.model import load_model
+
+        model = load_model(resolve_model(config.model or DEFAULT_MODEL), threads=config.threads)
+        if model.info.task != "velocity":
+            raise RoninError(f"model task is '{model.info.task}', not velocity", path=model.info.path)
+        rate = model.info.sample_rate_hz
+    else:
+        rate = config.rate_hz or float(np.round(log.rate_hz))
+    uniform = resample_log(log, rate)
+    quat, orientation_note = choose_orientation(uniform, config.orientation)
+    notes = list(log.notes) + [f"resampled to {rate:g} Hz", orientation_note]
+    timings["preprocess"] = time.perf_counter() - tick
+
+    tick = time.perf_counter()
+    t = uniform.time_s
+    heading = None
+    if model is not None:
+        from ronin_cli.inference.runner import predict_per_frame
+
+        features = world_frame_features(uniform.gyro_rad_s, uniform.acc_m_s2, quat)
+        timings["features"] = time.perf_counter() - tick
+        tick = time.perf_counter()
+        velocity = predict_per_frame(model, t, features, stride=config.stride,
+                                     batch_size=config.batch_size)
+        timings["infer"] = time.perf_counter() - tick
+        tick = time.perf_counter()
+        xy = integrate_velocity(t, velocity, config.start_xy_m)
+        method = f"ronin-{model.info.architecture}"
+        notes.append(f"model {model.info.path} (v{model.info.version}, stride "
+                     f"{config.stride or model.info.stride})")
+    elif config.method == "ndi":
+        velocity = ndi_velocity(t, uniform.acc_m_s2, quat)
+        timings["infer"] = time.perf_counter() - tick
+        tick = time.perf_counter()
+        xy = integrate_velocity(t, velocity, config.start_xy_m)
+        method = "ndi"
+    else:
+        xy, _device_heading = pdr_positions(t, uniform.acc_m_s2, quat, config.pdr)
+        timings["infer"] = time.perf_counter() - tick
+        tick = time.perf_counter()
+        xy = xy + np.asarray(config.start_xy_m)
+        velocity = velocity_from_positions(t, xy)
+        method = "pdr"
+    timings["integrate"] = time.perf_counter() - tick
+    return Trajectory(time_s=uniform.t0_s + t, xy_m=xy, v_m_s=velocity, heading_rad=heading,
+                      method=method, rate_hz=rate, notes=tuple(notes), timings_s=timings)
