@@ -1,0 +1,303 @@
+"""The ``ronin`` command. Commands only parse options, call one library function and print."""
+
+from __future__ import annotations
+
+import os
+import sys
+
+import click
+
+from ronin_cli import __version__
+from ronin_cli.core.align import ALIGN_MODES
+from ronin_cli.errors import RoninError
+from ronin_cli.io import LOG_FORMATS
+from ronin_cli.predict import METHODS, ORIENTATIONS
+
+class RoninGroup(click.Group):
+    """Turns the user's mistakes (RoninError) into one-line messages and a non-zero exit."""
+
+    def invoke(self, ctx):
+        try:
+            return super().invoke(ctx)
+        except RoninError as exc:
+            raise click.ClickException(str(exc)) from None
+
+
+@click.group(cls=RoninGroup, context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, prog_name="ronin")
+def cli() -> None:
+    """RoNIN inertial navigation: where a person walked, from their phone's IMU alone.
+
+    \b
+      ronin predict phone_log.csv -o traj.csv       trajectory from an IMU log
+      ronin evaluate --gt sequence_folder            predict + the paper's metrics
+      ronin evaluate --gt DIR --list val.txt         a whole dataset, table and report
+      ronin info model.onnx                          what a model says about itself
+    """
+
+
+def _parse_start(value: str) -> tuple[float, float]:
+    try:
+        x, y = (float(v) for v in value.split(","))
+    except ValueError:
+        raise click.BadParameter(f"expected X,Y in metres, got {value!r}") from None
+    return x, y
+
+
+def _predict_options(func):
+    options = [
+        click.option("--model", "model", default=None, metavar="NAME|PATH",
+                     help="A shipped model (resnet, lstm, tcn) or an .onnx file. Implies --method model."),
+        click.option("--method", "methods", multiple=True, type=click.Choice(METHODS),
+                     help="model (a RoNIN network), pdr (step counting, 0.67 m/step) or ndi (naive "
+                          "double integration). Default: the shipped ResNet when present, else pdr."),
+        click.option("--format", "fmt", type=click.Choice(LOG_FORMATS), default=None,
+                     help="Input log format (default: detected from the content)."),
+        click.option("--orientation", type=click.Choice(ORIENTATIONS), default="auto", show_default=True,
+                     help="Device orientation: the log's own, or estimated by an AHRS from gyro + "
+                          "accelerometer (ahrs) and magnetometer (ahrs-mag). auto = the log's own, "
+                          "AHRS when it has none."),
+        click.option("--stride", type=click.IntRange(min=1), default=None,
+                     help="Frames between model windows (default: the model's own)."),
+        click.option("--threads", type=click.IntRange(min=1), default=None,
+                     help="onnxruntime threads (default: all cores)."),
+        click.option("--max-gap", "max_gap_s", type=float, default=1.0, show_default=True,
+                     help="Longest gap between samples (s) that is interpolated; longer is an error."),
+    ]
+    for option in reversed(options):
+        func = option(func)
+    return func
+
+
+def _config(model, methods, orientation, stride, threads, start=(0.0, 0.0)):
+    from ronin_cli.predict import PredictConfig, default_method
+
+    chosen = list(methods) or (["model"] if model else [default_method()])
+    return [PredictConfig(method=m, model=model if m == "model" else None, stride=stride,
+                          threads=threads, orientation=orientation, start_xy_m=start) for m in chosen]
+
+
+@cli.command()
+@click.argument("log", type=click.Path())
+@click.option("-o", "--output", required=True, type=click.Path(),
+              help="Trajectory file to write; '-' writes to stdout.")
+@click.option("--output-format", type=click.Choice(["csv", "tum"]), default=None,
+              help="csv: time_s,x_m,y_m,vx_m_s,vy_m_s; tum: 't x y z qx qy qz qw' for evo. "
+                   "Default: tum for a .tum/.txt output, else csv.")
+@click.option("--start", default="0,0", show_default=True, help="First position X,Y in metres.")
+@click.option("--plot", "plot_path", type=click.Path(), default=None, help="Also draw the trajectory (PNG).")
+@click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors.")
+@_predict_options
+def predict(log, output, output_format, start, plot_path, quiet, model, methods, fmt, orientation,
+            stride, threads, max_gap_s):
+    """Predict the trajectory of the IMU log LOG.
+
+    LOG is a ronin CSV, a RoNIN data.hdf5 (or its folder), or an OxIOD imuN.csv (or its folder).
+    The trajectory has one row per frame at the model's rate (the log's own rate for pdr/ndi).
+
+    \b
+    Input units and frames: gyro rad/s, acceleration m/s^2 with gravity, device frame.
+    Output: time_s (s, the log's clock), x_m, y_m (m) and vx_m_s, vy_m_s (m/s) in the
+    gravity-aligned world frame of the device orientation (z up, yaw arbitrary: only
+    relative headings are meaningful), starting at --start.
+    """
+    from ronin_cli.io import read_log
+    from ronin_cli.io.writers import write_trajectory_csv, write_tum
+    from ronin_cli.predict import predict as run_predict
+
+    if len(methods) > 1:
+        raise click.BadParameter("predict takes one --method", param_hint="--method")
+    config = _config(model, methods, orientation, stride, threads, _parse_start(start))[0]
+    imu = read_log(log, fmt, max_gap_s=max_gap_s)
+    traj = run_predict(imu, config)
+    kind = output_format or ("tum" if output.endswith((".tum", ".txt")) else "csv")
+    if kind == "tum":
+        write_tum(output, traj.time_s, traj.xy_m, traj.heading_rad)
+    else:
+        write_trajectory_csv(output, traj.time_s, traj.xy_m, traj.v_m_s, traj.heading_rad)
+    if plot_path:
+        from ronin_cli.report import plot_trajectory
+
+        plot_trajectory(plot_path, traj.xy_m, f"{os.path.basename(log)} ({traj.method})")
+    if not quiet:
+        from ronin_cli.core.metrics import path_length
+
+        click.echo(f"{log}: {traj.method}, {traj.xy_m.shape[0]} frames at {traj.rate_hz:g} Hz, "
+                   f"{traj.time_s[-1] - traj.time_s[0]:.1f} s, {path_length(traj.xy_m):.1f} m travelled "
+                   f"-> {output}", err=True)
+        for note in traj.notes:
+            click.echo(f"  {note}", err=True)
+
+
+def _format_table(results) -> str:
+    header = (f"{'sequence':<32} {'method':<14} {'ATE m':>8} {'RTE m':>8} {'ATEd m':>8} "
+              f"{'RTEd m':>8} {'length m':>9} {'dur s':>7}  alignment")
+    lines = [header, "-" * len(header)]
+    for r in results:
+        m = r.metrics
+        lines.append(f"{r.sequence[:32]:<32} {r.method[:14]:<14} {m.ate_m:8.2f} {m.rte_m:8.2f} "
+                     f"{m.ate_dist_m:8.2f} {m.rte_dist_m:8.2f} {m.length_m:9.1f} {m.duration_s:7.1f}"
+                     f"  {r.alignment.describe()}")
+    return "\n".join(lines)
+
+
+def _format_means(by_method: dict) -> str:
+    lines = []
+    for method, results in by_method.items():
+        if not results:
+            continue
+        mean = {k: sum(getattr(r.metrics, k) for r in results) / len(results)
+                for k in ("ate_m", "rte_m", "ate_dist_m", "rte_dist_m", "length_m", "duration_s")}
+        lines.append(f"{'mean (' + str(len(results)) + ' seq)':<32} {method[:14]:<14} "
+                     f"{mean['ate_m']:8.2f} {mean['rte_m']:8.2f} {mean['ate_dist_m']:8.2f} "
+                     f"{mean['rte_dist_m']:8.2f} {mean['length_m']:9.1f} {mean['duration_s']:7.1f}")
+    return "\n".join(lines)
+
+
+@cli.command()
+@click.argument("pred", required=False, type=click.Path())
+@click.option("--gt", "gt_path", required=True, type=click.Path(),
+              help="Ground truth: a time_s,x_m,y_m CSV, a RoNIN data.hdf5 with pose/, an OxIOD "
+                   "sequence; with --list, the dataset folder.")
+@click.option("--list", "list_path", type=click.Path(), default=None,
+              help="Dataset mode: evaluate every sequence named in this file (one per line) under --gt.")
+@click.option("--align", type=click.Choice(ALIGN_MODES), default="first5m", show_default=True,
+              help="Rigid 2-D alignment before scoring: first5m = on the first >=5 s and >=5 m of "
+                   "travel; first5 = first 5 s (the paper's baselines); full = whole trajectory; "
+                   "none = only the start point is matched.")
+@click.option("--json", "json_path", type=click.Path(), default=None, help="Write the metrics as JSON.")
+@click.option("--report", "report_dir", type=click.Path(), default=None,
+              help="Write plots to this folder: per sequence trajectory + error, and the ratio of "
+                   "sequences under ATE/RTE thresholds.")
+@click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
+@_predict_options
+def evaluate(pred, gt_path, list_path, align, json_path, report_dir, quiet, model, methods, fmt,
+             orientation, stride, threads, max_gap_s):
+    """Score trajectories against ground truth with the paper's metrics.
+
+    \b
+    PRED is a trajectory CSV from `ronin predict`, or an IMU log (then it is predicted first).
+    Without PRED, --gt must hold IMU and ground truth (RoNIN HDF5, OxIOD sequence folder).
+    ATE: RMS position error (m) over x and y components, the paper's figure; ATEd: RMS of the
+    error distance (= ATE * sqrt 2). RTE / RTEd: the same over every 60 s window (end-point
+    error scaled to 60 s for shorter sequences).
+    """
+    from ronin_cli import evaluate as ev
+
+    configs = _config(model, methods, orientation, stride, threads)
+    by_method: dict[str, list] = {}
+    failures: list[tuple[str, str]] = []
+    if list_path:
+        names = ev.read_list(list_path)
+        if not os.path.isdir(gt_path):
+            raise RoninError("with --list, --gt must be the dataset folder", path=gt_path)
+        total = len(names) * len(configs)
+        with click.progressbar(length=total, label="evaluating", file=sys.stderr,
+                               show_pos=True, hidden=quiet) as bar:
+            for config in configs:
+                dataset = ev.evaluate_dataset(gt_path, names, config, align,
+                                              on_progress=lambda _name: bar.update(1),
+                                              max_gap_s=max_gap_s)
+                failures += dataset.failures
+                for r in dataset.results:
+                    by_method.setdefault(r.method, []).append(r)
+    else:
+        for config in configs:
+            result = _evaluate_one(ev, pred, gt_path, config, align, fmt, max_gap_s)
+            by_method.setdefault(result.method, []).append(result)
+    results = [r for rs in by_method.values() for r in rs]
+    click.echo(_format_table(results))
+    if len(results) > 1:
+        click.echo(_format_means(by_method))
+    for name, message in failures:
+        click.echo(f"FAILED {name}: {message}", err=True)
+    if json_path:
+        from ronin_cli.io.writers import write_json
+
+        payload = ev.DatasetResult(results=results, failures=failures).to_json()
+        payload["mean_by_method"] = {m: ev.DatasetResult(rs, []).mean() for m, rs in by_method.items()}
+        write_json(json_path, payload)
+    if report_dir:
+        _write_report(report_dir, by_method)
+    if failures:
+        raise click.ClickException(f"{len(failures)} sequence(s) failed (see above)")
+
+
+def _evaluate_one(ev, pred, gt_path, config, align, fmt, max_gap_s):
+    from ronin_cli.io import read_ground_truth, read_log
+    from ronin_cli.io.ronin_csv import read_trajectory_csv
+    from ronin_cli.io.table import first_line
+    from ronin_cli.predict import predict as run_predict
+
+    if pred is None:
+        result, _ = ev.evaluate_log_path(gt_path, config, align, fmt, max_gap_s)
+        return result
+    gt_t0, gt = read_ground_truth(gt_path)
+    is_trajectory = (os.path.isfile(pred) and "x_m" in first_line(pred).split(",")
+                     and "gyro_x" not in first_line(pred))
+    if is_trajectory:
+        time_s, xy = read_trajectory_csv(pred)
+        method, notes = "trajectory", ()
+    else:
+        traj = run_predict(read_log(pred, fmt, max_gap_s=max_gap_s), config)
+        time_s, xy, method, notes = traj.time_s, traj.xy_m, traj.method, traj.notes
+    return ev.evaluate_trajectory(ev.sequence_name(pred), time_s, xy, gt_t0, gt, align, method, notes)
+
+
+def _write_report(report_dir: str, by_method: dict) -> None:
+    from ronin_cli.report import plot_sequence, plot_threshold_ratio
+
+    os.makedirs(report_dir, exist_ok=True)
+    for method, results in by_method.items():
+        for r in results:
+            plot_sequence(os.path.join(report_dir, f"{r.sequence}_{method}.png"), r)
+    plot_threshold_ratio(os.path.join(report_dir, "threshold_ratio.png"), by_method)
+    click.echo(f"report written to {report_dir}", err=True)
+
+
+@cli.command()
+@click.argument("model", type=click.Path())
+def info(model):
+    """Show what the ONNX model MODEL says about itself (its ronin.* metadata)."""
+    from ronin_cli.inference.model import load_model
+    from ronin_cli.shipped import resolve_model
+
+    loaded = load_model(resolve_model(model))
+    session = loaded.session
+    click.echo(f"model: {loaded.info.path}")
+    for key, value in sorted(loaded.info.metadata.items()):
+        click.echo(f"  {key}: {value}")
+    for i in session.get_inputs():
+        click.echo(f"  input  {i.name}: {i.type} {i.shape}")
+    for o in session.get_outputs():
+        click.echo(f"  output {o.name}: {o.type} {o.shape}")
+
+
+@cli.command()
+@click.option("-o", "--output", "out_dir", required=True, type=click.Path(),
+              help="Folder to write the log and its ground truth into.")
+@click.option("--minutes", type=float, default=2.0, show_default=True, help="Length of the walk.")
+@click.option("--seed", type=int, default=0, show_default=True, help="Random seed.")
+@click.option("--rate", "rate_hz", type=float, default=200.0, show_default=True, help="IMU rate (Hz).")
+@click.option("--name", default="walk", show_default=True, help="File name stem.")
+def simulate(out_dir, minutes, seed, rate_hz, name):
+    """Write a SYNTHETIC pedestrian walk: NAME.csv (ronin CSV), NAME_gt.csv, NAME/data.hdf5.
+
+    A simple physical model (numpy only): straight walks, turns and stops, step impacts in the
+    acceleration, a hand-held phone orientation, sensor noise and bias. Useful to try the tools;
+    it is not real data.
+    """
+    from ronin_cli.simulate import SimConfig, simulate_walk, write_sequence
+
+    sequence = simulate_walk(SimConfig(duration_s=minutes * 60.0, seed=seed, rate_hz=rate_hz))
+    paths = write_sequence(sequence, out_dir, name)
+    for path in paths:
+        click.echo(path)
+
+
+def main() -> None:
+    cli(prog_name="ronin")
+
+
+if __name__ == "__main__":
+    main()

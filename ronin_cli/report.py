@@ -1,0 +1,98 @@
+"""Plots: a predicted trajectory, one sequence against its ground truth, and the paper's figure
+of the ratio of sequences under ATE / RTE thresholds. Needs the ``plot`` extra (matplotlib)."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from ronin_cli.errors import RoninError
+
+
+def _pyplot():
+    try:
+        import matplotlib
+    except ImportError:
+        raise RoninError("plotting needs matplotlib",
+                         hint="pip install 'ronin-inertial[plot]'") from None
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig, path: str) -> None:
+    folder = os.path.dirname(os.path.abspath(path))
+    tmp = os.path.join(folder, f".ronin-{os.getpid()}-{os.path.basename(path)}")
+    try:
+        fig.savefig(tmp, dpi=110, bbox_inches="tight", format=os.path.splitext(path)[1][1:] or "png")
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def plot_trajectory(path: str, xy_m: np.ndarray, title: str, gt_xy_m: np.ndarray | None = None) -> None:
+    """Top view of a trajectory (and its ground truth), equal axes, metres."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6, 6))
+    if gt_xy_m is not None:
+        ax.plot(gt_xy_m[:, 0], gt_xy_m[:, 1], color="0.3", lw=1.5, label="ground truth")
+    ax.plot(xy_m[:, 0], xy_m[:, 1], color="tab:red", lw=1.2, label="predicted")
+    ax.plot(xy_m[0, 0], xy_m[0, 1], "o", color="tab:green", label="start")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(title, fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    _save(fig, path)
+    plt.close(fig)
+
+
+def plot_sequence(path: str, result) -> None:
+    """Trajectory over ground truth, and position error over time, for a ``SequenceResult``."""
+    plt = _pyplot()
+    m = result.metrics
+    fig, (top, bottom) = plt.subplots(1, 2, figsize=(12, 5.5), gridspec_kw={"width_ratios": [1, 1.3]})
+    top.plot(result.gt_xy_m[:, 0], result.gt_xy_m[:, 1], color="0.3", lw=1.5, label="ground truth")
+    top.plot(result.pred_xy_m[:, 0], result.pred_xy_m[:, 1], color="tab:red", lw=1.2,
+             label=result.method)
+    top.set_aspect("equal", adjustable="datalim")
+    top.set_xlabel("x (m)")
+    top.set_ylabel("y (m)")
+    top.grid(alpha=0.3)
+    top.legend(fontsize=8)
+    top.set_title(f"{result.sequence}\nATE {m.ate_m:.2f} m  RTE {m.rte_m:.2f} m  "
+                  f"({m.length_m:.0f} m, {m.duration_s:.0f} s)", fontsize=9)
+    t = result.time_s - result.time_s[0]
+    err = np.linalg.norm(result.pred_xy_m - result.gt_xy_m, axis=1)
+    bottom.plot(t, err, color="tab:red", lw=1)
+    bottom.set_xlabel("time (s)")
+    bottom.set_ylabel("position error (m)")
+    bottom.set_title(f"alignment: {result.alignment.describe()}", fontsize=9)
+    bottom.grid(alpha=0.3)
+    _save(fig, path)
+    plt.close(fig)
+
+
+def plot_threshold_ratio(path: str, results_by_method: dict[str, list]) -> None:
+    """The paper's Fig. 5: ratio of sequences whose ATE / RTE is under each threshold."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
+    for ax, key, label in ((axes[0], "ate_m", "ATE"), (axes[1], "rte_m", "RTE")):
+        top = max((max(getattr(r.metrics, key) for r in rs) for rs in results_by_method.values() if rs),
+                  default=1.0)
+        thresholds = np.linspace(0, min(top, 50.0) * 1.05, 200)
+        for method, rs in results_by_method.items():
+            values = np.array([getattr(r.metrics, key) for r in rs])
+            ratio = (values[None, :] <= thresholds[:, None]).mean(axis=1)
+            ax.plot(thresholds, ratio, lw=1.5, label=method)
+        ax.set_xlabel(f"{label} threshold (m)")
+        ax.set_ylabel("ratio of sequences")
+        ax.set_ylim(0, 1.02)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    _save(fig, path)
+    plt.close(fig)
