@@ -295,6 +295,41 @@ def simulate(out_dir, minutes, seed, rate_hz, name):
         click.echo(path)
 
 
+def _require_torch(what: str) -> None:
+    import importlib.util
+
+    if importlib.util.find_spec("torch") is None:
+        raise RoninError(f"`ronin {what}` needs PyTorch, which is not installed",
+                         hint=f"pip install 'ronin-inertial[{'train' if what == 'train' else 'export'}]'")
+
+
+@cli.command()
+@click.option("--config", "config_path", type=click.Path(exists=True, dir_okay=False), default=None,
+              help="A TOML file with [run], [data], [model], [optim] tables (see configs/).")
+@click.option("--arch", type=click.Choice(["resnet", "lstm", "tcn"]), default=None,
+              help="Architecture (overrides the config's model.arch; sets the paper's defaults).")
+@click.option("--set", "overrides", multiple=True, metavar="SECTION.KEY=VALUE",
+              help="Override one config value, e.g. --set optim.lr=3e-4 --set run.out_dir=runs/x.")
+@click.option("--resume", type=click.Path(exists=True, dir_okay=False), default=None,
+              help="Continue from a checkpoint (its saved config is used).")
+def train(config_path, arch, overrides, resume):
+    """Train a RoNIN network (PyTorch). Checkpoints, config.toml and log.csv go to run.out_dir.
+
+    Runs unchanged under `torchrun --nproc_per_node N -m ronin_cli.cli train ...`
+    (DistributedDataParallel; gloo on CPU, nccl on GPU).
+    """
+    _require_torch("train")
+    from training.config import load_config
+    from training.train import train as run_train
+
+    try:
+        config = load_config(config_path, tuple(overrides), arch)
+    except (ValueError, OSError) as exc:
+        raise RoninError(str(exc), path=config_path) from None
+    best = run_train(config, resume=resume, log=lambda msg: click.echo(msg, err=True))
+    click.echo(best)
+
+
 def main() -> None:
     cli(prog_name="ronin")
 

@@ -1,0 +1,144 @@
+"""One typed config per training run: dataclasses, a TOML file, command-line overrides.
+
+``load_config(path, overrides)`` reads ``[data]``, ``[model]``, ``[optim]`` tables and then
+applies ``section.key=value`` overrides (values parsed as TOML literals, so ``optim.lr=3e-4`` and
+``model.blocks=[2,2,2,2]`` work). The resolved config is written beside the checkpoints.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import sys
+from dataclasses import dataclass, field
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+from training.models import ModelConfig
+
+
+@dataclass(frozen=True)
+class DataConfig:
+    root: str = "../shared/oxiod"                       # dataset folder
+    train_list: str = "../shared/oxiod/splits/train.txt"
+    val_list: str = "../shared/oxiod/splits/val.txt"
+    rate_hz: float = 100.0                              # OxIOD's own rate: no upsampling
+    train_stride: int = 10                              # frames between training windows
+    val_stride: int = 20
+    orientation: str = "auto"                           # as `ronin predict --orientation`
+    target_frame: str = "phone"                         # phone: targets rotated into the phone's world
+    max_tilt_residual_deg: float = 35.0                 # skip sequences whose frame fit fails (3 of 58 on OxIOD)
+    cache_dir: str = "runs/cache"
+
+
+@dataclass(frozen=True)
+class OptimConfig:
+    batch_size: int = 128                               # paper: 128 resnet, 72 lstm/tcn
+    lr: float = 1e-4                                    # paper: 1e-4 resnet, 3e-4 lstm/tcn
+    weight_decay: float = 0.0
+    plateau_factor: float = 0.1                         # paper: 0.1 resnet, 0.75 lstm/tcn
+    plateau_patience: int = 10
+    epochs: int = 100
+    max_minutes: float = 0.0                            # stop (after a checkpoint) past this; 0 = no limit
+    steps_per_epoch: int = 0                            # 0 = one pass over the training windows
+    seed: int = 0
+    random_hacf: bool = True                            # the paper's random horizontal rotation
+    min_seq_stride: int = 50                            # lstm/tcn: k random in [50, 150]
+    max_seq_stride: int = 150
+    threads: int = 0                                    # torch threads; 0 = torch's default
+    checkpoint_minutes: float = 10.0                    # also checkpoint mid-epoch this often
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    data: DataConfig = field(default_factory=DataConfig)
+    model: ModelConfig = field(default_factory=ModelConfig)
+    optim: OptimConfig = field(default_factory=OptimConfig)
+    out_dir: str = "runs/resnet"
+
+
+ARCH_DEFAULTS = {
+    "resnet": {"model": {"window": 200, "dropout": 0.5},
+               "optim": {"batch_size": 128, "lr": 1e-4, "plateau_factor": 0.1}},
+    "lstm": {"model": {"window": 400, "dropout": 0.2},
+             "optim": {"batch_size": 72, "lr": 3e-4, "plateau_factor": 0.75}},
+    "tcn": {"model": {"window": 400, "dropout": 0.2},
+            "optim": {"batch_size": 72, "lr": 3e-4, "plateau_factor": 0.75}},
+}
+
+
+def _build(cls, values: dict, where: str):
+    names = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = sorted(set(values) - set(names))
+    if unknown:
+        raise ValueError(f"unknown key(s) in [{where}]: {', '.join(unknown)} "
+                         f"(known: {', '.join(sorted(names))})")
+    kwargs = {}
+    for key, value in values.items():
+        default = getattr(cls(), key) if key in names else None
+        kwargs[key] = tuple(value) if isinstance(default, tuple) else value
+    return cls(**kwargs)
+
+
+def _parse_value(text: str):
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text  # a bare string such as a path
+
+
+def load_config(path: str | None = None, overrides: tuple[str, ...] = (), arch: str | None = None) -> TrainConfig:
+    """Defaults (per architecture), then the TOML file, then ``section.key=value`` overrides."""
+    tables: dict[str, dict] = {"data": {}, "model": {}, "optim": {}, "run": {}}
+    if path:
+        with open(path, "rb") as handle:
+            loaded = tomllib.load(handle)
+        unknown = sorted(set(loaded) - set(tables))
+        if unknown:
+            raise ValueError(f"unknown table(s) {unknown} in {path} (data, model, optim, run)")
+        for key, value in loaded.items():
+            tables[key].update(value)
+    for item in overrides:
+        if "=" not in item or "." not in item.split("=", 1)[0]:
+            raise ValueError(f"override {item!r} must look like section.key=value")
+        key, value = item.split("=", 1)
+        section, name = key.split(".", 1)
+        if section not in tables:
+            raise ValueError(f"unknown section {section!r} in override {item!r}")
+        tables[section][name] = _parse_value(value)
+    arch = arch or tables["model"].get("arch", "resnet")
+    tables["model"]["arch"] = arch
+    defaults = ARCH_DEFAULTS.get(arch, {})
+    model_values = {**defaults.get("model", {}), **tables["model"]}
+    optim_values = {**defaults.get("optim", {}), **tables["optim"]}
+    return TrainConfig(
+        data=_build(DataConfig, tables["data"], "data"),
+        model=_build(ModelConfig, model_values, "model"),
+        optim=_build(OptimConfig, optim_values, "optim"),
+        out_dir=tables["run"].get("out_dir", f"runs/{arch}"),
+    )
+
+
+def config_to_dict(config: TrainConfig) -> dict:
+    return json.loads(json.dumps(dataclasses.asdict(config)))
+
+
+def config_from_dict(values: dict) -> TrainConfig:
+    return TrainConfig(data=_build(DataConfig, values["data"], "data"),
+                       model=_build(ModelConfig, values["model"], "model"),
+                       optim=_build(OptimConfig, values["optim"], "optim"),
+                       out_dir=values.get("out_dir", "runs/model"))
+
+
+def to_toml(config: TrainConfig) -> str:
+    """The resolved config as TOML (the tables load_config reads)."""
+    values = config_to_dict(config)
+    lines = ["[run]", f"out_dir = {json.dumps(values['out_dir'])}"]
+    for section in ("data", "model", "optim"):
+        lines += ["", f"[{section}]"]
+        for key, value in values[section].items():
+            lines.append(f"{key} = {json.dumps(value)}")
+    return "\n".join(lines) + "\n"

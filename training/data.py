@@ -1,0 +1,159 @@
+"""Training data: sequences read and normalised by the runtime's own code, windows as views.
+
+Each sequence is read with ``ronin_cli.io.read_log``, resampled and rotated into the world frame
+by ``ronin_cli.core`` (the one implementation of the frame normalisation), and paired with
+ground-truth velocities in the same frame. Features are computed once per sequence and cached;
+all sequences are concatenated so a batch is one fancy index into a strided view.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from ronin_cli.core.frame import rotate_about_z, world_frame_features
+from ronin_cli.core.integrate import velocity_from_positions
+from ronin_cli.core.resample import resample_log
+from ronin_cli.errors import RoninError
+from ronin_cli.io import read_log
+from ronin_cli.predict import choose_orientation
+from training.config import DataConfig
+from training.frames import fit_yaw_offset
+
+CACHE_VERSION = 1
+
+
+class SkippedSequence(Exception):
+    """A sequence that cannot serve as training data (the reason is the message)."""
+
+
+@dataclass(frozen=True)
+class PreparedSequence:
+    name: str
+    features: np.ndarray   # (N, 6) float32 world-frame gyro (rad/s) + acceleration (m/s^2)
+    velocity: np.ndarray   # (N, 2) float32 ground-truth velocity (m/s) in the features' frame
+    notes: tuple[str, ...]
+
+
+def prepare_sequence(path: str, config: DataConfig) -> PreparedSequence:
+    """Read one sequence and put its inputs and targets into one frame (``config.target_frame``).
+
+    ``phone``: features in the phone orientation's world (what inference sees); ground-truth
+    velocities rotated into it by the fitted, time-varying yaw offset. ``ground_truth``: the
+    ground-truth world for both, with the phone's orientation ``R_gt X^-1`` from the frame fit.
+    """
+    log = read_log(path)
+    if log.ground_truth is None:
+        raise SkippedSequence("no ground truth")
+    uniform = resample_log(log, config.rate_hz)
+    quat, note = choose_orientation(uniform, config.orientation)
+    gt = uniform.ground_truth
+    v_gt = velocity_from_positions(uniform.time_s, gt.pos_m[:, :2])
+    notes = [note]
+    if gt.quat_wxyz is None:
+        raise SkippedSequence("ground truth has no orientation to relate the two frames")
+    fit = fit_yaw_offset(gt.quat_wxyz, quat, config.rate_hz)
+    if fit.tilt_residual_deg > config.max_tilt_residual_deg:
+        raise SkippedSequence(f"frame fit fails (median residual tilt {fit.tilt_residual_deg:.0f} deg)")
+    notes.append(f"frame fit residual tilt {fit.tilt_residual_deg:.1f} deg")
+    if config.target_frame == "phone":
+        features = world_frame_features(uniform.gyro_rad_s, uniform.acc_m_s2, quat)
+        velocity = rotate_about_z(v_gt, -fit.yaw_offset_rad)
+    elif config.target_frame == "ground_truth":
+        from scipy.spatial.transform import Rotation
+
+        phone_in_gt = (Rotation.from_quat(gt.quat_wxyz, scalar_first=True) * fit.marker_to_phone.inv())
+        features = world_frame_features(uniform.gyro_rad_s, uniform.acc_m_s2,
+                                        phone_in_gt.as_quat(scalar_first=True))
+        velocity = v_gt
+    else:
+        raise ValueError(f"unknown target_frame {config.target_frame!r} (phone, ground_truth)")
+    return PreparedSequence(name=os.path.basename(os.path.normpath(path)),
+                            features=features.astype(np.float32),
+                            velocity=velocity.astype(np.float32), notes=tuple(notes))
+
+
+def _cache_key(name: str, config: DataConfig) -> str:
+    relevant = {k: v for k, v in asdict(config).items() if k in
+                ("rate_hz", "orientation", "target_frame", "max_tilt_residual_deg")}
+    digest = hashlib.sha1(json.dumps([CACHE_VERSION, name, relevant], sort_keys=True).encode())
+    return f"{name}-{digest.hexdigest()[:10]}.npz"
+
+
+def load_sequences(names: list[str], config: DataConfig, log=print) -> list[PreparedSequence]:
+    """Prepared sequences for ``names`` under ``config.root``, cached in ``config.cache_dir``."""
+    os.makedirs(config.cache_dir, exist_ok=True)
+    out = []
+    for name in names:
+        cache = os.path.join(config.cache_dir, _cache_key(name, config))
+        if os.path.exists(cache):
+            with np.load(cache) as z:
+                if "skipped" in z:
+                    log(f"  skip {name}: {str(z['skipped'])}")
+                    continue
+                out.append(PreparedSequence(name, z["features"], z["velocity"], tuple(z["notes"])))
+            continue
+        try:
+            seq = prepare_sequence(os.path.join(config.root, name), config)
+        except (SkippedSequence, RoninError) as exc:
+            log(f"  skip {name}: {exc}")
+            np.savez(cache, skipped=str(exc))
+            continue
+        np.savez(cache, features=seq.features, velocity=seq.velocity, notes=np.array(seq.notes))
+        out.append(seq)
+    return out
+
+
+def read_names(list_path: str) -> list[str]:
+    with open(list_path, encoding="utf-8") as handle:
+        return [ln.split("#", 1)[0].strip() for ln in handle if ln.split("#", 1)[0].strip()]
+
+
+class WindowBank:
+    """All sequences concatenated; windows are (start, length) into strided views.
+
+    ``batch(starts)`` returns inputs (B, 6, window) float32 and targets: the mean ground-truth
+    velocity (B, 2) over the last ``target_span`` frames of each window (the whole window for the
+    ResNet's strided velocity loss, the integration span for the latent velocity loss).
+    """
+
+    def __init__(self, sequences: list[PreparedSequence], window: int):
+        if not sequences:
+            raise ValueError("no training sequences")
+        self.window = window
+        self.features = np.concatenate([s.features for s in sequences], axis=0)
+        velocity = np.concatenate([s.velocity for s in sequences], axis=0).astype(np.float64)
+        self.cum_velocity = np.concatenate([np.zeros((1, 2)), np.cumsum(velocity, axis=0)])
+        self.views = np.lib.stride_tricks.sliding_window_view(self.features, window, axis=0)
+        bounds = np.cumsum([0] + [s.features.shape[0] for s in sequences])
+        self.sequence_bounds = list(zip(bounds[:-1], bounds[1:]))
+
+    def starts(self, stride: int, rng: np.random.Generator | None = None,
+               stride_range: tuple[int, int] | None = None) -> np.ndarray:
+        """Window starts every ``stride`` frames (random phase with ``rng``) or every k frames,
+        k drawn from ``stride_range``, never crossing a sequence boundary."""
+        out = []
+        for begin, end in self.sequence_bounds:
+            last = end - self.window
+            if last < begin:
+                continue
+            if stride_range is not None and rng is not None:
+                steps = rng.integers(stride_range[0], stride_range[1] + 1,
+                                     size=(last - begin) // stride_range[0] + 2)
+                s = begin + int(rng.integers(0, stride_range[0])) + np.concatenate([[0], np.cumsum(steps)])
+                out.append(s[s <= last])
+            else:
+                phase = int(rng.integers(0, stride)) if rng is not None else 0
+                out.append(np.arange(begin + phase, last + 1, stride))
+        return np.concatenate(out).astype(np.int64)
+
+    def batch(self, starts: np.ndarray, target_span: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        span = target_span or self.window
+        x = np.ascontiguousarray(self.views[starts], dtype=np.float32)
+        end = starts + self.window
+        y = (self.cum_velocity[end] - self.cum_velocity[end - span]) / span
+        return x, y.astype(np.float32)

@@ -1,0 +1,179 @@
+"""The paper's three velocity networks (section 4.2) and the body-heading network.
+
+All take ``imu`` (batch, 6, T): world-frame gyro x,y,z (rad/s) then acceleration x,y,z (m/s^2).
+
+- :class:`RoninResNet`: 1-D ResNet-18 (basic blocks 2,2,2,2 with 64/128/256/512 channels) and a
+  fully connected head (512 units), one 2-D mean velocity per window (m/s).
+- :class:`RoninLSTM`: a bilinear layer enriches the input, 3 stacked unidirectional LSTMs of 100
+  units, per-frame 2-D output.
+- :class:`RoninTCN`: 6 residual blocks of dilated causal convolutions (16, 32, 64, 128, 72, 36
+  channels, kernel 3, dilations 1..32: receptive field 253 frames), per-frame 2-D output.
+
+``RoninResNet(dims=2)`` is the same network with every 1-D layer written as its 2-D counterpart
+of height 1; export uses it because onnxruntime's fast x86 convolution kernels serve only 2-D
+convolutions (DESIGN.md: ~1.8x faster). Its state dict maps from the 1-D one by
+:func:`resnet_state_1d_to_2d`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from torch import nn
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    arch: str = "resnet"            # resnet | lstm | tcn
+    window: int = 200               # frames per input window (resnet); sequence length (lstm, tcn)
+    dropout: float = 0.5            # paper: keep 0.5 (resnet), 0.8 (lstm, tcn)
+    # resnet
+    base_channels: int = 64
+    blocks: tuple[int, ...] = (2, 2, 2, 2)
+    fc_units: int = 512
+    # lstm
+    lstm_units: int = 100
+    lstm_layers: int = 3
+    bilinear_units: int = 30
+    # tcn
+    tcn_channels: tuple[int, ...] = (16, 32, 64, 128, 72, 36)
+    tcn_kernel: int = 3
+
+
+def _layers(dims: int):
+    if dims == 1:
+        return nn.Conv1d, nn.BatchNorm1d, nn.MaxPool1d
+
+    def conv(cin, cout, kernel, stride=1, padding=0, bias=True):
+        return nn.Conv2d(cin, cout, (1, kernel), (1, stride), (0, padding), bias=bias)
+
+    def pool(kernel, stride, padding):
+        return nn.MaxPool2d((1, kernel), (1, stride), (0, padding))
+
+    return conv, nn.BatchNorm2d, pool
+
+
+class BasicBlock(nn.Module):
+    def __init__(self, cin: int, cout: int, stride: int, dims: int):
+        super().__init__()
+        conv, bn, _ = _layers(dims)
+        self.conv1 = conv(cin, cout, 3, stride, 1, bias=False)
+        self.bn1 = bn(cout)
+        self.conv2 = conv(cout, cout, 3, 1, 1, bias=False)
+        self.bn2 = bn(cout)
+        self.relu = nn.ReLU(inplace=True)
+        self.downsample = None
+        if stride != 1 or cin != cout:
+            self.downsample = nn.Sequential(conv(cin, cout, 1, stride, 0, bias=False), bn(cout))
+
+    def forward(self, x):
+        identity = x if self.downsample is None else self.downsample(x)
+        out = self.relu(self.bn1(self.conv1(x)))
+        out = self.bn2(self.conv2(out))
+        return self.relu(out + identity)
+
+
+class RoninResNet(nn.Module):
+    """(B, 6, window) -> (B, 2) mean velocity over the window, m/s."""
+
+    def __init__(self, config: ModelConfig = ModelConfig(), dims: int = 1):
+        super().__init__()
+        conv, bn, pool = _layers(dims)
+        self.dims = dims
+        c = config.base_channels
+        self.stem = nn.Sequential(conv(6, c, 7, 2, 3, bias=False), bn(c), nn.ReLU(inplace=True),
+                                  pool(3, 2, 1))
+        layers, cin = [], c
+        for i, count in enumerate(config.blocks):
+            cout = c * 2 ** i
+            for j in range(count):
+                layers.append(BasicBlock(cin, cout, 2 if (j == 0 and i > 0) else 1, dims))
+                cin = cout
+        self.blocks = nn.Sequential(*layers)
+        length = config.window
+        for _ in range(2 + len(config.blocks) - 1):  # stem conv, stem pool, strided groups
+            length = (length - 1) // 2 + 1
+        self.head_conv = nn.Sequential(conv(cin, 128, 1, 1, 0, bias=False), bn(128),
+                                       nn.ReLU(inplace=True))
+        self.head = nn.Sequential(
+            nn.Linear(128 * length, config.fc_units), nn.ReLU(inplace=True), nn.Dropout(config.dropout),
+            nn.Linear(config.fc_units, config.fc_units), nn.ReLU(inplace=True),
+            nn.Dropout(config.dropout), nn.Linear(config.fc_units, 2))
+
+    def forward(self, imu):
+        x = imu.unsqueeze(2) if self.dims == 2 else imu
+        x = self.head_conv(self.blocks(self.stem(x)))
+        return self.head(torch.flatten(x, 1))
+
+
+def resnet_state_1d_to_2d(state: dict) -> dict:
+    """Map a 1-D ResNet state dict onto the 2-D (height 1) one: conv kernels gain a unit axis."""
+    return {k: (v.unsqueeze(2) if v.ndim == 3 else v) for k, v in state.items()}
+
+
+class RoninLSTM(nn.Module):
+    """(B, 6, T) -> (B, T, 2) per-frame latent velocity, m/s."""
+
+    def __init__(self, config: ModelConfig = ModelConfig(arch="lstm", window=400, dropout=0.2),
+                 outputs: int = 2):
+        super().__init__()
+        self.bilinear = nn.Bilinear(6, 6, config.bilinear_units)
+        self.lstm = nn.LSTM(6 + config.bilinear_units, config.lstm_units, config.lstm_layers,
+                            batch_first=True, dropout=config.dropout)
+        self.head = nn.Sequential(nn.Linear(config.lstm_units, config.lstm_units // 2),
+                                  nn.ReLU(inplace=True), nn.Dropout(config.dropout),
+                                  nn.Linear(config.lstm_units // 2, outputs))
+
+    def forward(self, imu):
+        x = imu.transpose(1, 2)  # (B, T, 6)
+        x = torch.cat([x, self.bilinear(x, x)], dim=2)
+        out, _ = self.lstm(x)
+        return self.head(out)
+
+
+class CausalBlock(nn.Module):
+    def __init__(self, cin: int, cout: int, kernel: int, dilation: int, dropout: float):
+        super().__init__()
+        self.pad = (kernel - 1) * dilation
+        self.conv1 = nn.Conv1d(cin, cout, kernel, dilation=dilation)
+        self.conv2 = nn.Conv1d(cout, cout, kernel, dilation=dilation)
+        self.drop = nn.Dropout(dropout)
+        self.relu = nn.ReLU()
+        self.skip = nn.Conv1d(cin, cout, 1) if cin != cout else nn.Identity()
+
+    def forward(self, x):
+        out = self.drop(self.relu(self.conv1(nn.functional.pad(x, (self.pad, 0)))))
+        out = self.drop(self.relu(self.conv2(nn.functional.pad(out, (self.pad, 0)))))
+        return self.relu(out + self.skip(x))
+
+
+class RoninTCN(nn.Module):
+    """(B, 6, T) -> (B, T, 2) per-frame latent velocity, m/s; causal, receptive field 253."""
+
+    def __init__(self, config: ModelConfig = ModelConfig(arch="tcn", window=400, dropout=0.2)):
+        super().__init__()
+        blocks, cin = [], 6
+        for i, cout in enumerate(config.tcn_channels):
+            blocks.append(CausalBlock(cin, cout, config.tcn_kernel, 2 ** i, config.dropout))
+            cin = cout
+        self.blocks = nn.Sequential(*blocks)
+        self.out = nn.Conv1d(cin, 2, 1)
+        self.receptive_field = 1 + 2 * (config.tcn_kernel - 1) * (2 ** len(config.tcn_channels) - 1)
+
+    def forward(self, imu):
+        return self.out(self.blocks(imu)).transpose(1, 2)
+
+
+def build_model(config: ModelConfig) -> nn.Module:
+    if config.arch == "resnet":
+        return RoninResNet(config)
+    if config.arch == "lstm":
+        return RoninLSTM(config)
+    if config.arch == "tcn":
+        return RoninTCN(config)
+    raise ValueError(f"unknown architecture {config.arch!r} (resnet, lstm, tcn)")
+
+
+def parameter_count(model: nn.Module) -> int:
+    return sum(p.numel() for p in model.parameters())

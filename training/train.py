@@ -1,0 +1,218 @@
+"""The training loop: one config, checkpoints that resume, DDP under torchrun.
+
+Reads top to bottom: set up (distributed or not), load data, build model and optimiser, maybe
+resume, then epochs of shuffled batches with the paper's random horizontal rotation, a
+validation pass, the plateau scheduler, a CSV log line and checkpoints (latest and best).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+import sys
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+import torch.distributed as dist
+from torch import nn
+
+from training.config import TrainConfig, config_from_dict, config_to_dict, to_toml
+from training.data import WindowBank, load_sequences, read_names
+from training.models import build_model, parameter_count
+
+CHECKPOINT_FORMAT = 1
+
+
+@dataclass
+class Distributed:
+    rank: int = 0
+    world: int = 1
+
+    @property
+    def main(self) -> bool:
+        return self.rank == 0
+
+
+def setup_distributed() -> Distributed:
+    """Join the process group when launched by torchrun (WORLD_SIZE > 1); gloo on CPU."""
+    world = int(os.environ.get("WORLD_SIZE", "1"))
+    if world > 1 and not dist.is_initialized():
+        backend = "nccl" if torch.cuda.is_available() else "gloo"
+        dist.init_process_group(backend)
+    return Distributed(rank=int(os.environ.get("RANK", "0")), world=world)
+
+
+def target_span(config: TrainConfig, model: nn.Module) -> int:
+    """Frames the loss integrates over: the whole window (resnet, lstm) or the TCN's receptive field."""
+    if config.model.arch == "tcn":
+        return min(config.model.window, getattr(model, "receptive_field", config.model.window))
+    return config.model.window
+
+
+def random_hacf(x: torch.Tensor, y: torch.Tensor, generator: torch.Generator) -> tuple[torch.Tensor, torch.Tensor]:
+    """Rotate each sample's world frame about z by a random angle: gyro, acceleration and target."""
+    angle = torch.rand(x.shape[0], generator=generator) * (2 * math.pi)
+    c, s = torch.cos(angle), torch.sin(angle)
+    x = x.clone()
+    for i in (0, 3):
+        a, b = x[:, i].clone(), x[:, i + 1].clone()
+        x[:, i] = c[:, None] * a - s[:, None] * b
+        x[:, i + 1] = s[:, None] * a + c[:, None] * b
+    y = torch.stack([c * y[:, 0] - s * y[:, 1], s * y[:, 0] + c * y[:, 1]], dim=1)
+    return x, y
+
+
+def predict_mean_velocity(model: nn.Module, x: torch.Tensor, span: int) -> torch.Tensor:
+    """(B, 2): the ResNet's output, or the mean of a sequence model's last ``span`` per-frame
+    vectors (the latent velocity loss: their integral must match the displacement)."""
+    out = model(x)
+    return out if out.ndim == 2 else out[:, -span:].mean(dim=1)
+
+
+def save_checkpoint(path: str, model, optimizer, scheduler, config: TrainConfig, epoch: int,
+                    batch_index: int, step: int, best_val: float) -> None:
+    state = {"format": CHECKPOINT_FORMAT, "config": config_to_dict(config),
+             "model": model.state_dict(), "optimizer": optimizer.state_dict(),
+             "scheduler": scheduler.state_dict(), "epoch": epoch, "batch_index": batch_index,
+             "step": step, "best_val": best_val, "parameters": parameter_count(model)}
+    tmp = path + ".tmp"
+    torch.save(state, tmp)
+    os.replace(tmp, path)
+
+
+def load_checkpoint(path: str) -> dict:
+    return torch.load(path, map_location="cpu", weights_only=True)
+
+
+def _validate(model, bank: WindowBank, starts: np.ndarray, batch_size: int, span: int) -> float:
+    model.eval()
+    total, count = 0.0, 0
+    with torch.no_grad():
+        for begin in range(0, starts.shape[0], batch_size):
+            x, y = bank.batch(starts[begin:begin + batch_size], span)
+            pred = predict_mean_velocity(model, torch.from_numpy(x), span)
+            total += float(((pred - torch.from_numpy(y)) ** 2).sum())
+            count += y.size
+    model.train()
+    return total / max(count, 1)
+
+
+def train(config: TrainConfig, resume: str | None = None, log=print) -> str:
+    """Train per ``config``; returns the path of the best checkpoint."""
+    ddp = setup_distributed()
+    if config.optim.threads:
+        torch.set_num_threads(config.optim.threads)
+    say = log if ddp.main else (lambda *_: None)
+    if resume:
+        state = load_checkpoint(resume)
+        config = config_from_dict(state["config"])
+        say(f"resuming {resume} at epoch {state['epoch']} batch {state['batch_index']}")
+    else:
+        state = None
+    os.makedirs(config.out_dir, exist_ok=True)
+    if ddp.main:
+        with open(os.path.join(config.out_dir, "config.toml"), "w", encoding="utf-8") as handle:
+            handle.write(to_toml(config))
+
+    say(f"loading training sequences from {config.data.root}")
+    train_seqs = load_sequences(read_names(config.data.train_list), config.data, say)
+    val_seqs = load_sequences(read_names(config.data.val_list), config.data, say)
+    window = config.model.window
+    train_bank, val_bank = WindowBank(train_seqs, window), WindowBank(val_seqs, window)
+
+    torch.manual_seed(config.optim.seed)
+    model = build_model(config.model)
+    span = target_span(config, model)
+    optimizer = torch.optim.Adam(model.parameters(), lr=config.optim.lr,
+                                 weight_decay=config.optim.weight_decay)
+    scheduler = torch.optim.lr_scheduler.ReduceLROnPlateau(
+        optimizer, factor=config.optim.plateau_factor, patience=config.optim.plateau_patience)
+    start_epoch, start_batch, step, best_val = 0, 0, 0, float("inf")
+    if state is not None:
+        model.load_state_dict(state["model"])
+        optimizer.load_state_dict(state["optimizer"])
+        scheduler.load_state_dict(state["scheduler"])
+        start_epoch, start_batch = state["epoch"], state["batch_index"]
+        step, best_val = state["step"], state["best_val"]
+    net = nn.parallel.DistributedDataParallel(model) if ddp.world > 1 else model
+    say(f"{config.model.arch}: {parameter_count(model):,} parameters; {len(train_seqs)} train / "
+        f"{len(val_seqs)} val sequences; {train_bank.features.shape[0]:,} train frames")
+
+    val_starts = val_bank.starts(config.data.val_stride)
+    latest = os.path.join(config.out_dir, "latest.pt")
+    best = os.path.join(config.out_dir, "best.pt")
+    log_path = os.path.join(config.out_dir, "log.csv")
+    if ddp.main and not os.path.exists(log_path):
+        with open(log_path, "w", newline="", encoding="utf-8") as handle:
+            csv.writer(handle).writerow(["epoch", "step", "train_loss", "val_loss", "lr", "seconds",
+                                         "windows_per_s"])
+    began = time.time()
+    last_checkpoint = time.time()
+    generator = torch.Generator().manual_seed(config.optim.seed + 1000 * ddp.rank)
+    tty = sys.stderr.isatty()
+    stride_range = None if config.model.arch == "resnet" else (config.optim.min_seq_stride,
+                                                              config.optim.max_seq_stride)
+    for epoch in range(start_epoch, config.optim.epochs):
+        rng = np.random.default_rng(config.optim.seed + epoch)  # same on every rank
+        starts = train_bank.starts(config.data.train_stride, rng, stride_range)
+        starts = starts[rng.permutation(starts.shape[0])]
+        per_rank = config.optim.batch_size * ddp.world
+        n_batches = starts.shape[0] // per_rank
+        if config.optim.steps_per_epoch:
+            n_batches = min(n_batches, config.optim.steps_per_epoch)
+        epoch_began, losses, seen = time.time(), [], 0
+        for b in range(start_batch if epoch == start_epoch else 0, n_batches):
+            chunk = starts[b * per_rank:(b + 1) * per_rank][ddp.rank::ddp.world]
+            x, y = train_bank.batch(chunk, span)
+            x, y = torch.from_numpy(x), torch.from_numpy(y)
+            if config.optim.random_hacf:
+                x, y = random_hacf(x, y, generator)
+            loss = nn.functional.mse_loss(predict_mean_velocity(net, x, span), y)
+            optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            optimizer.step()
+            step += 1
+            losses.append(loss.item())
+            seen += x.shape[0] * ddp.world
+            if ddp.main and (b % 50 == 0 or b == n_batches - 1):
+                rate = seen / max(time.time() - epoch_began, 1e-9)
+                line = (f"epoch {epoch + 1}/{config.optim.epochs} batch {b + 1}/{n_batches} "
+                        f"loss {np.mean(losses[-50:]):.4f} {rate:.0f} windows/s")
+                print(("\r" + line) if tty else line, end="" if tty else "\n", file=sys.stderr, flush=True)
+            out_of_time = config.optim.max_minutes and (time.time() - began) / 60 > config.optim.max_minutes
+            if ddp.main and (out_of_time or time.time() - last_checkpoint > 60 * config.optim.checkpoint_minutes):
+                save_checkpoint(latest, model, optimizer, scheduler, config, epoch, b + 1, step, best_val)
+                last_checkpoint = time.time()
+            if out_of_time:
+                say(f"\nstopped at the {config.optim.max_minutes:g}-minute limit; resume with --resume {latest}")
+                _finish(ddp)
+                return best
+        if tty and ddp.main:
+            print(file=sys.stderr)
+        val_loss = _validate(model, val_bank, val_starts, 512, span)
+        scheduler.step(val_loss)
+        seconds = time.time() - epoch_began
+        train_loss = float(np.mean(losses)) if losses else float("nan")
+        if ddp.main:
+            with open(log_path, "a", newline="", encoding="utf-8") as handle:
+                csv.writer(handle).writerow([epoch + 1, step, f"{train_loss:.6f}", f"{val_loss:.6f}",
+                                             optimizer.param_groups[0]["lr"], f"{seconds:.1f}",
+                                             f"{seen / max(seconds, 1e-9):.1f}"])
+            if val_loss < best_val:
+                best_val = val_loss
+                save_checkpoint(best, model, optimizer, scheduler, config, epoch + 1, 0, step, best_val)
+            save_checkpoint(latest, model, optimizer, scheduler, config, epoch + 1, 0, step, best_val)
+            last_checkpoint = time.time()
+        say(f"epoch {epoch + 1}: train {train_loss:.4f} val {val_loss:.4f} (best {best_val:.4f}) "
+            f"lr {optimizer.param_groups[0]['lr']:.2e} {seconds:.0f} s")
+    _finish(ddp)
+    return best
+
+
+def _finish(ddp: Distributed) -> None:
+    if ddp.world > 1 and dist.is_initialized():
+        dist.barrier()
+        dist.destroy_process_group()
