@@ -326,8 +326,46 @@ def train(config_path, arch, overrides, resume):
         config = load_config(config_path, tuple(overrides), arch)
     except (ValueError, OSError) as exc:
         raise RoninError(str(exc), path=config_path) from None
-    best = run_train(config, resume=resume, log=lambda msg: click.echo(msg, err=True))
-    click.echo(best)
+    result = run_train(config, resume=resume, log=lambda msg: click.echo(msg, err=True))
+    click.echo(result.best_checkpoint)
+
+
+@cli.command(name="export")
+@click.argument("checkpoint", type=click.Path(exists=True, dir_okay=False))
+@click.option("-o", "--output", required=True, type=click.Path(), help="The .onnx file to write.")
+@click.option("--training-data", default=None, help="Text for ronin.training_data (default: from the config).")
+@click.option("--stride", type=click.IntRange(min=1), default=None,
+              help="Default inference stride stored in the model (resnet: 5, sequence models: window/4).")
+@click.option("--verify-on", "verify_log", type=click.Path(exists=True), default=None,
+              help="Also compare ONNX and PyTorch on windows of this real IMU log.")
+def export_command(checkpoint, output, training_data, stride, verify_log):
+    """Export a training CHECKPOINT to a self-describing ONNX model (opset 17).
+
+    Verifies onnxruntime against PyTorch (random inputs at two batch sizes, two lengths for
+    sequence models, and real windows with --verify-on); refuses to write a model that differs
+    by more than 1e-4.
+    """
+    _require_torch("export")
+    from export.onnx_export import ExportError, export_checkpoint
+
+    real = None
+    if verify_log:
+        from ronin_cli.core.frame import world_frame_features
+        from ronin_cli.core.resample import resample_log
+        from ronin_cli.io import read_log
+        from ronin_cli.predict import choose_orientation
+
+        log = resample_log(read_log(verify_log), 100.0)
+        quat, _ = choose_orientation(log, "auto")
+        real = world_frame_features(log.gyro_rad_s, log.acc_m_s2, quat)
+    try:
+        report = export_checkpoint(checkpoint, output, training_data, stride, real)
+    except ExportError as exc:
+        raise RoninError(str(exc), path=checkpoint) from None
+    for line in report.checks:
+        click.echo(f"  {line}", err=True)
+    click.echo(f"{report.path}: {report.architecture}, {report.parameters:,} parameters, "
+               f"max |onnx - torch| {report.max_abs_diff:.2e}")
 
 
 def main() -> None:

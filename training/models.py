@@ -112,13 +112,28 @@ def resnet_state_1d_to_2d(state: dict) -> dict:
     return {k: (v.unsqueeze(2) if v.ndim == 3 else v) for k, v in state.items()}
 
 
+class SelfBilinear(nn.Module):
+    """``y_k = x^T W_k x + b_k``, the bilinear layer applied to (x, x), written as a linear layer
+    on the outer product so that it exports to ONNX (``aten::bilinear`` does not)."""
+
+    def __init__(self, features: int, outputs: int):
+        super().__init__()
+        bound = 1.0 / features ** 0.5
+        self.weight = nn.Parameter(torch.empty(outputs, features * features).uniform_(-bound, bound))
+        self.bias = nn.Parameter(torch.empty(outputs).uniform_(-bound, bound))
+
+    def forward(self, x):
+        outer = (x.unsqueeze(-1) * x.unsqueeze(-2)).flatten(-2)
+        return nn.functional.linear(outer, self.weight, self.bias)
+
+
 class RoninLSTM(nn.Module):
     """(B, 6, T) -> (B, T, 2) per-frame latent velocity, m/s."""
 
     def __init__(self, config: ModelConfig = ModelConfig(arch="lstm", window=400, dropout=0.2),
                  outputs: int = 2):
         super().__init__()
-        self.bilinear = nn.Bilinear(6, 6, config.bilinear_units)
+        self.bilinear = SelfBilinear(6, config.bilinear_units)
         self.lstm = nn.LSTM(6 + config.bilinear_units, config.lstm_units, config.lstm_layers,
                             batch_first=True, dropout=config.dropout)
         self.head = nn.Sequential(nn.Linear(config.lstm_units, config.lstm_units // 2),
@@ -127,7 +142,7 @@ class RoninLSTM(nn.Module):
 
     def forward(self, imu):
         x = imu.transpose(1, 2)  # (B, T, 6)
-        x = torch.cat([x, self.bilinear(x, x)], dim=2)
+        x = torch.cat([x, self.bilinear(x)], dim=2)
         out, _ = self.lstm(x)
         return self.head(out)
 

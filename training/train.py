@@ -100,8 +100,15 @@ def _validate(model, bank: WindowBank, starts: np.ndarray, batch_size: int, span
     return total / max(count, 1)
 
 
-def train(config: TrainConfig, resume: str | None = None, log=print) -> str:
-    """Train per ``config``; returns the path of the best checkpoint."""
+@dataclass
+class TrainResult:
+    best_checkpoint: str
+    model: nn.Module
+    epochs_done: int
+
+
+def train(config: TrainConfig, resume: str | None = None, log=print) -> TrainResult:
+    """Train per ``config``; returns the best checkpoint's path and the trained model."""
     ddp = setup_distributed()
     if config.optim.threads:
         torch.set_num_threads(config.optim.threads)
@@ -189,7 +196,7 @@ def train(config: TrainConfig, resume: str | None = None, log=print) -> str:
             if out_of_time:
                 say(f"\nstopped at the {config.optim.max_minutes:g}-minute limit; resume with --resume {latest}")
                 _finish(ddp)
-                return best
+                return TrainResult(best, model, epoch)
         if tty and ddp.main:
             print(file=sys.stderr)
         val_loss = _validate(model, val_bank, val_starts, 512, span)
@@ -209,7 +216,7 @@ def train(config: TrainConfig, resume: str | None = None, log=print) -> str:
         say(f"epoch {epoch + 1}: train {train_loss:.4f} val {val_loss:.4f} (best {best_val:.4f}) "
             f"lr {optimizer.param_groups[0]['lr']:.2e} {seconds:.0f} s")
     _finish(ddp)
-    return best
+    return TrainResult(best, model, config.optim.epochs)
 
 
 def _finish(ddp: Distributed) -> None:

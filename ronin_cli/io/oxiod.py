@@ -56,11 +56,16 @@ def find_sequence_files(path: str) -> tuple[str, str | None]:
     return imu, gt
 
 
-def _time_from_column(column: np.ndarray) -> tuple[np.ndarray, str | None]:
+def _time_from_column(column: np.ndarray) -> tuple[float, np.ndarray, str | None]:
+    """(t0, time since t0, note): the column when it increases strictly, else row / 100 Hz."""
     n = column.shape[0]
     if n > 1 and np.all(np.diff(column) > 0):
-        return column - column[0], None
-    return np.arange(n) / RATE_HZ, "time column carries no information; time = row / 100 Hz"
+        return float(column[0]), column - column[0], None
+    rows = np.arange(n) / RATE_HZ
+    if n > 1 and abs(np.median(np.diff(column)) - 1 / RATE_HZ) < 0.2 / RATE_HZ:
+        # UNIX seconds with 2 decimals (large_scale_*): a usable clock origin, jittery steps.
+        return float(column[0]), rows, "time column rounded to 10 ms; time = first stamp + row / 100 Hz"
+    return 0.0, rows, "time column carries no information; time = row / 100 Hz"
 
 
 def iphone_attitude_to_quat_wxyz(roll: np.ndarray, pitch: np.ndarray, yaw: np.ndarray) -> np.ndarray:
@@ -101,10 +106,9 @@ def read_oxiod(path: str) -> ImuLog:
         raise RoninError(
             f"has {n_cols} columns; an OxIOD IMU file has {IPHONE_COLUMNS} (iPhone) or "
             f"{NEXUS_COLUMNS} (Nexus 5)", path=imu_path, hint="Use --format to pick another reader")
-    time_s, time_note = _time_from_column(data[:, 0])
+    t0, time_s, time_note = _time_from_column(data[:, 0])
     if time_note:
         notes.append(time_note)
-    t0 = float(data[0, 0]) if time_note is None else 0.0
     notes.insert(0, f"OxIOD {device}")
 
     ground_truth = None

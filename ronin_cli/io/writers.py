@@ -65,7 +65,7 @@ def write_tum(path: str, time_s: np.ndarray, xy_m: np.ndarray,
     """TUM trajectory ``t x y z qx qy qz qw`` (z = 0; orientation = heading about z, or identity)."""
     n = time_s.shape[0]
     yaw = heading_rad if heading_rad is not None else np.zeros(n)
-    quat_xyzw = Rotation.from_euler("z", yaw).as_quat()
+    quat_xyzw = Rotation.from_euler("z", np.asarray(yaw)[:, None]).as_quat()
     values = np.concatenate([time_s[:, None], xy_m, np.zeros((n, 1)), quat_xyzw], axis=1)
     buffer = io.StringIO()
     np.savetxt(buffer, values, fmt="%.6f", delimiter=" ")

@@ -1,0 +1,144 @@
+"""Checkpoint -> self-describing ONNX model, verified against PyTorch before it is written.
+
+The ResNet is exported in its 2-D form (height-1 convolutions, DESIGN.md: onnxruntime's fast x86
+kernels serve only 2-D convolutions); batch norm stays as BatchNormalization nodes, which
+onnxruntime folds into the convolutions when it loads the model. Sequence models get a dynamic
+time axis as well as the dynamic batch axis.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from dataclasses import dataclass
+
+import numpy as np
+
+from ronin_cli import __version__
+
+OPSET = 17
+TOLERANCE = 1e-4
+
+
+@dataclass(frozen=True)
+class ExportReport:
+    path: str
+    architecture: str
+    parameters: int
+    max_abs_diff: float
+    checks: tuple[str, ...]
+
+
+class ExportError(Exception):
+    pass
+
+
+def _torch_model(state: dict):
+    import torch
+
+    from training.config import config_from_dict
+    from training.models import RoninResNet, build_model, resnet_state_1d_to_2d
+
+    config = config_from_dict(state["config"])
+    model = build_model(config.model)
+    model.load_state_dict(state["model"])
+    model.eval()
+    if config.model.arch == "resnet":
+        flat = RoninResNet(config.model, dims=2)
+        flat.load_state_dict(resnet_state_1d_to_2d(model.state_dict()))
+        flat.eval()
+        return config, model, flat
+    del torch
+    return config, model, model
+
+
+def metadata_for(config, parameters: int, training_data: str, stride: int) -> dict[str, str]:
+    sequence = config.model.arch != "resnet"
+    return {
+        "ronin.task": "velocity",
+        "ronin.architecture": config.model.arch,
+        "ronin.sample_rate_hz": f"{config.data.rate_hz:g}",
+        "ronin.window": str(config.model.window),
+        "ronin.stride": str(stride),
+        "ronin.channels": "gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z",
+        "ronin.channel_units": "rad/s,rad/s,rad/s,m/s^2,m/s^2,m/s^2",
+        "ronin.frame": "hacf",
+        "ronin.output_timing": "per_frame" if sequence else "window_mean",
+        "ronin.output_units": "m/s",
+        "ronin.version": __version__,
+        "ronin.training_data": training_data,
+        "ronin.parameters": str(parameters),
+        "ronin.orientation": config.data.orientation,
+    }
+
+
+def _verify(session, torch_model, window: int, sequence: bool, real: np.ndarray | None) -> tuple[float, list[str]]:
+    import torch
+
+    rng = np.random.default_rng(0)
+    cases = []
+    lengths = (window, window + 200) if sequence else (window,)
+    for length in lengths:
+        for batch in (1, 7):
+            x = rng.normal(0, 1, (batch, 6, length)).astype(np.float32)
+            x[:, 5] += 9.8
+            cases.append((f"random batch {batch} length {length}", x))
+    if real is not None and real.shape[0] >= window:
+        starts = np.linspace(0, real.shape[0] - window, 5).astype(int)
+        cases.append(("real windows batch 5", np.stack([real[s:s + window].T for s in starts]).astype(np.float32)))
+    worst, notes = 0.0, []
+    name = session.get_inputs()[0].name
+    with torch.no_grad():
+        for label, x in cases:
+            expected = torch_model(torch.from_numpy(x)).numpy()
+            got = session.run(None, {name: x})[0]
+            diff = float(np.max(np.abs(expected - got)))
+            worst = max(worst, diff)
+            notes.append(f"{label}: max |onnx - torch| = {diff:.2e}")
+    return worst, notes
+
+
+def export_checkpoint(checkpoint: str, output: str, training_data: str | None = None,
+                      stride: int | None = None, real_features: np.ndarray | None = None) -> ExportReport:
+    """Export ``checkpoint`` to ``output`` (ONNX opset 17); refuses to write a model whose
+    onnxruntime output differs from PyTorch's by more than 1e-4."""
+    import onnx
+    import onnxruntime as ort
+    import torch
+
+    from training.models import parameter_count
+
+    state = torch.load(checkpoint, map_location="cpu", weights_only=True)
+    config, torch_model, export_model = _torch_model(state)
+    sequence = config.model.arch != "resnet"
+    window = config.model.window
+    dummy = torch.zeros(2, 6, window)
+    dummy[:, 5] = 9.8
+    axes = {"imu": {0: "batch", 2: "time"} if sequence else {0: "batch"},
+            "velocity": {0: "batch", 1: "time"} if sequence else {0: "batch"}}
+    folder = os.path.dirname(os.path.abspath(output))
+    fd, tmp = tempfile.mkstemp(suffix=".onnx", dir=folder)
+    os.close(fd)
+    try:
+        torch.onnx.export(export_model, (dummy,), tmp, input_names=["imu"], output_names=["velocity"],
+                          dynamic_axes=axes, opset_version=OPSET, do_constant_folding=True, dynamo=False)
+        proto = onnx.load(tmp)
+        default_stride = stride or (5 if not sequence else window // 4)
+        data = training_data or f"{config.data.root} ({os.path.basename(config.data.train_list)})"
+        for key, value in metadata_for(config, parameter_count(torch_model), data, default_stride).items():
+            entry = proto.metadata_props.add()
+            entry.key, entry.value = key, value
+        proto.producer_name = "ronin-inertial"
+        onnx.checker.check_model(proto, full_check=True)
+        onnx.save(proto, tmp)
+        session = ort.InferenceSession(tmp, providers=["CPUExecutionProvider"])
+        worst, notes = _verify(session, torch_model, window, sequence, real_features)
+        if not worst <= TOLERANCE:
+            raise ExportError(f"onnxruntime disagrees with PyTorch by {worst:.2e} > {TOLERANCE:g}; "
+                              f"not writing {output}\n" + "\n".join(notes))
+        os.replace(tmp, output)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return ExportReport(path=output, architecture=config.model.arch,
+                        parameters=parameter_count(torch_model), max_abs_diff=worst, checks=tuple(notes))

@@ -1,0 +1,194 @@
+"""Every kind of bad input: one line naming the file and the fix, non-zero exit, no output file."""
+
+import os
+
+import h5py
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from ronin_cli.cli import cli
+from tests.conftest import make_onnx_model, still_log, write_ronin_csv
+
+HEADER = "time_s,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z\n"
+
+
+def _run_predict(path, tmp_path, *extra):
+    out = tmp_path / "traj.csv"
+    result = CliRunner().invoke(cli, ["predict", str(path), "-o", str(out), "--method", "pdr", *extra])
+    return result, out
+
+
+def _assert_user_error(result, out, *fragments):
+    assert result.exit_code != 0, result.output
+    assert result.exception is None or isinstance(result.exception, SystemExit), repr(result.exception)
+    message = result.output.strip()
+    assert "Traceback" not in message
+    assert len(message.splitlines()) == 1, message
+    for fragment in fragments:
+        assert fragment in message, message
+    assert not out.exists()
+    assert not [p for p in os.listdir(out.parent) if p.startswith(".ronin-")]
+
+
+def _text(tmp_path, name, text):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def _walk_rows(n=2000, rate=100.0):
+    t, gyro, acc, quat = still_log(n, rate)
+    acc = acc + np.random.default_rng(0).normal(0, 0.3, acc.shape)
+    return t, gyro, acc, quat
+
+
+def test_missing_file(tmp_path):
+    _assert_user_error(*_run_predict(tmp_path / "nope.csv", tmp_path), "nope.csv", "file not found")
+
+
+def test_empty_file(tmp_path):
+    _assert_user_error(*_run_predict(_text(tmp_path, "e.csv", ""), tmp_path), "e.csv", "empty")
+
+
+def test_header_only(tmp_path):
+    _assert_user_error(*_run_predict(_text(tmp_path, "h.csv", HEADER), tmp_path), "h.csv", "no data rows")
+
+
+def test_unknown_format(tmp_path):
+    _assert_user_error(*_run_predict(_text(tmp_path, "u.csv", "1,2,3\n4,5,6\n"), tmp_path), "unknown format")
+
+
+def test_missing_columns_lists_expected(tmp_path):
+    path = _text(tmp_path, "m.csv", "time_s,gyro_x,gyro_y,gyro_z,acc_x,acc_y\n0,0,0,0,0,0\n1,0,0,0,0,0\n")
+    _assert_user_error(*_run_predict(path, tmp_path), "missing column(s) acc_z",
+                       "time_s,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z")
+
+
+def test_non_numeric_value(tmp_path):
+    path = _text(tmp_path, "n.csv", HEADER + "0,0,0,0,0,0,9.8\n0.01,0,0,zero,0,0,9.8\n0.02,0,0,0,0,0,9.8\n")
+    _assert_user_error(*_run_predict(path, tmp_path), "non-numeric value 'zero'", "gyro_z", "row 2")
+
+
+def test_nan_says_where(tmp_path):
+    t, gyro, acc, _ = _walk_rows()
+    acc[123, 1] = np.nan
+    path = write_ronin_csv(tmp_path / "nan.csv", t, gyro, acc)
+    _assert_user_error(*_run_predict(path, tmp_path), "NaN/inf", "row 124", "acc_y")
+
+
+def test_timestamps_backwards(tmp_path):
+    t, gyro, acc, _ = _walk_rows()
+    t[500], t[501] = t[501], t[500]
+    path = write_ronin_csv(tmp_path / "b.csv", t, gyro, acc)
+    _assert_user_error(*_run_predict(path, tmp_path), "timestamps go backwards", "row 502")
+
+
+def test_duplicated_timestamps(tmp_path):
+    t, gyro, acc, _ = _walk_rows()
+    t[800] = t[799]
+    path = write_ronin_csv(tmp_path / "d.csv", t, gyro, acc)
+    _assert_user_error(*_run_predict(path, tmp_path), "duplicated timestamp")
+
+
+def test_long_gap_is_reported(tmp_path):
+    t, gyro, acc, _ = _walk_rows()
+    t[1000:] += 2.5
+    path = write_ronin_csv(tmp_path / "g.csv", t, gyro, acc)
+    _assert_user_error(*_run_predict(path, tmp_path), "gap(s) longer than 1 s", "2.51 s at t=9.99 s",
+                       "--max-gap")
+
+
+def test_short_gap_is_interpolated(tmp_path):
+    t, gyro, acc, _ = _walk_rows()
+    keep = np.ones(t.shape[0], dtype=bool)
+    keep[1000:1020] = False  # a 0.2 s hole
+    path = write_ronin_csv(tmp_path / "s.csv", t[keep], gyro[keep], acc[keep])
+    result, out = _run_predict(path, tmp_path)
+    assert result.exit_code == 0, result.output
+    assert "short gap" in result.output
+    assert len(out.read_text().splitlines()) == 1 + 2000
+
+
+def test_log_shorter_than_one_window(tmp_path):
+    t, gyro, acc, quat = _walk_rows(n=30)
+    path = write_ronin_csv(tmp_path / "short.csv", t, gyro, acc, quat)
+    model = make_onnx_model(tmp_path / "m.onnx", window=50)
+    out = tmp_path / "traj.csv"
+    result = CliRunner().invoke(cli, ["predict", path, "-o", str(out), "--model", model])
+    _assert_user_error(result, out, "shorter than one model window")
+
+
+def test_gyro_in_deg_s(tmp_path):
+    t, gyro, acc, _ = _walk_rows()
+    gyro = np.degrees(np.random.default_rng(1).normal(0, 2.0, gyro.shape))
+    path = write_ronin_csv(tmp_path / "deg.csv", t, gyro, acc)
+    _assert_user_error(*_run_predict(path, tmp_path), "looks like deg/s", "pi/180")
+
+
+def test_gyro_in_deg_s_caught_by_orientation(tmp_path):
+    from scipy.spatial.transform import Rotation
+
+    n = 2000
+    t = np.arange(n) / 100.0
+    rate = 0.4 * np.sin(t)[:, None] * np.array([0.0, 0.0, 1.0])  # slow turns: small even in deg/s
+    yaw = -0.4 * np.cos(t)
+    quat = Rotation.from_euler("z", yaw[:, None]).as_quat(scalar_first=True)
+    acc = np.tile([0.0, 0.0, 9.81], (n, 1))
+    path = write_ronin_csv(tmp_path / "deg2.csv", t, np.degrees(rate), acc, quat)
+    _assert_user_error(*_run_predict(path, tmp_path), "faster than the log's orientations")
+
+
+def test_acceleration_in_g(tmp_path):
+    t, gyro, acc, _ = _walk_rows()
+    path = write_ronin_csv(tmp_path / "g.csv", t, gyro, acc / 9.81)
+    _assert_user_error(*_run_predict(path, tmp_path), "looks like units of g", "9.80665")
+
+
+def test_quaternions_not_normalised(tmp_path):
+    t, gyro, acc, quat = _walk_rows()
+    quat = quat.copy()
+    quat[10] *= 1.5
+    path = write_ronin_csv(tmp_path / "q.csv", t, gyro, acc, quat)
+    _assert_user_error(*_run_predict(path, tmp_path), "not normalised", "row 11")
+
+
+def test_hdf5_without_expected_groups(tmp_path):
+    path = tmp_path / "data.hdf5"
+    with h5py.File(path, "w") as f:
+        f["imu/acc"] = np.zeros((10, 3))
+    _assert_user_error(*_run_predict(path, tmp_path), "no 'synced' group", "synced/time")
+
+
+def test_hdf5_missing_dataset(tmp_path):
+    path = tmp_path / "data.hdf5"
+    with h5py.File(path, "w") as f:
+        f["synced/time"] = np.arange(10.0)
+        f["synced/acce"] = np.zeros((10, 3))
+    _assert_user_error(*_run_predict(path, tmp_path), "lacks synced/gyro")
+
+
+def test_onnx_that_is_not_a_ronin_model(tmp_path, sim_files):
+    model = make_onnx_model(tmp_path / "plain.onnx", drop_keys=("task", "window"))
+    out = tmp_path / "traj.csv"
+    result = CliRunner().invoke(cli, ["predict", sim_files["csv"], "-o", str(out), "--model", model])
+    _assert_user_error(result, out, "not a ronin model", "ronin.task")
+
+
+def test_info_on_a_non_model(tmp_path):
+    path = _text(tmp_path, "x.onnx", "hello")
+    result = CliRunner().invoke(cli, ["info", str(path)])
+    assert result.exit_code != 0 and "not a ronin model" in result.output
+
+
+def test_unknown_shipped_model_name(tmp_path, sim_files):
+    out = tmp_path / "traj.csv"
+    result = CliRunner().invoke(cli, ["predict", sim_files["csv"], "-o", str(out), "--model", "gru"])
+    _assert_user_error(result, out, "unknown model 'gru'")
+
+
+@pytest.mark.parametrize("bad", ["1,2,3", "x,y"])
+def test_bad_start_option(tmp_path, sim_files, bad):
+    result = CliRunner().invoke(cli, ["predict", sim_files["csv"], "-o", str(tmp_path / "t.csv"),
+                                      "--start", bad, "--method", "pdr"])
+    assert result.exit_code != 0 and "X,Y" in result.output

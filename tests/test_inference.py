@@ -1,0 +1,70 @@
+import numpy as np
+import pytest
+
+from ronin_cli.errors import RoninError
+from ronin_cli.inference.model import load_model
+from ronin_cli.inference.runner import predict_per_frame, run_windows, window_starts
+from tests.conftest import make_onnx_model
+
+
+def _features(n=600, seed=0):
+    rng = np.random.default_rng(seed)
+    return rng.normal(size=(n, 6)).astype(np.float32)
+
+
+def test_metadata_is_read(tmp_path):
+    model = load_model(make_onnx_model(tmp_path / "m.onnx", window=50, stride=7))
+    assert model.info.window == 50 and model.info.stride == 7
+    assert model.info.output_timing == "window_mean"
+    assert model.info.metadata["ronin.training_data"] == "none (test)"
+
+
+def test_window_mean_model_runs_exactly(tmp_path):
+    model = load_model(make_onnx_model(tmp_path / "m.onnx", window=50))
+    feats = _features()
+    starts = window_starts(feats.shape[0], 50, 5)
+    out = run_windows(model, feats, starts, batch_size=7)  # batches that do not divide evenly
+    expected = np.stack([feats[s:s + 50, 3:5].mean(axis=0) for s in starts])
+    np.testing.assert_allclose(out, expected, atol=1e-6)
+
+
+def test_outputs_placed_at_window_centres(tmp_path):
+    model = load_model(make_onnx_model(tmp_path / "m.onnx", window=50))
+    n = 400
+    t = np.arange(n) / 100.0
+    feats = np.zeros((n, 6), dtype=np.float32)
+    feats[:, 3] = t  # a ramp: the window mean equals the value at the window centre
+    v = predict_per_frame(model, t, feats, stride=5)
+    inside = slice(25, n - 25)
+    np.testing.assert_allclose(v[inside, 0], t[inside], atol=1e-5)
+    assert v[0, 0] == pytest.approx(t[:50].mean(), abs=1e-5)  # held before the first centre
+
+
+def test_per_frame_model_stitches_every_frame(tmp_path):
+    model = load_model(make_onnx_model(tmp_path / "p.onnx", kind="per_frame_acc", window=40, stride=10))
+    for n in (40, 41, 133, 400):
+        feats = _features(n)
+        t = np.arange(n) / 100.0
+        for stride in (1, 10, 13, 40):
+            v = predict_per_frame(model, t, feats, stride=stride, batch_size=4)
+            np.testing.assert_allclose(v, feats[:, 3:5], atol=1e-6, err_msg=f"n={n} stride={stride}")
+
+
+def test_log_shorter_than_window(tmp_path):
+    model = load_model(make_onnx_model(tmp_path / "m.onnx", window=50))
+    with pytest.raises(RoninError, match="shorter than one model window"):
+        predict_per_frame(model, np.arange(30) / 100.0, _features(30))
+
+
+@pytest.mark.parametrize("drop", ["window", "frame", "training_data"])
+def test_not_a_ronin_model(tmp_path, drop):
+    path = make_onnx_model(tmp_path / "bad.onnx", drop_keys=(drop,))
+    with pytest.raises(RoninError, match=f"not a ronin model: metadata lacks ronin.{drop}"):
+        load_model(path)
+
+
+def test_garbage_file_is_not_a_model(tmp_path):
+    path = tmp_path / "junk.onnx"
+    path.write_bytes(b"this is not protobuf at all" * 10)
+    with pytest.raises(RoninError, match="not a ronin model"):
+        load_model(str(path))

@@ -1,0 +1,50 @@
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from ronin_cli.imulog import GRAVITY_M_S2
+from ronin_cli.io import read_log
+from ronin_cli.simulate import SimConfig, simulate_walk
+
+
+def test_true_acceleration_integrates_to_positions(sim_sequence):
+    t = sim_sequence.time_s
+    v = np.gradient(sim_sequence.phone_pos_m, t, axis=0)
+    dt = np.diff(t)[:, None]
+    v_int = v[0] + np.concatenate([np.zeros((1, 3)), np.cumsum(0.5 * (sim_sequence.true_acc_world_m_s2[1:]
+                                                                      + sim_sequence.true_acc_world_m_s2[:-1]) * dt, 0)])
+    pos = sim_sequence.phone_pos_m[0] + np.concatenate(
+        [np.zeros((1, 3)), np.cumsum(0.5 * (v_int[1:] + v_int[:-1]) * dt, 0)])
+    assert np.max(np.abs(pos - sim_sequence.phone_pos_m)) < 0.05  # 40 s of double integration
+
+
+def test_true_gyro_integrates_to_orientations(sim_sequence):
+    t = sim_sequence.time_s
+    rot = Rotation.from_quat(sim_sequence.device_quat_wxyz[0], scalar_first=True)
+    w = sim_sequence.true_gyro_rad_s
+    for i in range(1, t.shape[0]):
+        rot = rot * Rotation.from_rotvec(0.5 * (w[i - 1] + w[i]) * (t[i] - t[i - 1]))
+    final = Rotation.from_quat(sim_sequence.device_quat_wxyz[-1], scalar_first=True)
+    assert np.degrees((final.inv() * rot).magnitude()) < 1.0
+
+
+def test_accelerometer_reads_gravity_at_rest():
+    seq = simulate_walk(SimConfig(duration_s=10.0, rate_hz=100.0, seed=5, acc_noise_m_s2=0.0,
+                                  acc_bias_m_s2=0.0, scale_error=0.0))
+    still = slice(0, 100)  # the walk starts with 2 s standing
+    np.testing.assert_allclose(np.linalg.norm(seq.acc_m_s2[still], axis=1), GRAVITY_M_S2, atol=1e-6)
+
+
+def test_written_files_pass_the_readers(sim_files, sim_sequence):
+    log = read_log(sim_files["hdf5_dir"])
+    assert log.format == "ronin-hdf5" and log.ground_truth is not None
+    # info.json's gyro bias is removed from gyro_uncalib by the reader.
+    np.testing.assert_allclose(log.gyro_rad_s, sim_sequence.gyro_rad_s - sim_sequence.gyro_bias_rad_s,
+                               atol=1e-12)
+    assert log.ground_truth.heading_rad is not None
+
+
+def test_walk_is_plausible(sim_sequence):
+    speed = np.linalg.norm(np.diff(sim_sequence.body_pos_m[:, :2], axis=0), axis=1) * 100.0
+    assert speed.max() < 2.0
+    assert np.percentile(np.linalg.norm(sim_sequence.acc_m_s2, axis=1), 50) == pytest.approx(9.8, abs=0.5)

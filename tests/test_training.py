@@ -1,0 +1,172 @@
+"""Training and export (need torch and onnx: skipped without them)."""
+
+import hashlib
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+pytest.importorskip("onnx")
+
+from ronin_cli.simulate import SimConfig, simulate_walk, write_sequence  # noqa: E402
+from training.config import load_config, to_toml  # noqa: E402
+from training.data import PreparedSequence, WindowBank  # noqa: E402
+from training.models import ModelConfig, RoninResNet, build_model, parameter_count  # noqa: E402
+from training.train import load_checkpoint, random_hacf, train  # noqa: E402
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+@pytest.fixture(scope="module")
+def tiny_dataset(tmp_path_factory):
+    root = tmp_path_factory.mktemp("simdata")
+    for i in range(3):
+        seq = simulate_walk(SimConfig(duration_s=30.0, rate_hz=50.0, seed=10 + i))
+        write_sequence(seq, str(root), f"s{i}")
+    (root / "train.txt").write_text("s0\ns1\n")
+    (root / "val.txt").write_text("s2\n")
+    return root
+
+
+def _tiny_config(root, out_dir, arch="resnet", *extra):
+    overrides = [f'data.root="{root}"', f'data.train_list="{root / "train.txt"}"',
+                 f'data.val_list="{root / "val.txt"}"', "data.rate_hz=50.0",
+                 f'data.cache_dir="{root / "cache"}"', f'run.out_dir="{out_dir}"',
+                 "optim.epochs=1", "optim.steps_per_epoch=3", "optim.batch_size=8",
+                 "model.window=50" if arch == "resnet" else "model.window=80",
+                 "data.train_stride=25", "data.val_stride=25",
+                 # The simulated phone turns only about the vertical, so the hand-eye frame fit is
+                 # poorly conditioned on some walks; these tests check mechanics, not accuracy.
+                 "data.max_tilt_residual_deg=180.0", "optim.min_seq_stride=20", "optim.max_seq_stride=40"]
+    if arch == "resnet":
+        overrides += ["model.base_channels=8", "model.fc_units=16"]
+    return load_config(None, tuple(overrides) + tuple(extra), arch)
+
+
+def test_paper_architectures_sizes():
+    resnet = build_model(ModelConfig())
+    assert 4.5e6 < parameter_count(resnet) < 4.7e6  # the paper's ~4.6 M
+    assert resnet(torch.zeros(3, 6, 200)).shape == (3, 2)
+    tcn = build_model(load_config(None, (), "tcn").model)
+    assert tcn.receptive_field == 253
+    assert tcn(torch.zeros(2, 6, 300)).shape == (2, 300, 2)
+    lstm = build_model(load_config(None, (), "lstm").model)
+    assert lstm(torch.zeros(2, 6, 120)).shape == (2, 120, 2)
+
+
+def test_config_defaults_overrides_and_roundtrip(tmp_path):
+    cfg = load_config(None, ("optim.lr=3e-3", "model.blocks=[1,1,1,1]"), "lstm")
+    assert cfg.optim.batch_size == 72 and cfg.optim.plateau_factor == 0.75  # the paper's lstm values
+    assert cfg.optim.lr == 3e-3 and cfg.model.blocks == (1, 1, 1, 1)
+    path = tmp_path / "c.toml"
+    path.write_text(to_toml(cfg))
+    assert load_config(str(path)) == cfg
+    with pytest.raises(ValueError, match="unknown key"):
+        load_config(None, ("optim.learning_rate=1",))
+
+
+def test_window_bank_targets_and_views():
+    rng = np.random.default_rng(0)
+    seqs = [PreparedSequence(f"s{i}", rng.normal(size=(n, 6)).astype(np.float32),
+                             rng.normal(size=(n, 2)).astype(np.float32), ()) for i, n in enumerate((120, 90))]
+    bank = WindowBank(seqs, window=40)
+    assert np.shares_memory(bank.views, bank.features)
+    starts = bank.starts(7)
+    assert all(s + 40 <= 120 or 120 <= s <= 120 + 90 - 40 for s in starts)  # never across a boundary
+    x, y = bank.batch(starts[:5])
+    for k, s in enumerate(starts[:5]):
+        np.testing.assert_allclose(x[k], bank.features[s:s + 40].T)
+        np.testing.assert_allclose(y[k], np.concatenate([q.velocity for q in seqs])[s:s + 40].mean(0), atol=1e-5)
+    _, y_tail = bank.batch(starts[:1], target_span=10)
+    np.testing.assert_allclose(y_tail[0], seqs[0].velocity[30:40].mean(0), atol=1e-5)
+
+
+def test_random_hacf_rotates_inputs_and_targets_together():
+    x = torch.randn(16, 6, 20)
+    y = torch.randn(16, 2)
+    xr, yr = random_hacf(x, y, torch.Generator().manual_seed(0))
+    torch.testing.assert_close(xr[:, 2], x[:, 2])                                # z untouched
+    torch.testing.assert_close(xr[:, 3:5].norm(dim=1), x[:, 3:5].norm(dim=1))    # rotation
+    angle_x = torch.atan2(xr[:, 4, 0], xr[:, 3, 0]) - torch.atan2(x[:, 4, 0], x[:, 3, 0])
+    angle_y = torch.atan2(yr[:, 1], yr[:, 0]) - torch.atan2(y[:, 1], y[:, 0])
+    torch.testing.assert_close(torch.remainder(angle_x - angle_y + np.pi, 2 * np.pi) - np.pi,
+                               torch.zeros(16), atol=1e-4, rtol=0)
+
+
+@pytest.mark.parametrize("arch", ["resnet", "tcn", "lstm"])
+def test_train_resume_and_export(tiny_dataset, tmp_path, arch):
+    from click.testing import CliRunner
+
+    from export.onnx_export import export_checkpoint
+    from ronin_cli.cli import cli
+
+    out = tmp_path / "run"
+    first = train(_tiny_config(tiny_dataset, out, arch), log=lambda *_: None)
+    state = load_checkpoint(str(out / "latest.pt"))
+    assert state["epoch"] == 1 and set(state) >= {"config", "model", "optimizer", "scheduler"}
+    assert (out / "config.toml").exists()
+    # Resume for a second epoch from the saved checkpoint (its own config, epochs raised).
+    import training.train as tt
+
+    cfg2 = _tiny_config(tiny_dataset, out, arch, "optim.epochs=2")
+    tt.save_checkpoint(str(out / "latest.pt"), first.model, torch.optim.Adam(first.model.parameters()),
+                       torch.optim.lr_scheduler.ReduceLROnPlateau(torch.optim.Adam(first.model.parameters())),
+                       cfg2, 1, 0, state["step"], state["best_val"])
+    second = train(cfg2, resume=str(out / "latest.pt"), log=lambda *_: None)
+    lines = (out / "log.csv").read_text().splitlines()
+    assert [ln.split(",")[0] for ln in lines] == ["epoch", "1", "2"]
+    assert load_checkpoint(str(out / "latest.pt"))["step"] == 2 * state["step"]
+    # Export refuses nothing here and matches PyTorch within 1e-4.
+    onnx_path = tmp_path / "m.onnx"
+    report = export_checkpoint(second.best_checkpoint, str(onnx_path))
+    assert report.max_abs_diff <= 1e-4
+    info = CliRunner().invoke(cli, ["info", str(onnx_path)])
+    assert f"ronin.architecture: {arch}" in info.output
+    result = CliRunner().invoke(cli, ["evaluate", "--gt", str(tiny_dataset / "s2"), "--model", str(onnx_path)])
+    assert result.exit_code == 0, result.output
+    assert f"ronin-{arch}" in result.output
+
+
+def test_resnet_2d_export_form_matches_1d():
+    cfg = ModelConfig(base_channels=8, fc_units=16, window=50)
+    from training.models import resnet_state_1d_to_2d
+
+    m1 = RoninResNet(cfg).eval()
+    m2 = RoninResNet(cfg, dims=2).eval()
+    m2.load_state_dict(resnet_state_1d_to_2d(m1.state_dict()))
+    x = torch.randn(4, 6, 50)
+    torch.testing.assert_close(m1(x), m2(x), atol=1e-5, rtol=1e-5)
+
+
+DDP_SCRIPT = """
+import hashlib, os, sys, torch
+from training.config import load_config
+from training.train import train
+cfg = load_config(None, tuple(sys.argv[1:]), "resnet")
+result = train(cfg, log=lambda *_: None)
+digest = hashlib.sha1(b"".join(p.detach().numpy().tobytes() for p in result.model.parameters())).hexdigest()
+with open(os.path.join(cfg.out_dir, f"rank{os.environ['RANK']}.sha1"), "w") as f:
+    f.write(digest)
+"""
+
+
+def test_ddp_two_cpu_processes_end_with_identical_weights(tiny_dataset, tmp_path):
+    script = tmp_path / "ddp_train.py"
+    script.write_text(DDP_SCRIPT)
+    out = tmp_path / "ddp"
+    cfg_args = [f'data.root="{tiny_dataset}"', f'data.train_list="{tiny_dataset / "train.txt"}"',
+                f'data.val_list="{tiny_dataset / "val.txt"}"', "data.rate_hz=50.0",
+                f'data.cache_dir="{tiny_dataset / "cache"}"', f'run.out_dir="{out}"', "optim.epochs=1",
+                "optim.steps_per_epoch=3", "optim.batch_size=4", "model.window=50",
+                "model.base_channels=8", "model.fc_units=16", "data.train_stride=25", "optim.threads=1",
+                "data.max_tilt_residual_deg=180.0"]
+    env = dict(os.environ, PYTHONPATH=REPO, OMP_NUM_THREADS="1")
+    subprocess.run([sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2",
+                    "--master_port", "29533", str(script), *cfg_args], check=True, env=env,
+                   capture_output=True, timeout=300)
+    digests = [(out / f"rank{r}.sha1").read_text() for r in (0, 1)]
+    assert digests[0] == digests[1]
+    assert (out / "best.pt").exists()
