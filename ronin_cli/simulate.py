@@ -77,7 +77,7 @@ def _walk_plan(rng: np.random.Generator, n: int, rate_hz: float, config: SimConf
     """Commanded speed (m/s) and turn rate (rad/s) per sample, piecewise constant."""
     speed = np.zeros(n)
     turn = np.zeros(n)
-    i = int(2.0 * rate_hz)  # stand still for 2 s at the start
+    i = int(3.0 * rate_hz)  # stand still for 3 s at the start
     lo, hi = config.speed_range_m_s
     walking_speed = rng.uniform(lo, hi)
     while i < n:
