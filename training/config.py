@@ -31,6 +31,7 @@ class DataConfig:
     orientation: str = "auto"                           # as `ronin predict --orientation`
     target_frame: str = "phone"                         # phone: targets rotated into the phone's world
     max_tilt_residual_deg: float = 35.0                 # skip sequences whose frame fit fails (3 of 58 on OxIOD)
+    min_coherence: float = 0.3                          # skip sequences whose labels disagree with the accelerometer
     cache_dir: str = "runs/cache"
 
 

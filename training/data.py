@@ -22,9 +22,9 @@ from ronin_cli.errors import RoninError
 from ronin_cli.io import read_log
 from ronin_cli.predict import choose_orientation
 from training.config import DataConfig
-from training.frames import fit_yaw_offset
+from training.frames import fit_yaw_offset, valid_velocity_mask, yaw_correction_from_acceleration
 
-CACHE_VERSION = 1
+CACHE_VERSION = 2
 
 
 class SkippedSequence(Exception):
@@ -37,6 +37,7 @@ class PreparedSequence:
     features: np.ndarray   # (N, 6) float32 world-frame gyro (rad/s) + acceleration (m/s^2)
     velocity: np.ndarray   # (N, 2) float32 ground-truth velocity (m/s) in the features' frame
     notes: tuple[str, ...]
+    valid: np.ndarray | None = None  # (N,) bool: False where the ground truth jumps
 
 
 def prepare_sequence(path: str, config: DataConfig) -> PreparedSequence:
@@ -60,9 +61,17 @@ def prepare_sequence(path: str, config: DataConfig) -> PreparedSequence:
     if fit.tilt_residual_deg > config.max_tilt_residual_deg:
         raise SkippedSequence(f"frame fit fails (median residual tilt {fit.tilt_residual_deg:.0f} deg)")
     notes.append(f"frame fit residual tilt {fit.tilt_residual_deg:.1f} deg")
+    valid = valid_velocity_mask(v_gt, config.rate_hz)
     if config.target_frame == "phone":
         features = world_frame_features(uniform.gyro_rad_s, uniform.acc_m_s2, quat)
         velocity = rotate_about_z(v_gt, -fit.yaw_offset_rad)
+        phi, coherence = yaw_correction_from_acceleration(features[:, 3:5].astype(np.float64), velocity,
+                                                          valid, config.rate_hz)
+        if coherence < config.min_coherence:
+            raise SkippedSequence(f"ground-truth velocity does not match the accelerometer "
+                                  f"(coherence {coherence:.2f} < {config.min_coherence})")
+        velocity = rotate_about_z(velocity, phi)
+        notes.append(f"yaw correction {np.degrees(phi):+.1f} deg (coherence {coherence:.2f})")
     elif config.target_frame == "ground_truth":
         from scipy.spatial.transform import Rotation
 
@@ -72,14 +81,16 @@ def prepare_sequence(path: str, config: DataConfig) -> PreparedSequence:
         velocity = v_gt
     else:
         raise ValueError(f"unknown target_frame {config.target_frame!r} (phone, ground_truth)")
+    if (~valid).any():
+        notes.append(f"{(~valid).mean() * 100:.1f}% of frames masked around ground-truth jumps")
     return PreparedSequence(name=os.path.basename(os.path.normpath(path)),
                             features=features.astype(np.float32),
-                            velocity=velocity.astype(np.float32), notes=tuple(notes))
+                            velocity=velocity.astype(np.float32), notes=tuple(notes), valid=valid)
 
 
 def _cache_key(name: str, config: DataConfig) -> str:
     relevant = {k: v for k, v in asdict(config).items() if k in
-                ("rate_hz", "orientation", "target_frame", "max_tilt_residual_deg")}
+                ("rate_hz", "orientation", "target_frame", "max_tilt_residual_deg", "min_coherence")}
     digest = hashlib.sha1(json.dumps([CACHE_VERSION, name, relevant], sort_keys=True).encode())
     return f"{name}-{digest.hexdigest()[:10]}.npz"
 
@@ -95,7 +106,8 @@ def load_sequences(names: list[str], config: DataConfig, log=print) -> list[Prep
                 if "skipped" in z:
                     log(f"  skip {name}: {str(z['skipped'])}")
                     continue
-                out.append(PreparedSequence(name, z["features"], z["velocity"], tuple(z["notes"])))
+                out.append(PreparedSequence(name, z["features"], z["velocity"], tuple(z["notes"]),
+                                            z["valid"]))
             continue
         try:
             seq = prepare_sequence(os.path.join(config.root, name), config)
@@ -103,7 +115,8 @@ def load_sequences(names: list[str], config: DataConfig, log=print) -> list[Prep
             log(f"  skip {name}: {exc}")
             np.savez(cache, skipped=str(exc))
             continue
-        np.savez(cache, features=seq.features, velocity=seq.velocity, notes=np.array(seq.notes))
+        np.savez(cache, features=seq.features, velocity=seq.velocity, notes=np.array(seq.notes),
+                 valid=seq.valid)
         out.append(seq)
     return out
 
@@ -127,6 +140,10 @@ class WindowBank:
         self.window = window
         self.features = np.concatenate([s.features for s in sequences], axis=0)
         velocity = np.concatenate([s.velocity for s in sequences], axis=0).astype(np.float64)
+        valid = np.concatenate([s.valid if s.valid is not None else np.ones(s.features.shape[0], bool)
+                                for s in sequences])
+        velocity[~valid] = 0.0
+        self.cum_invalid = np.concatenate([[0], np.cumsum(~valid)])
         self.cum_velocity = np.concatenate([np.zeros((1, 2)), np.cumsum(velocity, axis=0)])
         self.views = np.lib.stride_tricks.sliding_window_view(self.features, window, axis=0)
         bounds = np.cumsum([0] + [s.features.shape[0] for s in sequences])
@@ -149,7 +166,9 @@ class WindowBank:
             else:
                 phase = int(rng.integers(0, stride)) if rng is not None else 0
                 out.append(np.arange(begin + phase, last + 1, stride))
-        return np.concatenate(out).astype(np.int64)
+        starts = np.concatenate(out).astype(np.int64)
+        clean = (self.cum_invalid[starts + self.window] - self.cum_invalid[starts]) == 0
+        return starts[clean]
 
     def batch(self, starts: np.ndarray, target_span: int | None = None) -> tuple[np.ndarray, np.ndarray]:
         span = target_span or self.window

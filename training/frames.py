@@ -55,3 +55,43 @@ def fit_yaw_offset(gt_quat_wxyz: np.ndarray, phone_quat_wxyz: np.ndarray, rate_h
     theta = np.unwrap(np.arctan2(east[:, 1], east[:, 0]))
     theta = _moving_average(theta, int(smooth_s * rate_hz))
     return FrameFit(yaw_offset_rad=theta, tilt_residual_deg=float(np.median(tilt)), marker_to_phone=x)
+
+
+def valid_velocity_mask(v_xy_m_s: np.ndarray, rate_hz: float, max_speed_m_s: float = 4.0,
+                        margin_s: float = 0.5) -> np.ndarray:
+    """(N,) False around ground-truth jumps (Tango relocalisation shows as 100+ m/s spikes)."""
+    bad = np.linalg.norm(v_xy_m_s, axis=1) > max_speed_m_s
+    if not bad.any():
+        return np.ones(bad.shape[0], dtype=bool)
+    width = int(2 * margin_s * rate_hz) + 1
+    spread = np.convolve(bad.astype(float), np.ones(width), mode="same") > 0
+    return ~spread
+
+
+def yaw_correction_from_acceleration(acc_world_xy_m_s2: np.ndarray, v_xy_m_s: np.ndarray,
+                                     valid: np.ndarray, rate_hz: float, window_s: float = 1.0,
+                                     smooth_s: float = 0.2) -> tuple[float, float]:
+    """(phi_rad, coherence): the constant yaw that best turns ground-truth velocity changes into
+    the velocity changes the accelerometer measured, over windows of ``window_s``.
+
+    The hand-eye fit cannot see a rotation about an axis the phone never turns about (a phone
+    held flat, or on a trolley, turns about the vertical only), which leaves the targets rotated
+    by a constant; the accelerometer pins it down. Coherence (0..1) says how well the rotated
+    increments agree; low values mean the labels cannot be trusted.
+    """
+    k = max(1, int(smooth_s * rate_hz))
+    kernel = np.ones(k) / k
+    a = np.convolve(acc_world_xy_m_s2[:, 0] + 1j * acc_world_xy_m_s2[:, 1], kernel, mode="same")
+    v = np.convolve(v_xy_m_s[:, 0] + 1j * v_xy_m_s[:, 1], kernel, mode="same")
+    w = max(2, int(window_s * rate_hz))
+    integral = np.concatenate([[0.0], np.cumsum(a)]) / rate_hz
+    invalid = np.concatenate([[0], np.cumsum(~valid)])
+    starts = np.arange(0, v.shape[0] - w, max(1, w // 2))
+    starts = starts[(invalid[starts + w] - invalid[starts]) == 0]
+    if starts.shape[0] < 10:
+        return 0.0, 0.0
+    dv_imu = integral[starts + w] - integral[starts]
+    dv_gt = v[starts + w] - v[starts]
+    cross = np.sum(dv_imu * np.conj(dv_gt))
+    coherence = float(abs(cross) / np.sqrt(np.sum(abs(dv_imu) ** 2) * np.sum(abs(dv_gt) ** 2)))
+    return float(np.angle(cross)), coherence
