@@ -1,0 +1,98 @@
+"""Write a model card (markdown) for a shipped model from what the run and the evaluation wrote.
+
+    python -m export.model_card --run runs/resnet_oxiod --onnx models/ronin_resnet.onnx \
+        --eval val_resnet.json --baselines val_baselines.json --export-log export.txt \
+        --command "ronin train ..." --out models/ronin_resnet.md
+
+Every number in the card comes from those files: the run's config.toml and log.csv, the
+`ronin evaluate --json` outputs (the ONNX model through the runtime, and PDR/NDI), the export's
+parity line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import platform
+
+
+def _rows(path: str) -> list[dict]:
+    with open(path, encoding="utf-8") as handle:
+        return list(csv.DictReader(handle))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--run", required=True)
+    parser.add_argument("--onnx", required=True)
+    parser.add_argument("--eval", required=True)
+    parser.add_argument("--baselines", required=True)
+    parser.add_argument("--export-log", required=True)
+    parser.add_argument("--command", action="append", default=[])
+    parser.add_argument("--hardware", default=f"{os.cpu_count()} CPU cores ({platform.processor() or platform.machine()}), no GPU")
+    parser.add_argument("--notes", default="")
+    parser.add_argument("--out", required=True)
+    args = parser.parse_args()
+
+    import onnxruntime as ort
+
+    meta = ort.InferenceSession(args.onnx, providers=["CPUExecutionProvider"]).get_modelmeta().custom_metadata_map
+    log = _rows(os.path.join(args.run, "log.csv"))
+    with open(os.path.join(args.run, "config.toml"), encoding="utf-8") as handle:
+        config_text = handle.read()
+    model_eval = json.load(open(args.eval, encoding="utf-8"))
+    baselines = json.load(open(args.baselines, encoding="utf-8"))
+    export_lines = open(args.export_log, encoding="utf-8").read().strip().splitlines()
+    best = min(log, key=lambda r: float(r["val_loss"])) if log else None
+    seconds = sum(float(r["seconds"]) for r in log)
+    arch = meta.get("ronin.architecture", "?")
+
+    by_method: dict[str, dict[str, dict]] = {}
+    for payload in (model_eval, baselines):
+        for row in payload["sequences"]:
+            by_method.setdefault(row["method"], {})[row["sequence"]] = row
+    methods = [m for m in by_method if m.startswith("ronin")] + [m for m in ("pdr", "ndi") if m in by_method]
+    sequences = list(next(iter(by_method.values())).keys())
+
+    lines = [f"# RoNIN {arch.upper()} (`{os.path.basename(args.onnx)}`)", ""]
+    lines += [f"- Task: {meta.get('ronin.task')} - 2-D velocity (m/s) in the gravity-aligned world frame of the "
+              f"device orientation, from windows of world-frame gyro + acceleration.",
+              f"- Architecture: {arch}, {int(meta.get('ronin.parameters', 0)):,} parameters; window "
+              f"{meta.get('ronin.window')} frames at {meta.get('ronin.sample_rate_hz')} Hz; default stride "
+              f"{meta.get('ronin.stride')}; output timing `{meta.get('ronin.output_timing')}`.",
+              f"- Training data: {meta.get('ronin.training_data')}.",
+              f"- Training run: {len(log)} epochs, {seconds / 60:.0f} min of training on {args.hardware}; "
+              f"best validation loss {float(best['val_loss']):.4f} (m/s)^2 at epoch {best['epoch']}" if best else "",
+              f"- Export: {export_lines[-1]}", ""]
+    lines += ["## Reproduce", "", "```bash", *args.command, "```", ""]
+    lines += ["## Validation (`../shared/oxiod/splits/val.txt`, through `ronin evaluate` on the ONNX model)", "",
+              "ATE / RTE in metres (component RMS, the paper's definition); alignment "
+              f"`{model_eval['sequences'][0]['alignment'].split(':')[0]}` for every method.", ""]
+    lines.append("| sequence | " + " | ".join(f"{m} ATE | {m} RTE" for m in methods) + " |")
+    lines.append("| --- | " + " | ".join("---: | ---:" for _ in methods) + " |")
+    for seq in sequences:
+        cells = []
+        for m in methods:
+            row = by_method[m].get(seq)
+            cells += [f"{row['ate_m']:.2f}", f"{row['rte_m']:.2f}"] if row else ["-", "-"]
+        lines.append(f"| {seq} | " + " | ".join(cells) + " |")
+    means = []
+    for m in methods:
+        rows = list(by_method[m].values())
+        means += [f"**{sum(r['ate_m'] for r in rows) / len(rows):.2f}**", f"**{sum(r['rte_m'] for r in rows) / len(rows):.2f}**"]
+    lines.append("| mean | " + " | ".join(means) + " |")
+    lines += ["", "## Training log", "", "| epoch | train loss | val loss | lr | s |", "| ---: | ---: | ---: | ---: | ---: |"]
+    for r in log:
+        lines.append(f"| {r['epoch']} | {float(r['train_loss']):.4f} | {float(r['val_loss']):.4f} | {float(r['lr']):.0e} | {float(r['seconds']):.0f} |")
+    lines += ["", "## Resolved config", "", "```toml", config_text.strip(), "```", ""]
+    if args.notes:
+        lines += ["## Limitations and notes", "", open(args.notes, encoding="utf-8").read().strip(), ""]
+    with open(args.out, "w", encoding="utf-8") as handle:
+        handle.write("\n".join(line for line in lines if line is not None) + "\n")
+    print(args.out)
+
+
+if __name__ == "__main__":
+    main()
