@@ -1,31 +1,61 @@
-"""A small pedestrian IMU simulator (numpy only). Its output is SYNTHETIC.
+"""A pedestrian IMU simulator (numpy only) that writes the RoNIN dataset layout. SYNTHETIC data.
 
 Model, in order:
-1. A walk plan: straight walks at 0.6-1.6 m/s, turns of random angle and radius, stops. Speed
-   and turn rate are piecewise constant commands smoothed with a Gaussian kernel, so that the
-   body's acceleration stays human (below ~1.5 m/s^2).
-2. Gait: step frequency rises with speed (0.9 + 0.8 v Hz); the phone bounces vertically at the
-   step frequency (2 cm), surges forward (1.5 cm) and sways sideways at the stride frequency
-   (2 cm), scaled to zero when standing; a second harmonic sharpens the heel strikes.
-3. The phone is held in front of the body, top edge forward, screen tilted towards the face
-   (30-45 deg), with a small yaw offset to the walking direction and a wobble at the step rate.
+1. A walk plan per subject: straight walks and turns of many radii at 0.3-1.8 m/s, speed
+   changes, standing, sitting, short backward and sideways walks, turns on the spot and a little
+   running. Commands are piecewise constant and smoothed with Gaussian kernels, so the body's
+   acceleration stays human. The body heading follows the walking direction, except when
+   stepping backward (heading = direction + 180 deg) or sideways (+-90 deg).
+2. Gait, per subject (height, cadence, bounce, sway, arm swing): step frequency tied to speed;
+   the chest bounces at the step frequency, surges forward and sways sideways at the stride
+   frequency; a second harmonic sharpens the heel strikes; running raises cadence and bounce.
+3. Phone placements, changed within a sequence with a 1.5 s blend (picking the phone up, putting
+   it away): ``reading`` (in front of the chest, top edge forward, screen tilted up),
+   ``swing`` (in a swinging hand: a pendulum at the stride frequency), ``pocket`` (front trouser
+   pocket, following the thigh), ``bag`` (lagging the body, jiggling, any orientation) and
+   ``body`` (fixed to the torso). The device orientation relative to the body is what makes the
+   heading hard.
 4. Sensors at ``rate_hz``: specific force (gravity included) and angular rate in the device frame
-   from the exact motion, with per-device scale error, bias, bias random walk and white noise;
-   a game-rotation-vector-like orientation with an arbitrary yaw origin and a slow yaw drift.
-5. Ground truth: the body tracker's position (on the chest, no gait sway) and orientation (yaw
-   = the body heading), in the tracker's world frame, which differs from the game rotation
-   vector's world by a yaw (recorded as ``yaw_offset_rad``).
+   from the exact motion, with per-device scale error, bias, gyro bias random walk and white
+   noise; a game-rotation-vector orientation with an arbitrary yaw origin and a slow yaw drift
+   (10-20 deg over 10 minutes, the paper's figure for Android's game rotation vector).
+5. Ground truth as the RoNIN dataset has it: the body-mounted tracker's position and orientation
+   (``pose/tango_pos``, ``pose/tango_ori``, tracker mounted with a small yaw to the body), the
+   body heading (``pose/body_heading``), and ``info.json`` with the calibration (gyro bias and
+   accelerometer bias/scale, as measured, i.e. with small errors) and the alignments.
 """
 
 from __future__ import annotations
 
 import json
 import os
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
 from ronin_cli.imulog import GRAVITY_M_S2
+
+PLACEMENTS = ("reading", "swing", "pocket", "bag", "body")
+MOTIONS = ("straight", "turn", "stand", "sit", "backward", "sideways", "spin", "run")
+
+
+@dataclass(frozen=True)
+class Subject:
+    """Gait parameters of one simulated person."""
+
+    name: str = "subject0"
+    height_m: float = 1.75
+    cadence_scale: float = 1.0    # multiplies the step frequency
+    bounce_m: float = 0.018       # vertical chest bounce amplitude while walking
+    sway_m: float = 0.02          # lateral sway amplitude
+    arm_swing_deg: float = 30.0
+
+    @staticmethod
+    def draw(rng: np.random.Generator, name: str) -> "Subject":
+        height = float(rng.uniform(1.55, 1.95))
+        return Subject(name=name, height_m=height, cadence_scale=float(rng.uniform(0.88, 1.12) * 1.75 / height) ** 0.5,
+                       bounce_m=float(rng.uniform(0.01, 0.025)), sway_m=float(rng.uniform(0.01, 0.035)),
+                       arm_swing_deg=float(rng.uniform(15.0, 40.0)))
 
 
 @dataclass(frozen=True)
@@ -33,75 +63,51 @@ class SimConfig:
     duration_s: float = 120.0
     rate_hz: float = 200.0
     seed: int = 0
-    speed_range_m_s: tuple[float, float] = (0.6, 1.6)
-    stop_probability: float = 0.15
+    subject: Subject | None = None                       # None: drawn from the seed
+    speed_range_m_s: tuple[float, float] = (0.5, 1.6)    # walking (backward/sideways: 0.3-0.8, running: 2-3)
+    motion_weights: tuple[float, ...] = (0.34, 0.22, 0.08, 0.03, 0.06, 0.06, 0.08, 0.04)  # MOTIONS order
+    placements: tuple[str, ...] = PLACEMENTS             # allowed placements
+    placement_dwell_s: tuple[float, float] = (40.0, 150.0)
+    start_standing_s: float = 3.0
     gyro_noise_rad_s: float = 0.01
     gyro_bias_rad_s: float = 0.005
     gyro_bias_walk_rad_s2: float = 2e-5
     acc_noise_m_s2: float = 0.05
     acc_bias_m_s2: float = 0.08
     scale_error: float = 0.01
-    yaw_drift_deg_per_10min: float = 15.0
+    calibration_error: float = 0.1                      # relative error of the recorded calibration
+    yaw_drift_deg_per_10min: tuple[float, float] = (10.0, 20.0)
 
 
 @dataclass(frozen=True)
 class SimSequence:
-    """All arrays on one (N,) clock ``time_s``; see the module docstring for frames."""
+    """All arrays on one (N,) clock ``time_s``; world = the tracker's world frame, z up."""
 
     config: SimConfig
+    subject: Subject
     time_s: np.ndarray
     gyro_rad_s: np.ndarray          # (N, 3) measured, device frame
     acc_m_s2: np.ndarray            # (N, 3) measured, device frame, gravity included
     game_rv_wxyz: np.ndarray        # (N, 4) device -> drifting game world
-    device_quat_wxyz: np.ndarray    # (N, 4) true device -> tracker world
-    phone_pos_m: np.ndarray         # (N, 3) true phone position, tracker world
-    body_pos_m: np.ndarray          # (N, 3) tracker position (ground truth), tracker world
-    body_quat_wxyz: np.ndarray      # (N, 4) tracker orientation, tracker world
-    body_heading_rad: np.ndarray    # (N,) walking-body heading, tracker world
+    device_quat_wxyz: np.ndarray    # (N, 4) true device -> world
+    phone_pos_m: np.ndarray         # (N, 3) true phone position
+    body_pos_m: np.ndarray          # (N, 3) tracker position (ground truth)
+    body_quat_wxyz: np.ndarray      # (N, 4) tracker orientation
+    body_heading_rad: np.ndarray    # (N,) body heading
     true_gyro_rad_s: np.ndarray     # (N, 3) noise-free angular rate, device frame
-    true_acc_world_m_s2: np.ndarray  # (N, 3) phone acceleration, tracker world (no gravity)
-    yaw_offset_rad: float           # game world yaw relative to the tracker world at t = 0
+    true_acc_world_m_s2: np.ndarray  # (N, 3) phone acceleration, world (no gravity)
+    yaw_offset_rad: float           # game world yaw relative to the world at t = 0
+    tracker_yaw_rad: float          # tracker heading minus body heading (mounting)
     gyro_bias_rad_s: np.ndarray     # (3,) initial gyro bias
     acc_bias_m_s2: np.ndarray       # (3,)
+    acc_scale: np.ndarray           # (3,) true scale factors (1 + error)
+    placement_schedule: tuple[tuple[float, str], ...] = field(default=())
+    motion: np.ndarray | None = None  # (N,) index into MOTIONS of the commanded motion
 
 
-def _smooth(values: np.ndarray, sigma_samples: float) -> np.ndarray:
-    radius = int(4 * sigma_samples)
-    kernel = np.exp(-0.5 * (np.arange(-radius, radius + 1) / sigma_samples) ** 2)
-    kernel /= kernel.sum()
-    padded = np.pad(values, radius, mode="edge")
-    return np.convolve(padded, kernel, mode="valid")
+# --- small quaternion helpers (w, x, y, z), numpy only ---
 
-
-def _walk_plan(rng: np.random.Generator, n: int, rate_hz: float, config: SimConfig):
-    """Commanded speed (m/s) and turn rate (rad/s) per sample, piecewise constant."""
-    speed = np.zeros(n)
-    turn = np.zeros(n)
-    i = int(3.0 * rate_hz)  # stand still for 3 s at the start
-    lo, hi = config.speed_range_m_s
-    walking_speed = rng.uniform(lo, hi)
-    while i < n:
-        kind = rng.choice(["straight", "turn", "stop"],
-                          p=[0.6 - config.stop_probability / 2, 0.4 - config.stop_probability / 2,
-                             config.stop_probability])
-        if kind == "stop":
-            length = int(rng.uniform(1.5, 5.0) * rate_hz)
-            walking_speed = rng.uniform(lo, hi)
-        elif kind == "straight":
-            length = int(rng.uniform(3.0, 12.0) * rate_hz)
-            speed[i:i + length] = walking_speed
-        else:
-            angle = rng.choice([-1, 1]) * rng.uniform(np.pi / 6, np.pi)
-            radius = rng.uniform(0.5, 6.0)
-            duration = abs(angle) * radius / walking_speed
-            length = max(int(duration * rate_hz), int(1.0 * rate_hz))
-            speed[i:i + length] = walking_speed
-            turn[i:i + length] = angle / (length / rate_hz)
-        i += length
-    return speed, turn
-
-
-def _quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def _qmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     aw, ax, ay, az = np.moveaxis(a, -1, 0)
     bw, bx, by, bz = np.moveaxis(b, -1, 0)
     return np.stack([aw * bw - ax * bx - ay * by - az * bz,
@@ -110,120 +116,325 @@ def _quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
                      aw * bz + ax * by - ay * bx + az * bw], axis=-1)
 
 
-def _quat_about(axis: int, angle: np.ndarray) -> np.ndarray:
-    q = np.zeros(np.shape(angle) + (4,))
+def _qabout(axis: int, angle) -> np.ndarray:
+    angle = np.asarray(angle, dtype=np.float64)
+    q = np.zeros(angle.shape + (4,))
     q[..., 0] = np.cos(angle / 2)
     q[..., 1 + axis] = np.sin(angle / 2)
     return q
 
 
-def _rotate(quat_wxyz: np.ndarray, vectors: np.ndarray) -> np.ndarray:
-    """Rotate (N, 3) vectors by (N, 4) unit quaternions."""
-    w = quat_wxyz[:, :1]
-    u = quat_wxyz[:, 1:]
-    t = 2.0 * np.cross(u, vectors)
-    return vectors + w * t + np.cross(u, t)
-
-
-def _conj(q: np.ndarray) -> np.ndarray:
+def _qconj(q: np.ndarray) -> np.ndarray:
     return q * np.array([1.0, -1.0, -1.0, -1.0])
+
+
+def _qrotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rotate (N, 3) vectors by (N, 4) or (4,) unit quaternions."""
+    q = np.broadcast_to(q, v.shape[:-1] + (4,))
+    w, u = q[..., :1], q[..., 1:]
+    t = 2.0 * np.cross(u, v)
+    return v + w * t + np.cross(u, t)
+
+
+def _qfrom_matrix(m: np.ndarray) -> np.ndarray:
+    """Unit quaternion of a proper rotation matrix (3, 3) whose columns are the rotated axes."""
+    # Shepperd's method: start from the largest of w^2, x^2, y^2, z^2 for numerical safety.
+    trace = np.trace(m)
+    candidates = np.array([trace, m[0, 0], m[1, 1], m[2, 2]])
+    k = int(np.argmax(candidates))
+    if k == 0:
+        w = 0.5 * np.sqrt(1 + trace)
+        q = [w, (m[2, 1] - m[1, 2]) / (4 * w), (m[0, 2] - m[2, 0]) / (4 * w), (m[1, 0] - m[0, 1]) / (4 * w)]
+    else:
+        i, j, l = k - 1, k % 3, (k + 1) % 3
+        v = np.zeros(3)
+        v[i] = 0.5 * np.sqrt(1 + m[i, i] - m[j, j] - m[l, l])
+        v[j] = (m[j, i] + m[i, j]) / (4 * v[i])
+        v[l] = (m[l, i] + m[i, l]) / (4 * v[i])
+        q = [(m[l, j] - m[j, l]) / (4 * v[i]), *v]
+    q = np.asarray(q)
+    return q / np.linalg.norm(q)
+
+
+def _nlerp(a: np.ndarray, b: np.ndarray, w: np.ndarray) -> np.ndarray:
+    b = np.where((np.sum(a * b, axis=-1) < 0)[..., None], -b, b)
+    q = (1 - w)[..., None] * a + w[..., None] * b
+    return q / np.linalg.norm(q, axis=-1, keepdims=True)
 
 
 def body_angular_rate(time_s: np.ndarray, quat_wxyz: np.ndarray) -> np.ndarray:
     """(N, 3) body-frame angular rate of a smooth (N, 4) quaternion track: 2 vec(q* dq/dt)."""
-    q_dot = np.gradient(quat_wxyz, time_s, axis=0)
-    return 2.0 * _quat_multiply(_conj(quat_wxyz), q_dot)[:, 1:]
+    q = quat_wxyz.copy()
+    flip = np.concatenate([[False], np.sum(q[1:] * q[:-1], axis=1) < 0])
+    q[np.cumsum(flip) % 2 == 1] *= -1  # keep the track continuous (q and -q are one rotation)
+    q_dot = np.gradient(q, time_s, axis=0)
+    return 2.0 * _qmul(_qconj(q), q_dot)[:, 1:]
+
+
+def _smooth(values: np.ndarray, sigma_samples: float) -> np.ndarray:
+    radius = max(1, int(4 * sigma_samples))
+    kernel = np.exp(-0.5 * (np.arange(-radius, radius + 1) / sigma_samples) ** 2)
+    kernel /= kernel.sum()
+    return np.convolve(np.pad(values, radius, mode="edge"), kernel, mode="valid")
+
+
+def _lag(values: np.ndarray, tau_s: float, rate_hz: float) -> np.ndarray:
+    """First-order low-pass (a lagging follower), causal; (N,) or (N, C). A convolution with the
+    filter's truncated exponential impulse response, so no per-sample loop."""
+    length = int(8 * tau_s * rate_hz) + 1
+    kernel = np.exp(-np.arange(length) / (tau_s * rate_hz))
+    kernel /= kernel.sum()
+    flat = values.reshape(values.shape[0], -1)
+    padded = np.concatenate([np.repeat(flat[:1], length - 1, axis=0), flat], axis=0)
+    out = np.stack([np.convolve(padded[:, c], kernel, mode="valid") for c in range(flat.shape[1])], 1)
+    return out.reshape(values.shape)
+
+
+def _smoothstep(x: np.ndarray) -> np.ndarray:
+    x = np.clip(x, 0.0, 1.0)
+    return x * x * (3 - 2 * x)
+
+
+@dataclass
+class _Plan:
+    speed: np.ndarray       # (N,) m/s along the motion direction (>= 0)
+    turn: np.ndarray        # (N,) rad/s of the motion direction
+    offset: np.ndarray      # (N,) body heading minus motion direction, rad
+    sit: np.ndarray         # (N,) 0..1
+    running: np.ndarray     # (N,) 0..1
+    motion: np.ndarray      # (N,) int index into MOTIONS
+
+
+def _walk_plan(rng: np.random.Generator, n: int, rate: float, config: SimConfig) -> _Plan:
+    speed, turn, offset = np.zeros(n), np.zeros(n), np.zeros(n)
+    sit, running, motion = np.zeros(n), np.zeros(n), np.full(n, MOTIONS.index("stand"))
+    weights = np.asarray(config.motion_weights, dtype=float)
+    weights /= weights.sum()
+    lo, hi = config.speed_range_m_s
+    walking = rng.uniform(lo, hi)
+    i = int(config.start_standing_s * rate)
+    while i < n:
+        kind = MOTIONS[int(rng.choice(len(MOTIONS), p=weights))]
+        if rng.random() < 0.4:
+            walking = rng.uniform(lo, hi)  # speed changes between segments
+        if kind == "straight":
+            length = int(rng.uniform(3.0, 15.0) * rate)
+            speed[i:i + length] = walking
+        elif kind == "turn":
+            angle = rng.choice([-1, 1]) * rng.uniform(np.pi / 8, np.pi)
+            radius = rng.uniform(0.5, 10.0)
+            length = max(int(abs(angle) * radius / walking * rate), int(1.0 * rate))
+            speed[i:i + length] = walking
+            turn[i:i + length] = angle / (length / rate)
+        elif kind == "stand":
+            length = int(rng.uniform(1.5, 8.0) * rate)
+        elif kind == "sit":
+            length = int(rng.uniform(8.0, 30.0) * rate)
+            sit[i + int(rate):i + length - int(rate)] = 1.0
+        elif kind in ("backward", "sideways"):
+            length = int(rng.uniform(2.0, 6.0) * rate)
+            speed[i:i + length] = rng.uniform(0.3, 0.8)
+            offset[i:i + length] = np.pi if kind == "backward" else rng.choice([-1, 1]) * np.pi / 2
+        elif kind == "spin":
+            angle = rng.choice([-1, 1]) * rng.uniform(np.pi / 2, 2 * np.pi)
+            length = int(abs(angle) / rng.uniform(0.8, 2.0) * rate) + 1
+            turn[i:i + length] = angle / (length / rate)
+        else:  # run
+            length = int(rng.uniform(5.0, 15.0) * rate)
+            speed[i:i + length] = rng.uniform(2.0, 3.0)
+            running[i:i + length] = 1.0
+        motion[i:i + length] = MOTIONS.index(kind)
+        i += length
+    return _Plan(speed=_smooth(speed, 0.5 * rate), turn=_smooth(turn, 0.25 * rate),
+                 offset=_smooth(offset, 0.4 * rate), sit=_smooth(sit, 0.6 * rate),
+                 running=_smooth(running, 0.5 * rate), motion=motion)
+
+
+def _placement_schedule(rng, n: int, rate: float, config: SimConfig) -> list[tuple[int, str]]:
+    allowed = list(config.placements)
+    schedule = [(0, str(rng.choice(allowed)))]
+    i = int(rng.uniform(*config.placement_dwell_s) * rate)
+    while i < n and len(allowed) > 1:
+        choices = [p for p in allowed if p != schedule[-1][1]]
+        schedule.append((i, str(rng.choice(choices))))
+        i += int(rng.uniform(*config.placement_dwell_s) * rate)
+    return schedule
+
+
+def _placement_pose(name: str, rng, body_xy, chest_z, heading, phase, gait, subject, rate):
+    """World position (N, 3) and device->world quaternion (N, 4) of the phone in one placement."""
+    n = heading.shape[0]
+    yaw = _qabout(2, heading)
+    fwd = np.stack([np.cos(heading), np.sin(heading), np.zeros(n)], 1)
+    left = np.stack([-np.sin(heading), np.cos(heading), np.zeros(n)], 1)
+    up = np.array([0.0, 0.0, 1.0])
+    base = np.concatenate([body_xy, chest_z[:, None]], axis=1)
+
+    def at(f, l, u):
+        return base + f[:, None] * fwd + l[:, None] * left + u[:, None] * up
+
+    zeros = np.zeros(n)
+    stride = phase / 2  # one stride = two steps
+    if name == "reading":
+        wobble = np.radians(2.0) * np.sin(phase) * gait
+        tilt = np.radians(rng.uniform(25.0, 50.0)) + wobble
+        hand_yaw = rng.normal(0.0, np.radians(8.0)) + np.radians(3.0) * np.sin(stride) * gait
+        rel = _qmul(_qabout(2, -np.pi / 2 + hand_yaw), _qabout(0, tilt))
+        pos = at(0.3 + 0.01 * np.sin(phase) * gait, -0.05 + zeros, -0.25 + 0.005 * np.cos(phase) * gait)
+    elif name == "swing":
+        side = rng.choice([-1.0, 1.0])
+        swing = np.radians(subject.arm_swing_deg) * np.sin(stride) * gait
+        arm = 0.6
+        pos = at(arm * np.sin(swing), side * 0.22 + zeros, -0.12 - arm * np.cos(swing))
+        # Columns: device x, y (top edge, pointing down), z (screen, facing away from the body).
+        hanging = _qfrom_matrix(np.array([[side, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, side, 0.0]]).T)
+        rel = _qmul(_qabout(1, swing), np.broadcast_to(hanging, (n, 4)))
+    elif name == "pocket":
+        side = rng.choice([-1.0, 1.0])
+        thigh = np.radians(28.0) * np.sin(stride + (np.pi if side > 0 else 0.0)) * gait
+        hip = -0.25 * subject.height_m
+        pos = at(0.06 + 0.25 * np.sin(thigh), side * 0.12 + zeros, hip - 0.25 * np.cos(thigh))
+        upright = _qfrom_matrix(np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]]).T)
+        flips = [np.array([1.0, 0, 0, 0]), _qabout(2, np.pi), _qabout(0, np.pi), _qabout(1, np.pi)]
+        fixed = _qmul(upright, flips[int(rng.integers(0, 4))])
+        rel = _qmul(_qabout(1, -thigh), np.broadcast_to(fixed, (n, 4)))
+    elif name == "bag":
+        heading_lag = _lag(np.unwrap(heading), 0.8, rate)
+        yaw = _qabout(2, heading_lag)
+        fwd_l = np.stack([np.cos(heading_lag), np.sin(heading_lag), np.zeros(n)], 1)
+        left_l = np.stack([-np.sin(heading_lag), np.cos(heading_lag), np.zeros(n)], 1)
+        jiggle = 1.5 * subject.bounce_m * np.cos(phase - 0.8) * gait
+        centre = _lag(base, 0.25, rate)
+        pos = centre + (-0.1) * fwd_l + rng.choice([-1, 1]) * 0.3 * left_l + (-0.15 + jiggle)[:, None] * up
+        q = rng.normal(size=4)
+        fixed = q / np.linalg.norm(q)
+        swing = np.radians(8.0) * np.sin(phase - 0.5) * gait
+        rel = _qmul(_qabout(0, swing), np.broadcast_to(fixed, (n, 4)))
+    elif name == "body":
+        upright = _qfrom_matrix(np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]]).T)
+        tilt = np.radians(rng.uniform(-10, 10)) + np.radians(1.5) * np.sin(phase) * gait
+        rel = _qmul(_qabout(1, tilt), np.broadcast_to(upright, (n, 4)))
+        pos = at(0.12 + zeros, -0.1 + zeros, 0.0 + zeros)
+    else:
+        raise ValueError(f"unknown placement {name!r} (choose from {', '.join(PLACEMENTS)})")
+    return pos, _qmul(yaw, rel)
 
 
 def simulate_walk(config: SimConfig = SimConfig()) -> SimSequence:
-    """Simulate one walk (see the module docstring)."""
+    """Simulate one sequence (see the module docstring)."""
     rng = np.random.default_rng(config.seed)
+    subject = config.subject or Subject.draw(rng, f"subject{config.seed}")
     rate = config.rate_hz
     dt = 1.0 / rate
     n = int(config.duration_s * rate) + 1
     t = np.arange(n) * dt
 
-    speed_cmd, turn_cmd = _walk_plan(rng, n, rate, config)
-    speed = _smooth(speed_cmd, 0.5 * rate)
-    turn = _smooth(turn_cmd, 0.25 * rate)
-    heading = rng.uniform(-np.pi, np.pi) + np.cumsum(turn) * dt
-    forward = np.stack([np.cos(heading), np.sin(heading), np.zeros(n)], axis=1)
-    left = np.stack([-np.sin(heading), np.cos(heading), np.zeros(n)], axis=1)
-    body = np.cumsum(speed[:, None] * forward, axis=0) * dt
-    body[:, 2] = 1.3  # chest height of the tracker
+    plan = _walk_plan(rng, n, rate, config)
+    direction = rng.uniform(-np.pi, np.pi) + np.cumsum(plan.turn) * dt
+    heading = direction + plan.offset
+    move = np.stack([np.cos(direction), np.sin(direction)], axis=1)
+    body_xy = np.cumsum(plan.speed[:, None] * move, axis=0) * dt
 
-    step_hz = 0.9 + 0.8 * speed
+    step_hz = subject.cadence_scale * ((0.9 + 0.8 * np.minimum(plan.speed, 1.8)) * (1 - plan.running)
+                                       + (2.6 + 0.1 * plan.speed) * plan.running)
     phase = 2 * np.pi * np.cumsum(step_hz) * dt
-    gait = np.clip(speed / 0.8, 0.0, 1.0)
-    bounce = gait * (0.02 * np.cos(phase) + 0.004 * np.cos(2 * phase))
-    surge = gait * 0.015 * np.sin(phase + 0.5)
-    sway = gait * 0.02 * np.sin(phase / 2)
-    reach = 0.35  # phone held in front of the chest
-    phone = body + (reach + surge)[:, None] * forward + sway[:, None] * left
-    phone[:, 2] = 1.1 + bounce
+    gait = np.clip(plan.speed / 0.5, 0.0, 1.0)
+    bounce_amp = subject.bounce_m * (1 + 1.5 * plan.running) * gait
+    chest_z = (0.75 * subject.height_m - 0.45 * plan.sit + bounce_amp * np.cos(phase)
+               + 0.05 * bounce_amp * np.cos(2 * phase))
+    fwd = np.stack([np.cos(heading), np.sin(heading)], 1)
+    left = np.stack([-np.sin(heading), np.cos(heading)], 1)
+    chest_xy = (body_xy + (0.3 * subject.bounce_m * gait * np.sin(phase + 0.5))[:, None] * fwd
+                + (subject.sway_m * gait * np.sin(phase / 2))[:, None] * left)
 
-    yaw_in_hand = rng.normal(0.0, np.radians(8.0)) + np.radians(3.0) * np.sin(phase / 2) * gait
-    tilt = np.radians(rng.uniform(30.0, 45.0)) + np.radians(2.0) * np.sin(phase) * gait
-    # Device y (top edge) along the walking direction: yaw heading - 90 deg, then tilt about x.
-    device_quat = _quat_multiply(_quat_about(2, heading - np.pi / 2 + yaw_in_hand),
-                                 _quat_about(0, tilt))
+    schedule = _placement_schedule(rng, n, rate, config)
+    poses = {}
+    for _, name in schedule:
+        if name not in poses:
+            poses[name] = _placement_pose(name, rng, chest_xy, chest_z, heading, phase, gait, subject, rate)
+    phone, device_quat = (a.copy() for a in poses[schedule[0][1]])
+    blend = int(1.5 * rate)
+    for start, name in schedule[1:]:
+        w = _smoothstep((np.arange(n) - start) / blend)
+        pos_b, quat_b = poses[name]
+        phone = phone + w[:, None] * (pos_b - phone)
+        device_quat = _nlerp(device_quat, quat_b, w)
+
     true_gyro = body_angular_rate(t, device_quat)
     acc_world = np.gradient(np.gradient(phone, t, axis=0), t, axis=0)
-    specific_force_world = acc_world + np.array([0.0, 0.0, GRAVITY_M_S2])
-    true_acc_device = _rotate(_conj(device_quat), specific_force_world)
+    true_acc_device = _qrotate(_qconj(device_quat), acc_world + np.array([0.0, 0.0, GRAVITY_M_S2]))
 
     gyro_bias = rng.normal(0.0, config.gyro_bias_rad_s, 3)
     acc_bias = rng.normal(0.0, config.acc_bias_m_s2, 3)
+    gyro_scale = 1 + rng.normal(0, config.scale_error, 3)
+    acc_scale = 1 + rng.normal(0, config.scale_error, 3)
     bias_walk = np.cumsum(rng.normal(0.0, config.gyro_bias_walk_rad_s2 * np.sqrt(dt), (n, 3)), axis=0)
-    gyro = ((1 + rng.normal(0, config.scale_error, 3)) * true_gyro + gyro_bias + bias_walk
-            + rng.normal(0.0, config.gyro_noise_rad_s, (n, 3)))
-    acc = ((1 + rng.normal(0, config.scale_error, 3)) * true_acc_device + acc_bias
-           + rng.normal(0.0, config.acc_noise_m_s2, (n, 3)))
+    gyro = gyro_scale * true_gyro + gyro_bias + bias_walk + rng.normal(0.0, config.gyro_noise_rad_s, (n, 3))
+    acc = acc_scale * true_acc_device + acc_bias + rng.normal(0.0, config.acc_noise_m_s2, (n, 3))
 
     yaw_offset = float(rng.uniform(-np.pi, np.pi))
-    drift = np.radians(config.yaw_drift_deg_per_10min) * rng.choice([-1, 1]) * t / 600.0
-    game_rv = _quat_multiply(_quat_about(2, yaw_offset + drift), device_quat)
-    body_quat = _quat_about(2, heading)
+    drift_rate = np.radians(rng.uniform(*config.yaw_drift_deg_per_10min)) * rng.choice([-1, 1]) / 600.0
+    wander = _smooth(np.cumsum(rng.normal(0, np.radians(0.02), n)), 2.0 * rate)
+    game_rv = _qmul(_qabout(2, yaw_offset + drift_rate * t + wander - wander[0]), device_quat)
+
+    tracker_yaw = float(rng.normal(0.0, np.radians(5.0)))
+    body_pos = np.concatenate([chest_xy, chest_z[:, None]], axis=1)
+    body_quat = _qmul(_qabout(2, heading + tracker_yaw), _qabout(1, np.radians(3.0) * np.sin(phase) * gait))
     return SimSequence(
-        config=config, time_s=t, gyro_rad_s=gyro, acc_m_s2=acc, game_rv_wxyz=game_rv,
-        device_quat_wxyz=device_quat, phone_pos_m=phone, body_pos_m=body,
-        body_quat_wxyz=body_quat, body_heading_rad=np.angle(np.exp(1j * heading)),
-        true_gyro_rad_s=true_gyro, true_acc_world_m_s2=acc_world, yaw_offset_rad=yaw_offset,
-        gyro_bias_rad_s=gyro_bias, acc_bias_m_s2=acc_bias,
+        config=config, subject=subject, time_s=t, gyro_rad_s=gyro, acc_m_s2=acc, game_rv_wxyz=game_rv,
+        device_quat_wxyz=device_quat, phone_pos_m=phone, body_pos_m=body_pos, body_quat_wxyz=body_quat,
+        body_heading_rad=np.angle(np.exp(1j * heading)), true_gyro_rad_s=true_gyro,
+        true_acc_world_m_s2=acc_world, yaw_offset_rad=yaw_offset, tracker_yaw_rad=tracker_yaw,
+        gyro_bias_rad_s=gyro_bias, acc_bias_m_s2=acc_bias, acc_scale=acc_scale,
+        placement_schedule=tuple((start / rate, name) for start, name in schedule), motion=plan.motion,
     )
 
 
-def write_sequence(seq: SimSequence, out_dir: str, name: str = "walk") -> list[str]:
-    """Write ``NAME.csv`` (ronin CSV), ``NAME_gt.csv`` and ``NAME/data.hdf5`` + ``info.json``."""
+def write_sequence(seq: SimSequence, out_dir: str, name: str = "walk", *, csv: bool = True) -> list[str]:
+    """Write ``NAME/data.hdf5`` + ``NAME/info.json`` (RoNIN layout) and, with ``csv``,
+    ``NAME.csv`` (ronin CSV) and ``NAME_gt.csv``. Returns the paths written."""
     import h5py
 
     os.makedirs(out_dir, exist_ok=True)
-    imu_path = os.path.join(out_dir, f"{name}.csv")
-    imu = np.concatenate([seq.time_s[:, None], seq.gyro_rad_s, seq.acc_m_s2, seq.game_rv_wxyz], 1)
-    np.savetxt(imu_path, imu, fmt=["%.4f"] + ["%.6f"] * 6 + ["%.7f"] * 4, delimiter=",",
-               header="time_s,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z,qw,qx,qy,qz", comments="")
-    gt_path = os.path.join(out_dir, f"{name}_gt.csv")
-    np.savetxt(gt_path, np.concatenate([seq.time_s[:, None], seq.body_pos_m], 1), fmt="%.4f",
-               delimiter=",", header="time_s,x_m,y_m,z_m", comments="")
+    paths = []
+    if csv:
+        imu_path = os.path.join(out_dir, f"{name}.csv")
+        imu = np.concatenate([seq.time_s[:, None], seq.gyro_rad_s, seq.acc_m_s2, seq.game_rv_wxyz], 1)
+        np.savetxt(imu_path, imu, fmt=["%.4f"] + ["%.6f"] * 6 + ["%.7f"] * 4, delimiter=",",
+                   header="time_s,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z,qw,qx,qy,qz", comments="")
+        gt_path = os.path.join(out_dir, f"{name}_gt.csv")
+        np.savetxt(gt_path, np.concatenate([seq.time_s[:, None], seq.body_pos_m], 1), fmt="%.4f",
+                   delimiter=",", header="time_s,x_m,y_m,z_m", comments="")
+        paths += [imu_path, gt_path]
     folder = os.path.join(out_dir, name)
     os.makedirs(folder, exist_ok=True)
     h5_path = os.path.join(folder, "data.hdf5")
+    rng = np.random.default_rng(seq.config.seed + 7919)
+    err = seq.config.calibration_error
+    measured_gyro_bias = seq.gyro_bias_rad_s + rng.normal(0, err * seq.config.gyro_bias_rad_s, 3)
+    measured_acc_bias = seq.acc_bias_m_s2 + rng.normal(0, err * seq.config.acc_bias_m_s2, 3)
+    measured_scale = 1.0 / seq.acc_scale + rng.normal(0, err * seq.config.scale_error, 3)
     with h5py.File(h5_path, "w") as f:
         synced = f.create_group("synced")
         synced["time"] = seq.time_s
         synced["gyro_uncalib"] = seq.gyro_rad_s
-        synced["gyro"] = seq.gyro_rad_s - seq.gyro_bias_rad_s
+        synced["gyro"] = seq.gyro_rad_s - measured_gyro_bias
         synced["acce"] = seq.acc_m_s2
         synced["game_rv"] = seq.game_rv_wxyz
         pose = f.create_group("pose")
         pose["tango_pos"] = seq.body_pos_m
         pose["tango_ori"] = seq.body_quat_wxyz
         pose["body_heading"] = seq.body_heading_rad
-    info = {"synthetic": True, "simulator": "ronin_cli.simulate", "config": asdict(seq.config),
-            "imu_init_gyro_bias": seq.gyro_bias_rad_s.tolist(),
-            "imu_acce_bias": [0.0, 0.0, 0.0], "imu_acce_scale": [1.0, 1.0, 1.0],
-            "yaw_offset_rad": seq.yaw_offset_rad}
+    info = {
+        "synthetic": True, "simulator": "ronin_cli.simulate", "subject": asdict(seq.subject),
+        "config": {k: v for k, v in asdict(seq.config).items() if k != "subject"},
+        "imu_init_gyro_bias": measured_gyro_bias.tolist(),
+        "imu_acce_bias": measured_acc_bias.tolist(), "imu_acce_scale": measured_scale.tolist(),
+        "yaw_offset_rad": seq.yaw_offset_rad,
+        "tango_to_body_yaw_rad": -seq.tracker_yaw_rad,
+        "placements": [{"start_s": s, "placement": p} for s, p in seq.placement_schedule],
+    }
     info_path = os.path.join(folder, "info.json")
     with open(info_path, "w", encoding="utf-8") as handle:
         json.dump(info, handle, indent=2)
-    return [imu_path, gt_path, h5_path, info_path]
+    return paths + [h5_path, info_path]

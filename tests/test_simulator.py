@@ -36,15 +36,22 @@ def test_accelerometer_reads_gravity_at_rest():
 
 
 def test_written_files_pass_the_readers(sim_files, sim_sequence):
+    import json
+    import os
+
     log = read_log(sim_files["hdf5_dir"])
     assert log.format == "ronin-hdf5" and log.ground_truth is not None
-    # info.json's gyro bias is removed from gyro_uncalib by the reader.
-    np.testing.assert_allclose(log.gyro_rad_s, sim_sequence.gyro_rad_s - sim_sequence.gyro_bias_rad_s,
+    with open(os.path.join(sim_files["hdf5_dir"], "info.json")) as handle:
+        info = json.load(handle)
+    # info.json's calibration (measured, so slightly off the truth) is applied by the reader.
+    np.testing.assert_allclose(log.gyro_rad_s, sim_sequence.gyro_rad_s - np.array(info["imu_init_gyro_bias"]),
                                atol=1e-12)
+    np.testing.assert_allclose(info["imu_init_gyro_bias"], sim_sequence.gyro_bias_rad_s, atol=0.003)
     assert log.ground_truth.heading_rad is not None
+    assert [p["placement"] for p in info["placements"]]
 
 
 def test_walk_is_plausible(sim_sequence):
     speed = np.linalg.norm(np.diff(sim_sequence.body_pos_m[:, :2], axis=0), axis=1) * 100.0
-    assert speed.max() < 2.0
+    assert speed.max() < 3.5  # running tops out at 3 m/s
     assert np.percentile(np.linalg.norm(sim_sequence.acc_m_s2, axis=1), 50) == pytest.approx(9.8, abs=0.5)
