@@ -54,8 +54,9 @@ def _torch_model(state: dict):
 
 def metadata_for(config, parameters: int, training_data: str, stride: int) -> dict[str, str]:
     sequence = config.model.arch != "resnet"
+    heading = config.model.arch == "heading"
     return {
-        "ronin.task": "velocity",
+        "ronin.task": "heading" if heading else "velocity",
         "ronin.architecture": config.model.arch,
         "ronin.sample_rate_hz": f"{config.data.rate_hz:g}",
         "ronin.window": str(config.model.window),
@@ -64,7 +65,7 @@ def metadata_for(config, parameters: int, training_data: str, stride: int) -> di
         "ronin.channel_units": "rad/s,rad/s,rad/s,m/s^2,m/s^2,m/s^2",
         "ronin.frame": "hacf",
         "ronin.output_timing": "per_frame" if sequence else "window_mean",
-        "ronin.output_units": "m/s",
+        "ronin.output_units": "sin, cos of the body heading" if heading else "m/s",
         "ronin.version": __version__,
         "ronin.training_data": training_data,
         "ronin.parameters": str(parameters),
@@ -114,13 +115,14 @@ def export_checkpoint(checkpoint: str, output: str, training_data: str | None = 
     window = config.model.window
     dummy = torch.zeros(2, 6, window)
     dummy[:, 5] = 9.8
+    output_name = "heading" if config.model.arch == "heading" else "velocity"
     axes = {"imu": {0: "batch", 2: "time"} if sequence else {0: "batch"},
-            "velocity": {0: "batch", 1: "time"} if sequence else {0: "batch"}}
+            output_name: {0: "batch", 1: "time"} if sequence else {0: "batch"}}
     folder = os.path.dirname(os.path.abspath(output))
     fd, tmp = tempfile.mkstemp(suffix=".onnx", dir=folder)
     os.close(fd)
     try:
-        torch.onnx.export(export_model, (dummy,), tmp, input_names=["imu"], output_names=["velocity"],
+        torch.onnx.export(export_model, (dummy,), tmp, input_names=["imu"], output_names=[output_name],
                           dynamic_axes=axes, opset_version=OPSET, do_constant_folding=True, dynamo=False)
         proto = onnx.load(tmp)
         default_stride = stride or (5 if not sequence else window // 4)

@@ -63,18 +63,36 @@ def _predict_options(func):
                      help="onnxruntime threads (default: all cores)."),
         click.option("--max-gap", "max_gap_s", type=float, default=1.0, show_default=True,
                      help="Longest gap between samples (s) that is interpolated; longer is an error."),
+        click.option("--heading/--no-heading", "heading_flag", default=None,
+                     help="Estimate the body heading (heading_rad, rad, same world frame) with the "
+                          "heading network. Default: when a heading model is shipped."),
+        click.option("--heading-model", default=None, metavar="NAME|PATH",
+                     help="The body-heading ONNX model (default: the shipped one)."),
     ]
     for option in reversed(options):
         func = option(func)
     return func
 
 
-def _config(model, methods, orientation, stride, threads, start=(0.0, 0.0)):
+def _heading_choice(flag: bool | None, heading_model: str | None) -> str:
+    from ronin_cli.shipped import HEADING_MODEL, shipped_model_path
+
+    if flag is False:
+        return "off"
+    if heading_model:
+        return heading_model
+    if flag and shipped_model_path(HEADING_MODEL) is None:
+        raise RoninError("no heading model is shipped", hint="Pass one with --heading-model PATH")
+    return "auto"
+
+
+def _config(model, methods, orientation, stride, threads, start=(0.0, 0.0), heading="auto"):
     from ronin_cli.predict import PredictConfig, default_method
 
     chosen = list(methods) or (["model"] if model else [default_method()])
     return [PredictConfig(method=m, model=model if m == "model" else None, stride=stride,
-                          threads=threads, orientation=orientation, start_xy_m=start) for m in chosen]
+                          threads=threads, orientation=orientation, start_xy_m=start, heading=heading)
+            for m in chosen]
 
 
 @cli.command()
@@ -89,7 +107,7 @@ def _config(model, methods, orientation, stride, threads, start=(0.0, 0.0)):
 @click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors.")
 @_predict_options
 def predict(log, output, output_format, start, plot_path, quiet, model, methods, fmt, orientation,
-            stride, threads, max_gap_s):
+            stride, threads, max_gap_s, heading_flag, heading_model):
     """Predict the trajectory of the IMU log LOG.
 
     LOG is a ronin CSV, a RoNIN data.hdf5 (or its folder), or an OxIOD imuN.csv (or its folder).
@@ -107,7 +125,8 @@ def predict(log, output, output_format, start, plot_path, quiet, model, methods,
 
     if len(methods) > 1:
         raise click.BadParameter("predict takes one --method", param_hint="--method")
-    config = _config(model, methods, orientation, stride, threads, _parse_start(start))[0]
+    config = _config(model, methods, orientation, stride, threads, _parse_start(start),
+                     _heading_choice(heading_flag, heading_model))[0]
     imu = read_log(log, fmt, max_gap_s=max_gap_s)
     traj = run_predict(imu, config)
     kind = output_format or ("tum" if output.endswith((".tum", ".txt")) else "csv")
@@ -130,14 +149,21 @@ def predict(log, output, output_format, start, plot_path, quiet, model, methods,
 
 
 def _format_table(results) -> str:
+    with_heading = any(r.heading is not None for r in results)
+    extra = f" {'hdg MAE':>8} {'dev MAE':>8}" if with_heading else ""
     header = (f"{'sequence':<32} {'method':<14} {'ATE m':>8} {'RTE m':>8} {'ATEd m':>8} "
-              f"{'RTEd m':>8} {'length m':>9} {'dur s':>7}  alignment")
+              f"{'RTEd m':>8} {'length m':>9} {'dur s':>7}{extra}  alignment")
     lines = [header, "-" * len(header)]
     for r in results:
         m = r.metrics
+        cells = ""
+        if with_heading:
+            h = r.heading
+            cells = "".join(f" {v:8.1f}" if v is not None else f" {'-':>8}"
+                            for v in ((h.mae_deg, h.baseline_mae_deg) if h else (None, None)))
         lines.append(f"{r.sequence[:32]:<32} {r.method[:14]:<14} {m.ate_m:8.2f} {m.rte_m:8.2f} "
                      f"{m.ate_dist_m:8.2f} {m.rte_dist_m:8.2f} {m.length_m:9.1f} {m.duration_s:7.1f}"
-                     f"  {r.alignment.describe()}")
+                     f"{cells}  {r.alignment.describe()}")
     return "\n".join(lines)
 
 
@@ -172,7 +198,7 @@ def _format_means(by_method: dict) -> str:
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
 @_predict_options
 def evaluate(pred, gt_path, list_path, align, json_path, report_dir, quiet, model, methods, fmt,
-             orientation, stride, threads, max_gap_s):
+             orientation, stride, threads, max_gap_s, heading_flag, heading_model):
     """Score trajectories against ground truth with the paper's metrics.
 
     \b
@@ -184,7 +210,8 @@ def evaluate(pred, gt_path, list_path, align, json_path, report_dir, quiet, mode
     """
     from ronin_cli import evaluate as ev
 
-    configs = _config(model, methods, orientation, stride, threads)
+    configs = _config(model, methods, orientation, stride, threads,
+                      heading=_heading_choice(heading_flag, heading_model))
     by_method: dict[str, list] = {}
     failures: list[tuple[str, str]] = []
     if list_path:
@@ -241,7 +268,11 @@ def _evaluate_one(ev, pred, gt_path, config, align, fmt, max_gap_s):
     else:
         traj = run_predict(read_log(pred, fmt, max_gap_s=max_gap_s), config)
         time_s, xy, method, notes = traj.time_s, traj.xy_m, traj.method, traj.notes
-    return ev.evaluate_trajectory(ev.sequence_name(pred), time_s, xy, gt_t0, gt, align, method, notes)
+    heading = device = None
+    if not is_trajectory:
+        heading, device = traj.heading_rad, traj.device_heading_rad
+    return ev.evaluate_trajectory(ev.sequence_name(pred), time_s, xy, gt_t0, gt, align, method, notes,
+                                  heading, device)
 
 
 def _write_report(report_dir: str, by_method: dict) -> None:
@@ -275,24 +306,39 @@ def info(model):
 
 @cli.command()
 @click.option("-o", "--output", "out_dir", required=True, type=click.Path(),
-              help="Folder to write the log and its ground truth into.")
-@click.option("--minutes", type=float, default=2.0, show_default=True, help="Length of the walk.")
+              help="Folder to write into.")
+@click.option("--subjects", type=click.IntRange(min=0), default=0, show_default=True,
+              help="0: one walk (NAME.csv, NAME_gt.csv, NAME/data.hdf5). N: a RoNIN-layout dataset of N "
+                   "people with train/val/test_seen/test_unseen lists, split by subject.")
+@click.option("--minutes", type=float, default=2.0, show_default=True,
+              help="Length of the walk, or of the whole dataset with --subjects.")
 @click.option("--seed", type=int, default=0, show_default=True, help="Random seed.")
 @click.option("--rate", "rate_hz", type=float, default=200.0, show_default=True, help="IMU rate (Hz).")
-@click.option("--name", default="walk", show_default=True, help="File name stem.")
-def simulate(out_dir, minutes, seed, rate_hz, name):
-    """Write a SYNTHETIC pedestrian walk: NAME.csv (ronin CSV), NAME_gt.csv, NAME/data.hdf5.
+@click.option("--name", default="walk", show_default=True, help="File name stem (single walk).")
+@click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
+def simulate(out_dir, subjects, minutes, seed, rate_hz, name, quiet):
+    """Write SYNTHETIC pedestrian IMU data with ground truth (RoNIN layout).
 
-    A simple physical model (numpy only): straight walks, turns and stops, step impacts in the
-    acceleration, a hand-held phone orientation, sensor noise and bias. Useful to try the tools;
-    it is not real data.
+    A physical model in numpy: walks, turns, stops, sitting, backward/sideways steps, turns on
+    the spot and running; per-subject gait; the phone read in hand, swinging, in a pocket, in a bag
+    or on the body, with transitions; gyro/accelerometer with bias, drift, scale error and noise;
+    a game rotation vector with yaw drift. Useful to try the tools and to train the heading
+    network; it is not real data.
     """
-    from ronin_cli.simulate import SimConfig, simulate_walk, write_sequence
+    from ronin_cli.simulate import SimConfig, simulate_dataset, simulate_walk, write_sequence
 
-    sequence = simulate_walk(SimConfig(duration_s=minutes * 60.0, seed=seed, rate_hz=rate_hz))
-    paths = write_sequence(sequence, out_dir, name)
-    for path in paths:
-        click.echo(path)
+    if subjects == 0:
+        sequence = simulate_walk(SimConfig(duration_s=minutes * 60.0, seed=seed, rate_hz=rate_hz))
+        for path in write_sequence(sequence, out_dir, name):
+            click.echo(path)
+        return
+    os.makedirs(out_dir, exist_ok=True)
+    with click.progressbar(length=int(minutes * 60), label="simulating", file=sys.stderr,
+                           hidden=quiet, show_pos=True) as bar:
+        split = simulate_dataset(out_dir, subjects, minutes, seed, rate_hz,
+                                 on_progress=lambda _n, seconds: bar.update(int(seconds)))
+    click.echo(f"{out_dir}: {len(split.train)} train, {len(split.val)} val, {len(split.test_seen)} "
+               f"test_seen, {len(split.test_unseen)} test_unseen sequences")
 
 
 def _require_torch(what: str) -> None:

@@ -9,13 +9,44 @@ from typing import Callable
 import numpy as np
 
 from ronin_cli.core.align import Alignment, align_trajectory
-from ronin_cli.core.metrics import PositionMetrics, position_metrics
+from ronin_cli.core.metrics import PositionMetrics, heading_errors, position_metrics
+from ronin_cli.core.resample import interp_angle
 from ronin_cli.errors import RoninError
 from ronin_cli.imulog import GroundTruth
 from ronin_cli.io import read_log
 from ronin_cli.predict import PredictConfig, Trajectory, predict
 
 MIN_OVERLAP_S = 1.0
+HEADING_ALIGN_S = 5.0
+
+
+@dataclass(frozen=True)
+class HeadingMetrics:
+    """Body heading against ground truth, each aligned by a constant yaw on the first 5 s
+    (the heading networks and the device live in the phone's world, the ground truth in the
+    tracker's). The baseline is the device heading, as in the paper's Table 3."""
+
+    mse: float | None
+    mae_deg: float | None
+    baseline_mse: float | None
+    baseline_mae_deg: float | None
+
+
+def _align_first_seconds(time_s: np.ndarray, pred_rad: np.ndarray, gt_rad: np.ndarray) -> np.ndarray:
+    first = (time_s - time_s[0]) <= HEADING_ALIGN_S
+    offset = np.angle(np.mean(np.exp(1j * (gt_rad[first] - pred_rad[first]))))
+    return pred_rad + offset
+
+
+def heading_metrics(time_s: np.ndarray, gt_rad: np.ndarray, pred_rad: np.ndarray | None,
+                    device_rad: np.ndarray | None) -> HeadingMetrics:
+    values = []
+    for estimate in (pred_rad, device_rad):
+        if estimate is None:
+            values += [None, None]
+            continue
+        values += list(heading_errors(_align_first_seconds(time_s, estimate, gt_rad), gt_rad))
+    return HeadingMetrics(*values)
 
 
 @dataclass(frozen=True)
@@ -30,14 +61,20 @@ class SequenceResult:
     pred_xy_m: np.ndarray
     gt_xy_m: np.ndarray
     notes: tuple[str, ...]
+    heading: HeadingMetrics | None = None
 
     def row(self) -> dict:
         """The JSON row of the ``--json`` report."""
         m = asdict(self.metrics)
-        return {"sequence": self.sequence, "ate_m": m["ate_m"], "rte_m": m["rte_m"],
-                "ate_dist_m": m["ate_dist_m"], "rte_dist_m": m["rte_dist_m"],
-                "duration_s": m["duration_s"], "length_m": m["length_m"], "method": self.method,
-                "alignment": self.alignment.describe()}
+        row = {"sequence": self.sequence, "ate_m": m["ate_m"], "rte_m": m["rte_m"],
+               "ate_dist_m": m["ate_dist_m"], "rte_dist_m": m["rte_dist_m"],
+               "duration_s": m["duration_s"], "length_m": m["length_m"], "method": self.method,
+               "alignment": self.alignment.describe()}
+        if self.heading is not None:
+            h = self.heading
+            row.update({"heading_mse": h.mse, "heading_mae_deg": h.mae_deg,
+                        "baseline_heading_mse": h.baseline_mse, "baseline_heading_mae_deg": h.baseline_mae_deg})
+        return row
 
 
 @dataclass(frozen=True)
@@ -46,9 +83,15 @@ class DatasetResult:
     failures: list[tuple[str, str]]   # (sequence, error message)
 
     def mean(self) -> dict:
-        keys = ("ate_m", "rte_m", "ate_dist_m", "rte_dist_m", "duration_s", "length_m")
+        keys = ("ate_m", "rte_m", "ate_dist_m", "rte_dist_m", "duration_s", "length_m", "heading_mse",
+                "heading_mae_deg", "baseline_heading_mse", "baseline_heading_mae_deg")
         rows = [r.row() for r in self.results]
-        return {k: float(np.mean([r[k] for r in rows])) if rows else float("nan") for k in keys}
+        out = {}
+        for k in keys:
+            values = [r[k] for r in rows if r.get(k) is not None]
+            if values or k in keys[:6]:
+                out[k] = float(np.mean(values)) if values else float("nan")
+        return out
 
     def to_json(self) -> dict:
         return {"sequences": [r.row() for r in self.results], "mean": self.mean(),
@@ -57,7 +100,8 @@ class DatasetResult:
 
 def evaluate_trajectory(name: str, traj_time_s: np.ndarray, pred_xy_m: np.ndarray,
                         gt_t0_s: float, gt: GroundTruth, align: str, method: str,
-                        notes: tuple[str, ...] = ()) -> SequenceResult:
+                        notes: tuple[str, ...] = (), heading_rad: np.ndarray | None = None,
+                        device_heading_rad: np.ndarray | None = None) -> SequenceResult:
     """Align and score a trajectory (absolute times) against ground truth (times from ``gt_t0_s``).
 
     The ground truth is interpolated at the trajectory's times inside the span both cover.
@@ -73,8 +117,13 @@ def evaluate_trajectory(name: str, traj_time_s: np.ndarray, pred_xy_m: np.ndarra
     gt_xy = np.stack([np.interp(t, gt_time, gt.pos_m[:, c]) for c in range(2)], axis=1)
     aligned, alignment = align_trajectory(t, pred_xy_m[inside], gt_xy, align)
     metrics = position_metrics(t, aligned, gt_xy)
+    heading = None
+    if gt.heading_rad is not None and (heading_rad is not None or device_heading_rad is not None):
+        gt_heading = interp_angle(t, gt_time, gt.heading_rad)
+        heading = heading_metrics(t, gt_heading, None if heading_rad is None else heading_rad[inside],
+                                  None if device_heading_rad is None else device_heading_rad[inside])
     return SequenceResult(sequence=name, method=method, metrics=metrics, alignment=alignment,
-                          time_s=t, pred_xy_m=aligned, gt_xy_m=gt_xy, notes=notes)
+                          time_s=t, pred_xy_m=aligned, gt_xy_m=gt_xy, notes=notes, heading=heading)
 
 
 def sequence_name(path: str) -> str:
@@ -94,7 +143,8 @@ def evaluate_log_path(path: str, config: PredictConfig, align: str,
                          hint="Pass the ground truth with --gt, or a log that carries it")
     traj = predict(log, config)
     result = evaluate_trajectory(sequence_name(path), traj.time_s, traj.xy_m, log.t0_s,
-                                 log.ground_truth, align, traj.method, traj.notes)
+                                 log.ground_truth, align, traj.method, traj.notes,
+                                 traj.heading_rad, traj.device_heading_rad)
     return result, traj
 
 

@@ -8,13 +8,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ronin_cli.core.baselines import PdrConfig, ndi_velocity, pdr_positions
-from ronin_cli.core.frame import world_frame_features
+from ronin_cli.core.frame import device_heading_rad, world_frame_features
 from ronin_cli.core.integrate import integrate_velocity, velocity_from_positions
 from ronin_cli.core.orientation import estimate_orientation
-from ronin_cli.core.resample import resample_log
+from ronin_cli.core.resample import interp_angle, resample_log
 from ronin_cli.errors import RoninError
 from ronin_cli.imulog import ImuLog
-from ronin_cli.shipped import DEFAULT_MODEL, resolve_model, shipped_model_path
+from ronin_cli.shipped import DEFAULT_MODEL, HEADING_MODEL, resolve_model, shipped_model_path
 
 METHODS = ("model", "pdr", "ndi")
 ORIENTATIONS = ("auto", "device", "ahrs", "ahrs-mag")
@@ -32,6 +32,7 @@ class PredictConfig:
         magnetometer), ``device``, ``ahrs`` or ``ahrs-mag`` (AHRS with magnetometer).
     rate_hz: resampling rate for the baselines (None = the log's own rate, rounded).
     start_xy_m: the trajectory's first position.
+    heading: body-heading model: ``auto`` (the shipped one when present), ``off``, or a name/path.
     """
 
     method: str = "model"
@@ -43,6 +44,7 @@ class PredictConfig:
     start_xy_m: tuple[float, float] = (0.0, 0.0)
     batch_size: int = 512
     pdr: PdrConfig = field(default_factory=PdrConfig)
+    heading: str = "auto"
 
 
 @dataclass(frozen=True)
@@ -56,7 +58,8 @@ class Trajectory:
     time_s: np.ndarray
     xy_m: np.ndarray
     v_m_s: np.ndarray
-    heading_rad: np.ndarray | None
+    heading_rad: np.ndarray | None       # (N,) body heading from the heading network, or None
+    device_heading_rad: np.ndarray       # (N,) yaw of the device's pointing direction
     method: str
     rate_hz: float
     notes: tuple[str, ...]
@@ -141,5 +144,37 @@ def predict(log: ImuLog, config: PredictConfig = PredictConfig()) -> Trajectory:
         velocity = velocity_from_positions(t, xy)
         method = "pdr"
     timings["integrate"] = time.perf_counter() - tick
+    heading_path = _heading_model_path(config.heading)
+    if heading_path is not None:
+        tick = time.perf_counter()
+        heading = predict_heading(log, heading_path, t, config)
+        notes.append(f"body heading from {heading_path}")
+        timings["heading"] = time.perf_counter() - tick
     return Trajectory(time_s=uniform.t0_s + t, xy_m=xy, v_m_s=velocity, heading_rad=heading,
-                      method=method, rate_hz=rate, notes=tuple(notes), timings_s=timings)
+                      device_heading_rad=device_heading_rad(quat), method=method, rate_hz=rate,
+                      notes=tuple(notes), timings_s=timings)
+
+
+def _heading_model_path(choice: str | None) -> str | None:
+    if choice in (None, "off"):
+        return None
+    if choice == "auto":
+        return shipped_model_path(HEADING_MODEL)
+    return resolve_model(choice)
+
+
+def predict_heading(log: ImuLog, model_path: str, time_s: np.ndarray, config: PredictConfig) -> np.ndarray:
+    """(K,) body heading (rad, world frame of the device orientation) at the (K,) times ``time_s``
+    (seconds since the log's t0), from a ``task=heading`` model (per-frame sin, cos)."""
+    from ronin_cli.inference.model import load_model
+    from ronin_cli.inference.runner import predict_per_frame
+
+    model = load_model(model_path, threads=config.threads)
+    if model.info.task != "heading":
+        raise RoninError(f"model task is '{model.info.task}', not heading", path=model_path)
+    uniform = resample_log(log, model.info.sample_rate_hz)
+    quat, _ = choose_orientation(uniform, config.orientation)
+    features = world_frame_features(uniform.gyro_rad_s, uniform.acc_m_s2, quat)
+    sin_cos = predict_per_frame(model, uniform.time_s, features, batch_size=max(1, config.batch_size // 8))
+    heading = np.arctan2(sin_cos[:, 0], sin_cos[:, 1])
+    return interp_angle(time_s, uniform.time_s, heading)

@@ -7,8 +7,9 @@ import os
 
 from ronin_cli.errors import RoninError
 
-SHIPPED_NAMES = ("resnet", "lstm", "tcn")
+SHIPPED_NAMES = ("resnet", "lstm", "tcn", "heading")
 DEFAULT_MODEL = "resnet"
+HEADING_MODEL = "heading"
 
 
 def shipped_models_dir() -> str:
@@ -28,7 +29,7 @@ def available_models() -> list[str]:
 
 
 def resolve_model(name_or_path: str) -> str:
-    """A shipped model's name (``resnet``, ``lstm``, ``tcn``) or a path -> an ONNX file path."""
+    """A shipped model's name (``resnet``, ``lstm``, ``tcn``, ``heading``) or a path -> an ONNX path."""
     if os.path.exists(name_or_path) or name_or_path.endswith(".onnx"):
         return name_or_path
     path = shipped_model_path(name_or_path)

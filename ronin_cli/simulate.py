@@ -438,3 +438,61 @@ def write_sequence(seq: SimSequence, out_dir: str, name: str = "walk", *, csv: b
     with open(info_path, "w", encoding="utf-8") as handle:
         json.dump(info, handle, indent=2)
     return paths + [h5_path, info_path]
+
+
+@dataclass(frozen=True)
+class DatasetSplit:
+    train: list[str]
+    val: list[str]
+    test_seen: list[str]
+    test_unseen: list[str]
+
+
+def simulate_dataset(out_dir: str, subjects: int, minutes: float, seed: int = 0, rate_hz: float = 200.0,
+                     sequence_minutes: tuple[float, float] = (3.0, 8.0), unseen_fraction: float = 0.2,
+                     on_progress=None) -> DatasetSplit:
+    """Write a RoNIN-layout dataset: ``minutes`` of walking spread over ``subjects`` people.
+
+    Each sequence is ``out_dir/<subject>_<k>/data.hdf5`` + ``info.json``. Split by subject as the
+    paper does: about ``unseen_fraction`` of the subjects appear only in ``test_unseen.txt``; the
+    sequences of the others go to ``train.txt`` / ``val.txt`` / ``test_seen.txt`` (~70/10/20).
+    """
+    if subjects < 1:
+        raise ValueError("subjects must be >= 1")
+    rng = np.random.default_rng(seed)
+    people = [Subject.draw(rng, f"s{i:02d}") for i in range(subjects)]
+    n_unseen = int(round(subjects * unseen_fraction)) if subjects >= 3 else 0
+    unseen = {p.name for p in people[subjects - n_unseen:]}
+    split = DatasetSplit([], [], [], [])
+    per_subject_s = minutes * 60.0 / subjects
+    pool: list[str] = []
+    for person in people:
+        remaining, k, names = per_subject_s, 0, []
+        while remaining > 30.0:
+            length = min(remaining, float(rng.uniform(*sequence_minutes)) * 60.0)
+            name = f"{person.name}_{k:02d}"
+            config = SimConfig(duration_s=length, rate_hz=rate_hz, seed=int(rng.integers(0, 2**31 - 1)),
+                               subject=person)
+            write_sequence(simulate_walk(config), out_dir, name, csv=False)
+            names.append(name)
+            remaining -= length
+            k += 1
+            if on_progress is not None:
+                on_progress(name, length)
+        if person.name in unseen:
+            split.test_unseen.extend(names)
+            continue
+        first = int(rng.integers(0, len(names)))
+        split.train.append(names[first])  # every seen subject is in the training set
+        pool.extend(n for i, n in enumerate(names) if i != first)
+    order = [pool[i] for i in rng.permutation(len(pool))]
+    seen_total = len(order) + len(split.train)
+    n_test = min(len(order), max(1, round(0.2 * seen_total)))
+    n_val = min(len(order) - n_test, max(1, round(0.1 * seen_total)))
+    split.test_seen.extend(order[:n_test])
+    split.val.extend(order[n_test:n_test + n_val])
+    split.train.extend(order[n_test + n_val:])
+    for list_name in ("train", "val", "test_seen", "test_unseen"):
+        with open(os.path.join(out_dir, f"{list_name}.txt"), "w", encoding="utf-8") as handle:
+            handle.write("\n".join(sorted(getattr(split, list_name))) + "\n")
+    return split

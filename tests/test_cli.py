@@ -69,8 +69,10 @@ def test_evaluate_one_sequence_with_json(sim_files, tmp_path):
     assert "pdr" in result.output and "ndi" in result.output and "first5m" in result.output
     payload = json.loads(js.read_text())
     row = payload["sequences"][0]
-    assert set(row) == {"sequence", "ate_m", "rte_m", "ate_dist_m", "rte_dist_m", "duration_s",
+    assert set(row) >= {"sequence", "ate_m", "rte_m", "ate_dist_m", "rte_dist_m", "duration_s",
                         "length_m", "method", "alignment"}
+    # The simulated ground truth has a body heading: the device-heading baseline is reported.
+    assert row["baseline_heading_mae_deg"] is not None and row["heading_mae_deg"] is None
     assert row["ate_dist_m"] == pytest.approx(row["ate_m"] * np.sqrt(2), rel=1e-9)
     assert set(payload["mean"]) >= {"ate_m", "rte_m"}
 

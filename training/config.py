@@ -66,6 +66,8 @@ ARCH_DEFAULTS = {
                "optim": {"batch_size": 128, "lr": 1e-4, "plateau_factor": 0.1}},
     "lstm": {"model": {"window": 400, "dropout": 0.2},
              "optim": {"batch_size": 72, "lr": 3e-4, "plateau_factor": 0.75}},
+    "heading": {"model": {"window": 1000, "dropout": 0.2},   # paper: unrolled over 1,000 steps
+                "optim": {"batch_size": 32, "lr": 3e-4, "plateau_factor": 0.75}},
     "tcn": {"model": {"window": 400, "dropout": 0.2},
             "optim": {"batch_size": 72, "lr": 3e-4, "plateau_factor": 0.75}},
 }

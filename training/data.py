@@ -38,6 +38,7 @@ class PreparedSequence:
     velocity: np.ndarray   # (N, 2) float32 ground-truth velocity (m/s) in the features' frame
     notes: tuple[str, ...]
     valid: np.ndarray | None = None  # (N,) bool: False where the ground truth jumps
+    heading: np.ndarray | None = None  # (N,) float32 body heading (rad) in the features' frame
 
 
 def prepare_sequence(path: str, config: DataConfig) -> PreparedSequence:
@@ -55,23 +56,38 @@ def prepare_sequence(path: str, config: DataConfig) -> PreparedSequence:
     gt = uniform.ground_truth
     v_gt = velocity_from_positions(uniform.time_s, gt.pos_m[:, :2])
     notes = [note]
-    if gt.quat_wxyz is None:
-        raise SkippedSequence("ground truth has no orientation to relate the two frames")
-    fit = fit_yaw_offset(gt.quat_wxyz, quat, config.rate_hz)
-    if fit.tilt_residual_deg > config.max_tilt_residual_deg:
-        raise SkippedSequence(f"frame fit fails (median residual tilt {fit.tilt_residual_deg:.0f} deg)")
-    notes.append(f"frame fit residual tilt {fit.tilt_residual_deg:.1f} deg")
     valid = valid_velocity_mask(v_gt, config.rate_hz)
+    known = _known_yaw_offset(log)
+    fit = None
+    if known is None or config.target_frame == "ground_truth":
+        if gt.quat_wxyz is None:
+            raise SkippedSequence("ground truth has no orientation to relate the two frames")
+        fit = fit_yaw_offset(gt.quat_wxyz, quat, config.rate_hz)
+        if fit.tilt_residual_deg > config.max_tilt_residual_deg:
+            raise SkippedSequence(f"frame fit fails (median residual tilt {fit.tilt_residual_deg:.0f} deg)")
+        notes.append(f"frame fit residual tilt {fit.tilt_residual_deg:.1f} deg")
+    heading = None
     if config.target_frame == "phone":
         features = world_frame_features(uniform.gyro_rad_s, uniform.acc_m_s2, quat)
-        velocity = rotate_about_z(v_gt, -fit.yaw_offset_rad)
-        phi, coherence = yaw_correction_from_acceleration(features[:, 3:5].astype(np.float64), velocity,
-                                                          valid, config.rate_hz)
-        if coherence < config.min_coherence:
-            raise SkippedSequence(f"ground-truth velocity does not match the accelerometer "
-                                  f"(coherence {coherence:.2f} < {config.min_coherence})")
-        velocity = rotate_about_z(velocity, phi)
-        notes.append(f"yaw correction {np.degrees(phi):+.1f} deg (coherence {coherence:.2f})")
+        # The rotation taking ground-truth-world vectors into the phone's world.
+        to_phone = np.full(v_gt.shape[0], known) if fit is None else -fit.yaw_offset_rad
+        if fit is None:
+            notes.append(f"phone-to-ground-truth yaw {np.degrees(-known):+.1f} deg from info.json")
+        velocity = rotate_about_z(v_gt, to_phone)
+        phi = 0.0
+        if fit is not None:
+            # The hand-eye fit leaves a yaw it cannot observe; the accelerometer pins it down. (A
+            # recorded offset needs no correction, and the tracker of a body-worn ground truth
+            # does not move like the phone, so the accelerometer would mislead there.)
+            phi, coherence = yaw_correction_from_acceleration(features[:, 3:5].astype(np.float64), velocity,
+                                                              valid, config.rate_hz)
+            if coherence < config.min_coherence:
+                raise SkippedSequence(f"ground-truth velocity does not match the accelerometer "
+                                      f"(coherence {coherence:.2f} < {config.min_coherence})")
+            velocity = rotate_about_z(velocity, phi)
+            notes.append(f"yaw correction {np.degrees(phi):+.1f} deg (coherence {coherence:.2f})")
+        if gt.heading_rad is not None:
+            heading = np.angle(np.exp(1j * (gt.heading_rad + to_phone + phi)))
     elif config.target_frame == "ground_truth":
         from scipy.spatial.transform import Rotation
 
@@ -79,13 +95,32 @@ def prepare_sequence(path: str, config: DataConfig) -> PreparedSequence:
         features = world_frame_features(uniform.gyro_rad_s, uniform.acc_m_s2,
                                         phone_in_gt.as_quat(scalar_first=True))
         velocity = v_gt
+        heading = gt.heading_rad
     else:
         raise ValueError(f"unknown target_frame {config.target_frame!r} (phone, ground_truth)")
     if (~valid).any():
         notes.append(f"{(~valid).mean() * 100:.1f}% of frames masked around ground-truth jumps")
     return PreparedSequence(name=os.path.basename(os.path.normpath(path)),
                             features=features.astype(np.float32),
-                            velocity=velocity.astype(np.float32), notes=tuple(notes), valid=valid)
+                            velocity=velocity.astype(np.float32), notes=tuple(notes), valid=valid,
+                            heading=None if heading is None else heading.astype(np.float32))
+
+
+def _known_yaw_offset(log) -> float | None:
+    """Yaw (rad) taking ground-truth-world vectors into the phone's world, when the sequence says.
+
+    This project's simulator records ``yaw_offset_rad`` (game rotation vector world relative to
+    the tracker world) in ``info.json``; for other data the frame fit estimates it.
+    """
+    if log.format != "ronin-hdf5":
+        return None
+    info_path = os.path.join(os.path.dirname(os.path.abspath(log.source)), "info.json")
+    if not os.path.exists(info_path):
+        return None
+    with open(info_path, encoding="utf-8") as handle:
+        info = json.load(handle)
+    value = info.get("yaw_offset_rad")
+    return None if value is None else float(value)
 
 
 def _cache_key(name: str, config: DataConfig) -> str:
@@ -107,7 +142,7 @@ def load_sequences(names: list[str], config: DataConfig, log=print) -> list[Prep
                     log(f"  skip {name}: {str(z['skipped'])}")
                     continue
                 out.append(PreparedSequence(name, z["features"], z["velocity"], tuple(z["notes"]),
-                                            z["valid"]))
+                                            z["valid"], z["heading"] if "heading" in z else None))
             continue
         try:
             seq = prepare_sequence(os.path.join(config.root, name), config)
@@ -115,8 +150,9 @@ def load_sequences(names: list[str], config: DataConfig, log=print) -> list[Prep
             log(f"  skip {name}: {exc}")
             np.savez(cache, skipped=str(exc))
             continue
+        extra = {} if seq.heading is None else {"heading": seq.heading}
         np.savez(cache, features=seq.features, velocity=seq.velocity, notes=np.array(seq.notes),
-                 valid=seq.valid)
+                 valid=seq.valid, **extra)
         out.append(seq)
     return out
 
@@ -144,6 +180,9 @@ class WindowBank:
                                 for s in sequences])
         velocity[~valid] = 0.0
         self.cum_invalid = np.concatenate([[0], np.cumsum(~valid)])
+        self.speed = np.linalg.norm(velocity, axis=1).astype(np.float32)
+        self.heading = np.concatenate([s.heading if s.heading is not None else
+                                       np.full(s.features.shape[0], np.nan, np.float32) for s in sequences])
         self.cum_velocity = np.concatenate([np.zeros((1, 2)), np.cumsum(velocity, axis=0)])
         self.views = np.lib.stride_tricks.sliding_window_view(self.features, window, axis=0)
         bounds = np.cumsum([0] + [s.features.shape[0] for s in sequences])
@@ -169,6 +208,15 @@ class WindowBank:
         starts = np.concatenate(out).astype(np.int64)
         clean = (self.cum_invalid[starts + self.window] - self.cum_invalid[starts]) == 0
         return starts[clean]
+
+    def heading_batch(self, starts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Inputs (B, 6, window), per-frame (sin, cos) of the body heading (B, window, 2), and the
+        speed at each window's first frame (B,), m/s."""
+        x = np.ascontiguousarray(self.views[starts], dtype=np.float32)
+        index = starts[:, None] + np.arange(self.window)[None, :]
+        h = self.heading[index]
+        y = np.stack([np.sin(h), np.cos(h)], axis=-1).astype(np.float32)
+        return x, y, self.speed[starts]
 
     def batch(self, starts: np.ndarray, target_span: int | None = None) -> tuple[np.ndarray, np.ndarray]:
         span = target_span or self.window

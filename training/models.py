@@ -25,7 +25,7 @@ from torch import nn
 
 @dataclass(frozen=True)
 class ModelConfig:
-    arch: str = "resnet"            # resnet | lstm | tcn
+    arch: str = "resnet"            # resnet | lstm | tcn (velocity); heading (body heading LSTM)
     window: int = 200               # frames per input window (resnet); sequence length (lstm, tcn)
     dropout: float = 0.5            # paper: keep 0.5 (resnet), 0.8 (lstm, tcn)
     # resnet
@@ -183,11 +183,11 @@ class RoninTCN(nn.Module):
 def build_model(config: ModelConfig) -> nn.Module:
     if config.arch == "resnet":
         return RoninResNet(config)
-    if config.arch == "lstm":
-        return RoninLSTM(config)
+    if config.arch in ("lstm", "heading"):
+        return RoninLSTM(config)  # heading: (sin, cos) per frame, no integration layer
     if config.arch == "tcn":
         return RoninTCN(config)
-    raise ValueError(f"unknown architecture {config.arch!r} (resnet, lstm, tcn)")
+    raise ValueError(f"unknown architecture {config.arch!r} (resnet, lstm, tcn, heading)")
 
 
 def parameter_count(model: nn.Module) -> int:

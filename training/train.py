@@ -52,8 +52,13 @@ def target_span(config: TrainConfig, model: nn.Module) -> int:
     return config.model.window
 
 
-def random_hacf(x: torch.Tensor, y: torch.Tensor, generator: torch.Generator) -> tuple[torch.Tensor, torch.Tensor]:
-    """Rotate each sample's world frame about z by a random angle: gyro, acceleration and target."""
+def random_hacf(x: torch.Tensor, y: torch.Tensor, generator: torch.Generator,
+                heading: bool = False) -> tuple[torch.Tensor, torch.Tensor]:
+    """Rotate each sample's world frame about z by a random angle: gyro, acceleration and target.
+
+    ``y`` is a velocity (B, 2), or with ``heading`` per-frame (sin h, cos h) pairs (B, T, 2),
+    which become (sin(h + a), cos(h + a)).
+    """
     angle = torch.rand(x.shape[0], generator=generator) * (2 * math.pi)
     c, s = torch.cos(angle), torch.sin(angle)
     x = x.clone()
@@ -61,8 +66,38 @@ def random_hacf(x: torch.Tensor, y: torch.Tensor, generator: torch.Generator) ->
         a, b = x[:, i].clone(), x[:, i + 1].clone()
         x[:, i] = c[:, None] * a - s[:, None] * b
         x[:, i + 1] = s[:, None] * a + c[:, None] * b
+    if heading:
+        sin_h, cos_h = y[..., 0], y[..., 1]
+        y = torch.stack([sin_h * c[:, None] + cos_h * s[:, None], cos_h * c[:, None] - sin_h * s[:, None]], -1)
+        return x, y
     y = torch.stack([c * y[:, 0] - s * y[:, 1], s * y[:, 0] + c * y[:, 1]], dim=1)
     return x, y
+
+
+MIN_HEADING_SPEED_M_S = 0.1  # paper: update only when the first frame moves faster than this
+
+
+def heading_loss(out: torch.Tensor, target: torch.Tensor, first_speed: torch.Tensor) -> torch.Tensor:
+    """MSE of (sin, cos) plus the normalisation loss |1 - x^2 - y^2|, over the windows whose first
+    frame moves faster than 0.1 m/s (the initial heading of a still body is ambiguous). Computed
+    on the whole batch with weights, so every DDP rank runs the same graph."""
+    weight = (first_speed > MIN_HEADING_SPEED_M_S).float()
+    per_window = ((out - target) ** 2).mean(dim=(1, 2)) + (1 - (out ** 2).sum(-1)).abs().mean(dim=1)
+    return (per_window * weight).sum() / weight.sum().clamp(min=1.0)
+
+
+def task_loss(net, bank: WindowBank, starts: np.ndarray, config: TrainConfig, span: int,
+              generator: torch.Generator | None) -> torch.Tensor:
+    """The training loss of one batch (random HACF when ``generator`` is given)."""
+    if config.model.arch == "heading":
+        x, y, speed = (torch.from_numpy(a) for a in bank.heading_batch(starts))
+        if generator is not None:
+            x, y = random_hacf(x, y, generator, heading=True)
+        return heading_loss(net(x), y, speed)
+    x, y = (torch.from_numpy(a) for a in bank.batch(starts, span))
+    if generator is not None:
+        x, y = random_hacf(x, y, generator)
+    return nn.functional.mse_loss(predict_mean_velocity(net, x, span), y)
 
 
 def predict_mean_velocity(model: nn.Module, x: torch.Tensor, span: int) -> torch.Tensor:
@@ -87,17 +122,24 @@ def load_checkpoint(path: str) -> dict:
     return torch.load(path, map_location="cpu", weights_only=True)
 
 
-def _validate(model, bank: WindowBank, starts: np.ndarray, batch_size: int, span: int) -> float:
+def _validate(model, bank: WindowBank, starts: np.ndarray, batch_size: int, span: int,
+              config: TrainConfig) -> float:
     model.eval()
     total, count = 0.0, 0
     with torch.no_grad():
         for begin in range(0, starts.shape[0], batch_size):
-            x, y = bank.batch(starts[begin:begin + batch_size], span)
-            pred = predict_mean_velocity(model, torch.from_numpy(x), span)
-            total += float(((pred - torch.from_numpy(y)) ** 2).sum())
-            count += y.size
+            chunk = starts[begin:begin + batch_size]
+            total += float(task_loss(model, bank, chunk, config, span, None)) * chunk.shape[0]
+            count += chunk.shape[0]
     model.train()
     return total / max(count, 1)
+
+
+def _usable(bank: WindowBank, starts: np.ndarray, config: TrainConfig) -> np.ndarray:
+    """The heading network trains only on windows of sequences that have a body heading."""
+    if config.model.arch != "heading":
+        return starts
+    return starts[np.isfinite(bank.heading[starts])]
 
 
 @dataclass
@@ -148,7 +190,7 @@ def train(config: TrainConfig, resume: str | None = None, log=print) -> TrainRes
     say(f"{config.model.arch}: {parameter_count(model):,} parameters; {len(train_seqs)} train / "
         f"{len(val_seqs)} val sequences; {train_bank.features.shape[0]:,} train frames")
 
-    val_starts = val_bank.starts(config.data.val_stride)
+    val_starts = _usable(val_bank, val_bank.starts(config.data.val_stride), config)
     latest = os.path.join(config.out_dir, "latest.pt")
     best = os.path.join(config.out_dir, "best.pt")
     log_path = os.path.join(config.out_dir, "log.csv")
@@ -160,11 +202,11 @@ def train(config: TrainConfig, resume: str | None = None, log=print) -> TrainRes
     last_checkpoint = time.time()
     generator = torch.Generator().manual_seed(config.optim.seed + 1000 * ddp.rank)
     tty = sys.stderr.isatty()
-    stride_range = None if config.model.arch == "resnet" else (config.optim.min_seq_stride,
+    stride_range = None if config.model.arch in ("resnet", "heading") else (config.optim.min_seq_stride,
                                                               config.optim.max_seq_stride)
     for epoch in range(start_epoch, config.optim.epochs):
         rng = np.random.default_rng(config.optim.seed + epoch)  # same on every rank
-        starts = train_bank.starts(config.data.train_stride, rng, stride_range)
+        starts = _usable(train_bank, train_bank.starts(config.data.train_stride, rng, stride_range), config)
         starts = starts[rng.permutation(starts.shape[0])]
         per_rank = config.optim.batch_size * ddp.world
         n_batches = starts.shape[0] // per_rank
@@ -173,17 +215,14 @@ def train(config: TrainConfig, resume: str | None = None, log=print) -> TrainRes
         epoch_began, losses, seen = time.time(), [], 0
         for b in range(start_batch if epoch == start_epoch else 0, n_batches):
             chunk = starts[b * per_rank:(b + 1) * per_rank][ddp.rank::ddp.world]
-            x, y = train_bank.batch(chunk, span)
-            x, y = torch.from_numpy(x), torch.from_numpy(y)
-            if config.optim.random_hacf:
-                x, y = random_hacf(x, y, generator)
-            loss = nn.functional.mse_loss(predict_mean_velocity(net, x, span), y)
+            loss = task_loss(net, train_bank, chunk, config, span,
+                             generator if config.optim.random_hacf else None)
             optimizer.zero_grad(set_to_none=True)
             loss.backward()
             optimizer.step()
             step += 1
             losses.append(loss.item())
-            seen += x.shape[0] * ddp.world
+            seen += chunk.shape[0] * ddp.world
             if ddp.main and (b % 50 == 0 or b == n_batches - 1):
                 rate = seen / max(time.time() - epoch_began, 1e-9)
                 line = (f"epoch {epoch + 1}/{config.optim.epochs} batch {b + 1}/{n_batches} "
@@ -199,7 +238,7 @@ def train(config: TrainConfig, resume: str | None = None, log=print) -> TrainRes
                 return TrainResult(best, model, epoch)
         if tty and ddp.main:
             print(file=sys.stderr)
-        val_loss = _validate(model, val_bank, val_starts, 512, span)
+        val_loss = _validate(model, val_bank, val_starts, 512 if config.model.arch == "resnet" else 64, span, config)
         scheduler.step(val_loss)
         seconds = time.time() - epoch_began
         train_loss = float(np.mean(losses)) if losses else float("nan")

@@ -1,0 +1,81 @@
+"""The body-heading path: dataset simulation, heading metrics, the heading network end to end."""
+
+import os
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from ronin_cli.evaluate import heading_metrics
+from ronin_cli.simulate import simulate_dataset
+
+
+def test_heading_metrics_align_a_constant_offset():
+    t = np.arange(0, 60, 0.1)
+    gt = np.sin(t / 5) * 2
+    pred = gt + 1.0                     # a constant yaw between the two worlds
+    device = gt + 1.0 + np.radians(30.0) * (t > 20)   # off by 30 deg after 20 s
+    h = heading_metrics(t, gt, np.angle(np.exp(1j * pred)), device)
+    assert h.mae_deg == pytest.approx(0.0, abs=1e-6) and h.mse == pytest.approx(0.0, abs=1e-9)
+    assert h.baseline_mae_deg == pytest.approx(30.0 * np.mean(t > 20), rel=1e-6)
+
+
+def test_simulated_dataset_splits_by_subject(tmp_path):
+    split = simulate_dataset(str(tmp_path), subjects=5, minutes=12, seed=2, rate_hz=50.0,
+                             sequence_minutes=(0.6, 1.0))
+    subject = lambda name: name.split("_")[0]  # noqa: E731
+    unseen = {subject(n) for n in split.test_unseen}
+    assert unseen and not unseen & {subject(n) for n in split.train + split.val + split.test_seen}
+    assert {subject(n) for n in split.test_seen} <= {subject(n) for n in split.train}
+    for name in ("train", "val", "test_seen", "test_unseen"):
+        listed = (tmp_path / f"{name}.txt").read_text().split()
+        assert sorted(listed) == sorted(getattr(split, name))
+    assert os.path.exists(tmp_path / split.train[0] / "data.hdf5")
+
+
+def test_heading_loss_ignores_windows_that_start_still():
+    torch = pytest.importorskip("torch")
+    from training.train import heading_loss
+
+    out = torch.zeros(2, 5, 2)
+    target = torch.ones(2, 5, 2)
+    still = heading_loss(out, target, torch.tensor([0.0, 0.05]))
+    assert float(still) == 0.0
+    moving = heading_loss(out, target, torch.tensor([0.5, 0.0]))
+    assert float(moving) == pytest.approx(1.0 + 1.0)  # MSE 1 + normalisation |1 - 0|
+
+
+def test_heading_network_trains_exports_and_runs(tmp_path):
+    pytest.importorskip("torch")
+    pytest.importorskip("onnx")
+    from click.testing import CliRunner
+
+    from export.onnx_export import export_checkpoint
+    from ronin_cli.cli import cli
+    from training.config import load_config
+    from training.train import train
+
+    root = tmp_path / "data"
+    split = simulate_dataset(str(root), subjects=3, minutes=3, seed=4, rate_hz=50.0, sequence_minutes=(0.5, 0.6))
+    config = load_config(None, (f'data.root="{root}"', f'data.train_list="{root / "train.txt"}"',
+                                f'data.val_list="{root / "train.txt"}"', "data.rate_hz=50.0",
+                                f'data.cache_dir="{root / "cache"}"', f'run.out_dir="{tmp_path / "run"}"',
+                                "model.window=100", "data.train_stride=50", "data.val_stride=100",
+                                "optim.epochs=1", "optim.steps_per_epoch=2", "optim.batch_size=4"), "heading")
+    result = train(config, log=lambda *_: None)
+    onnx_path = tmp_path / "heading.onnx"
+    report = export_checkpoint(result.best_checkpoint, str(onnx_path))
+    assert report.max_abs_diff <= 1e-4
+    info = CliRunner().invoke(cli, ["info", str(onnx_path)])
+    assert "ronin.task: heading" in info.output and "output heading" in info.output
+    sequence = root / split.test_unseen[0]
+    out = tmp_path / "traj.csv"
+    predicted = CliRunner().invoke(cli, ["predict", str(sequence), "-o", str(out), "--method", "pdr",
+                                         "--heading-model", str(onnx_path)])
+    assert predicted.exit_code == 0, predicted.output
+    traj = pd.read_csv(out)
+    assert "heading_rad" in traj.columns and np.all(np.abs(traj.heading_rad) <= np.pi + 1e-9)
+    scored = CliRunner().invoke(cli, ["evaluate", "--gt", str(sequence), "--method", "pdr",
+                                      "--heading-model", str(onnx_path)])
+    assert scored.exit_code == 0, scored.output
+    assert "hdg MAE" in scored.output
