@@ -170,3 +170,30 @@ def test_ddp_two_cpu_processes_end_with_identical_weights(tiny_dataset, tmp_path
     digests = [(out / f"rank{r}.sha1").read_text() for r in (0, 1)]
     assert digests[0] == digests[1]
     assert (out / "best.pt").exists()
+
+
+def test_mirror_keeps_physics_consistent():
+    from training.train import mirror_and_tilt
+
+    # A window whose velocity target is the integral of its acceleration stays so when mirrored.
+    x = torch.randn(64, 6, 30)
+    y = x[:, 3:5].mean(dim=2)
+    xm, ym = mirror_and_tilt(x, y, torch.Generator().manual_seed(1), mirror=True, tilt_deg=0.0)
+    torch.testing.assert_close(ym, xm[:, 3:5].mean(dim=2))
+    flipped = (xm[:, 4] != x[:, 4]).any(dim=1)
+    assert 10 < int(flipped.sum()) < 54
+    # gyro z flips with acc y: a turn to the left becomes a turn to the right
+    torch.testing.assert_close(torch.sign(xm[flipped, 2]), -torch.sign(x[flipped, 2]))
+    torch.testing.assert_close(xm[:, 3], x[:, 3])
+
+
+def test_tilt_is_a_rotation_of_both_triads():
+    from training.train import mirror_and_tilt
+
+    x = torch.randn(16, 6, 10)
+    y = torch.randn(16, 2)
+    xt, yt = mirror_and_tilt(x, y, torch.Generator().manual_seed(2), mirror=False, tilt_deg=5.0)
+    torch.testing.assert_close(xt[:, :3].norm(dim=1), x[:, :3].norm(dim=1))
+    torch.testing.assert_close(xt[:, 3:].norm(dim=1), x[:, 3:].norm(dim=1))
+    torch.testing.assert_close(yt, y)
+    assert (xt - x).abs().max() > 1e-3

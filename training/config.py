@@ -47,6 +47,8 @@ class OptimConfig:
     steps_per_epoch: int = 0                            # 0 = one pass over the training windows
     seed: int = 0
     random_hacf: bool = True                            # the paper's random horizontal rotation
+    mirror: bool = False                                # reflect half the windows (left-right gait)
+    tilt_noise_deg: float = 0.0                         # random tilt of the inputs (orientation error)
     min_seq_stride: int = 50                            # lstm/tcn: k random in [50, 150]
     max_seq_stride: int = 150
     threads: int = 0                                    # torch threads; 0 = torch's default

@@ -74,6 +74,46 @@ def random_hacf(x: torch.Tensor, y: torch.Tensor, generator: torch.Generator,
     return x, y
 
 
+def mirror_and_tilt(x: torch.Tensor, y: torch.Tensor, generator: torch.Generator, mirror: bool,
+                    tilt_deg: float, heading: bool = False) -> tuple[torch.Tensor, torch.Tensor]:
+    """Augmentations that keep the labels valid.
+
+    mirror: reflect half of the windows across the world x-z plane (y -> -y). Accelerations and
+    velocities are vectors (a_y -> -a_y); the angular rate is a pseudovector (w -> -M w, so w_x
+    and w_z change sign); a heading h becomes -h. A mirrored walk is a left-right swapped gait, a
+    plausible walk of another person.
+    tilt_deg: rotate each window's inputs by a random small rotation about a random horizontal
+    axis (standard deviation ``tilt_deg``), as an error of the orientation source's gravity
+    estimate would; the label is unchanged.
+    """
+    batch = x.shape[0]
+    if mirror:
+        flip = torch.rand(batch, generator=generator) < 0.5
+        sign = torch.where(flip, -1.0, 1.0)
+        x = x.clone()
+        x[:, 0] = x[:, 0] * sign[:, None]   # gyro x
+        x[:, 2] = x[:, 2] * sign[:, None]   # gyro z
+        x[:, 4] = x[:, 4] * sign[:, None]   # acc y
+        y = y.clone()
+        if heading:
+            y[..., 0] = y[..., 0] * sign.view(-1, *([1] * (y.ndim - 2)))  # sin(-h) = -sin h
+        else:
+            y[:, 1] = y[:, 1] * sign
+    if tilt_deg > 0:
+        axis_angle = torch.rand(batch, generator=generator) * (2 * math.pi)
+        tilt = torch.randn(batch, generator=generator) * math.radians(tilt_deg)
+        kx, ky = torch.cos(axis_angle), torch.sin(axis_angle)
+        c, s, v = torch.cos(tilt), torch.sin(tilt), 1 - torch.cos(tilt)
+        # Rodrigues' rotation about the horizontal unit axis (kx, ky, 0).
+        rot = torch.stack([
+            torch.stack([c + kx * kx * v, kx * ky * v, ky * s], -1),
+            torch.stack([kx * ky * v, c + ky * ky * v, -kx * s], -1),
+            torch.stack([-ky * s, kx * s, c], -1)], -2)  # (B, 3, 3)
+        x = torch.cat([torch.einsum("bij,bjt->bit", rot, x[:, :3]),
+                       torch.einsum("bij,bjt->bit", rot, x[:, 3:])], dim=1)
+    return x, y
+
+
 MIN_HEADING_SPEED_M_S = 0.1  # paper: update only when the first frame moves faster than this
 
 
@@ -93,10 +133,12 @@ def task_loss(net, bank: WindowBank, starts: np.ndarray, config: TrainConfig, sp
         x, y, speed = (torch.from_numpy(a) for a in bank.heading_batch(starts))
         if generator is not None:
             x, y = random_hacf(x, y, generator, heading=True)
+            x, y = mirror_and_tilt(x, y, generator, config.optim.mirror, config.optim.tilt_noise_deg, True)
         return heading_loss(net(x), y, speed)
     x, y = (torch.from_numpy(a) for a in bank.batch(starts, span))
     if generator is not None:
         x, y = random_hacf(x, y, generator)
+        x, y = mirror_and_tilt(x, y, generator, config.optim.mirror, config.optim.tilt_noise_deg)
     return nn.functional.mse_loss(predict_mean_velocity(net, x, span), y)
 
 
