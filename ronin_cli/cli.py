@@ -363,7 +363,9 @@ def _require_torch(what: str) -> None:
               help="Override one config value, e.g. --set optim.lr=3e-4 --set run.out_dir=runs/x.")
 @click.option("--resume", type=click.Path(exists=True, dir_okay=False), default=None,
               help="Continue from a checkpoint (its saved config is used).")
-def train(config_path, arch, overrides, resume):
+@click.option("--init", "init_path", type=click.Path(exists=True, dir_okay=False), default=None,
+              help="Start a new run from the weights of this checkpoint (fine-tuning).")
+def train(config_path, arch, overrides, resume, init_path):
     """Train a RoNIN network (PyTorch). Checkpoints, config.toml and log.csv go to run.out_dir.
 
     Runs unchanged under `torchrun --nproc_per_node N -m ronin_cli.cli train ...`
@@ -377,7 +379,7 @@ def train(config_path, arch, overrides, resume):
         config = load_config(config_path, tuple(overrides), arch)
     except (ValueError, OSError) as exc:
         raise RoninError(str(exc), path=config_path) from None
-    result = run_train(config, resume=resume, log=lambda msg: click.echo(msg, err=True))
+    result = run_train(config, resume=resume, log=lambda msg: click.echo(msg, err=True), init=init_path)
     click.echo(result.best_checkpoint)
 
 

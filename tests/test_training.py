@@ -197,3 +197,13 @@ def test_tilt_is_a_rotation_of_both_triads():
     torch.testing.assert_close(xt[:, 3:].norm(dim=1), x[:, 3:].norm(dim=1))
     torch.testing.assert_close(yt, y)
     assert (xt - x).abs().max() > 1e-3
+
+
+def test_init_starts_a_new_run_from_other_weights(tiny_dataset, tmp_path):
+    first = train(_tiny_config(tiny_dataset, tmp_path / "a"), log=lambda *_: None)
+    cfg = _tiny_config(tiny_dataset, tmp_path / "b", "resnet", "optim.steps_per_epoch=1", "optim.lr=0.0",
+                       'model.dropout_placement="last"')
+    second = train(cfg, init=first.best_checkpoint, log=lambda *_: None)
+    # lr = 0: the new run's weights are exactly the ones it was initialised from
+    for p, q in zip(first.model.state_dict().values(), second.model.state_dict().values()):
+        torch.testing.assert_close(p, q)

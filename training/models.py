@@ -32,6 +32,10 @@ class ModelConfig:
     base_channels: int = 64
     blocks: tuple[int, ...] = (2, 2, 2, 2)
     fc_units: int = 512
+    # "all": dropout after both hidden FC layers; "last": only before the output layer. Dropout
+    # feeding a ReLU shifts the activations' mean between training and inference (measured here:
+    # eval-mode speeds ~10% low with "all"); before the last, linear layer it is unbiased.
+    dropout_placement: str = "all"
     # lstm
     lstm_units: int = 100
     lstm_layers: int = 3
@@ -96,8 +100,11 @@ class RoninResNet(nn.Module):
             length = (length - 1) // 2 + 1
         self.head_conv = nn.Sequential(conv(cin, 128, 1, 1, 0, bias=False), bn(128),
                                        nn.ReLU(inplace=True))
+        if config.dropout_placement not in ("all", "last"):
+            raise ValueError(f"dropout_placement must be 'all' or 'last', got {config.dropout_placement!r}")
+        first_dropout = config.dropout if config.dropout_placement == "all" else 0.0
         self.head = nn.Sequential(
-            nn.Linear(128 * length, config.fc_units), nn.ReLU(inplace=True), nn.Dropout(config.dropout),
+            nn.Linear(128 * length, config.fc_units), nn.ReLU(inplace=True), nn.Dropout(first_dropout),
             nn.Linear(config.fc_units, config.fc_units), nn.ReLU(inplace=True),
             nn.Dropout(config.dropout), nn.Linear(config.fc_units, 2))
 

@@ -191,8 +191,12 @@ class TrainResult:
     epochs_done: int
 
 
-def train(config: TrainConfig, resume: str | None = None, log=print) -> TrainResult:
-    """Train per ``config``; returns the best checkpoint's path and the trained model."""
+def train(config: TrainConfig, resume: str | None = None, log=print, init: str | None = None) -> TrainResult:
+    """Train per ``config``; returns the best checkpoint's path and the trained model.
+
+    ``resume`` continues a run from its checkpoint (its own config, optimiser and epoch);
+    ``init`` starts a new run (this config, a fresh optimiser) from another run's weights.
+    """
     ddp = setup_distributed()
     if config.optim.threads:
         torch.set_num_threads(config.optim.threads)
@@ -222,6 +226,9 @@ def train(config: TrainConfig, resume: str | None = None, log=print) -> TrainRes
     scheduler = torch.optim.lr_scheduler.ReduceLROnPlateau(
         optimizer, factor=config.optim.plateau_factor, patience=config.optim.plateau_patience)
     start_epoch, start_batch, step, best_val = 0, 0, 0, float("inf")
+    if init is not None and state is None:
+        model.load_state_dict(load_checkpoint(init)["model"])
+        say(f"weights initialised from {init}")
     if state is not None:
         model.load_state_dict(state["model"])
         optimizer.load_state_dict(state["optimizer"])
