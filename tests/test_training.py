@@ -204,6 +204,7 @@ def test_init_starts_a_new_run_from_other_weights(tiny_dataset, tmp_path):
     cfg = _tiny_config(tiny_dataset, tmp_path / "b", "resnet", "optim.steps_per_epoch=1", "optim.lr=0.0",
                        'model.dropout_placement="last"')
     second = train(cfg, init=first.best_checkpoint, log=lambda *_: None)
-    # lr = 0: the new run's weights are exactly the ones it was initialised from
-    for p, q in zip(first.model.state_dict().values(), second.model.state_dict().values()):
+    # lr = 0: the new run's weights are exactly the ones it was initialised from (batch-norm
+    # running statistics, which are buffers, do move)
+    for p, q in zip(first.model.parameters(), second.model.parameters()):
         torch.testing.assert_close(p, q)
