@@ -25,7 +25,8 @@ def _rows(path: str) -> list[dict]:
 
 def main() -> None:
     parser = argparse.ArgumentParser()
-    parser.add_argument("--run", required=True)
+    parser.add_argument("--run", required=True, action="append",
+                        help="training run folder; repeat for multi-stage training (the last one was exported)")
     parser.add_argument("--onnx", required=True)
     parser.add_argument("--eval", required=True)
     parser.add_argument("--baselines", required=True)
@@ -33,20 +34,25 @@ def main() -> None:
     parser.add_argument("--command", action="append", default=[])
     parser.add_argument("--hardware", default=f"{os.cpu_count()} CPU cores ({platform.processor() or platform.machine()}), no GPU")
     parser.add_argument("--notes", default="")
+    parser.add_argument("--eval-title", default="Validation (`../shared/oxiod/splits/val.txt`, through `ronin evaluate` on the ONNX model)")
+    parser.add_argument("--extra-eval", action="append", default=[], metavar="TITLE=JSON",
+                        help="more evaluation tables (heading models: e.g. test_unseen=val.json)")
     parser.add_argument("--out", required=True)
     args = parser.parse_args()
 
     import onnxruntime as ort
 
     meta = ort.InferenceSession(args.onnx, providers=["CPUExecutionProvider"]).get_modelmeta().custom_metadata_map
-    log = _rows(os.path.join(args.run, "log.csv"))
-    with open(os.path.join(args.run, "config.toml"), encoding="utf-8") as handle:
+    stages = [(run, _rows(os.path.join(run, "log.csv"))) for run in args.run]
+    log = stages[-1][1]
+    with open(os.path.join(args.run[-1], "config.toml"), encoding="utf-8") as handle:
         config_text = handle.read()
     model_eval = json.load(open(args.eval, encoding="utf-8"))
     baselines = json.load(open(args.baselines, encoding="utf-8"))
     export_lines = open(args.export_log, encoding="utf-8").read().strip().splitlines()
     best = min(log, key=lambda r: float(r["val_loss"])) if log else None
-    seconds = sum(float(r["seconds"]) for r in log)
+    seconds = sum(float(r["seconds"]) for _, rows in stages for r in rows)
+    epochs = sum(len(rows) for _, rows in stages)
     arch = meta.get("ronin.architecture", "?")
 
     by_method: dict[str, dict[str, dict]] = {}
@@ -57,16 +63,39 @@ def main() -> None:
     sequences = list(next(iter(by_method.values())).keys())
 
     lines = [f"# RoNIN {arch.upper()} (`{os.path.basename(args.onnx)}`)", ""]
-    lines += [f"- Task: {meta.get('ronin.task')} - 2-D velocity (m/s) in the gravity-aligned world frame of the "
+    what = ("per-frame (sin, cos) of the body heading" if meta.get("ronin.task") == "heading"
+            else "2-D velocity (m/s)")
+    lines += [f"- Task: {meta.get('ronin.task')} - {what} in the gravity-aligned world frame of the "
               f"device orientation, from windows of world-frame gyro + acceleration.",
               f"- Architecture: {arch}, {int(meta.get('ronin.parameters', 0)):,} parameters; window "
               f"{meta.get('ronin.window')} frames at {meta.get('ronin.sample_rate_hz')} Hz; default stride "
               f"{meta.get('ronin.stride')}; output timing `{meta.get('ronin.output_timing')}`.",
               f"- Training data: {meta.get('ronin.training_data')}.",
-              f"- Training run: {len(log)} epochs, {seconds / 60:.0f} min of training on {args.hardware}; "
-              f"best validation loss {float(best['val_loss']):.4f} (m/s)^2 at epoch {best['epoch']}" if best else "",
+              f"- Training: {epochs} epochs in {len(stages)} stage(s), {seconds / 60:.0f} min of training on "
+              f"{args.hardware}; exported: the best validation loss of the last stage, "
+              f"{float(best['val_loss']):.4f} at its epoch {best['epoch']}" if best else "",
               f"- Export: {export_lines[-1]}", ""]
     lines += ["## Reproduce", "", "```bash", *args.command, "```", ""]
+    if meta.get("ronin.task") == "heading":
+        tables = [(args.eval_title, model_eval)] + [
+            (item.split("=", 1)[0], json.load(open(item.split("=", 1)[1], encoding="utf-8"))) for item in args.extra_eval]
+        for title, payload in tables:
+            lines += [f"## {title}", "",
+                      "Heading MSE of (sin, cos) and mean absolute angle error (deg); both the network and the "
+                      "baseline (the device heading, as in the paper's Table 3) aligned to the ground truth by a "
+                      "constant yaw fitted on the first 5 s.", "",
+                      "| sequence | network MSE | network MAE (deg) | baseline MSE | baseline MAE (deg) |",
+                      "| --- | ---: | ---: | ---: | ---: |"]
+            rows = payload["sequences"]
+            for r in rows:
+                lines.append(f"| {r['sequence']} | {r['heading_mse']:.3f} | {r['heading_mae_deg']:.1f} | "
+                             f"{r['baseline_heading_mse']:.3f} | {r['baseline_heading_mae_deg']:.1f} |")
+            mean = lambda k: sum(r[k] for r in rows) / len(rows)  # noqa: E731
+            lines.append(f"| **mean** | **{mean('heading_mse'):.3f}** | **{mean('heading_mae_deg'):.1f}** | "
+                         f"**{mean('baseline_heading_mse'):.3f}** | **{mean('baseline_heading_mae_deg'):.1f}** |")
+            lines.append("")
+        _finish(lines, stages, config_text, args)
+        return
     lines += ["## Validation (`../shared/oxiod/splits/val.txt`, through `ronin evaluate` on the ONNX model)", "",
               "ATE / RTE in metres (component RMS, the paper's definition); alignment "
               f"`{model_eval['sequences'][0]['alignment'].split(':')[0]}` for every method.", ""]
@@ -83,10 +112,18 @@ def main() -> None:
         rows = list(by_method[m].values())
         means += [f"**{sum(r['ate_m'] for r in rows) / len(rows):.2f}**", f"**{sum(r['rte_m'] for r in rows) / len(rows):.2f}**"]
     lines.append("| mean | " + " | ".join(means) + " |")
-    lines += ["", "## Training log", "", "| epoch | train loss | val loss | lr | s |", "| ---: | ---: | ---: | ---: | ---: |"]
-    for r in log:
-        lines.append(f"| {r['epoch']} | {float(r['train_loss']):.4f} | {float(r['val_loss']):.4f} | {float(r['lr']):.0e} | {float(r['seconds']):.0f} |")
-    lines += ["", "## Resolved config", "", "```toml", config_text.strip(), "```", ""]
+    lines.append("")
+    _finish(lines, stages, config_text, args)
+
+
+def _finish(lines: list[str], stages: list, config_text: str, args) -> None:
+    lines += ["## Training log", "", "| stage | epoch | train loss | val loss | lr | s |",
+              "| --- | ---: | ---: | ---: | ---: | ---: |"]
+    for run, rows in stages:
+        for r in rows:
+            lines.append(f"| {os.path.basename(os.path.normpath(run))} | {r['epoch']} | {float(r['train_loss']):.4f} | "
+                         f"{float(r['val_loss']):.4f} | {float(r['lr']):.0e} | {float(r['seconds']):.0f} |")
+    lines += ["", "## Resolved config (last stage)", "", "```toml", config_text.strip(), "```", ""]
     if args.notes:
         lines += ["## Limitations and notes", "", open(args.notes, encoding="utf-8").read().strip(), ""]
     with open(args.out, "w", encoding="utf-8") as handle:

@@ -1,0 +1,58 @@
+#!/usr/bin/env bash
+# Export the trained checkpoints to models/, evaluate them through the runtime (`ronin evaluate`
+# on the ONNX files) and write their model cards. Run from the repo root after the training runs
+# (see each card's "Reproduce" section):   bash benchmarks/ship_models.sh [resnet] [tcn] [lstm] [heading]
+set -euo pipefail
+OX=../shared/oxiod
+SIM=runs/simdata
+OUT=runs/ship
+mkdir -p $OUT
+DATA="OxIOD train split (../shared/oxiod/splits/train.txt), selected on val.txt"
+
+ship_velocity() {  # arch, run folders (first..last stage)
+  local arch=$1; shift
+  local last=${@: -1}
+  local train_cmds=()
+  local init=""
+  for run in "$@"; do
+    train_cmds+=(--command "ronin train --config configs/$(basename $run).toml $(cat $run/train_command_extra.txt)")
+  done
+  ronin export $last/best.pt -o models/ronin_${arch}.onnx --verify-on $OX/handheld_data1_seq2 \
+    --training-data "$DATA" 2>&1 | tee $OUT/export_${arch}.txt
+  ronin evaluate --gt $OX --list $OX/splits/val.txt --model models/ronin_${arch}.onnx --no-heading -q \
+    --json $OUT/val_${arch}.json | tee $OUT/val_${arch}.txt
+  local runs=()
+  for run in "$@"; do runs+=(--run $run); done
+  python -m export.model_card "${runs[@]}" --onnx models/ronin_${arch}.onnx --eval $OUT/val_${arch}.json \
+    --baselines $OUT/val_baselines.json --export-log $OUT/export_${arch}.txt "${train_cmds[@]}" \
+    --command "ronin export $last/best.pt -o models/ronin_${arch}.onnx --verify-on $OX/handheld_data1_seq2 --training-data \"$DATA\"" \
+    --command "ronin evaluate --gt $OX --list $OX/splits/val.txt --model models/ronin_${arch}.onnx --no-heading --json val_${arch}.json" \
+    --notes models/notes/oxiod_limitations.md --out models/ronin_${arch}.md
+}
+
+ronin evaluate --gt $OX --list $OX/splits/val.txt --method pdr --method ndi --no-heading -q \
+  --json $OUT/val_baselines.json > $OUT/val_baselines.txt
+for what in ${*:-resnet tcn lstm heading}; do
+  case $what in
+    resnet) ship_velocity resnet runs/resnet_oxiod runs/resnet_oxiod_ft ;;
+    tcn) ship_velocity tcn runs/tcn_oxiod ;;
+    lstm) ship_velocity lstm runs/lstm_oxiod ;;
+    heading)
+      run=runs/heading_sim
+      ronin export $run/best.pt -o models/ronin_heading.onnx \
+        --training-data "SYNTHETIC: ronin simulate --subjects 30 --minutes 180 --seed 0 (train.txt)" 2>&1 | tee $OUT/export_heading.txt
+      for list in test_seen test_unseen; do
+        ronin evaluate --gt $SIM --list $SIM/$list.txt --method pdr --heading-model models/ronin_heading.onnx -q \
+          --json $OUT/heading_${list}.json | tee $OUT/heading_${list}.txt
+      done
+      python -m export.model_card --run $run --onnx models/ronin_heading.onnx --eval $OUT/heading_test_seen.json \
+        --baselines $OUT/heading_test_seen.json --export-log $OUT/export_heading.txt \
+        --eval-title "Simulated test_seen (subjects seen in training)" \
+        --extra-eval "Simulated test_unseen (subjects never seen)=$OUT/heading_test_unseen.json" \
+        --command "ronin simulate -o $SIM --subjects 30 --minutes 180 --seed 0" \
+        --command "ronin train --config configs/heading_sim.toml $(cat $run/train_command_extra.txt)" \
+        --command "ronin export $run/best.pt -o models/ronin_heading.onnx --training-data \"SYNTHETIC: ronin simulate --subjects 30 --minutes 180 --seed 0 (train.txt)\"" \
+        --command "ronin evaluate --gt $SIM --list $SIM/test_unseen.txt --method pdr --heading-model models/ronin_heading.onnx --json heading_test_unseen.json" \
+        --notes models/notes/heading_limitations.md --out models/ronin_heading.md ;;
+  esac
+done
