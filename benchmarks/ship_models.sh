@@ -15,7 +15,7 @@ ship_velocity() {  # arch, run folders (first..last stage)
   local train_cmds=()
   local init=""
   for run in "$@"; do
-    train_cmds+=(--command "ronin train --config configs/$(basename $run).toml $(cat $run/train_command_extra.txt)")
+    train_cmds+=(--command "$(cat $run/train_command.txt)")
   done
   ronin export $last/best.pt -o models/ronin_${arch}.onnx --verify-on $OX/handheld_data1_seq2 \
     --training-data "$DATA" 2>&1 | tee $OUT/export_${arch}.txt
@@ -50,7 +50,7 @@ for what in ${*:-resnet tcn lstm heading}; do
         --eval-title "Simulated test_seen (subjects seen in training)" \
         --extra-eval "Simulated test_unseen (subjects never seen)=$OUT/heading_test_unseen.json" \
         --command "ronin simulate -o $SIM --subjects 30 --minutes 180 --seed 0" \
-        --command "ronin train --config configs/heading_sim.toml $(cat $run/train_command_extra.txt)" \
+        --command "$(cat $run/train_command.txt)" \
         --command "ronin export $run/best.pt -o models/ronin_heading.onnx --training-data \"SYNTHETIC: ronin simulate --subjects 30 --minutes 180 --seed 0 (train.txt)\"" \
         --command "ronin evaluate --gt $SIM --list $SIM/test_unseen.txt --method pdr --heading-model models/ronin_heading.onnx --json heading_test_unseen.json" \
         --notes models/notes/heading_limitations.md --out models/ronin_heading.md ;;

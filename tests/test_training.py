@@ -208,3 +208,15 @@ def test_init_starts_a_new_run_from_other_weights(tiny_dataset, tmp_path):
     # running statistics, which are buffers, do move)
     for p, q in zip(first.model.parameters(), second.model.parameters()):
         torch.testing.assert_close(p, q)
+
+
+def test_average_of_identical_checkpoints_is_the_checkpoint(tiny_dataset, tmp_path):
+    from training.average import average_checkpoints
+
+    out = tmp_path / "run"
+    result = train(_tiny_config(tiny_dataset, out), log=lambda *_: None)
+    epoch_file = str(out / "epoch_001.pt")
+    averaged = average_checkpoints([epoch_file, epoch_file], bn_batches=2, log=lambda *_: None)
+    for name, value in result.model.named_parameters():
+        torch.testing.assert_close(averaged["model"][name], value.detach())
+    assert np.isfinite(averaged["val_loss"])

@@ -53,6 +53,7 @@ class OptimConfig:
     max_seq_stride: int = 150
     threads: int = 0                                    # torch threads; 0 = torch's default
     checkpoint_minutes: float = 10.0                    # also checkpoint mid-epoch this often
+    keep_epochs: bool = True                            # keep every epoch's weights (for averaging)
 
 
 @dataclass(frozen=True)

@@ -300,6 +300,10 @@ def train(config: TrainConfig, resume: str | None = None, log=print, init: str |
                 best_val = val_loss
                 save_checkpoint(best, model, optimizer, scheduler, config, epoch + 1, 0, step, best_val)
             save_checkpoint(latest, model, optimizer, scheduler, config, epoch + 1, 0, step, best_val)
+            if config.optim.keep_epochs:
+                torch.save({"format": CHECKPOINT_FORMAT, "config": config_to_dict(config),
+                            "model": model.state_dict(), "epoch": epoch + 1, "val_loss": val_loss},
+                           os.path.join(config.out_dir, f"epoch_{epoch + 1:03d}.pt"))
             last_checkpoint = time.time()
         say(f"epoch {epoch + 1}: train {train_loss:.4f} val {val_loss:.4f} (best {best_val:.4f}) "
             f"lr {optimizer.param_groups[0]['lr']:.2e} {seconds:.0f} s")
