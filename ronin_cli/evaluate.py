@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import os
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import Callable
 
 import numpy as np
@@ -141,6 +141,8 @@ def evaluate_log_path(path: str, config: PredictConfig, align: str,
     if log.ground_truth is None:
         raise RoninError("holds no ground truth", path=path,
                          hint="Pass the ground truth with --gt, or a log that carries it")
+    if log.ground_truth.heading_rad is None and config.heading == "auto":
+        config = replace(config, heading="off")  # nothing to score a heading against
     traj = predict(log, config)
     result = evaluate_trajectory(sequence_name(path), traj.time_s, traj.xy_m, log.t0_s,
                                  log.ground_truth, align, traj.method, traj.notes,
