@@ -18,7 +18,7 @@ def _invoke(*args):
 
 def test_predict_writes_one_row_per_frame(sim_files, tmp_path):
     out = tmp_path / "traj.csv"
-    result = _invoke("predict", sim_files["csv"], "-o", out, "--method", "pdr", "--start", "1.5,-2")
+    result = _invoke("predict", sim_files["csv"], "-o", out, "--method", "pdr", "--start", "1.5,-2", "--no-heading")
     assert result.exit_code == 0, result.output
     traj = pd.read_csv(out)
     assert list(traj.columns) == ["time_s", "x_m", "y_m", "vx_m_s", "vy_m_s"]
@@ -30,7 +30,7 @@ def test_predict_writes_one_row_per_frame(sim_files, tmp_path):
 def test_predict_with_a_model_and_tum_output(sim_files, tmp_path):
     model = make_onnx_model(tmp_path / "m.onnx", window=50)
     out = tmp_path / "traj.tum"
-    result = _invoke("predict", sim_files["hdf5_dir"], "-o", out, "--model", model, "--stride", "10")
+    result = _invoke("predict", sim_files["hdf5_dir"], "-o", out, "--model", model, "--stride", "10", "--no-heading")
     assert result.exit_code == 0, result.output
     rows = np.loadtxt(out)
     assert rows.shape == (4001, 8)
@@ -38,7 +38,7 @@ def test_predict_with_a_model_and_tum_output(sim_files, tmp_path):
 
 
 def test_predict_to_stdout(sim_files):
-    result = CliRunner().invoke(cli, ["predict", sim_files["csv"], "-o", "-", "--method", "ndi", "-q"])
+    result = CliRunner().invoke(cli, ["predict", sim_files["csv"], "-o", "-", "--method", "ndi", "-q", "--no-heading"])
     assert result.exit_code == 0
     assert result.stdout.splitlines()[0] == "time_s,x_m,y_m,vx_m_s,vy_m_s"
     assert len(result.stdout.splitlines()) == 4002
@@ -64,7 +64,7 @@ def test_predict_without_orientation_uses_ahrs(sim_files, tmp_path):
 def test_evaluate_one_sequence_with_json(sim_files, tmp_path):
     js = tmp_path / "m.json"
     result = _invoke("evaluate", "--gt", sim_files["hdf5_dir"], "--method", "pdr", "--method", "ndi",
-                     "--json", js)
+                     "--json", js, "--no-heading")
     assert result.exit_code == 0, result.output
     assert "pdr" in result.output and "ndi" in result.output and "first5m" in result.output
     payload = json.loads(js.read_text())
@@ -133,7 +133,7 @@ def test_runtime_never_imports_torch(sim_files, tmp_path):
         "import sys\n"
         "from ronin_cli.cli import cli\n"
         "from click.testing import CliRunner\n"
-        f"r = CliRunner().invoke(cli, ['predict', {sim_files['csv']!r}, '-o', {str(tmp_path / 'a.csv')!r}, '--model', {model!r}])\n"
+        f"r = CliRunner().invoke(cli, ['predict', {sim_files['csv']!r}, '-o', {str(tmp_path / 'a.csv')!r}, '--model', {model!r}, '--no-heading'])\n"
         "assert r.exit_code == 0, r.output\n"
         f"r = CliRunner().invoke(cli, ['evaluate', '--gt', {sim_files['hdf5_dir']!r}, '--method', 'pdr'])\n"
         "assert r.exit_code == 0, r.output\n"

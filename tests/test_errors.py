@@ -15,7 +15,7 @@ HEADER = "time_s,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z\n"
 
 def _run_predict(path, tmp_path, *extra):
     out = tmp_path / "traj.csv"
-    result = CliRunner().invoke(cli, ["predict", str(path), "-o", str(out), "--method", "pdr", *extra])
+    result = CliRunner().invoke(cli, ["predict", str(path), "-o", str(out), "--method", "pdr", "--no-heading", *extra])
     return result, out
 
 

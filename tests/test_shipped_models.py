@@ -1,0 +1,26 @@
+"""The ONNX models in models/ load in the runtime and describe themselves (skipped if none)."""
+
+import numpy as np
+import pytest
+
+from ronin_cli.inference.model import load_model
+from ronin_cli.inference.runner import predict_per_frame
+from ronin_cli.shipped import available_models, shipped_model_path
+
+SHIPPED = available_models()
+
+
+@pytest.mark.skipif(not SHIPPED, reason="no shipped models")
+@pytest.mark.parametrize("name", SHIPPED)
+def test_shipped_model_loads_and_runs(name):
+    model = load_model(shipped_model_path(name))
+    info = model.info
+    assert info.task == ("heading" if name == "heading" else "velocity")
+    assert info.architecture == ("heading" if name == "heading" else name)
+    assert "train" in info.training_data.lower() and int(info.metadata["ronin.parameters"]) > 0
+    n = info.window * 3
+    rng = np.random.default_rng(0)
+    features = rng.normal(0, 1, (n, 6)).astype(np.float32)
+    features[:, 5] += 9.81
+    out = predict_per_frame(model, np.arange(n) / info.sample_rate_hz, features)
+    assert out.shape == (n, 2) and np.all(np.isfinite(out))
