@@ -12,12 +12,13 @@ DATA="OxIOD train split (../shared/oxiod/splits/train.txt), selected on val.txt"
 ship_velocity() {  # arch, run folders (first..last stage)
   local arch=$1; shift
   local last=${@: -1}
+  local ckpt=${CKPT:-$last/best.pt}   # CKPT=... picks another checkpoint of the last stage (e.g. swa.pt)
   local train_cmds=()
   local init=""
   for run in "$@"; do
     train_cmds+=(--command "$(cat $run/train_command.txt)")
   done
-  ronin export $last/best.pt -o models/ronin_${arch}.onnx --verify-on $OX/handheld_data1_seq2 \
+  ronin export $ckpt -o models/ronin_${arch}.onnx --verify-on $OX/handheld_data1_seq2 \
     --training-data "$DATA" 2>&1 | tee $OUT/export_${arch}.txt
   ronin evaluate --gt $OX --list $OX/splits/val.txt --model models/ronin_${arch}.onnx --no-heading -q \
     --json $OUT/val_${arch}.json | tee $OUT/val_${arch}.txt
@@ -25,7 +26,8 @@ ship_velocity() {  # arch, run folders (first..last stage)
   for run in "$@"; do runs+=(--run $run); done
   python -m export.model_card "${runs[@]}" --onnx models/ronin_${arch}.onnx --eval $OUT/val_${arch}.json \
     --baselines $OUT/val_baselines.json --export-log $OUT/export_${arch}.txt "${train_cmds[@]}" \
-    --command "ronin export $last/best.pt -o models/ronin_${arch}.onnx --verify-on $OX/handheld_data1_seq2 --training-data \"$DATA\"" \
+    ${AVERAGE_CMD:+--command "$AVERAGE_CMD"} \
+    --command "ronin export $ckpt -o models/ronin_${arch}.onnx --verify-on $OX/handheld_data1_seq2 --training-data \"$DATA\"" \
     --command "ronin evaluate --gt $OX --list $OX/splits/val.txt --model models/ronin_${arch}.onnx --no-heading --json val_${arch}.json" \
     --notes models/notes/oxiod_limitations.md --out models/ronin_${arch}.md
 }
@@ -34,7 +36,7 @@ ronin evaluate --gt $OX --list $OX/splits/val.txt --method pdr --method ndi --no
   --json $OUT/val_baselines.json > $OUT/val_baselines.txt
 for what in ${*:-resnet tcn lstm heading}; do
   case $what in
-    resnet) ship_velocity resnet runs/resnet_oxiod runs/resnet_oxiod_ft ;;
+    resnet) ship_velocity resnet runs/resnet_oxiod runs/resnet_oxiod_ft runs/resnet_oxiod_ft2 ;;
     tcn) ship_velocity tcn runs/tcn_oxiod ;;
     lstm) ship_velocity lstm runs/lstm_oxiod ;;
     heading)
