@@ -147,7 +147,7 @@ def predict(log: ImuLog, config: PredictConfig = PredictConfig()) -> Trajectory:
     heading_path = _heading_model_path(config.heading)
     if heading_path is not None:
         tick = time.perf_counter()
-        heading = predict_heading(log, heading_path, t, config)
+        heading = predict_heading(log, heading_path, t, config, resampled=(uniform, quat))
         notes.append(f"body heading from {heading_path}")
         timings["heading"] = time.perf_counter() - tick
     return Trajectory(time_s=uniform.t0_s + t, xy_m=xy, v_m_s=velocity, heading_rad=heading,
@@ -163,17 +163,25 @@ def _heading_model_path(choice: str | None) -> str | None:
     return resolve_model(choice)
 
 
-def predict_heading(log: ImuLog, model_path: str, time_s: np.ndarray, config: PredictConfig) -> np.ndarray:
+def predict_heading(log: ImuLog, model_path: str, time_s: np.ndarray, config: PredictConfig,
+                    resampled: tuple[ImuLog, np.ndarray] | None = None) -> np.ndarray:
     """(K,) body heading (rad, world frame of the device orientation) at the (K,) times ``time_s``
-    (seconds since the log's t0), from a ``task=heading`` model (per-frame sin, cos)."""
+    (seconds since the log's t0), from a ``task=heading`` model (per-frame sin, cos).
+
+    ``resampled``: the (log, orientation) the trajectory already used; reused when the heading
+    model runs at the same rate, so the orientation (an AHRS pass, maybe) is not computed twice.
+    """
     from ronin_cli.inference.model import load_model
     from ronin_cli.inference.runner import predict_per_frame
 
     model = load_model(model_path, threads=config.threads)
     if model.info.task != "heading":
         raise RoninError(f"model task is '{model.info.task}', not heading", path=model_path)
-    uniform = resample_log(log, model.info.sample_rate_hz)
-    quat, _ = choose_orientation(uniform, config.orientation)
+    if resampled is not None and abs(resampled[0].rate_hz - model.info.sample_rate_hz) < 1e-6:
+        uniform, quat = resampled
+    else:
+        uniform = resample_log(log, model.info.sample_rate_hz)
+        quat, _ = choose_orientation(uniform, config.orientation)
     features = world_frame_features(uniform.gyro_rad_s, uniform.acc_m_s2, quat)
     sin_cos = predict_per_frame(model, uniform.time_s, features, batch_size=max(1, config.batch_size // 8))
     heading = np.arctan2(sin_cos[:, 0], sin_cos[:, 1])

@@ -14,6 +14,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ronin_cli.errors import RoninError
+from ronin_cli.io.ronin_csv import TRAJECTORY_COLUMNS
 
 
 @contextlib.contextmanager
@@ -49,7 +50,7 @@ def _format_table(columns: list[str], values: np.ndarray, fmt: str) -> str:
 def write_trajectory_csv(path: str, time_s: np.ndarray, xy_m: np.ndarray, v_m_s: np.ndarray,
                          heading_rad: np.ndarray | None = None) -> None:
     """``time_s,x_m,y_m,vx_m_s,vy_m_s[,heading_rad]``, one row per frame."""
-    columns = ["time_s", "x_m", "y_m", "vx_m_s", "vy_m_s"]
+    columns = list(TRAJECTORY_COLUMNS)
     parts = [time_s[:, None], xy_m, v_m_s]
     if heading_rad is not None:
         columns.append("heading_rad")
