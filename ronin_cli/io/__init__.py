@@ -43,6 +43,9 @@ def detect_format(path: str) -> str:
         return "ronin-csv"
     if line and all(_is_number(c) for c in cells) and len(cells) in (10, 16):
         return "oxiod"
+    if "x_m" in cells and "y_m" in cells:
+        raise RoninError("is a ground-truth or trajectory file (time_s,x_m,y_m), not an IMU log",
+                         path=path, hint="Pass it to `ronin evaluate` with --gt, or as its PRED argument")
     if line and not all(_is_number(c) for c in cells):
         # A header row, but not ours: tell the user which columns are expected.
         raise RoninError(
