@@ -168,17 +168,17 @@ def _format_table(results) -> str:
 
 
 def _format_means(by_method: dict) -> str:
+    from ronin_cli.evaluate import DatasetResult
+
     lines = []
     for method, results in by_method.items():
         if not results:
             continue
-        mean = {k: sum(getattr(r.metrics, k) for r in results) / len(results)
-                for k in ("ate_m", "rte_m", "ate_dist_m", "rte_dist_m", "length_m", "duration_s")}
+        mean = DatasetResult(results, []).mean()
         cells = ""
         if any(r.heading is not None for r in results):
-            for key in ("mae_deg", "baseline_mae_deg"):
-                values = [getattr(r.heading, key) for r in results if r.heading and getattr(r.heading, key) is not None]
-                cells += f" {sum(values) / len(values):8.1f}" if values else f" {'-':>8}"
+            cells = "".join(f" {mean[k]:8.1f}" if k in mean else f" {'-':>8}"
+                            for k in ("heading_mae_deg", "baseline_heading_mae_deg"))
         lines.append(f"{'mean (' + str(len(results)) + ' seq)':<32} {method[:14]:<14} "
                      f"{mean['ate_m']:8.2f} {mean['rte_m']:8.2f} {mean['ate_dist_m']:8.2f} "
                      f"{mean['rte_dist_m']:8.2f} {mean['length_m']:9.1f} {mean['duration_s']:7.1f}{cells}")

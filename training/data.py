@@ -114,11 +114,9 @@ def _known_yaw_offset(log) -> float | None:
     """
     if log.format != "ronin-hdf5":
         return None
-    info_path = os.path.join(os.path.dirname(os.path.abspath(log.source)), "info.json")
-    if not os.path.exists(info_path):
-        return None
-    with open(info_path, encoding="utf-8") as handle:
-        info = json.load(handle)
+    from ronin_cli.io.ronin_hdf5 import read_info, resolve_paths
+
+    info = read_info(resolve_paths(log.source)[1])
     value = info.get("yaw_offset_rad")
     return None if value is None else float(value)
 

@@ -32,7 +32,8 @@ def resolve_paths(path: str) -> tuple[str, str | None]:
     return data_path, info_path if os.path.exists(info_path) else None
 
 
-def _read_info(info_path: str | None) -> dict:
+def read_info(info_path: str | None) -> dict:
+    """The ``info.json`` beside a RoNIN sequence as a dict ({} when there is none)."""
     if info_path is None:
         return {}
     try:
@@ -60,7 +61,7 @@ def read_ronin_hdf5(path: str) -> ImuLog:
     with open(data_path, "rb") as handle:
         if handle.read(8) != HDF5_MAGIC:
             raise RoninError("is not an HDF5 file", path=data_path)
-    info = _read_info(info_path)
+    info = read_info(info_path)
     with h5py.File(data_path, "r") as f:
         if "synced" not in f:
             raise RoninError(
