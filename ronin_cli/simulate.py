@@ -9,12 +9,15 @@ Model, in order:
 2. Gait, per subject (height, cadence, bounce, sway, arm swing): step frequency tied to speed;
    the chest bounces at the step frequency, surges forward and sways sideways at the stride
    frequency; a second harmonic sharpens the heel strikes; running raises cadence and bounce.
-3. Phone placements, changed within a sequence with a 1.5 s blend (picking the phone up, putting
-   it away): ``reading`` (in front of the chest, top edge forward, screen tilted up),
-   ``swing`` (in a swinging hand: a pendulum at the stride frequency), ``pocket`` (front trouser
-   pocket, following the thigh), ``bag`` (lagging the body, jiggling, any orientation) and
-   ``body`` (fixed to the torso). The device orientation relative to the body is what makes the
-   heading hard.
+3. Phone placements, changed within a sequence every 20-90 s with a 1.5 s blend (picking the
+   phone up, putting it away): ``reading`` (in front of the chest, screen tilted up, held in
+   portrait or either landscape grip, the hand's yaw wandering), ``swing`` (in a swinging hand:
+   a pendulum at the stride frequency, screen in or out), ``pocket`` (front trouser pocket,
+   following the thigh, any of four ways round and twisted about the thigh), ``bag`` (lagging
+   the body, jiggling, any orientation, slowly turning as the bag's contents shift) and ``body``
+   (fixed to the torso, any way round). Every placement draws its grip afresh, so each time the
+   phone is put away or picked up its yaw relative to the body changes: this is what makes the
+   heading hard (a device heading aligned on the first seconds is soon wrong).
 4. Sensors at ``rate_hz``: specific force (gravity included) and angular rate in the device frame
    from the exact motion, with per-device scale error, bias, gyro bias random walk and white
    noise; a game-rotation-vector orientation with an arbitrary yaw origin and a slow yaw drift
@@ -67,7 +70,7 @@ class SimConfig:
     speed_range_m_s: tuple[float, float] = (0.5, 1.6)    # walking (backward/sideways: 0.3-0.8, running: 2-3)
     motion_weights: tuple[float, ...] = (0.34, 0.22, 0.08, 0.03, 0.06, 0.06, 0.08, 0.04)  # MOTIONS order
     placements: tuple[str, ...] = PLACEMENTS             # allowed placements
-    placement_dwell_s: tuple[float, float] = (40.0, 150.0)
+    placement_dwell_s: tuple[float, float] = (20.0, 90.0)
     start_standing_s: float = 3.0
     gyro_noise_rad_s: float = 0.01
     gyro_bias_rad_s: float = 0.005
@@ -190,6 +193,14 @@ def _lag(values: np.ndarray, tau_s: float, rate_hz: float) -> np.ndarray:
     return out.reshape(values.shape)
 
 
+def _wander(rng: np.random.Generator, n: int, std_rad: float, timescale_s: float, rate_hz: float) -> np.ndarray:
+    """(N,) slow zero-mean angle wander: white noise smoothed over ``timescale_s``, scaled to a
+    standard deviation of about ``std_rad`` (a hand's or a bag's slow turning)."""
+    sigma = timescale_s * rate_hz
+    x = _smooth(rng.normal(size=n), sigma)
+    return x * (std_rad * np.sqrt(2 * np.sqrt(np.pi) * sigma))
+
+
 def _smoothstep(x: np.ndarray) -> np.ndarray:
     x = np.clip(x, 0.0, 1.0)
     return x * x * (3 - 2 * x)
@@ -278,8 +289,10 @@ def _placement_pose(name: str, rng, body_xy, chest_z, heading, phase, gait, subj
     if name == "reading":
         wobble = np.radians(2.0) * np.sin(phase) * gait
         tilt = np.radians(rng.uniform(25.0, 50.0)) + wobble
-        hand_yaw = rng.normal(0.0, np.radians(8.0)) + np.radians(3.0) * np.sin(stride) * gait
-        rel = _qmul(_qabout(2, -np.pi / 2 + hand_yaw), _qabout(0, tilt))
+        grip = float(rng.choice([0.0, np.pi / 2, -np.pi / 2], p=[0.6, 0.2, 0.2]))  # portrait / landscape
+        hand_yaw = (rng.normal(0.0, np.radians(15.0)) + _wander(rng, n, np.radians(15.0), 3.0, rate)
+                    + np.radians(3.0) * np.sin(stride) * gait)
+        rel = _qmul(_qmul(_qabout(2, -np.pi / 2 + hand_yaw), _qabout(0, tilt)), _qabout(2, grip))
         pos = at(0.3 + 0.01 * np.sin(phase) * gait, -0.05 + zeros, -0.25 + 0.005 * np.cos(phase) * gait)
     elif name == "swing":
         side = rng.choice([-1.0, 1.0])
@@ -288,7 +301,10 @@ def _placement_pose(name: str, rng, body_xy, chest_z, heading, phase, gait, subj
         pos = at(arm * np.sin(swing), side * 0.22 + zeros, -0.12 - arm * np.cos(swing))
         # Columns: device x, y (top edge, pointing down), z (screen, facing away from the body).
         hanging = _qfrom_matrix(np.array([[side, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, side, 0.0]]).T)
-        rel = _qmul(_qabout(1, swing), np.broadcast_to(hanging, (n, 4)))
+        if rng.random() < 0.5:
+            hanging = _qmul(hanging, _qabout(1, np.pi))  # screen towards the leg
+        twist = _qabout(2, rng.normal(0.0, np.radians(20.0)))  # the wrist's turn about the arm
+        rel = _qmul(_qmul(_qabout(1, swing), twist), np.broadcast_to(hanging, (n, 4)))
     elif name == "pocket":
         side = rng.choice([-1.0, 1.0])
         thigh = np.radians(28.0) * np.sin(stride + (np.pi if side > 0 else 0.0)) * gait
@@ -297,7 +313,8 @@ def _placement_pose(name: str, rng, body_xy, chest_z, heading, phase, gait, subj
         upright = _qfrom_matrix(np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]]).T)
         flips = [np.array([1.0, 0, 0, 0]), _qabout(2, np.pi), _qabout(0, np.pi), _qabout(1, np.pi)]
         fixed = _qmul(upright, flips[int(rng.integers(0, 4))])
-        rel = _qmul(_qabout(1, -thigh), np.broadcast_to(fixed, (n, 4)))
+        twist = _qabout(2, rng.uniform(-np.pi / 4, np.pi / 4))  # twisted about the thigh in the pocket
+        rel = _qmul(_qmul(_qabout(1, -thigh), twist), np.broadcast_to(fixed, (n, 4)))
     elif name == "bag":
         heading_lag = _lag(np.unwrap(heading), 0.8, rate)
         yaw = _qabout(2, heading_lag)
@@ -309,11 +326,13 @@ def _placement_pose(name: str, rng, body_xy, chest_z, heading, phase, gait, subj
         q = rng.normal(size=4)
         fixed = q / np.linalg.norm(q)
         swing = np.radians(8.0) * np.sin(phase - 0.5) * gait
-        rel = _qmul(_qabout(0, swing), np.broadcast_to(fixed, (n, 4)))
+        shift = _qabout(2, _wander(rng, n, np.radians(40.0), 20.0, rate))  # contents settle and turn
+        rel = _qmul(_qmul(_qabout(0, swing), shift), np.broadcast_to(fixed, (n, 4)))
     elif name == "body":
         upright = _qfrom_matrix(np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]]).T)
         tilt = np.radians(rng.uniform(-10, 10)) + np.radians(1.5) * np.sin(phase) * gait
-        rel = _qmul(_qabout(1, tilt), np.broadcast_to(upright, (n, 4)))
+        way = _qabout(1, float(rng.choice([0.0, np.pi])))  # screen out or in (armband, clip)
+        rel = _qmul(_qmul(_qabout(1, tilt), np.broadcast_to(upright, (n, 4))), way)
         pos = at(0.12 + zeros, -0.1 + zeros, 0.0 + zeros)
     else:
         raise ValueError(f"unknown placement {name!r} (choose from {', '.join(PLACEMENTS)})")
@@ -348,15 +367,13 @@ def simulate_walk(config: SimConfig = SimConfig()) -> SimSequence:
                 + (subject.sway_m * gait * np.sin(phase / 2))[:, None] * left)
 
     schedule = _placement_schedule(rng, n, rate, config)
-    poses = {}
-    for _, name in schedule:
-        if name not in poses:
-            poses[name] = _placement_pose(name, rng, chest_xy, chest_z, heading, phase, gait, subject, rate)
-    phone, device_quat = (a.copy() for a in poses[schedule[0][1]])
+    # One pose per placement *occurrence*: the grip is drawn afresh whenever the phone is placed.
+    poses = [_placement_pose(name, rng, chest_xy, chest_z, heading, phase, gait, subject, rate)
+             for _, name in schedule]
+    phone, device_quat = (a.copy() for a in poses[0])
     blend = int(1.5 * rate)
-    for start, name in schedule[1:]:
+    for (start, name), (pos_b, quat_b) in zip(schedule[1:], poses[1:]):
         w = _smoothstep((np.arange(n) - start) / blend)
-        pos_b, quat_b = poses[name]
         phone = phone + w[:, None] * (pos_b - phone)
         device_quat = _nlerp(device_quat, quat_b, w)
 

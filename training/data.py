@@ -121,10 +121,20 @@ def _known_yaw_offset(log) -> float | None:
     return None if value is None else float(value)
 
 
+def _source_stamp(path: str) -> list:
+    """Size and modification time of every file of a sequence, so a rewritten sequence (a
+    regenerated simulated dataset reuses its names) is prepared again instead of read stale."""
+    files = [path] if os.path.isfile(path) else sorted(
+        os.path.join(root, f) for root, _, names in os.walk(path) for f in names)
+    return [[os.path.relpath(f, path) if f != path else "", os.path.getsize(f), int(os.path.getmtime(f))]
+            for f in files]
+
+
 def _cache_key(name: str, config: DataConfig) -> str:
     relevant = {k: v for k, v in asdict(config).items() if k in
                 ("rate_hz", "orientation", "target_frame", "max_tilt_residual_deg", "min_coherence")}
-    digest = hashlib.sha1(json.dumps([CACHE_VERSION, name, relevant], sort_keys=True).encode())
+    stamp = _source_stamp(os.path.join(config.root, name))
+    digest = hashlib.sha1(json.dumps([CACHE_VERSION, name, relevant, stamp], sort_keys=True).encode())
     return f"{name}-{digest.hexdigest()[:10]}.npz"
 
 
