@@ -212,6 +212,11 @@ def evaluate(pred, gt_path, list_path, align, json_path, report_dir, quiet, mode
     ATE: RMS position error (m) over x and y components, the paper's figure; ATEd: RMS of the
     error distance (= ATE * sqrt 2). RTE / RTEd: the same over every 60 s window (end-point
     error scaled to 60 s for shorter sequences).
+    With a ground-truth body heading: hdg MAE is the heading network's mean angle error (deg),
+    its heading rotated into the ground-truth world by the yaw the recording states (info.json
+    yaw_offset_rad) or else by the trajectory alignment's rotation; dev MAE is the paper's
+    baseline, the device heading aligned to the body heading on the first 5 s. The JSON also
+    has the MSE of (sin, cos).
     """
     from ronin_cli import evaluate as ev
 

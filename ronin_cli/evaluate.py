@@ -22,14 +22,20 @@ HEADING_ALIGN_S = 5.0
 
 @dataclass(frozen=True)
 class HeadingMetrics:
-    """Body heading against ground truth, each aligned by a constant yaw on the first 5 s
-    (the heading networks and the device live in the phone's world, the ground truth in the
-    tracker's). The baseline is the device heading, as in the paper's Table 3."""
+    """Body heading against ground truth: MSE of (sin, cos) and mean angle error (degrees).
+
+    The network's heading lives in the world of the phone's orientation, the ground truth in the
+    tracker's; ``alignment`` says how the two were related: ``recorded`` (the yaw between the two
+    worlds that the recording states, ``GroundTruth.phone_world_yaw_rad``) or ``trajectory`` (the
+    rotation of the trajectory alignment, the one the position metrics use). The baseline is the
+    paper's: the device heading aligned to the body heading by one yaw on the first 5 s.
+    """
 
     mse: float | None
     mae_deg: float | None
     baseline_mse: float | None
     baseline_mae_deg: float | None
+    alignment: str | None = None
 
 
 def _align_first_seconds(time_s: np.ndarray, pred_rad: np.ndarray, gt_rad: np.ndarray) -> np.ndarray:
@@ -39,14 +45,21 @@ def _align_first_seconds(time_s: np.ndarray, pred_rad: np.ndarray, gt_rad: np.nd
 
 
 def heading_metrics(time_s: np.ndarray, gt_rad: np.ndarray, pred_rad: np.ndarray | None,
-                    device_rad: np.ndarray | None) -> HeadingMetrics:
+                    device_rad: np.ndarray | None, phone_to_gt_yaw_rad: float = 0.0,
+                    alignment: str | None = None) -> HeadingMetrics:
+    """Scores on the (N,) clock ``time_s`` of the ground-truth heading (rad) against the network's
+    heading ``pred_rad`` (phone world, rotated by ``phone_to_gt_yaw_rad`` into the ground truth's)
+    and the device heading ``device_rad`` (aligned on the first 5 s)."""
     values = []
-    for estimate in (pred_rad, device_rad):
-        if estimate is None:
-            values += [None, None]
-            continue
-        values += list(heading_errors(_align_first_seconds(time_s, estimate, gt_rad), gt_rad))
-    return HeadingMetrics(*values)
+    if pred_rad is None:
+        values += [None, None]
+    else:
+        values += list(heading_errors(pred_rad + phone_to_gt_yaw_rad, gt_rad))
+    if device_rad is None:
+        values += [None, None]
+    else:
+        values += list(heading_errors(_align_first_seconds(time_s, device_rad, gt_rad), gt_rad))
+    return HeadingMetrics(*values, alignment=alignment if pred_rad is not None else None)
 
 
 @dataclass(frozen=True)
@@ -73,7 +86,8 @@ class SequenceResult:
         if self.heading is not None:
             h = self.heading
             row.update({"heading_mse": h.mse, "heading_mae_deg": h.mae_deg,
-                        "baseline_heading_mse": h.baseline_mse, "baseline_heading_mae_deg": h.baseline_mae_deg})
+                        "baseline_heading_mse": h.baseline_mse, "baseline_heading_mae_deg": h.baseline_mae_deg,
+                        "heading_alignment": h.alignment})
         return row
 
 
@@ -120,8 +134,13 @@ def evaluate_trajectory(name: str, traj_time_s: np.ndarray, pred_xy_m: np.ndarra
     heading = None
     if gt.heading_rad is not None and (heading_rad is not None or device_heading_rad is not None):
         gt_heading = interp_angle(t, gt_time, gt.heading_rad)
+        if gt.phone_world_yaw_rad is not None:
+            to_gt, how = -gt.phone_world_yaw_rad, "recorded"
+        else:
+            to_gt, how = np.radians(alignment.rotation_deg), "trajectory"
         heading = heading_metrics(t, gt_heading, None if heading_rad is None else heading_rad[inside],
-                                  None if device_heading_rad is None else device_heading_rad[inside])
+                                  None if device_heading_rad is None else device_heading_rad[inside],
+                                  to_gt, how)
     return SequenceResult(sequence=name, method=method, metrics=metrics, alignment=alignment,
                           time_s=t, pred_xy_m=aligned, gt_xy_m=gt_xy, notes=notes, heading=heading)
 

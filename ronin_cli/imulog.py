@@ -18,12 +18,16 @@ class GroundTruth:
         pos_m: (M, 3) float64 positions in metres, world frame of the ground-truth system, z up.
         quat_wxyz: (M, 4) orientation of the tracked body (tracker -> ground-truth world), or None.
         heading_rad: (M,) body heading in the ground-truth world frame, or None.
+        phone_world_yaw_rad: the recorded yaw (rad) taking ground-truth-world vectors into the
+            world of the log's own orientation (``quat_wxyz``), when the recording knows it (this
+            project's simulator writes it to ``info.json`` as ``yaw_offset_rad``), else None.
     """
 
     time_s: np.ndarray
     pos_m: np.ndarray
     quat_wxyz: np.ndarray | None = None
     heading_rad: np.ndarray | None = None
+    phone_world_yaw_rad: float | None = None
 
 
 @dataclass(frozen=True)

@@ -10,14 +10,38 @@ from ronin_cli.evaluate import heading_metrics
 from ronin_cli.simulate import simulate_dataset
 
 
-def test_heading_metrics_align_a_constant_offset():
+def test_heading_metrics_rotate_the_network_and_align_the_baseline_on_5_s():
     t = np.arange(0, 60, 0.1)
     gt = np.sin(t / 5) * 2
     pred = gt + 1.0                     # a constant yaw between the two worlds
     device = gt + 1.0 + np.radians(30.0) * (t > 20)   # off by 30 deg after 20 s
-    h = heading_metrics(t, gt, np.angle(np.exp(1j * pred)), device)
+    h = heading_metrics(t, gt, np.angle(np.exp(1j * pred)), device, phone_to_gt_yaw_rad=-1.0,
+                        alignment="recorded")
     assert h.mae_deg == pytest.approx(0.0, abs=1e-6) and h.mse == pytest.approx(0.0, abs=1e-9)
     assert h.baseline_mae_deg == pytest.approx(30.0 * np.mean(t > 20), rel=1e-6)
+    assert h.alignment == "recorded"
+    # The network is not re-aligned on its first seconds: a wrong frame yaw shows in full.
+    wrong = heading_metrics(t, gt, pred, None, phone_to_gt_yaw_rad=-1.0 + np.radians(10.0))
+    assert wrong.mae_deg == pytest.approx(10.0, rel=1e-6) and wrong.baseline_mae_deg is None
+
+
+def test_recorded_frame_yaw_survives_reading_and_resampling(tmp_path):
+    from ronin_cli.core.resample import resample_log
+    from ronin_cli.io import read_log
+    from ronin_cli.simulate import SimConfig, simulate_walk, write_sequence
+
+    seq = simulate_walk(SimConfig(duration_s=20.0, rate_hz=100.0, seed=4))
+    write_sequence(seq, str(tmp_path), "walk", csv=False)
+    log = resample_log(read_log(str(tmp_path / "walk")), 50.0)
+    assert log.ground_truth.phone_world_yaw_rad == pytest.approx(seq.yaw_offset_rad)
+    # Its sign: it takes tracker-world vectors into the game-rotation-vector world (at t = 0,
+    # before any drift, the phone's x axis in both worlds differs by exactly that yaw).
+    from scipy.spatial.transform import Rotation
+
+    x_game = Rotation.from_quat(seq.game_rv_wxyz[0], scalar_first=True).apply([1.0, 0.0, 0.0])
+    x_world = Rotation.from_quat(seq.device_quat_wxyz[0], scalar_first=True).apply([1.0, 0.0, 0.0])
+    yaw = np.arctan2(x_game[1], x_game[0]) - np.arctan2(x_world[1], x_world[0])
+    assert np.angle(np.exp(1j * (yaw - log.ground_truth.phone_world_yaw_rad))) == pytest.approx(0.0, abs=1e-9)
 
 
 def test_simulated_dataset_splits_by_subject(tmp_path):

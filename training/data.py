@@ -57,7 +57,7 @@ def prepare_sequence(path: str, config: DataConfig) -> PreparedSequence:
     v_gt = velocity_from_positions(uniform.time_s, gt.pos_m[:, :2])
     notes = [note]
     valid = valid_velocity_mask(v_gt, config.rate_hz)
-    known = _known_yaw_offset(log)
+    known = gt.phone_world_yaw_rad  # recorded by the simulator; for other data the frame fit estimates it
     fit = None
     if known is None or config.target_frame == "ground_truth":
         if gt.quat_wxyz is None:
@@ -104,21 +104,6 @@ def prepare_sequence(path: str, config: DataConfig) -> PreparedSequence:
                             features=features.astype(np.float32),
                             velocity=velocity.astype(np.float32), notes=tuple(notes), valid=valid,
                             heading=None if heading is None else heading.astype(np.float32))
-
-
-def _known_yaw_offset(log) -> float | None:
-    """Yaw (rad) taking ground-truth-world vectors into the phone's world, when the sequence says.
-
-    This project's simulator records ``yaw_offset_rad`` (game rotation vector world relative to
-    the tracker world) in ``info.json``; for other data the frame fit estimates it.
-    """
-    if log.format != "ronin-hdf5":
-        return None
-    from ronin_cli.io.ronin_hdf5 import read_info, resolve_paths
-
-    info = read_info(resolve_paths(log.source)[1])
-    value = info.get("yaw_offset_rad")
-    return None if value is None else float(value)
 
 
 def _source_stamp(path: str) -> list:

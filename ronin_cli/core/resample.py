@@ -34,7 +34,8 @@ def interp_angle(t_new: np.ndarray, t: np.ndarray, angle_rad: np.ndarray) -> np.
 
 
 def resample_ground_truth(gt: GroundTruth, t_new: np.ndarray) -> GroundTruth:
-    return GroundTruth(
+    return replace(
+        gt,
         time_s=t_new,
         pos_m=interp_vectors(t_new, gt.time_s, gt.pos_m),
         quat_wxyz=None if gt.quat_wxyz is None else slerp_quats_wxyz(t_new, gt.time_s, gt.quat_wxyz),

@@ -118,8 +118,10 @@ def read_ronin_hdf5(path: str) -> ImuLog:
         check_finite("pose/tango_pos", gt_pos, ["x", "y", "z"], data_path)
         if gt_ori is not None:
             gt_ori = gt_ori / np.linalg.norm(gt_ori, axis=1, keepdims=True)
+        yaw = info.get("yaw_offset_rad")
         ground_truth = GroundTruth(time_s=time_abs - time_abs[0], pos_m=gt_pos, quat_wxyz=gt_ori,
-                                   heading_rad=heading)
+                                   heading_rad=heading,
+                                   phone_world_yaw_rad=None if yaw is None else float(yaw))
     return ImuLog(
         source=data_path, format="ronin-hdf5", t0_s=float(time_abs[0]),
         time_s=time_abs - time_abs[0], gyro_rad_s=gyro, acc_m_s2=acc, quat_wxyz=quat,

@@ -1,0 +1,67 @@
+"""Markdown Tables 2 and 3 (the paper's layout) from the JSON files of simulated_tables.sh.
+
+    python benchmarks/sim_tables.py runs/sim_tables > models/notes/simulated_benchmark.md
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+
+LISTS = (("test_seen", "Seen subjects"), ("test_unseen", "Unseen subjects"))
+POSITION = (("pdr", "baselines", "PDR"), ("ndi", "baselines", "NDI"), ("ronin_resnet", "resnet", "RoNIN ResNet"),
+            ("ronin_lstm", "lstm", "RoNIN LSTM"), ("ronin_tcn", "tcn", "RoNIN TCN"))
+
+
+def _means(path: str) -> dict[str, dict]:
+    with open(path, encoding="utf-8") as handle:
+        data = json.load(handle)
+    return data.get("mean_by_method") or {data["sequences"][0]["method"]: data["mean"]}
+
+
+def _count(path: str) -> int:
+    with open(path, encoding="utf-8") as handle:
+        return len(json.load(handle)["sequences"])
+
+
+def _method_mean(folder: str, listed: str, key: str, file_part: str) -> dict:
+    means = _means(os.path.join(folder, f"table2_{listed}_{file_part}.json"))
+    if key in means:
+        return means[key]
+    if len(means) == 1:  # a model's method is named after its file; there is only one
+        return next(iter(means.values()))
+    raise KeyError(f"{key} not in {sorted(means)}")
+
+
+def main(folder: str) -> None:
+    out = ["# Simulated benchmark: the paper's Tables 2 and 3 on SYNTHETIC data", "",
+           "Every number below came from `bash benchmarks/simulated_tables.sh` (ONNX exports of the "
+           "`runs/*_sim` checkpoints through `ronin evaluate`, alignment `first5m`), on "
+           "`ronin simulate -o runs/simdata --subjects 30 --minutes 180 --seed 0`. Simulated "
+           "pedestrians are not people: these tables check the pipeline end to end and compare "
+           "methods on equal footing; they say nothing about accuracy on real phones.", "",
+           "## Table 2: position (m, mean over sequences)", "",
+           "| Test subjects | Metric | " + " | ".join(p[2] for p in POSITION) + " |",
+           "|---|---|" + "---:|" * len(POSITION)]
+    for listed, title in LISTS:
+        n = _count(os.path.join(folder, f"table2_{listed}_baselines.json"))
+        for metric, label in (("ate_m", "ATE"), ("rte_m", "RTE")):
+            cells = [f"{_method_mean(folder, listed, key, part)[metric]:.2f}" for key, part, _ in POSITION]
+            out.append(f"| {title} ({n} seq) | {label} | " + " | ".join(cells) + " |")
+    out += ["", "## Table 3: body heading", "",
+            "Baseline: the device heading aligned to the body heading on the first 5 s (the paper's). "
+            "RoNIN heading: the network's heading rotated into the tracker's world by the yaw the "
+            "recording states (info.json `yaw_offset_rad`).", "",
+            "| Metric | Baseline, seen | Baseline, unseen | RoNIN heading, seen | RoNIN heading, unseen |",
+            "|---|---:|---:|---:|---:|"]
+    means = {listed: _means(os.path.join(folder, f"table3_{listed}.json"))["pdr"] for listed, _ in LISTS}
+    for metric, label, fmt in (("heading_mse", "MSE (sin, cos)", "{:.3f}"), ("heading_mae_deg", "MAE (deg)", "{:.1f}")):
+        cells = [fmt.format(means[listed]["baseline_" + metric]) for listed, _ in LISTS]
+        cells += [fmt.format(means[listed][metric]) for listed, _ in LISTS]
+        out.append(f"| {label} | " + " | ".join(cells) + " |")
+    print("\n".join(out))
+
+
+if __name__ == "__main__":
+    main(sys.argv[1] if len(sys.argv) > 1 else "runs/sim_tables")
