@@ -96,22 +96,23 @@ def test_random_hacf_rotates_inputs_and_targets_together():
                                torch.zeros(16), atol=1e-4, rtol=0)
 
 
-@pytest.mark.parametrize("arch", ["resnet", "tcn", "lstm"])
-def test_train_resume_and_export(tiny_dataset, tmp_path, arch):
+@pytest.mark.parametrize("arch,extra", [("resnet", ()), ("tcn", ()), ("lstm", ()),
+                                        ("lstm", ("model.input_norm=true", "optim.grad_clip=1.0"))])
+def test_train_resume_and_export(tiny_dataset, tmp_path, arch, extra):
     from click.testing import CliRunner
 
     from export.onnx_export import export_checkpoint
     from ronin_cli.cli import cli
 
     out = tmp_path / "run"
-    first = train(_tiny_config(tiny_dataset, out, arch), log=lambda *_: None)
+    first = train(_tiny_config(tiny_dataset, out, arch, *extra), log=lambda *_: None)
     state = load_checkpoint(str(out / "latest.pt"))
     assert state["epoch"] == 1 and set(state) >= {"config", "model", "optimizer", "scheduler"}
     assert (out / "config.toml").exists()
     # Resume for a second epoch from the saved checkpoint (its own config, epochs raised).
     import training.train as tt
 
-    cfg2 = _tiny_config(tiny_dataset, out, arch, "optim.epochs=2")
+    cfg2 = _tiny_config(tiny_dataset, out, arch, *extra, "optim.epochs=2")
     tt.save_checkpoint(str(out / "latest.pt"), first.model, torch.optim.Adam(first.model.parameters()),
                        torch.optim.lr_scheduler.ReduceLROnPlateau(torch.optim.Adam(first.model.parameters())),
                        cfg2, 1, 0, state["step"], state["best_val"])
@@ -128,6 +129,22 @@ def test_train_resume_and_export(tiny_dataset, tmp_path, arch):
     result = CliRunner().invoke(cli, ["evaluate", "--gt", str(tiny_dataset / "s2"), "--model", str(onnx_path)])
     assert result.exit_code == 0, result.output
     assert f"ronin-{arch}" in result.output
+
+
+def test_lstm_input_norm_is_the_constant_affine_map_of_its_inputs():
+    from training.models import build_model
+
+    torch.manual_seed(0)
+    plain = build_model(ModelConfig(arch="lstm", window=40, dropout=0.0)).eval()
+    normed = build_model(ModelConfig(arch="lstm", window=40, dropout=0.0, input_norm=True)).eval()
+    normed.load_state_dict({**plain.state_dict(), "input_shift": normed.input_shift,
+                            "input_scale": normed.input_scale})
+    x = torch.randn(3, 6, 40)
+    x[:, 5] += 9.80665
+    by_hand = x.clone()
+    by_hand[:, 3:] = by_hand[:, 3:] * 0.5
+    by_hand[:, 5] -= 9.80665 * 0.5
+    torch.testing.assert_close(normed(x), plain(by_hand), atol=1e-5, rtol=0)
 
 
 def test_resnet_2d_export_form_matches_1d():

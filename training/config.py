@@ -46,6 +46,7 @@ class OptimConfig:
     max_minutes: float = 0.0                            # stop (after a checkpoint) past this; 0 = no limit
     steps_per_epoch: int = 0                            # 0 = one pass over the training windows
     seed: int = 0
+    grad_clip: float = 0.0                              # clip the gradient norm to this; 0 = no clipping
     random_hacf: bool = True                            # the paper's random horizontal rotation
     mirror: bool = False                                # reflect half the windows (left-right gait)
     tilt_noise_deg: float = 0.0                         # random tilt of the inputs (orientation error)

@@ -22,6 +22,8 @@ from dataclasses import dataclass
 import torch
 from torch import nn
 
+from ronin_cli.imulog import GRAVITY_M_S2
+
 
 @dataclass(frozen=True)
 class ModelConfig:
@@ -40,6 +42,10 @@ class ModelConfig:
     lstm_units: int = 100
     lstm_layers: int = 3
     bilinear_units: int = 30
+    # Raw world-frame inputs put gravity (9.8 m/s^2) on acc z, and the bilinear layer squares it
+    # (~96): the LSTM's gates start saturated. True: acc -> (acc - g e_z) / 2 m/s^2 inside the
+    # model (a constant affine map, so the exported model takes the same inputs).
+    input_norm: bool = False
     # tcn
     tcn_channels: tuple[int, ...] = (16, 32, 64, 128, 72, 36)
     tcn_kernel: int = 3
@@ -146,9 +152,15 @@ class RoninLSTM(nn.Module):
         self.head = nn.Sequential(nn.Linear(config.lstm_units, config.lstm_units // 2),
                                   nn.ReLU(inplace=True), nn.Dropout(config.dropout),
                                   nn.Linear(config.lstm_units // 2, outputs))
+        self.input_norm = config.input_norm
+        if self.input_norm:  # buffers only then, so checkpoints without it load unchanged
+            self.register_buffer("input_shift", torch.tensor([0.0, 0.0, 0.0, 0.0, 0.0, GRAVITY_M_S2]))
+            self.register_buffer("input_scale", torch.tensor([1.0, 1.0, 1.0, 0.5, 0.5, 0.5]))
 
     def forward(self, imu):
         x = imu.transpose(1, 2)  # (B, T, 6)
+        if self.input_norm:
+            x = (x - self.input_shift) * self.input_scale
         x = torch.cat([x, self.bilinear(x)], dim=2)
         out, _ = self.lstm(x)
         return self.head(out)

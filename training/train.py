@@ -268,6 +268,8 @@ def train(config: TrainConfig, resume: str | None = None, log=print, init: str |
                              generator if config.optim.random_hacf else None)
             optimizer.zero_grad(set_to_none=True)
             loss.backward()
+            if config.optim.grad_clip > 0:
+                torch.nn.utils.clip_grad_norm_(model.parameters(), config.optim.grad_clip)
             optimizer.step()
             step += 1
             losses.append(loss.item())
