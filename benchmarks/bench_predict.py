@@ -3,7 +3,9 @@
     python benchmarks/bench_predict.py [--model models/ronin_resnet.onnx] [--minutes 10] [--repeat 3]
 
 Stages: read (CSV parse + validation), preprocess (resample to the model rate + orientation),
-features (world-frame rotation), infer (windowing + batched onnxruntime), integrate, write (CSV).
+features (world-frame rotation), infer (windowing + batched onnxruntime), integrate, heading
+(the body-heading network, when one is shipped or given with --heading PATH; --heading off skips
+it), write (CSV).
 The log is SYNTHETIC (ronin_cli.simulate), written once to a temp folder. Reports the median of
 --repeat runs of each stage.
 """
@@ -31,6 +33,7 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--threads", type=int, default=None)
     parser.add_argument("--stride", type=int, default=None)
+    parser.add_argument("--heading", default="auto", help="auto (the shipped heading model), off, or a path")
     args = parser.parse_args()
 
     model = resolve_model(args.model)
@@ -44,16 +47,17 @@ def main() -> None:
             log = read_log(csv_path)
             stages.setdefault("read", []).append(time.perf_counter() - tick)
             traj = predict(log, PredictConfig(method="model", model=model, threads=args.threads,
-                                              stride=args.stride))
+                                              stride=args.stride, heading=args.heading))
             for name, seconds in traj.timings_s.items():
                 stages.setdefault(name, []).append(seconds)
             tick = time.perf_counter()
-            write_trajectory_csv(os.path.join(tmp, "traj.csv"), traj.time_s, traj.xy_m, traj.v_m_s)
+            write_trajectory_csv(os.path.join(tmp, "traj.csv"), traj.time_s, traj.xy_m, traj.v_m_s,
+                                 traj.heading_rad)
             stages.setdefault("write", []).append(time.perf_counter() - tick)
     print(f"log: {args.minutes:g} min at {args.rate:g} Hz = {log.n_frames:,} frames ({size_mb:.1f} MB CSV); "
           f"model {model} at {traj.rate_hz:g} Hz; {os.cpu_count()} CPUs; median of {args.repeat}")
     total = 0.0
-    for name in ("read", "preprocess", "features", "infer", "integrate", "write"):
+    for name in ("read", "preprocess", "features", "infer", "integrate", "heading", "write"):
         if name in stages:
             median = statistics.median(stages[name])
             total += median

@@ -362,12 +362,13 @@ def _require_torch(what: str) -> None:
 @cli.command()
 @click.option("--config", "config_path", type=click.Path(exists=True, dir_okay=False), default=None,
               help="A TOML file with [run], [data], [model], [optim] tables (see configs/).")
-@click.option("--arch", type=click.Choice(["resnet", "lstm", "tcn"]), default=None,
+@click.option("--arch", type=click.Choice(["resnet", "lstm", "tcn", "heading"]), default=None,
               help="Architecture (overrides the config's model.arch; sets the paper's defaults).")
 @click.option("--set", "overrides", multiple=True, metavar="SECTION.KEY=VALUE",
               help="Override one config value, e.g. --set optim.lr=3e-4 --set run.out_dir=runs/x.")
 @click.option("--resume", type=click.Path(exists=True, dir_okay=False), default=None,
-              help="Continue from a checkpoint (its saved config is used).")
+              help="Continue from a checkpoint (its saved config, with any --set optim.KEY=VALUE "
+                   "applied: e.g. a new optim.max_minutes, counted from this start).")
 @click.option("--init", "init_path", type=click.Path(exists=True, dir_okay=False), default=None,
               help="Start a new run from the weights of this checkpoint (fine-tuning).")
 def train(config_path, arch, overrides, resume, init_path):
@@ -384,7 +385,11 @@ def train(config_path, arch, overrides, resume, init_path):
         config = load_config(config_path, tuple(overrides), arch)
     except (ValueError, OSError) as exc:
         raise RoninError(str(exc), path=config_path) from None
-    result = run_train(config, resume=resume, log=lambda msg: click.echo(msg, err=True), init=init_path)
+    if resume and any(not item.startswith("optim.") for item in overrides):
+        raise RoninError("a resumed run takes only --set optim.KEY=VALUE (its data and model are "
+                         "fixed)", path=resume)
+    result = run_train(config, resume=resume, log=lambda msg: click.echo(msg, err=True), init=init_path,
+                       resume_overrides=tuple(overrides) if resume else ())
     click.echo(result.best_checkpoint)
 
 

@@ -105,18 +105,14 @@ def test_train_resume_and_export(tiny_dataset, tmp_path, arch, extra):
     from ronin_cli.cli import cli
 
     out = tmp_path / "run"
-    first = train(_tiny_config(tiny_dataset, out, arch, *extra), log=lambda *_: None)
+    train(_tiny_config(tiny_dataset, out, arch, *extra), log=lambda *_: None)
     state = load_checkpoint(str(out / "latest.pt"))
     assert state["epoch"] == 1 and set(state) >= {"config", "model", "optimizer", "scheduler"}
     assert (out / "config.toml").exists()
-    # Resume for a second epoch from the saved checkpoint (its own config, epochs raised).
-    import training.train as tt
-
-    cfg2 = _tiny_config(tiny_dataset, out, arch, *extra, "optim.epochs=2")
-    tt.save_checkpoint(str(out / "latest.pt"), first.model, torch.optim.Adam(first.model.parameters()),
-                       torch.optim.lr_scheduler.ReduceLROnPlateau(torch.optim.Adam(first.model.parameters())),
-                       cfg2, 1, 0, state["step"], state["best_val"])
-    second = train(cfg2, resume=str(out / "latest.pt"), log=lambda *_: None)
+    # Resume for a second epoch from the saved checkpoint: its own config, the epochs raised.
+    second = train(_tiny_config(tiny_dataset, out, arch, *extra), resume=str(out / "latest.pt"),
+                   log=lambda *_: None, resume_overrides=("optim.epochs=2",))
+    assert load_checkpoint(str(out / "latest.pt"))["config"]["optim"]["epochs"] == 2
     lines = (out / "log.csv").read_text().splitlines()
     assert [ln.split(",")[0] for ln in lines] == ["epoch", "1", "2"]
     assert load_checkpoint(str(out / "latest.pt"))["step"] == 2 * state["step"]
@@ -237,3 +233,14 @@ def test_average_of_identical_checkpoints_is_the_checkpoint(tiny_dataset, tmp_pa
     for name, value in result.model.named_parameters():
         torch.testing.assert_close(averaged["model"][name], value.detach())
     assert np.isfinite(averaged["val_loss"])
+
+
+def test_resume_refuses_to_change_data_or_model(tmp_path):
+    from click.testing import CliRunner
+
+    from ronin_cli.cli import cli
+
+    ckpt = tmp_path / "latest.pt"
+    ckpt.write_bytes(b"not read: the refusal comes first")
+    result = CliRunner().invoke(cli, ["train", "--resume", str(ckpt), "--set", "model.window=100"])
+    assert result.exit_code != 0 and "only --set optim" in result.output

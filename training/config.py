@@ -140,6 +140,19 @@ def config_from_dict(values: dict) -> TrainConfig:
                        out_dir=values.get("out_dir", "runs/model"))
 
 
+def apply_optim_overrides(config: TrainConfig, overrides: tuple[str, ...]) -> TrainConfig:
+    """``optim.key=value`` overrides on an existing config (a resumed run's own): the run's time
+    limit, threads, epochs... The data and the model of a resumed run cannot change."""
+    values = config_to_dict(config)
+    for item in overrides:
+        key, _, value = item.partition("=")
+        section, _, name = key.partition(".")
+        if not value or section != "optim" or not name:
+            raise ValueError(f"a resumed run takes only optim.key=value overrides, not {item!r}")
+        values["optim"][name] = _parse_value(value)
+    return config_from_dict(values)
+
+
 def to_toml(config: TrainConfig) -> str:
     """The resolved config as TOML (the tables load_config reads)."""
     values = config_to_dict(config)

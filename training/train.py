@@ -19,7 +19,7 @@ import torch
 import torch.distributed as dist
 from torch import nn
 
-from training.config import TrainConfig, config_from_dict, config_to_dict, to_toml
+from training.config import TrainConfig, apply_optim_overrides, config_from_dict, config_to_dict, to_toml
 from training.data import WindowBank, load_sequences, read_names
 from training.models import build_model, parameter_count
 
@@ -191,11 +191,14 @@ class TrainResult:
     epochs_done: int
 
 
-def train(config: TrainConfig, resume: str | None = None, log=print, init: str | None = None) -> TrainResult:
+def train(config: TrainConfig, resume: str | None = None, log=print, init: str | None = None,
+          resume_overrides: tuple[str, ...] = ()) -> TrainResult:
     """Train per ``config``; returns the best checkpoint's path and the trained model.
 
     ``resume`` continues a run from its checkpoint (its own config, optimiser and epoch);
     ``init`` starts a new run (this config, a fresh optimiser) from another run's weights.
+    ``resume_overrides``: ``optim.key=value`` applied to a resumed run's config (e.g. a new
+    ``optim.max_minutes``, counted from this start).
     """
     ddp = setup_distributed()
     if config.optim.threads:
@@ -203,7 +206,7 @@ def train(config: TrainConfig, resume: str | None = None, log=print, init: str |
     say = log if ddp.main else (lambda *_: None)
     if resume:
         state = load_checkpoint(resume)
-        config = config_from_dict(state["config"])
+        config = apply_optim_overrides(config_from_dict(state["config"]), resume_overrides)
         say(f"resuming {resume} at epoch {state['epoch']} batch {state['batch_index']}")
     else:
         state = None
