@@ -24,3 +24,22 @@ def test_shipped_model_loads_and_runs(name):
     features[:, 5] += 9.81
     out = predict_per_frame(model, np.arange(n) / info.sample_rate_hz, features)
     assert out.shape == (n, 2) and np.all(np.isfinite(out))
+
+
+@pytest.mark.skipif("heading" not in SHIPPED, reason="no heading model shipped")
+def test_shipped_heading_is_the_default_of_predict(sim_files, tmp_path):
+    import pandas as pd
+    from click.testing import CliRunner
+
+    from ronin_cli.cli import cli
+
+    out = tmp_path / "traj.csv"
+    result = CliRunner().invoke(cli, ["predict", sim_files["hdf5_dir"], "-o", str(out), "--method", "pdr", "-q"])
+    assert result.exit_code == 0, result.output
+    heading = pd.read_csv(out)["heading_rad"].to_numpy()
+    assert np.all(np.isfinite(heading)) and np.all(np.abs(heading) <= np.pi + 1e-9)
+    tum = tmp_path / "traj.tum"
+    assert CliRunner().invoke(cli, ["predict", sim_files["hdf5_dir"], "-o", str(tum), "--method", "pdr",
+                                    "-q"]).exit_code == 0
+    quat = np.loadtxt(tum)[:, 4:8]  # qx qy qz qw: a yaw about z
+    assert np.allclose(quat[:, :2], 0.0) and np.allclose(np.linalg.norm(quat, axis=1), 1.0)
