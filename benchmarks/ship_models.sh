@@ -47,12 +47,14 @@ for what in ${*:-resnet tcn lstm heading}; do
         ronin evaluate --gt $SIM --list $SIM/$list.txt --method pdr --heading-model models/ronin_heading.onnx -q \
           --json $OUT/heading_${list}.json | tee $OUT/heading_${list}.txt
       done
+      train_cmds=()
+      while IFS= read -r line; do train_cmds+=(--command "$line"); done < $run/train_command.txt
       python -m export.model_card --run $run --onnx models/ronin_heading.onnx --eval $OUT/heading_test_seen.json \
         --baselines $OUT/heading_test_seen.json --export-log $OUT/export_heading.txt \
         --eval-title "Simulated test_seen (subjects seen in training)" \
         --extra-eval "Simulated test_unseen (subjects never seen)=$OUT/heading_test_unseen.json" \
         --command "ronin simulate -o $SIM --subjects 30 --minutes 180 --seed 0" \
-        --command "$(cat $run/train_command.txt)" \
+        "${train_cmds[@]}" \
         --command "ronin export $run/best.pt -o models/ronin_heading.onnx --training-data \"SYNTHETIC: ronin simulate --subjects 30 --minutes 180 --seed 0 (train.txt)\"" \
         --command "ronin evaluate --gt $SIM --list $SIM/test_unseen.txt --method pdr --heading-model models/ronin_heading.onnx --json heading_test_unseen.json" \
         --notes models/notes/heading_limitations.md --out models/ronin_heading.md ;;

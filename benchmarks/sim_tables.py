@@ -5,6 +5,7 @@
 
 from __future__ import annotations
 
+import csv
 import json
 import os
 import sys
@@ -22,7 +23,25 @@ def _means(path: str) -> dict[str, dict]:
 
 def _count(path: str) -> int:
     with open(path, encoding="utf-8") as handle:
-        return len(json.load(handle)["sequences"])
+        return len({row["sequence"] for row in json.load(handle)["sequences"]})
+
+
+def _training_rows(runs: str) -> list[str]:
+    """One row per simulated training run: epochs, minutes, best validation loss, command."""
+    rows = []
+    for arch in ("resnet", "lstm", "tcn", "heading"):
+        folder = os.path.join(runs, f"{arch}_sim")
+        log_path = os.path.join(folder, "log.csv")
+        if not os.path.exists(log_path):
+            continue
+        with open(log_path, encoding="utf-8") as handle:
+            log = list(csv.DictReader(handle))
+        command_path = os.path.join(folder, "train_command.txt")
+        commands = open(command_path, encoding="utf-8").read().strip() if os.path.exists(command_path) else "?"
+        minutes = sum(float(r["seconds"]) for r in log) / 60
+        best = min(float(r["val_loss"]) for r in log)
+        rows.append(f"| {arch} | {len(log)} | {minutes:.0f} | {best:.4f} | `{commands}` |")
+    return rows
 
 
 def _method_mean(folder: str, listed: str, key: str, file_part: str) -> dict:
@@ -60,6 +79,15 @@ def main(folder: str) -> None:
         cells = [fmt.format(means[listed]["baseline_" + metric]) for listed, _ in LISTS]
         cells += [fmt.format(means[listed][metric]) for listed, _ in LISTS]
         out.append(f"| {label} | " + " | ".join(cells) + " |")
+    out += ["", "## Training (2 CPU cores, no GPU; the runs shared the cores)", "",
+            "| Network | Epochs | Minutes | Best val loss | Command |", "|---|---:|---:|---:|---|",
+            *_training_rows("runs"), "",
+            "## What the simulator does not model", "",
+            "- The simulated game rotation vector has yaw drift but no tilt error, so gravity is "
+            "removed exactly: NDI (double integration) drifts far less here than on real phones "
+            "(on OxIOD's validation split it reaches 1,509 m ATE).",
+            "- PDR moves along the device heading; the simulator re-grips the phone every 20-90 s, "
+            "so PDR's heading is wrong for long stretches, which is the point of Table 3's baseline."]
     print("\n".join(out))
 
 
