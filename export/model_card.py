@@ -79,11 +79,16 @@ def main() -> None:
     if meta.get("ronin.task") == "heading":
         tables = [(args.eval_title, model_eval)] + [
             (item.split("=", 1)[0], json.load(open(item.split("=", 1)[1], encoding="utf-8"))) for item in args.extra_eval]
+        alignments = {"recorded": "rotated into the tracker's world by the yaw the recording states "
+                                  "(info.json `yaw_offset_rad`)",
+                      "trajectory": "rotated by the trajectory alignment's rotation"}
         for title, payload in tables:
+            how = sorted({r.get("heading_alignment") or "?" for r in payload["sequences"]})
             lines += [f"## {title}", "",
-                      "Heading MSE of (sin, cos) and mean absolute angle error (deg); both the network and the "
-                      "baseline (the device heading, as in the paper's Table 3) aligned to the ground truth by a "
-                      "constant yaw fitted on the first 5 s.", "",
+                      "Heading MSE of (sin, cos) and mean absolute angle error (deg), through `ronin evaluate`. "
+                      "The network's heading is " + "; ".join(alignments.get(h, h) for h in how) + ". The "
+                      "baseline is the paper's (Table 3): the device heading aligned to the body heading by one "
+                      "yaw fitted on the first 5 s.", "",
                       "| sequence | network MSE | network MAE (deg) | baseline MSE | baseline MAE (deg) |",
                       "| --- | ---: | ---: | ---: | ---: |"]
             rows = payload["sequences"]
