@@ -40,11 +40,12 @@ def still_log(n=1000, rate=100.0):
 
 
 def make_onnx_model(path, *, kind="mean_acc", window=50, rate=100.0, stride=5, meta_overrides=None,
-                    drop_keys=()):
+                    drop_keys=(), dynamic_time=False):
     """A tiny ONNX model built with onnx.helper.
 
     kind="mean_acc": output (B, 2) = mean of world acceleration x, y over the window.
     kind="per_frame_acc": output (B, T, 2) = world acceleration x, y at every frame.
+    dynamic_time: the input's time axis is symbolic (as the exported LSTM/TCN have it).
     """
     import onnx
     from onnx import TensorProto, helper
@@ -63,7 +64,7 @@ def make_onnx_model(path, *, kind="mean_acc", window=50, rate=100.0, stride=5, m
         inits = [starts, ends, axes]
         out = helper.make_tensor_value_info("velocity", TensorProto.FLOAT, ["batch", "time", 2])
         timing = "per_frame"
-    inp = helper.make_tensor_value_info("imu", TensorProto.FLOAT, ["batch", 6, window])
+    inp = helper.make_tensor_value_info("imu", TensorProto.FLOAT, ["batch", 6, "time" if dynamic_time else window])
     graph = helper.make_graph(nodes, "test", [inp], [out], initializer=inits)
     model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)])
     meta = {"task": "velocity", "architecture": f"test-{kind}", "sample_rate_hz": str(rate),

@@ -54,6 +54,16 @@ def test_log_shorter_than_window(tmp_path):
     model = load_model(make_onnx_model(tmp_path / "m.onnx", window=50))
     with pytest.raises(RoninError, match="shorter than one model window"):
         predict_per_frame(model, np.arange(30) / 100.0, _features(30))
+    fixed = load_model(make_onnx_model(tmp_path / "f.onnx", kind="per_frame_acc", window=50))
+    with pytest.raises(RoninError, match="shorter than one model window"):
+        predict_per_frame(fixed, np.arange(30) / 100.0, _features(30))
+
+
+def test_per_frame_model_with_a_dynamic_time_axis_runs_a_short_log_whole(tmp_path):
+    model = load_model(make_onnx_model(tmp_path / "d.onnx", kind="per_frame_acc", window=50, dynamic_time=True))
+    assert model.info.dynamic_length
+    feats = _features(30)
+    np.testing.assert_allclose(predict_per_frame(model, np.arange(30) / 100.0, feats), feats[:, 3:5], atol=1e-6)
 
 
 @pytest.mark.parametrize("drop", ["window", "frame", "training_data"])

@@ -51,6 +51,7 @@ class ModelInfo:
     input_name: str
     output_name: str
     metadata: dict[str, str]
+    dynamic_length: bool = False   # the input's time axis is symbolic: any length runs
 
 
 @dataclass
@@ -116,4 +117,5 @@ def _parse_info(path: str, meta: dict[str, str], session) -> ModelInfo:
         output_timing=meta["output_timing"], version=meta["version"],
         training_data=meta["training_data"], input_name=inputs[0].name,
         output_name=outputs[0].name, metadata={PREFIX + k: v for k, v in meta.items()},
+        dynamic_length=not isinstance(shape[2], int),
     )

@@ -50,13 +50,17 @@ def predict_per_frame(model: LoadedModel, time_s: np.ndarray, features: np.ndarr
     are linearly interpolated between centres and held at the ends. For ``per_frame`` outputs each
     frame takes its value from the last window that covers it with the most history: the first
     window supplies its whole span, every later window its last ``stride`` frames, and a final
-    window flush with the end covers the tail.
+    window flush with the end covers the tail. A per-frame model whose time axis is dynamic runs
+    a log shorter than its window as one window of the log's own length.
     """
     info = model.info
     stride = int(stride or info.stride)
     if stride < 1:
         raise RoninError(f"stride must be >= 1, got {stride}")
     n = features.shape[0]
+    if info.output_timing == "per_frame" and info.dynamic_length and 0 < n < info.window:
+        whole = np.ascontiguousarray(features.T[None], dtype=np.float32)  # (1, 6, N)
+        return model.session.run([info.output_name], {info.input_name: whole})[0][0].astype(np.float64)
     starts = window_starts(n, info.window, stride)
     if info.output_timing == "window_mean":
         out = run_windows(model, features, starts, batch_size)
