@@ -37,7 +37,8 @@ def _training_rows(runs: str) -> list[str]:
         with open(log_path, encoding="utf-8") as handle:
             log = list(csv.DictReader(handle))
         command_path = os.path.join(folder, "train_command.txt")
-        commands = open(command_path, encoding="utf-8").read().strip() if os.path.exists(command_path) else "?"
+        commands = (open(command_path, encoding="utf-8").read().strip().replace("\n", "`, then `")
+                    if os.path.exists(command_path) else "?")
         minutes = sum(float(r["seconds"]) for r in log) / 60
         best = min(float(r["val_loss"]) for r in log)
         rows.append(f"| {arch} | {len(log)} | {minutes:.0f} | {best:.4f} | `{commands}` |")
