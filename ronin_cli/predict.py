@@ -13,6 +13,7 @@ from ronin_cli.core.integrate import integrate_velocity, velocity_from_positions
 from ronin_cli.core.orientation import estimate_orientation
 from ronin_cli.core.resample import interp_angle, resample_log
 from ronin_cli.errors import RoninError
+from ronin_cli.inference.model import ModelInfo
 from ronin_cli.imulog import ImuLog
 from ronin_cli.shipped import DEFAULT_MODEL, HEADING_MODEL, resolve_model, shipped_model_path
 
@@ -147,8 +148,8 @@ def predict(log: ImuLog, config: PredictConfig = PredictConfig()) -> Trajectory:
     heading_path = _heading_model_path(config.heading)
     if heading_path is not None:
         tick = time.perf_counter()
-        heading = predict_heading(log, heading_path, t, config, resampled=(uniform, quat))
-        notes.append(f"body heading from {heading_path}")
+        heading, heading_info = predict_heading(log, heading_path, t, config, resampled=(uniform, quat))
+        notes.append(f"body heading from {heading_path} (trained on: {heading_info.training_data})")
         timings["heading"] = time.perf_counter() - tick
     return Trajectory(time_s=uniform.t0_s + t, xy_m=xy, v_m_s=velocity, heading_rad=heading,
                       device_heading_rad=device_heading_rad(quat), method=method, rate_hz=rate,
@@ -164,9 +165,10 @@ def _heading_model_path(choice: str | None) -> str | None:
 
 
 def predict_heading(log: ImuLog, model_path: str, time_s: np.ndarray, config: PredictConfig,
-                    resampled: tuple[ImuLog, np.ndarray] | None = None) -> np.ndarray:
+                    resampled: tuple[ImuLog, np.ndarray] | None = None) -> tuple[np.ndarray, ModelInfo]:
     """(K,) body heading (rad, world frame of the device orientation) at the (K,) times ``time_s``
-    (seconds since the log's t0), from a ``task=heading`` model (per-frame sin, cos).
+    (seconds since the log's t0), from a ``task=heading`` model (per-frame sin, cos), and the
+    model's info (what it was trained on travels into the trajectory's notes).
 
     ``resampled``: the (log, orientation) the trajectory already used; reused when the heading
     model runs at the same rate, so the orientation (an AHRS pass, maybe) is not computed twice.
@@ -185,4 +187,4 @@ def predict_heading(log: ImuLog, model_path: str, time_s: np.ndarray, config: Pr
     features = world_frame_features(uniform.gyro_rad_s, uniform.acc_m_s2, quat)
     sin_cos = predict_per_frame(model, uniform.time_s, features, batch_size=max(1, config.batch_size // 8))
     heading = np.arctan2(sin_cos[:, 0], sin_cos[:, 1])
-    return interp_angle(time_s, uniform.time_s, heading)
+    return interp_angle(time_s, uniform.time_s, heading), model.info
