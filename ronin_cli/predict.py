@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -13,8 +13,8 @@ from ronin_cli.core.integrate import integrate_velocity, velocity_from_positions
 from ronin_cli.core.orientation import estimate_orientation
 from ronin_cli.core.resample import interp_angle, resample_log
 from ronin_cli.errors import RoninError
-from ronin_cli.inference.model import ModelInfo
 from ronin_cli.imulog import ImuLog
+from ronin_cli.inference.model import ModelInfo
 from ronin_cli.shipped import DEFAULT_MODEL, HEADING_MODEL, resolve_model, shipped_model_path
 
 METHODS = ("model", "pdr", "ndi")
@@ -170,8 +170,10 @@ def predict_heading(log: ImuLog, model_path: str, time_s: np.ndarray, config: Pr
     (seconds since the log's t0), from a ``task=heading`` model (per-frame sin, cos), and the
     model's info (what it was trained on travels into the trajectory's notes).
 
-    ``resampled``: the (log, orientation) the trajectory already used; reused when the heading
-    model runs at the same rate, so the orientation (an AHRS pass, maybe) is not computed twice.
+    ``resampled``: the (log, orientation) the trajectory already used. The heading then uses that
+    very orientation, resampled to the heading model's rate if it differs, so ``heading_rad`` is in
+    the trajectory's world even when the orientation came from an AHRS pass (a second pass at
+    another rate would drift differently), and the AHRS is not run twice.
     """
     from ronin_cli.inference.model import load_model
     from ronin_cli.inference.runner import predict_per_frame
@@ -179,11 +181,15 @@ def predict_heading(log: ImuLog, model_path: str, time_s: np.ndarray, config: Pr
     model = load_model(model_path, threads=config.threads)
     if model.info.task != "heading":
         raise RoninError(f"model task is '{model.info.task}', not heading", path=model_path)
-    if resampled is not None and abs(resampled[0].rate_hz - model.info.sample_rate_hz) < 1e-6:
-        uniform, quat = resampled
-    else:
-        uniform = resample_log(log, model.info.sample_rate_hz)
+    rate = model.info.sample_rate_hz
+    if resampled is None:
+        uniform = resample_log(log, rate)
         quat, _ = choose_orientation(uniform, config.orientation)
+    else:
+        uniform = replace(resampled[0], quat_wxyz=resampled[1])
+        if abs(uniform.rate_hz - rate) > 1e-6:
+            uniform = resample_log(uniform, rate)
+        quat = uniform.quat_wxyz
     features = world_frame_features(uniform.gyro_rad_s, uniform.acc_m_s2, quat)
     sin_cos = predict_per_frame(model, uniform.time_s, features, batch_size=max(1, config.batch_size // 8))
     heading = np.arctan2(sin_cos[:, 0], sin_cos[:, 1])

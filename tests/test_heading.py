@@ -103,3 +103,28 @@ def test_heading_network_trains_exports_and_runs(tmp_path):
                                       "--heading-model", str(onnx_path)])
     assert scored.exit_code == 0, scored.output
     assert "hdg MAE" in scored.output
+
+
+def test_heading_uses_the_trajectorys_own_orientation_at_another_rate(sim_files, tmp_path):
+    """A heading model at 50 Hz beside a 100 Hz trajectory, on a log without an orientation (AHRS):
+    the heading must live in the trajectory's world, i.e. come from that same AHRS pass."""
+    from dataclasses import replace
+
+    from tests.conftest import make_onnx_model
+    from ronin_cli.core.frame import world_frame_features
+    from ronin_cli.core.resample import resample_log
+    from ronin_cli.io import read_log
+    from ronin_cli.predict import PredictConfig, choose_orientation, predict
+
+    # A stand-in heading model: its (sin, cos) are the world-frame acceleration x, y.
+    model = make_onnx_model(tmp_path / "h.onnx", kind="per_frame_acc", window=100, rate=50.0, stride=25,
+                            meta_overrides={"task": "heading", "architecture": "heading"})
+    log = replace(read_log(sim_files["csv"]), quat_wxyz=None)
+    traj = predict(log, PredictConfig(method="pdr", heading=model, rate_hz=100.0))
+    uniform = resample_log(log, traj.rate_hz)
+    quat, note = choose_orientation(uniform, "auto")
+    assert "AHRS" in note
+    features = world_frame_features(uniform.gyro_rad_s, uniform.acc_m_s2, quat)
+    expected = np.arctan2(features[:, 3], features[:, 4])
+    error = np.angle(np.exp(1j * (traj.heading_rad[::2] - expected[::2])))
+    assert np.max(np.abs(error)) < 1e-4
