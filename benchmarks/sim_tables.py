@@ -11,8 +11,9 @@ import os
 import sys
 
 LISTS = (("test_seen", "Seen subjects"), ("test_unseen", "Unseen subjects"))
-POSITION = (("pdr", "baselines", "PDR"), ("ndi", "baselines", "NDI"), ("ronin_resnet", "resnet", "RoNIN ResNet"),
-            ("ronin_lstm", "lstm", "RoNIN LSTM"), ("ronin_tcn", "tcn", "RoNIN TCN"))
+# (method as `ronin evaluate` names it, the JSON file part, column title)
+POSITION = (("pdr", "baselines", "PDR"), ("ndi", "baselines", "NDI"), ("ronin-resnet", "resnet", "RoNIN ResNet"),
+            ("ronin-lstm", "lstm", "RoNIN LSTM"), ("ronin-tcn", "tcn", "RoNIN TCN"))
 
 
 def _means(path: str) -> dict[str, dict]:
@@ -37,21 +38,14 @@ def _training_rows(runs: str) -> list[str]:
         with open(log_path, encoding="utf-8") as handle:
             log = list(csv.DictReader(handle))
         command_path = os.path.join(folder, "train_command.txt")
-        commands = (open(command_path, encoding="utf-8").read().strip().replace("\n", "`, then `")
-                    if os.path.exists(command_path) else "?")
+        commands = "?"
+        if os.path.exists(command_path):
+            with open(command_path, encoding="utf-8") as handle:
+                commands = handle.read().strip().replace("\n", "`, then `")
         minutes = sum(float(r["seconds"]) for r in log) / 60
         best = min(float(r["val_loss"]) for r in log)
         rows.append(f"| {arch} | {len(log)} | {minutes:.0f} | {best:.4f} | `{commands}` |")
     return rows
-
-
-def _method_mean(folder: str, listed: str, key: str, file_part: str) -> dict:
-    means = _means(os.path.join(folder, f"table2_{listed}_{file_part}.json"))
-    if key in means:
-        return means[key]
-    if len(means) == 1:  # a model's method is named after its file; there is only one
-        return next(iter(means.values()))
-    raise KeyError(f"{key} not in {sorted(means)}")
 
 
 def main(folder: str) -> None:
@@ -67,7 +61,8 @@ def main(folder: str) -> None:
     for listed, title in LISTS:
         n = _count(os.path.join(folder, f"table2_{listed}_baselines.json"))
         for metric, label in (("ate_m", "ATE"), ("rte_m", "RTE")):
-            cells = [f"{_method_mean(folder, listed, key, part)[metric]:.2f}" for key, part, _ in POSITION]
+            cells = [f"{_means(os.path.join(folder, f'table2_{listed}_{part}.json'))[method][metric]:.2f}"
+                     for method, part, _ in POSITION]
             out.append(f"| {title} ({n} seq) | {label} | " + " | ".join(cells) + " |")
     out += ["", "## Table 3: body heading", "",
             "Baseline: the device heading aligned to the body heading on the first 5 s (the paper's). "
