@@ -63,7 +63,7 @@ def metadata_for(config, parameters: int, training_data: str, stride: int) -> di
         "ronin.stride": str(stride),
         "ronin.channels": "gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z",
         "ronin.channel_units": "rad/s,rad/s,rad/s,m/s^2,m/s^2,m/s^2",
-        "ronin.frame": "hacf",
+        "ronin.frame": config.model.frame,
         "ronin.output_timing": "per_frame" if sequence else "window_mean",
         "ronin.output_units": "sin, cos of the body heading" if heading else "m/s",
         "ronin.version": __version__,

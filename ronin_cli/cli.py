@@ -55,8 +55,9 @@ def _predict_options(func):
                      help="Input log format (default: detected from the content)."),
         click.option("--orientation", type=click.Choice(ORIENTATIONS), default="auto", show_default=True,
                      help="Device orientation: the log's own, or estimated by an AHRS from gyro + "
-                          "accelerometer (ahrs) and magnetometer (ahrs-mag). auto = the log's own, "
-                          "AHRS when it has none."),
+                          "accelerometer (ahrs) and magnetometer (ahrs-mag). auto = the log's own "
+                          "while its yaw follows its own gyro (within 0.5 deg/s RMS), else the AHRS "
+                          "without magnetometer; the output's notes say which and why."),
         click.option("--stride", type=click.IntRange(min=1), default=None,
                      help="Frames between model windows (default: the model's own)."),
         click.option("--threads", type=click.IntRange(min=1), default=None,
@@ -416,7 +417,7 @@ def export_command(checkpoint, output, training_data, stride, verify_log):
         from ronin_cli.core.frame import world_frame_features
         from ronin_cli.core.resample import resample_log
         from ronin_cli.io import read_log
-        from ronin_cli.predict import choose_orientation
+        from ronin_cli.core.orientation import choose_orientation
 
         log = resample_log(read_log(verify_log), 100.0)
         quat, _ = choose_orientation(log, "auto")

@@ -10,7 +10,7 @@ import numpy as np
 from ronin_cli.core.baselines import PdrConfig, ndi_velocity, pdr_positions
 from ronin_cli.core.frame import device_heading_rad, world_frame_features
 from ronin_cli.core.integrate import integrate_velocity, velocity_from_positions
-from ronin_cli.core.orientation import estimate_orientation
+from ronin_cli.core.orientation import ORIENTATIONS, choose_orientation  # noqa: F401 - re-exported
 from ronin_cli.core.resample import interp_angle, resample_log
 from ronin_cli.errors import RoninError
 from ronin_cli.imulog import ImuLog
@@ -18,7 +18,6 @@ from ronin_cli.inference.model import ModelInfo
 from ronin_cli.shipped import DEFAULT_MODEL, HEADING_MODEL, resolve_model, shipped_model_path
 
 METHODS = ("model", "pdr", "ndi")
-ORIENTATIONS = ("auto", "device", "ahrs", "ahrs-mag")
 
 
 @dataclass(frozen=True)
@@ -29,8 +28,9 @@ class PredictConfig:
     model: shipped name or ONNX path (method ``model``); None = the shipped default.
     stride: frames between windows (None = the model's default).
     threads: onnxruntime intra-op threads (None = onnxruntime's choice).
-    orientation: ``auto`` (device orientation when the log has one, else AHRS without
-        magnetometer), ``device``, ``ahrs`` or ``ahrs-mag`` (AHRS with magnetometer).
+    orientation: ``auto`` (the log's own orientation when its yaw agrees with its own gyro, else
+        AHRS without magnetometer; see ``core.orientation.choose_orientation``), ``device``,
+        ``ahrs`` or ``ahrs-mag`` (AHRS with magnetometer).
     rate_hz: resampling rate for the baselines (None = the log's own rate, rounded).
     start_xy_m: the trajectory's first position.
     heading: body-heading model: ``auto`` (the shipped one when present), ``off``, or a name/path.
@@ -72,27 +72,6 @@ def default_method() -> str:
     return "model" if shipped_model_path(DEFAULT_MODEL) else "pdr"
 
 
-def choose_orientation(log: ImuLog, mode: str) -> tuple[np.ndarray, str]:
-    """(N, 4) device->world quaternions for a resampled log, and a note saying where they came from."""
-    if mode not in ORIENTATIONS:
-        raise RoninError(f"unknown orientation source '{mode}'",
-                         hint=f"Choose one of {', '.join(ORIENTATIONS)}")
-    if mode in ("auto", "device") and log.quat_wxyz is not None:
-        return log.quat_wxyz, "orientation: the device's own (game rotation vector / attitude)"
-    if mode == "device":
-        raise RoninError("the log has no device orientation", path=log.source,
-                         hint="Use --orientation ahrs to estimate one from gyro and accelerometer")
-    use_mag = mode == "ahrs-mag"
-    if use_mag and log.mag_uT is None:
-        raise RoninError("the log has no magnetometer", path=log.source,
-                         hint="Use --orientation ahrs")
-    quat = estimate_orientation(log.time_s, log.gyro_rad_s, log.acc_m_s2,
-                                log.mag_uT if use_mag else None)
-    source = "with" if use_mag else "without"
-    reason = "" if mode != "auto" else " (the log has no orientation)"
-    return quat, f"orientation: estimated by AHRS (imufusion) {source} magnetometer{reason}"
-
-
 def predict(log: ImuLog, config: PredictConfig = PredictConfig()) -> Trajectory:
     """Trajectory of a validated log by the configured method."""
     if config.method not in METHODS:
@@ -124,7 +103,7 @@ def predict(log: ImuLog, config: PredictConfig = PredictConfig()) -> Trajectory:
         timings["features"] = time.perf_counter() - tick
         tick = time.perf_counter()
         velocity = predict_per_frame(model, t, features, stride=config.stride,
-                                     batch_size=config.batch_size)
+                                     batch_size=config.batch_size, quat_wxyz=quat)
         timings["infer"] = time.perf_counter() - tick
         tick = time.perf_counter()
         xy = integrate_velocity(t, velocity, config.start_xy_m)

@@ -45,6 +45,7 @@ def make_onnx_model(path, *, kind="mean_acc", window=50, rate=100.0, stride=5, m
 
     kind="mean_acc": output (B, 2) = mean of world acceleration x, y over the window.
     kind="per_frame_acc": output (B, T, 2) = world acceleration x, y at every frame.
+    kind="constant_x": output (B, 2) = (1, 0) whatever the input (shows the output's frame).
     dynamic_time: the input's time axis is symbolic (as the exported LSTM/TCN have it).
     """
     import onnx
@@ -54,9 +55,15 @@ def make_onnx_model(path, *, kind="mean_acc", window=50, rate=100.0, stride=5, m
     ends = helper.make_tensor("ends", TensorProto.INT64, [1], [5])
     axes = helper.make_tensor("axes", TensorProto.INT64, [1], [1])
     nodes = [helper.make_node("Slice", ["imu", "starts", "ends", "axes"], ["acc_xy"])]
-    if kind == "mean_acc":
-        nodes.append(helper.make_node("ReduceMean", ["acc_xy"], ["velocity"], axes=[2], keepdims=0))
+    if kind in ("mean_acc", "constant_x"):
+        mean = "velocity" if kind == "mean_acc" else "mean"
+        nodes.append(helper.make_node("ReduceMean", ["acc_xy"], [mean], axes=[2], keepdims=0))
         inits = [starts, ends, axes]
+        if kind == "constant_x":
+            inits += [helper.make_tensor("zero", TensorProto.FLOAT, [1], [0.0]),
+                      helper.make_tensor("unit_x", TensorProto.FLOAT, [2], [1.0, 0.0])]
+            nodes += [helper.make_node("Mul", ["mean", "zero"], ["zeros"]),
+                      helper.make_node("Add", ["zeros", "unit_x"], ["velocity"])]
         out = helper.make_tensor_value_info("velocity", TensorProto.FLOAT, ["batch", 2])
         timing = "window_mean"
     else:

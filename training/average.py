@@ -34,9 +34,9 @@ def average_checkpoints(paths: list[str], bn_batches: int = 200, log=print) -> d
             averaged[key] = value.clone()
     model.load_state_dict(averaged)
     train_bank = WindowBank(load_sequences(read_names(config.data.train_list), config.data, lambda *_: None),
-                            config.model.window)
+                            config.model.window, config.model.frame)
     val_bank = WindowBank(load_sequences(read_names(config.data.val_list), config.data, lambda *_: None),
-                          config.model.window)
+                          config.model.window, config.model.frame)
     span = target_span(config, model)
     bn_layers = [m for m in model.modules() if isinstance(m, nn.modules.batchnorm._BatchNorm)]
     if bn_layers:

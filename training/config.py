@@ -32,6 +32,8 @@ class DataConfig:
     target_frame: str = "phone"                         # phone: targets rotated into the phone's world
     max_tilt_residual_deg: float = 35.0                 # skip sequences whose frame fit fails (3 of 58 on OxIOD)
     min_coherence: float = 0.3                          # skip sequences whose labels disagree with the accelerometer
+    sync_ground_truth: bool = True                      # remove the ground truth's measured clock lag
+    max_sync_lag_s: float = 30.0                        # largest lag searched (OxIOD: up to 26 s)
     cache_dir: str = "runs/cache"
 
 

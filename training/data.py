@@ -15,16 +15,20 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from ronin_cli.core.frame import rotate_about_z, world_frame_features
+from ronin_cli.core.frame import rotate_about_z, rotate_windows_about_z, to_world, window_yaw_rad, \
+    world_frame_features, yaw_phasor
 from ronin_cli.core.integrate import velocity_from_positions
-from ronin_cli.core.resample import resample_log
+from ronin_cli.core.resample import resample_ground_truth, resample_log
+from ronin_cli.core.sync import estimate_clock_offset, yaw_rate_from_quats, yaw_rate_from_travel
+from ronin_cli.imulog import GroundTruth
 from ronin_cli.errors import RoninError
 from ronin_cli.io import read_log
-from ronin_cli.predict import choose_orientation
+from ronin_cli.core.orientation import choose_orientation
 from training.config import DataConfig
-from training.frames import fit_yaw_offset, valid_velocity_mask, yaw_correction_from_acceleration
+from training.frames import fit_yaw_offset, refine_lag_by_acceleration, shift_frames, valid_velocity_mask, \
+    yaw_correction_from_acceleration
 
-CACHE_VERSION = 2
+CACHE_VERSION = 5  # 5: auto orientation chooses between the device's own and the AHRS
 
 
 class SkippedSequence(Exception):
@@ -39,6 +43,39 @@ class PreparedSequence:
     notes: tuple[str, ...]
     valid: np.ndarray | None = None  # (N,) bool: False where the ground truth jumps
     heading: np.ndarray | None = None  # (N,) float32 body heading (rad) in the features' frame
+    quat_wxyz: np.ndarray | None = None  # (N, 4) float32 orientation the features were rotated with
+    gt_lag_s: float = 0.0              # measured delay of the ground truth, removed (s)
+
+
+def synchronise_ground_truth(uniform, quat_wxyz: np.ndarray, config: DataConfig) -> tuple[GroundTruth, float, str]:
+    """The ground truth re-paired with the IMU by its measured clock offset (ronin_cli.core.sync).
+
+    The world-frame yaw rate of the phone and the tracker's yaw rate (its orientation, or its
+    direction of travel without one) are cross-correlated; a reliable lag of more than half a
+    frame is removed by moving the ground truth's clock and resampling it onto the IMU's.
+    Returns (ground truth, lag removed in s, note).
+    """
+    gt = uniform.ground_truth
+    imu_rate = to_world(uniform.gyro_rad_s, quat_wxyz)[:, 2]
+    if gt.quat_wxyz is not None:
+        gt_rate, source = yaw_rate_from_quats(gt.quat_wxyz, config.rate_hz), "orientation"
+    else:
+        gt_rate, source = yaw_rate_from_travel(gt.pos_m[:, :2], config.rate_hz), "travel direction"
+    offset = estimate_clock_offset(imu_rate, gt_rate, config.rate_hz, config.max_sync_lag_s, source)
+    summary = (f"ground-truth lag {offset.lag_s:+.2f} s from the {source} (correlation "
+               f"{offset.correlation:.2f}, next best {offset.second_best:.2f})")
+    if not offset.reliable:
+        return gt, 0.0, summary + ": unreliable, not applied"
+    if abs(offset.lag_s) < 0.5 / config.rate_hz:
+        return gt, 0.0, summary + ": below half a frame, not applied"
+    shifted = GroundTruth(time_s=gt.time_s - offset.lag_s, pos_m=gt.pos_m, quat_wxyz=gt.quat_wxyz,
+                          heading_rad=gt.heading_rad, phone_world_yaw_rad=gt.phone_world_yaw_rad)
+    return resample_ground_truth(shifted, uniform.time_s), offset.lag_s, summary + ": removed"
+
+
+def _outside(gt_time_s: np.ndarray, time_s: np.ndarray, lag_s: float) -> np.ndarray:
+    """(N,) frames the shifted ground truth does not cover (held values there are not labels)."""
+    return (time_s < gt_time_s[0] - lag_s) | (time_s > gt_time_s[-1] - lag_s)
 
 
 def prepare_sequence(path: str, config: DataConfig) -> PreparedSequence:
@@ -53,10 +90,17 @@ def prepare_sequence(path: str, config: DataConfig) -> PreparedSequence:
         raise SkippedSequence("no ground truth")
     uniform = resample_log(log, config.rate_hz)
     quat, note = choose_orientation(uniform, config.orientation)
-    gt = uniform.ground_truth
-    v_gt = velocity_from_positions(uniform.time_s, gt.pos_m[:, :2])
     notes = [note]
+    lag = 0.0
+    gt = uniform.ground_truth
+    if config.sync_ground_truth:
+        original_time = gt.time_s
+        gt, lag, sync_note = synchronise_ground_truth(uniform, quat, config)
+        notes.append(sync_note)
+    v_gt = velocity_from_positions(uniform.time_s, gt.pos_m[:, :2])
     valid = valid_velocity_mask(v_gt, config.rate_hz)
+    if lag:
+        valid &= ~_outside(original_time, uniform.time_s, lag)
     known = gt.phone_world_yaw_rad  # recorded by the simulator; for other data the frame fit estimates it
     fit = None
     if known is None or config.target_frame == "ground_truth":
@@ -75,6 +119,16 @@ def prepare_sequence(path: str, config: DataConfig) -> PreparedSequence:
             notes.append(f"phone-to-ground-truth yaw {np.degrees(-known):+.1f} deg from info.json")
         velocity = rotate_about_z(v_gt, to_phone)
         phi = 0.0
+        if fit is not None and config.sync_ground_truth:
+            acc_xy = features[:, 3:5].astype(np.float64)
+            fine, coherence, at_zero = refine_lag_by_acceleration(acc_xy, velocity, valid, config.rate_hz)
+            if fine:
+                velocity, valid = shift_frames(velocity, fine), shift_frames(valid, fine)
+                valid[max(0, valid.shape[0] - fine):] = False   # frames whose label was held at an edge
+                valid[:max(0, -fine)] = False
+                lag += fine / config.rate_hz
+            notes.append(f"velocity lag refined by {fine / config.rate_hz:+.2f} s against the "
+                         f"accelerometer (coherence {at_zero:.2f} -> {coherence:.2f})")
         if fit is not None:
             # The hand-eye fit leaves a yaw it cannot observe; the accelerometer pins it down. (A
             # recorded offset needs no correction, and the tracker of a body-worn ground truth
@@ -96,6 +150,7 @@ def prepare_sequence(path: str, config: DataConfig) -> PreparedSequence:
                                         phone_in_gt.as_quat(scalar_first=True))
         velocity = v_gt
         heading = gt.heading_rad
+        quat = phone_in_gt.as_quat(scalar_first=True)
     else:
         raise ValueError(f"unknown target_frame {config.target_frame!r} (phone, ground_truth)")
     if (~valid).any():
@@ -103,7 +158,8 @@ def prepare_sequence(path: str, config: DataConfig) -> PreparedSequence:
     return PreparedSequence(name=os.path.basename(os.path.normpath(path)),
                             features=features.astype(np.float32),
                             velocity=velocity.astype(np.float32), notes=tuple(notes), valid=valid,
-                            heading=None if heading is None else heading.astype(np.float32))
+                            heading=None if heading is None else heading.astype(np.float32),
+                            quat_wxyz=np.asarray(quat, dtype=np.float32), gt_lag_s=float(lag))
 
 
 def _source_stamp(path: str) -> list:
@@ -117,7 +173,8 @@ def _source_stamp(path: str) -> list:
 
 def _cache_key(name: str, config: DataConfig) -> str:
     relevant = {k: v for k, v in asdict(config).items() if k in
-                ("rate_hz", "orientation", "target_frame", "max_tilt_residual_deg", "min_coherence")}
+                ("rate_hz", "orientation", "target_frame", "max_tilt_residual_deg", "min_coherence",
+                 "sync_ground_truth", "max_sync_lag_s")}
     stamp = _source_stamp(os.path.join(config.root, name))
     digest = hashlib.sha1(json.dumps([CACHE_VERSION, name, relevant, stamp], sort_keys=True).encode())
     return f"{name}-{digest.hexdigest()[:10]}.npz"
@@ -135,7 +192,8 @@ def load_sequences(names: list[str], config: DataConfig, log=print) -> list[Prep
                     log(f"  skip {name}: {str(z['skipped'])}")
                     continue
                 out.append(PreparedSequence(name, z["features"], z["velocity"], tuple(z["notes"]),
-                                            z["valid"], z["heading"] if "heading" in z else None))
+                                            z["valid"], z["heading"] if "heading" in z else None,
+                                            z["quat_wxyz"], float(z["gt_lag_s"])))
             continue
         try:
             seq = prepare_sequence(os.path.join(config.root, name), config)
@@ -144,8 +202,10 @@ def load_sequences(names: list[str], config: DataConfig, log=print) -> list[Prep
             np.savez(cache, skipped=str(exc))
             continue
         extra = {} if seq.heading is None else {"heading": seq.heading}
-        np.savez(cache, features=seq.features, velocity=seq.velocity, notes=np.array(seq.notes),
-                 valid=seq.valid, **extra)
+        np.savez(cache + ".tmp.npz", features=seq.features, velocity=seq.velocity,
+                 notes=np.array(seq.notes), valid=seq.valid, quat_wxyz=seq.quat_wxyz,
+                 gt_lag_s=seq.gt_lag_s, **extra)
+        os.replace(cache + ".tmp.npz", cache)
         out.append(seq)
     return out
 
@@ -163,10 +223,15 @@ class WindowBank:
     ResNet's strided velocity loss, the integration span for the latent velocity loss).
     """
 
-    def __init__(self, sequences: list[PreparedSequence], window: int):
+    def __init__(self, sequences: list[PreparedSequence], window: int, frame: str = "hacf"):
         if not sequences:
             raise ValueError("no training sequences")
         self.window = window
+        self.frame = frame
+        self.phasor_cumsum = None
+        if frame == "device_heading":
+            phasor = np.concatenate([yaw_phasor(s.quat_wxyz) for s in sequences])
+            self.phasor_cumsum = np.concatenate([[0j], np.cumsum(phasor)])
         self.features = np.concatenate([s.features for s in sequences], axis=0)
         velocity = np.concatenate([s.velocity for s in sequences], axis=0).astype(np.float64)
         valid = np.concatenate([s.valid if s.valid is not None else np.ones(s.features.shape[0], bool)
@@ -212,8 +277,15 @@ class WindowBank:
         return x, y, self.speed[starts]
 
     def batch(self, starts: np.ndarray, target_span: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Inputs (B, 6, window) and target velocities (B, 2), both in the bank's frame (a
+        ``device_heading`` bank turns each window and its target by minus its device heading,
+        exactly as the runtime does)."""
         span = target_span or self.window
         x = np.ascontiguousarray(self.views[starts], dtype=np.float32)
         end = starts + self.window
         y = (self.cum_velocity[end] - self.cum_velocity[end - span]) / span
+        if self.phasor_cumsum is not None:
+            yaw = window_yaw_rad(self.phasor_cumsum, starts, self.window)
+            x = rotate_windows_about_z(x, -yaw)
+            y = rotate_about_z(y, -yaw)
         return x, y.astype(np.float32)

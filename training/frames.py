@@ -95,3 +95,30 @@ def yaw_correction_from_acceleration(acc_world_xy_m_s2: np.ndarray, v_xy_m_s: np
     cross = np.sum(dv_imu * np.conj(dv_gt))
     coherence = float(abs(cross) / np.sqrt(np.sum(abs(dv_imu) ** 2) * np.sum(abs(dv_gt) ** 2)))
     return float(np.angle(cross)), coherence
+
+
+def shift_frames(values: np.ndarray, lag: int) -> np.ndarray:
+    """Row i takes row i + lag (edge rows held): undoes a delay of ``lag`` frames."""
+    index = np.clip(np.arange(values.shape[0]) + lag, 0, values.shape[0] - 1)
+    return values[index]
+
+
+def refine_lag_by_acceleration(acc_world_xy_m_s2: np.ndarray, v_xy_m_s: np.ndarray, valid: np.ndarray,
+                               rate_hz: float, max_lag_s: float = 1.0) -> tuple[int, float, float]:
+    """(lag in frames, coherence at that lag, coherence at lag 0): the delay of the ground-truth
+    velocity against the accelerometer that makes their 1 s velocity changes agree best.
+
+    The velocity is what the network learns, so its own timing is checked against the
+    accelerometer (rotation-invariant coherence, see ``yaw_correction_from_acceleration``); the
+    yaw-rate correlation of ``ronin_cli.core.sync`` finds the coarse lag first.
+    """
+    best_lag, best = 0, -1.0
+    at_zero = yaw_correction_from_acceleration(acc_world_xy_m_s2, v_xy_m_s, valid, rate_hz)[1]
+    step = max(1, int(round(0.01 * rate_hz)))
+    limit = int(max_lag_s * rate_hz)
+    for lag in range(-limit, limit + 1, step):
+        coherence = yaw_correction_from_acceleration(acc_world_xy_m_s2, shift_frames(v_xy_m_s, lag),
+                                                     shift_frames(valid, lag), rate_hz)[1]
+        if coherence > best:
+            best_lag, best = lag, coherence
+    return best_lag, best, at_zero

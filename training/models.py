@@ -28,6 +28,9 @@ from ronin_cli.imulog import GRAVITY_M_S2
 @dataclass(frozen=True)
 class ModelConfig:
     arch: str = "resnet"            # resnet | lstm | tcn (velocity); heading (body heading LSTM)
+    # hacf: the paper's frame (world yaw arbitrary, random yaw in training); device_heading: each
+    # window turned so that x is the device's own mean heading (ronin_cli.core.frame)
+    frame: str = "hacf"
     window: int = 200               # frames per input window (resnet); sequence length (lstm, tcn)
     dropout: float = 0.5            # paper: keep 0.5 (resnet), 0.8 (lstm, tcn)
     # resnet

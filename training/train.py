@@ -137,7 +137,8 @@ def task_loss(net, bank: WindowBank, starts: np.ndarray, config: TrainConfig, sp
         return heading_loss(net(x), y, speed)
     x, y = (torch.from_numpy(a) for a in bank.batch(starts, span))
     if generator is not None:
-        x, y = random_hacf(x, y, generator)
+        if config.model.frame == "hacf":  # the device-heading frame does not depend on the world's yaw
+            x, y = random_hacf(x, y, generator)
         x, y = mirror_and_tilt(x, y, generator, config.optim.mirror, config.optim.tilt_noise_deg)
     return nn.functional.mse_loss(predict_mean_velocity(net, x, span), y)
 
@@ -219,7 +220,8 @@ def train(config: TrainConfig, resume: str | None = None, log=print, init: str |
     train_seqs = load_sequences(read_names(config.data.train_list), config.data, say)
     val_seqs = load_sequences(read_names(config.data.val_list), config.data, say)
     window = config.model.window
-    train_bank, val_bank = WindowBank(train_seqs, window), WindowBank(val_seqs, window)
+    frame = config.model.frame
+    train_bank, val_bank = WindowBank(train_seqs, window, frame), WindowBank(val_seqs, window, frame)
 
     torch.manual_seed(config.optim.seed)
     model = build_model(config.model)

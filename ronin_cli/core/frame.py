@@ -47,3 +47,46 @@ def device_heading_rad(quat_wxyz: np.ndarray) -> np.ndarray:
     rot = Rotation.from_quat(quat_wxyz, scalar_first=True)
     forward = rot.apply(np.array([0.0, 1.0, 0.0])) + rot.apply(np.array([0.0, 0.0, -1.0]))
     return np.arctan2(forward[:, 1], forward[:, 0])
+
+
+# --- The device-heading frame -------------------------------------------------------------------
+# The HACF's yaw is arbitrary, so a network in it must find the walking direction from the motion
+# alone (12-24 deg RMS error on OxIOD). Rotating each window about z so that x points along the
+# device's own mean heading leaves the network to learn only the offset between where the phone
+# points and where the person walks: zero in the hand, a habit of the placement in a pocket or bag.
+FRAMES = ("hacf", "device_heading")
+
+
+def yaw_phasor(quat_wxyz: np.ndarray) -> np.ndarray:
+    """(N,) complex: ``(w + i z)^2`` of each device->world quaternion.
+
+    Its argument is the yaw of the pure rotation about z nearest (Frobenius) to the device's
+    rotation R: ``atan2(R10 - R01, R00 + R11)``, and the phasor itself equals
+    ``(R00 + R11 + i (R10 - R01)) / 2``, so summing phasors over frames gives the yaw nearest to
+    all of them together. The sum is defined for every tilt; a frame whose nearest yaw is
+    ill-defined (screen straight down: w = z = 0) contributes almost nothing. The sign of the
+    quaternion does not matter.
+    """
+    q = np.asarray(quat_wxyz, dtype=np.float64)
+    return (q[:, 0] + 1j * q[:, 3]) ** 2
+
+
+def window_yaw_rad(phasor_cumsum: np.ndarray, starts: np.ndarray, window: int) -> np.ndarray:
+    """(K,) the device heading of each window ``[s, s + window)``: the argument of its phasor sum.
+
+    ``phasor_cumsum`` is ``concatenate([[0], cumsum(yaw_phasor(q))])``, (N + 1,) complex.
+    """
+    return np.angle(phasor_cumsum[starts + window] - phasor_cumsum[starts])
+
+
+def rotate_windows_about_z(windows: np.ndarray, angle_rad: np.ndarray) -> np.ndarray:
+    """(B, 6, W) windows of gyro + acceleration rotated about z by (B,) angles (counter-clockwise);
+    returns a new float32 array."""
+    c = np.cos(angle_rad).astype(np.float32)[:, None]
+    s = np.sin(angle_rad).astype(np.float32)[:, None]
+    out = np.array(windows, dtype=np.float32, copy=True)
+    for i in (0, 3):
+        x, y = windows[:, i], windows[:, i + 1]
+        out[:, i] = c * x - s * y
+        out[:, i + 1] = s * x + c * y
+    return out

@@ -10,8 +10,19 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
-from ronin_cli.imulog import GRAVITY_M_S2
+from ronin_cli.errors import RoninError
+from ronin_cli.imulog import GRAVITY_M_S2, ImuLog
+
+ORIENTATIONS = ("auto", "device", "ahrs", "ahrs-mag")
+# The device orientation is trusted while its yaw moves as its own gyro says: the RMS of the
+# 1 s mean difference between the orientation's yaw rate and the world-frame gyro z stays
+# below this. Measured on OxIOD's 56 iPhone logs: 0.06-0.5 deg/s where the attitude is a clean
+# gyro integral (the AHRS then gives the same trajectories), 1-11 deg/s where it jumps at turns
+# or drifts on its own (there the AHRS, which follows the gyro, cut PDR's mean ATE from 4.27 m
+# to 3.44 m). See benchmarks/orientation_choice.py.
+MAX_YAW_INCONSISTENCY_DEG_S = 0.5
 
 
 @dataclass(frozen=True)
@@ -58,3 +69,61 @@ def estimate_orientation(time_s: np.ndarray, gyro_rad_s: np.ndarray, acc_m_s2: n
             ahrs.update(gyro_deg_s[i], acc_g[i], mag[i])
             out[i] = ahrs.get_quaternion()
     return out / np.linalg.norm(out, axis=1, keepdims=True)
+
+
+def yaw_inconsistency_deg_s(time_s: np.ndarray, gyro_rad_s: np.ndarray, quat_wxyz: np.ndarray,
+                            window_s: float = 1.0) -> float:
+    """RMS (deg/s) over 1 s windows of the orientation's own yaw rate minus the world-frame gyro z.
+
+    A device orientation that integrates its gyro scores near 0 (noise and interpolation only);
+    one that jumps at turns or turns on its own (a reset, a magnetometer correction, an
+    estimator that is drifting) scores degrees per second. Uniform ``time_s``: resample first.
+    """
+    n = time_s.shape[0]
+    if n < 3:
+        return 0.0
+    rate_hz = 1.0 / float(np.median(np.diff(time_s)))
+    rot = Rotation.from_quat(quat_wxyz, scalar_first=True)
+    yaw_rate = (rot[1:] * rot[:-1].inv()).as_rotvec()[:, 2] * rate_hz
+    gyro_z = rot[1:].apply(gyro_rad_s[1:])[:, 2]
+    k = max(1, min(int(window_s * rate_hz), n - 1))
+    mean = np.convolve(yaw_rate - gyro_z, np.ones(k) / k, mode="valid")
+    return float(np.degrees(np.sqrt(np.mean(mean ** 2))))
+
+
+def choose_orientation(log: ImuLog, mode: str) -> tuple[np.ndarray, str]:
+    """(N, 4) device->world quaternions for a resampled log, and a note saying which source was
+    used and why.
+
+    ``auto``: the log's own orientation when it has one and its yaw agrees with its own gyro
+    (``yaw_inconsistency_deg_s`` under ``MAX_YAW_INCONSISTENCY_DEG_S``), else the AHRS on gyro +
+    accelerometer. Never the magnetometer by default: on OxIOD the magnetometer-aided AHRS made
+    PDR worse on 49 of 58 sequences (office floors: ATE 2 -> 20-30 m).
+    """
+    if mode not in ORIENTATIONS:
+        raise RoninError(f"unknown orientation source '{mode}'",
+                         hint=f"Choose one of {', '.join(ORIENTATIONS)}")
+    if mode == "device" and log.quat_wxyz is None:
+        raise RoninError("the log has no device orientation", path=log.source,
+                         hint="Use --orientation ahrs to estimate one from gyro and accelerometer")
+    if mode == "device":
+        return log.quat_wxyz, "orientation: the device's own (game rotation vector / attitude), as asked"
+    reason = ""
+    if mode == "auto":
+        if log.quat_wxyz is None:
+            reason = " (the log has no orientation)"
+        else:
+            score = yaw_inconsistency_deg_s(log.time_s, log.gyro_rad_s, log.quat_wxyz)
+            if score <= MAX_YAW_INCONSISTENCY_DEG_S:
+                return log.quat_wxyz, (f"orientation: the device's own (its yaw follows its gyro: "
+                                       f"{score:.2f} deg/s RMS apart)")
+            reason = (f" (the device orientation's yaw departs from its own gyro by {score:.2f} deg/s "
+                      f"RMS, over {MAX_YAW_INCONSISTENCY_DEG_S:g}: it jumps or drifts on its own)")
+    use_mag = mode == "ahrs-mag"
+    if use_mag and log.mag_uT is None:
+        raise RoninError("the log has no magnetometer", path=log.source,
+                         hint="Use --orientation ahrs")
+    quat = estimate_orientation(log.time_s, log.gyro_rad_s, log.acc_m_s2,
+                                log.mag_uT if use_mag else None)
+    source = "with" if use_mag else "without"
+    return quat, f"orientation: estimated by AHRS (imufusion) {source} magnetometer{reason}"

@@ -10,7 +10,10 @@ window             frames per input window
 stride             default frames between window starts at inference
 channels           ``gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z`` (the only order supported)
 channel_units      ``rad/s`` for gyro, ``m/s^2`` for acceleration (gravity included)
-frame              ``hacf``: gravity-aligned world, z up, yaw of the device orientation
+frame              ``hacf``: gravity-aligned world, z up, yaw of the device orientation;
+                   ``device_heading``: the same world turned about z per window so that x
+                   points along the window's device heading (``core.frame.window_yaw_rad``);
+                   the runtime rotates inputs in and outputs back
 output_timing      ``window_mean``: output (B, 2) is the window's mean velocity, m/s;
                    ``per_frame``: output (B, window, 2) is one vector per frame
 version            the model's version
@@ -25,7 +28,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 
-from ronin_cli.core.frame import CHANNELS
+from ronin_cli.core.frame import CHANNELS, FRAMES
 from ronin_cli.errors import RoninError
 
 PREFIX = "ronin."
@@ -105,6 +108,10 @@ def _parse_info(path: str, meta: dict[str, str], session) -> ModelInfo:
     if meta["output_timing"] not in TIMINGS:
         raise _not_ronin(path, f"output_timing '{meta['output_timing']}' "
                          f"(supported: {', '.join(TIMINGS)})")
+    if meta["frame"] not in FRAMES:
+        raise _not_ronin(path, f"frame '{meta['frame']}' (supported: {', '.join(FRAMES)})")
+    if meta["frame"] == "device_heading" and meta["task"] != "velocity":
+        raise _not_ronin(path, "frame 'device_heading' is defined for velocity models only")
     inputs, outputs = session.get_inputs(), session.get_outputs()
     if len(inputs) != 1 or len(outputs) < 1:
         raise _not_ronin(path, f"expected one input, has {len(inputs)}")

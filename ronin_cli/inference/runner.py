@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ronin_cli.core.frame import rotate_about_z, rotate_windows_about_z, window_yaw_rad, yaw_phasor
 from ronin_cli.errors import RoninError
 from ronin_cli.inference.model import LoadedModel
 
@@ -20,20 +21,37 @@ def window_starts(n_frames: int, window: int, stride: int) -> np.ndarray:
     return np.arange(0, n_frames - window + 1, stride)
 
 
+def phasor_cumsum(quat_wxyz: np.ndarray) -> np.ndarray:
+    """(N + 1,) complex running sum of the device-heading phasors (see ``core.frame.yaw_phasor``)."""
+    return np.concatenate([[0j], np.cumsum(yaw_phasor(quat_wxyz))])
+
+
 def run_windows(model: LoadedModel, features: np.ndarray, starts: np.ndarray,
-                batch_size: int = DEFAULT_BATCH) -> np.ndarray:
+                batch_size: int = DEFAULT_BATCH, quat_wxyz: np.ndarray | None = None) -> np.ndarray:
     """Model outputs for the windows of (N, 6) ``features`` starting at (K,) ``starts``.
 
     Windows are strided views of the features; only one batch at a time is copied out.
-    Returns (K, 2) for ``window_mean`` models, (K, window, 2) for ``per_frame`` ones.
+    Returns (K, 2) for ``window_mean`` models, (K, window, 2) for ``per_frame`` ones, in the
+    features' (world) frame: a ``device_heading`` model's windows are rotated by minus each
+    window's device heading (from the (N, 4) ``quat_wxyz`` the features were rotated with) on
+    the way in and its outputs back on the way out.
     """
     info = model.info
+    yaw = None
+    if info.frame == "device_heading":
+        if quat_wxyz is None:
+            raise RoninError("a device_heading model needs the device orientation", path=info.path)
+        yaw = window_yaw_rad(phasor_cumsum(quat_wxyz), starts, info.window)
     views = np.lib.stride_tricks.sliding_window_view(features, info.window, axis=0)  # (N-W+1, 6, W)
     outputs = []
     for begin in range(0, starts.shape[0], batch_size):
         batch = np.ascontiguousarray(views[starts[begin:begin + batch_size]], dtype=np.float32)
+        if yaw is not None:
+            batch = rotate_windows_about_z(batch, -yaw[begin:begin + batch_size])
         outputs.append(model.session.run([info.output_name], {info.input_name: batch})[0])
     out = np.concatenate(outputs, axis=0).astype(np.float64)
+    if yaw is not None:
+        out = rotate_about_z(out, yaw if out.ndim == 2 else yaw[:, None])
     expected = (starts.shape[0], 2) if info.output_timing == "window_mean" else (
         starts.shape[0], info.window, 2)
     if out.shape != expected:
@@ -43,7 +61,8 @@ def run_windows(model: LoadedModel, features: np.ndarray, starts: np.ndarray,
 
 
 def predict_per_frame(model: LoadedModel, time_s: np.ndarray, features: np.ndarray,
-                      stride: int | None = None, batch_size: int = DEFAULT_BATCH) -> np.ndarray:
+                      stride: int | None = None, batch_size: int = DEFAULT_BATCH,
+                      quat_wxyz: np.ndarray | None = None) -> np.ndarray:
     """(N, 2) model output at every frame of (N, 6) features on the uniform (N,) clock.
 
     ``window_mean`` outputs (the window's mean velocity) belong to the window's centre time; they
@@ -59,17 +78,20 @@ def predict_per_frame(model: LoadedModel, time_s: np.ndarray, features: np.ndarr
         raise RoninError(f"stride must be >= 1, got {stride}")
     n = features.shape[0]
     if info.output_timing == "per_frame" and info.dynamic_length and 0 < n < info.window:
+        if info.frame == "device_heading":
+            raise RoninError(f"the log has {n} frames, shorter than the model's window ({info.window})",
+                             path=info.path)
         whole = np.ascontiguousarray(features.T[None], dtype=np.float32)  # (1, 6, N)
         return model.session.run([info.output_name], {info.input_name: whole})[0][0].astype(np.float64)
     starts = window_starts(n, info.window, stride)
     if info.output_timing == "window_mean":
-        out = run_windows(model, features, starts, batch_size)
+        out = run_windows(model, features, starts, batch_size, quat_wxyz)
         centre_s = 0.5 * (time_s[starts] + time_s[starts + info.window - 1])
         return np.stack([np.interp(time_s, centre_s, out[:, c]) for c in range(2)], axis=1)
     stride = min(stride, info.window)
     if starts[-1] + info.window < n:
         starts = np.append(starts, n - info.window)
-    out = run_windows(model, features, starts, batch_size)
+    out = run_windows(model, features, starts, batch_size, quat_wxyz)
     result = np.empty((n, 2))
     result[: info.window] = out[0]
     regular = starts[1:-1] if starts[-1] != starts[0] + stride * (starts.shape[0] - 1) else starts[1:]
