@@ -201,9 +201,14 @@ def _format_means(by_method: dict) -> str:
 @click.option("--report", "report_dir", type=click.Path(), default=None,
               help="Write plots to this folder: per sequence trajectory + error, and the ratio of "
                    "sequences under ATE/RTE thresholds.")
+@click.option("--sync-gt", is_flag=True,
+              help="Re-pair a ground truth whose clock lags the IMU: the lag is measured from the "
+                   "turns both see (yaw-rate cross-correlation) and removed when it is 0.5 s or "
+                   "more. Without it such a lag is only reported. Needs a log that carries its "
+                   "ground truth (OxIOD folder, RoNIN HDF5).")
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
 @_predict_options
-def evaluate(pred, gt_path, list_path, align, json_path, report_dir, quiet, model, methods, fmt,
+def evaluate(pred, gt_path, list_path, align, json_path, report_dir, sync_gt, quiet, model, methods, fmt,
              orientation, stride, threads, max_gap_s, heading_flag, heading_model):
     """Score trajectories against ground truth with the paper's metrics.
 
@@ -235,16 +240,21 @@ def evaluate(pred, gt_path, list_path, align, json_path, report_dir, quiet, mode
             for config in configs:
                 dataset = ev.evaluate_dataset(gt_path, names, config, align,
                                               on_progress=lambda _name: bar.update(1),
-                                              max_gap_s=max_gap_s)
+                                              max_gap_s=max_gap_s, sync_gt=sync_gt)
                 failures += dataset.failures
                 for r in dataset.results:
                     by_method.setdefault(r.method, []).append(r)
     else:
         for config in configs:
-            result = _evaluate_one(ev, pred, gt_path, config, align, fmt, max_gap_s)
+            result = _evaluate_one(ev, pred, gt_path, config, align, fmt, max_gap_s, sync_gt)
             by_method.setdefault(result.method, []).append(result)
     results = [r for rs in by_method.values() for r in rs]
     click.echo(_format_table(results))
+    lagging = {(r.sequence, r.gt_lag_s, r.gt_lag_removed) for r in results
+               if r.gt_lag_s is not None and abs(r.gt_lag_s) >= ev.REPORTED_LAG_S}
+    for name, lag, removed in sorted(lagging):
+        click.echo(f"note {name}: the ground truth lags the IMU by {lag:+.2f} s"
+                   + (" (removed)" if removed else " (not removed; --sync-gt re-pairs it)"), err=True)
     if len(results) > 1:
         click.echo(_format_means(by_method))
     for name, message in failures:
@@ -261,14 +271,14 @@ def evaluate(pred, gt_path, list_path, align, json_path, report_dir, quiet, mode
         raise click.ClickException(f"{len(failures)} sequence(s) failed (see above)")
 
 
-def _evaluate_one(ev, pred, gt_path, config, align, fmt, max_gap_s):
+def _evaluate_one(ev, pred, gt_path, config, align, fmt, max_gap_s, sync_gt=False):
     from ronin_cli.io import read_ground_truth, read_log
     from ronin_cli.io.ronin_csv import read_trajectory_csv
     from ronin_cli.io.table import first_line
     from ronin_cli.predict import predict as run_predict
 
     if pred is None:
-        result, _ = ev.evaluate_log_path(gt_path, config, align, fmt, max_gap_s)
+        result, _ = ev.evaluate_log_path(gt_path, config, align, fmt, max_gap_s, sync_gt)
         return result
     gt_t0, gt = read_ground_truth(gt_path)
     is_trajectory = (os.path.isfile(pred) and "x_m" in first_line(pred).split(",")

@@ -10,7 +10,8 @@ import numpy as np
 
 from ronin_cli.core.align import Alignment, align_trajectory
 from ronin_cli.core.metrics import PositionMetrics, heading_errors, position_metrics
-from ronin_cli.core.resample import interp_angle
+from ronin_cli.core.resample import interp_angle, slerp_quats_wxyz
+from ronin_cli.core.sync import ClockOffset, estimate_clock_offset, yaw_rate_from_quats, yaw_rate_from_travel
 from ronin_cli.errors import RoninError
 from ronin_cli.imulog import GroundTruth
 from ronin_cli.io import read_log
@@ -18,6 +19,7 @@ from ronin_cli.predict import PredictConfig, Trajectory, predict
 
 MIN_OVERLAP_S = 1.0
 HEADING_ALIGN_S = 5.0
+REPORTED_LAG_S = 0.5   # a measured ground-truth lag at least this large is reported (and removed with sync_gt)
 
 
 @dataclass(frozen=True)
@@ -75,6 +77,8 @@ class SequenceResult:
     gt_xy_m: np.ndarray
     notes: tuple[str, ...]
     heading: HeadingMetrics | None = None
+    gt_lag_s: float | None = None       # measured delay of the ground truth (reliable measurements only)
+    gt_lag_removed: bool = False
 
     def row(self) -> dict:
         """The JSON row of the ``--json`` report."""
@@ -82,7 +86,8 @@ class SequenceResult:
         row = {"sequence": self.sequence, "ate_m": m["ate_m"], "rte_m": m["rte_m"],
                "ate_dist_m": m["ate_dist_m"], "rte_dist_m": m["rte_dist_m"],
                "duration_s": m["duration_s"], "length_m": m["length_m"], "method": self.method,
-               "alignment": self.alignment.describe()}
+               "alignment": self.alignment.describe(), "gt_lag_s": self.gt_lag_s,
+               "gt_lag_removed": self.gt_lag_removed}
         if self.heading is not None:
             h = self.heading
             row.update({"heading_mse": h.mse, "heading_mae_deg": h.mae_deg,
@@ -153,9 +158,32 @@ def sequence_name(path: str) -> str:
     return base
 
 
+def measure_gt_lag(traj: Trajectory, gt_t0_s: float, gt: GroundTruth) -> ClockOffset | None:
+    """The ground truth's delay against the log, from the turns both see: the log's world-frame
+    gyro z against the tracker's yaw rate (its orientation, or its direction of travel). None
+    when the log is too short to tell."""
+    t = traj.time_s - gt_t0_s
+    if t.shape[0] < 4 * traj.rate_hz or gt.time_s.shape[0] < 4:
+        return None
+    rate = traj.rate_hz
+    device_rate = traj.yaw_rate_rad_s
+    if gt.quat_wxyz is not None:
+        gt_rate = yaw_rate_from_quats(slerp_quats_wxyz(t, gt.time_s, gt.quat_wxyz), rate)
+        source = "orientation"
+    else:
+        pos = np.stack([np.interp(t, gt.time_s, gt.pos_m[:, c]) for c in range(2)], axis=1)
+        gt_rate, source = yaw_rate_from_travel(pos, rate), "travel direction"
+    return estimate_clock_offset(device_rate, gt_rate, rate, source=source)
+
+
 def evaluate_log_path(path: str, config: PredictConfig, align: str,
-                      fmt: str | None = None, max_gap_s: float = 1.0) -> tuple[SequenceResult, Trajectory]:
-    """Predict a log that carries its own ground truth (RoNIN HDF5, OxIOD folder) and score it."""
+                      fmt: str | None = None, max_gap_s: float = 1.0,
+                      sync_gt: bool = False) -> tuple[SequenceResult, Trajectory]:
+    """Predict a log that carries its own ground truth (RoNIN HDF5, OxIOD folder) and score it.
+
+    The ground truth's clock is checked against the log's (``measure_gt_lag``); a reliable lag of
+    ``REPORTED_LAG_S`` or more is stated in the notes and, with ``sync_gt``, removed before scoring.
+    """
     log = read_log(path, fmt, max_gap_s=max_gap_s)
     if log.ground_truth is None:
         raise RoninError("holds no ground truth", path=path,
@@ -163,10 +191,22 @@ def evaluate_log_path(path: str, config: PredictConfig, align: str,
     if log.ground_truth.heading_rad is None and config.heading == "auto":
         config = replace(config, heading="off")  # nothing to score a heading against
     traj = predict(log, config)
-    result = evaluate_trajectory(sequence_name(path), traj.time_s, traj.xy_m, log.t0_s,
-                                 log.ground_truth, align, traj.method, traj.notes,
-                                 traj.heading_rad, traj.device_heading_rad)
-    return result, traj
+    gt = log.ground_truth
+    notes = traj.notes
+    offset = measure_gt_lag(traj, log.t0_s, gt)
+    lag = offset.lag_s if offset is not None and offset.reliable else None
+    removed = False
+    if lag is not None and abs(lag) >= REPORTED_LAG_S:
+        if sync_gt:
+            gt = replace(gt, time_s=gt.time_s - lag)
+            removed = True
+            notes += (f"ground truth re-paired: its measured lag of {lag:+.2f} s was removed",)
+        else:
+            notes += (f"the ground truth appears to lag the IMU by {lag:+.2f} s (turn-rate correlation "
+                      f"{offset.correlation:.2f}); --sync-gt removes it",)
+    result = evaluate_trajectory(sequence_name(path), traj.time_s, traj.xy_m, log.t0_s, gt, align,
+                                 traj.method, notes, traj.heading_rad, traj.device_heading_rad)
+    return replace(result, gt_lag_s=lag, gt_lag_removed=removed), traj
 
 
 def read_list(list_path: str) -> list[str]:
@@ -183,13 +223,13 @@ def read_list(list_path: str) -> list[str]:
 
 def evaluate_dataset(root: str, names: list[str], config: PredictConfig, align: str,
                      on_progress: Callable[[str], None] | None = None,
-                     max_gap_s: float = 1.0) -> DatasetResult:
+                     max_gap_s: float = 1.0, sync_gt: bool = False) -> DatasetResult:
     """Evaluate every sequence ``root/name``; a failing sequence is recorded and skipped."""
     results, failures = [], []
     for name in names:
         try:
             result, _ = evaluate_log_path(os.path.join(root, name), config, align,
-                                          max_gap_s=max_gap_s)
+                                          max_gap_s=max_gap_s, sync_gt=sync_gt)
             results.append(result)
         except RoninError as exc:
             failures.append((name, str(exc)))

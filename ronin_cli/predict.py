@@ -8,7 +8,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ronin_cli.core.baselines import PdrConfig, ndi_velocity, pdr_positions
-from ronin_cli.core.frame import device_heading_rad, world_frame_features
+from ronin_cli.core.frame import device_heading_rad, to_world, world_frame_features
 from ronin_cli.core.integrate import integrate_velocity, velocity_from_positions
 from ronin_cli.core.orientation import ORIENTATIONS, choose_orientation  # noqa: F401 - re-exported
 from ronin_cli.core.resample import interp_angle, resample_log
@@ -61,6 +61,7 @@ class Trajectory:
     v_m_s: np.ndarray
     heading_rad: np.ndarray | None       # (N,) body heading from the heading network, or None
     device_heading_rad: np.ndarray       # (N,) yaw of the device's pointing direction
+    yaw_rate_rad_s: np.ndarray           # (N,) world-frame angular rate about z (the turns), rad/s
     method: str
     rate_hz: float
     notes: tuple[str, ...]
@@ -131,7 +132,8 @@ def predict(log: ImuLog, config: PredictConfig = PredictConfig()) -> Trajectory:
         notes.append(f"body heading from {heading_path} (trained on: {heading_info.training_data})")
         timings["heading"] = time.perf_counter() - tick
     return Trajectory(time_s=uniform.t0_s + t, xy_m=xy, v_m_s=velocity, heading_rad=heading,
-                      device_heading_rad=device_heading_rad(quat), method=method, rate_hz=rate,
+                      device_heading_rad=device_heading_rad(quat),
+                      yaw_rate_rad_s=to_world(uniform.gyro_rad_s, quat)[:, 2], method=method, rate_hz=rate,
                       notes=tuple(notes), timings_s=timings)
 
 

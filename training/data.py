@@ -28,7 +28,11 @@ from training.config import DataConfig
 from training.frames import fit_yaw_offset, refine_lag_by_acceleration, shift_frames, valid_velocity_mask, \
     yaw_correction_from_acceleration
 
-CACHE_VERSION = 5  # 5: auto orientation chooses between the device's own and the AHRS
+# Coarse lags under this are left to the accelerometer refinement (OxIOD Vicon: 0.2-0.3 s on
+# some devices; a correctly timed simulated walk measures up to 0.05 s off when its tracker is on
+# the body, not the phone).
+MIN_APPLIED_LAG_S = 0.1
+CACHE_VERSION = 6  # 5: auto orientation from evidence; 6: coarse lags under MIN_APPLIED_LAG_S left to the refinement
 
 
 class SkippedSequence(Exception):
@@ -66,8 +70,8 @@ def synchronise_ground_truth(uniform, quat_wxyz: np.ndarray, config: DataConfig)
                f"{offset.correlation:.2f}, next best {offset.second_best:.2f})")
     if not offset.reliable:
         return gt, 0.0, summary + ": unreliable, not applied"
-    if abs(offset.lag_s) < 0.5 / config.rate_hz:
-        return gt, 0.0, summary + ": below half a frame, not applied"
+    if abs(offset.lag_s) < MIN_APPLIED_LAG_S:
+        return gt, 0.0, summary + f": below {MIN_APPLIED_LAG_S:g} s, not applied"
     shifted = GroundTruth(time_s=gt.time_s - offset.lag_s, pos_m=gt.pos_m, quat_wxyz=gt.quat_wxyz,
                           heading_rad=gt.heading_rad, phone_world_yaw_rad=gt.phone_world_yaw_rad)
     return resample_ground_truth(shifted, uniform.time_s), offset.lag_s, summary + ": removed"

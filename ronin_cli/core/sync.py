@@ -29,7 +29,10 @@ class ClockOffset:
 
     @property
     def reliable(self) -> bool:
-        return self.correlation >= 0.5 and self.correlation - self.second_best >= 0.1
+        """A clear peak: OxIOD's phone-mounted trackers give 0.7-1.0 with the next best 0.3-0.65
+        away from it; a tracker on the body of a simulated walker (the phone swings, changes
+        hands, turns in a bag) about 0.36 against 0.2; unrelated walks no clear peak."""
+        return self.correlation >= 0.3 and self.correlation - self.second_best >= 0.1
 
 
 def yaw_rate_from_quats(quat_wxyz: np.ndarray, rate_hz: float) -> np.ndarray:
@@ -61,10 +64,21 @@ def estimate_clock_offset(imu_yaw_rate: np.ndarray, gt_yaw_rate: np.ndarray, rat
                           max_lag_s: float = 30.0, source: str = "orientation") -> ClockOffset:
     """The ground truth's delay against the IMU, from (N,) yaw rates on one uniform clock.
 
-    The lag is resolved to a fraction of a sample by a parabola through the correlation peak.
+    First on rates smoothed over 0.3 s (a tracker on the phone sees every turn of it); when that
+    is not reliable, over 2 s, which keeps only the walker's turns (a tracker on the body does not
+    see the phone swing or change hands). The lag is resolved to a fraction of a sample by a
+    parabola through the correlation peak.
     """
-    a = _lowpass(np.clip(imu_yaw_rate, -6.0, 6.0), rate_hz)
-    b = _lowpass(np.clip(gt_yaw_rate, -6.0, 6.0), rate_hz)
+    fine = _clock_offset(imu_yaw_rate, gt_yaw_rate, rate_hz, max_lag_s, source, 0.3)
+    if fine.reliable:
+        return fine
+    coarse = _clock_offset(imu_yaw_rate, gt_yaw_rate, rate_hz, max_lag_s, source, 2.0)
+    return coarse if coarse.reliable else fine
+
+
+def _clock_offset(imu_yaw_rate, gt_yaw_rate, rate_hz, max_lag_s, source, smooth_s) -> ClockOffset:
+    a = _lowpass(np.clip(imu_yaw_rate, -6.0, 6.0), rate_hz, smooth_s)
+    b = _lowpass(np.clip(gt_yaw_rate, -6.0, 6.0), rate_hz, smooth_s)
     a = a - a.mean()
     b = b - b.mean()
     n = a.shape[0]
