@@ -72,12 +72,15 @@ def estimate_orientation(time_s: np.ndarray, gyro_rad_s: np.ndarray, acc_m_s2: n
 
 
 def yaw_inconsistency_deg_s(time_s: np.ndarray, gyro_rad_s: np.ndarray, quat_wxyz: np.ndarray,
-                            window_s: float = 1.0) -> float:
-    """RMS (deg/s) over 1 s windows of the orientation's own yaw rate minus the world-frame gyro z.
+                            window_s: float = 1.0, trend_s: float = 20.0) -> float:
+    """RMS (deg/s) over 1 s windows of the orientation's own yaw rate minus the world-frame gyro z,
+    less its 20 s trend.
 
     A device orientation that integrates its gyro scores near 0 (noise and interpolation only);
-    one that jumps at turns or turns on its own (a reset, a magnetometer correction, an
-    estimator that is drifting) scores degrees per second. Uniform ``time_s``: resample first.
+    one that jumps at turns or turns on its own (a reset, a magnetometer correction) scores
+    degrees per second. The slow trend is removed so that an orientation which compensates a gyro
+    bias the log's raw gyro still carries (Android's game rotation vector beside an uncalibrated
+    gyro) is not taken for a jumping one. Uniform ``time_s``: resample first.
     """
     n = time_s.shape[0]
     if n < 3:
@@ -86,9 +89,13 @@ def yaw_inconsistency_deg_s(time_s: np.ndarray, gyro_rad_s: np.ndarray, quat_wxy
     rot = Rotation.from_quat(quat_wxyz, scalar_first=True)
     yaw_rate = (rot[1:] * rot[:-1].inv()).as_rotvec()[:, 2] * rate_hz
     gyro_z = rot[1:].apply(gyro_rad_s[1:])[:, 2]
+    residual = yaw_rate - gyro_z
     k = max(1, min(int(window_s * rate_hz), n - 1))
-    mean = np.convolve(yaw_rate - gyro_z, np.ones(k) / k, mode="valid")
-    return float(np.degrees(np.sqrt(np.mean(mean ** 2))))
+    mean = np.convolve(residual, np.ones(k) / k, mode="valid")
+    w = max(1, min(int(trend_s * rate_hz), mean.shape[0]))
+    padded = np.pad(mean, (w // 2, w - 1 - w // 2), mode="edge")
+    trend = np.convolve(padded, np.ones(w) / w, mode="valid")
+    return float(np.degrees(np.sqrt(np.mean((mean - trend) ** 2))))
 
 
 def choose_orientation(log: ImuLog, mode: str) -> tuple[np.ndarray, str]:
