@@ -37,6 +37,9 @@ def main() -> None:
     parser.add_argument("--eval-title", default="Validation (`../shared/oxiod/splits/val.txt`, through `ronin evaluate` on the ONNX model)")
     parser.add_argument("--extra-eval", action="append", default=[], metavar="TITLE=JSON",
                         help="more evaluation tables (heading models: e.g. test_unseen=val.json)")
+    parser.add_argument("--section", action="append", default=[], metavar="MARKDOWN",
+                        help="a markdown file appended as its own section (e.g. the candidates tried, "
+                             "the label synchronisation table)")
     parser.add_argument("--out", required=True)
     args = parser.parse_args()
 
@@ -65,8 +68,11 @@ def main() -> None:
     lines = [f"# RoNIN {arch.upper()} (`{os.path.basename(args.onnx)}`)", ""]
     what = ("per-frame (sin, cos) of the body heading" if meta.get("ronin.task") == "heading"
             else "2-D velocity (m/s)")
-    lines += [f"- Task: {meta.get('ronin.task')} - {what} in the gravity-aligned world frame of the "
-              f"device orientation, from windows of world-frame gyro + acceleration.",
+    frame = ("the gravity-aligned world frame of the device orientation" if meta.get("ronin.frame", "hacf") == "hacf"
+             else "the device-heading frame (each window turned about the vertical so that x is the "
+                  "phone's own mean heading; the runtime turns the output back)")
+    lines += [f"- Task: {meta.get('ronin.task')} - {what} in {frame}, from windows of world-frame "
+              f"gyro + acceleration.",
               f"- Architecture: {arch}, {int(meta.get('ronin.parameters', 0)):,} parameters; window "
               f"{meta.get('ronin.window')} frames at {meta.get('ronin.sample_rate_hz')} Hz; default stride "
               f"{meta.get('ronin.stride')}; output timing `{meta.get('ronin.output_timing')}`.",
@@ -122,6 +128,8 @@ def main() -> None:
 
 
 def _finish(lines: list[str], stages: list, config_text: str, args) -> None:
+    for section in args.section:
+        lines += [open(section, encoding="utf-8").read().strip(), ""]
     lines += ["## Training log", "", "| stage | epoch | train loss | val loss | lr | s |",
               "| --- | ---: | ---: | ---: | ---: | ---: |"]
     for run, rows in stages:
