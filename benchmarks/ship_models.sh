@@ -18,7 +18,8 @@ ship_velocity() {  # arch, run folders (first..last stage)
   for run in "$@"; do
     train_cmds+=(--command "$(cat $run/train_command.txt)")
   done
-  ronin export $ckpt -o models/ronin_${arch}.onnx --verify-on $OX/handheld_data1_seq2 \
+  local stride=${STRIDE:+--stride $STRIDE}
+  ronin export $ckpt -o models/ronin_${arch}.onnx --verify-on $OX/handheld_data1_seq2 $stride \
     --training-data "$DATA" 2>&1 | tee $OUT/export_${arch}.txt
   ronin evaluate --gt $OX --list $OX/splits/val.txt --model models/ronin_${arch}.onnx --no-heading -q \
     --json $OUT/val_${arch}.json | tee $OUT/val_${arch}.txt
@@ -27,17 +28,20 @@ ship_velocity() {  # arch, run folders (first..last stage)
   python -m export.model_card "${runs[@]}" --onnx models/ronin_${arch}.onnx --eval $OUT/val_${arch}.json \
     --baselines $OUT/val_baselines.json --export-log $OUT/export_${arch}.txt "${train_cmds[@]}" \
     ${AVERAGE_CMD:+--command "$AVERAGE_CMD"} \
-    --command "ronin export $ckpt -o models/ronin_${arch}.onnx --verify-on $OX/handheld_data1_seq2 --training-data \"$DATA\"" \
+    --command "ronin export $ckpt -o models/ronin_${arch}.onnx --verify-on $OX/handheld_data1_seq2 $stride --training-data \"$DATA\"" \
     --command "ronin evaluate --gt $OX --list $OX/splits/val.txt --model models/ronin_${arch}.onnx --no-heading --json val_${arch}.json" \
-    --notes models/notes/oxiod_limitations.md --out models/ronin_${arch}.md
+    $(for f in ${SECTIONS:-}; do printf -- '--section %s ' "$f"; done) \
+    --notes ${NOTES:-models/notes/oxiod_limitations.md} --out models/ronin_${arch}.md
 }
 
 ronin evaluate --gt $OX --list $OX/splits/val.txt --method pdr --method ndi --no-heading -q \
   --json $OUT/val_baselines.json > $OUT/val_baselines.txt
 for what in ${*:-resnet tcn lstm heading}; do
   case $what in
-    resnet) ship_velocity resnet runs/resnet_oxiod runs/resnet_oxiod_ft runs/resnet_oxiod_ft2 ;;
-    tcn) ship_velocity tcn runs/tcn_oxiod ;;
+    # device-heading frame, re-synchronised labels (issue 8); the HACF ResNet it replaced was
+    # runs/resnet_oxiod runs/resnet_oxiod_ft runs/resnet_oxiod_ft2
+    resnet) ship_velocity resnet runs/resnet_oxiod_dh ;;
+    tcn) ship_velocity tcn ${TCN_RUNS:-runs/tcn_oxiod} ;;
     lstm) ship_velocity lstm runs/lstm_oxiod ;;
     heading)
       run=runs/heading_sim

@@ -22,7 +22,8 @@ def test_shipped_model_loads_and_runs(name):
     rng = np.random.default_rng(0)
     features = rng.normal(0, 1, (n, 6)).astype(np.float32)
     features[:, 5] += 9.81
-    out = predict_per_frame(model, np.arange(n) / info.sample_rate_hz, features)
+    quat = np.tile([np.cos(0.3), 0.0, 0.0, np.sin(0.3)], (n, 1))  # a device-heading model needs it
+    out = predict_per_frame(model, np.arange(n) / info.sample_rate_hz, features, quat_wxyz=quat)
     assert out.shape == (n, 2) and np.all(np.isfinite(out))
 
 

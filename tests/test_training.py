@@ -97,6 +97,8 @@ def test_random_hacf_rotates_inputs_and_targets_together():
 
 
 @pytest.mark.parametrize("arch,extra", [("resnet", ()), ("tcn", ()), ("lstm", ()),
+                                        ("resnet", ('model.frame="device_heading"', "optim.speed_augment=1.25")),
+                                        ("tcn", ('model.frame="device_heading"',)),
                                         ("lstm", ("model.input_norm=true", "optim.grad_clip=1.0"))])
 def test_train_resume_and_export(tiny_dataset, tmp_path, arch, extra):
     from click.testing import CliRunner
@@ -244,3 +246,29 @@ def test_resume_refuses_to_change_data_or_model(tmp_path):
     ckpt.write_bytes(b"not read: the refusal comes first")
     result = CliRunner().invoke(cli, ["train", "--resume", str(ckpt), "--set", "model.window=100"])
     assert result.exit_code != 0 and "only --set optim" in result.output
+
+
+def test_stretched_batch_replays_the_motion_faster():
+    # A walk along x at 1 m/s with a 2 Hz bounce: replayed 1.25x faster it is 1.25 m/s with the
+    # bounce at 2.5 Hz and 1.25^2 its amplitude; gravity stays 9.80665 on z.
+    rate, n, w = 100.0, 2000, 100
+    t = np.arange(n) / rate
+    features = np.zeros((n, 6), np.float32)
+    features[:, 5] = 9.80665 + np.sin(2 * np.pi * 2.0 * t)
+    features[:, 0] = 0.3 * np.cos(2 * np.pi * 2.0 * t)
+    velocity = np.tile([1.0, 0.0], (n, 1)).astype(np.float32)
+    bank = WindowBank([PreparedSequence("s", features, velocity, ())], window=w)
+    starts = np.array([500, 900])
+    x1, y1 = bank.stretched_batch(starts, np.array([1.0, 1.0]))
+    x0, y0 = bank.batch(starts)
+    np.testing.assert_allclose(x1, x0, atol=1e-4)
+    np.testing.assert_allclose(y1, y0, atol=1e-5)
+    x, y = bank.stretched_batch(starts, np.array([1.25, 0.8]))
+    np.testing.assert_allclose(y, [[1.25, 0.0], [0.8, 0.0]], atol=1e-5)
+    centre = starts + 0.5 * (w - 1)
+    tk = (centre[0] + (np.arange(w) - 0.5 * (w - 1)) * 1.25) / rate
+    np.testing.assert_allclose(x[0, 5], 9.80665 + 1.25 ** 2 * np.sin(2 * np.pi * 2.0 * tk), atol=5e-3)
+    np.testing.assert_allclose(x[0, 0], 1.25 * 0.3 * np.cos(2 * np.pi * 2.0 * tk), atol=5e-3)
+    # near a sequence end the span moves inward instead of crossing it
+    xe, ye = bank.stretched_batch(np.array([n - w]), np.array([1.25]))
+    assert np.all(np.isfinite(xe)) and ye[0, 0] == pytest.approx(1.25, abs=1e-5)

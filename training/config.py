@@ -52,6 +52,9 @@ class OptimConfig:
     random_hacf: bool = True                            # the paper's random horizontal rotation
     mirror: bool = False                                # reflect half the windows (left-right gait)
     tilt_noise_deg: float = 0.0                         # random tilt of the inputs (orientation error)
+    # Replay each window's motion s times faster, s log-uniform in [1/speed_augment, speed_augment]
+    # (velocity, gyro x s; acceleration less gravity x s^2): other people's pace. 1 = off.
+    speed_augment: float = 1.0
     min_seq_stride: int = 50                            # lstm/tcn: k random in [50, 150]
     max_seq_stride: int = 150
     threads: int = 0                                    # torch threads; 0 = torch's default

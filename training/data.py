@@ -271,6 +271,51 @@ class WindowBank:
         clean = (self.cum_invalid[starts + self.window] - self.cum_invalid[starts]) == 0
         return starts[clean]
 
+    def stretched_batch(self, starts: np.ndarray, speed: np.ndarray,
+                        gravity_m_s2: float = 9.80665) -> tuple[np.ndarray, np.ndarray]:
+        """Windows of the same motion played ``speed`` times faster (B,), with their targets.
+
+        Each window is centred where ``starts`` puts it and samples the recording every
+        ``speed`` frames (linear interpolation), covering ``speed * window`` frames of it (moved
+        inward where that would cross its sequence's ends). A motion replayed s times faster has
+        s times the velocity and angular rate and s^2 times the acceleration; gravity, on world z
+        in both frames, stays: ``acc' = s^2 (acc - g e_z) + g e_z``. The target is the mean
+        velocity over the span covered, times s. Returns inputs (B, 6, window) and targets (B, 2)
+        in the bank's frame, as :meth:`batch` does (a window that would cross masked frames keeps
+        speed 1: callers drop nothing).
+        """
+        w = self.window
+        speed = np.asarray(speed, dtype=np.float64)
+        bounds = np.array(self.sequence_bounds)
+        seq = np.searchsorted(bounds[:, 1], starts, side="right")
+        begin, end = bounds[seq, 0], bounds[seq, 1]
+        span = np.minimum(speed * w, end - begin - 1.0)
+        speed = span / w
+        # centre of frames start..start+w-1, moved inward so that the span stays in its sequence
+        centre = np.clip(starts + 0.5 * (w - 1), begin + 0.5 * (span - 1), end - 1 - 0.5 * (span - 1))
+        lo = np.clip(np.round(centre + 0.5 - 0.5 * span).astype(np.int64), begin, end - 1)
+        hi = np.clip(lo + np.round(span).astype(np.int64), lo + 1, end)
+        masked = (self.cum_invalid[hi] - self.cum_invalid[lo]) > 0
+        if masked.any():  # keep the plain window there (its frames are known clean)
+            speed[masked] = 1.0
+            centre[masked] = starts[masked] + 0.5 * (w - 1)
+            lo[masked], hi[masked] = starts[masked], starts[masked] + w
+        position = centre[:, None] + (np.arange(w)[None, :] - 0.5 * (w - 1)) * speed[:, None]  # (B, W)
+        base = np.clip(np.floor(position).astype(np.int64), 0, self.features.shape[0] - 2)
+        frac = (position - base)[..., None].astype(np.float32)
+        x = self.features[base] * (1 - frac) + self.features[base + 1] * frac   # (B, W, 6)
+        s = speed[:, None].astype(np.float32)
+        x[..., :3] *= s[..., None]
+        x[..., 3:] *= (s ** 2)[..., None]
+        x[..., 5] += (1 - s ** 2) * gravity_m_s2
+        x = np.ascontiguousarray(x.transpose(0, 2, 1))
+        y = speed[:, None] * (self.cum_velocity[hi] - self.cum_velocity[lo]) / (hi - lo)[:, None]
+        if self.phasor_cumsum is not None:
+            yaw = np.angle(self.phasor_cumsum[hi] - self.phasor_cumsum[lo])
+            x = rotate_windows_about_z(x, -yaw)
+            y = rotate_about_z(y, -yaw)
+        return x, y.astype(np.float32)
+
     def heading_batch(self, starts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Inputs (B, 6, window), per-frame (sin, cos) of the body heading (B, window, 2), and the
         speed at each window's first frame (B,), m/s."""

@@ -135,7 +135,12 @@ def task_loss(net, bank: WindowBank, starts: np.ndarray, config: TrainConfig, sp
             x, y = random_hacf(x, y, generator, heading=True)
             x, y = mirror_and_tilt(x, y, generator, config.optim.mirror, config.optim.tilt_noise_deg, True)
         return heading_loss(net(x), y, speed)
-    x, y = (torch.from_numpy(a) for a in bank.batch(starts, span))
+    speed_augment = config.optim.speed_augment if generator is not None else 1.0
+    if speed_augment > 1.0 and config.model.arch == "resnet":
+        log_s = (torch.rand(starts.shape[0], generator=generator).numpy() * 2 - 1) * np.log(speed_augment)
+        x, y = (torch.from_numpy(a) for a in bank.stretched_batch(starts, np.exp(log_s)))
+    else:
+        x, y = (torch.from_numpy(a) for a in bank.batch(starts, span))
     if generator is not None:
         if config.model.frame == "hacf":  # the device-heading frame does not depend on the world's yaw
             x, y = random_hacf(x, y, generator)
