@@ -1,0 +1,298 @@
+"""Sensor Logger recordings (Android and iOS app): a folder of per-sensor CSVs, or its ``.zip``.
+
+Each sensor has its own file and its own clock: a header ``time,seconds_elapsed,<columns>``
+where ``time`` is UNIX nanoseconds (``seconds_elapsed`` is missing in some exports) and the axis
+columns are named (exports write them ``z,y,x``: they are selected by name, never by position).
+
+- ``Gyroscope.csv``: rad/s, device frame. Its clock is the log's clock; every other sensor is
+  interpolated onto it by time (linear; Slerp for the orientation), inside the span all cover.
+- Acceleration: ``TotalAcceleration.csv`` (Android, gravity included) when present, else
+  ``Accelerometer.csv`` (user acceleration, gravity removed) + ``Gravity.csv``, all m/s^2. On iOS
+  both carry the inertial-force sign (a phone flat on a table has gravity -z), so the
+  Android-style specific force is ``-(user + gravity)``; on Android it is ``user + gravity``.
+  The platform comes from ``Metadata.csv`` (``platform``), else from the files present.
+- ``Orientation.csv``: ``qw,qx,qy,qz`` (and roll, pitch, yaw, unused). Whether the quaternion
+  rotates device -> world or world -> device is taken from the data: the one of the two that turns
+  the measured specific force to +9.8 m/s^2 up is used, and the notes say which.
+- ``Magnetometer.csv`` (µT) when present. ``Location.csv`` is ground truth (GPS, see
+  ``io.gps``), not part of the IMU log.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import zipfile
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+from scipy.spatial.transform import Rotation
+
+from ronin_cli.core.resample import interp_vectors, slerp_quats_wxyz
+from ronin_cli.errors import RoninError
+from ronin_cli.imulog import GRAVITY_M_S2, ImuLog
+
+GYRO, TOTAL, USER, GRAVITY = "Gyroscope.csv", "TotalAcceleration.csv", "Accelerometer.csv", "Gravity.csv"
+ORIENTATION, MAGNET, METADATA = "Orientation.csv", "Magnetometer.csv", "Metadata.csv"
+QUAT_COLUMNS = ("qw", "qx", "qy", "qz")
+# The rotated specific force must point within this of up for an orientation to be usable.
+MAX_UP_ERROR_DEG = 25.0
+
+
+class Recording:
+    """The files of a recording folder or zip, by (case-insensitive) base name."""
+
+    def __init__(self, path: str):
+        self.path = path
+        self._zip = None
+        if os.path.isdir(path):
+            self._members = {n.lower(): os.path.join(path, n) for n in os.listdir(path)}
+        elif zipfile.is_zipfile(path):
+            self._zip = zipfile.ZipFile(path)
+            self._members = {os.path.basename(n).lower(): n for n in self._zip.namelist()
+                             if not n.endswith("/") and not os.path.basename(n).startswith("._")}
+        else:
+            raise RoninError("is neither a folder nor a zip file", path=path)
+
+    def has(self, name: str) -> bool:
+        return name.lower() in self._members
+
+    def where(self, name: str) -> str:
+        member = self._members[name.lower()]
+        return member if self._zip is None else f"{self.path}:{member}"
+
+    def read_text(self, name: str) -> str:
+        member = self._members[name.lower()]
+        if self._zip is None:
+            with open(member, "rb") as handle:
+                raw = handle.read()
+        else:
+            raw = self._zip.read(member)
+        return raw.decode("utf-8-sig", errors="replace")
+
+    def table(self, name: str) -> pd.DataFrame:
+        """The CSV as a frame with stripped, lower-case column names; trailing empty rows dropped."""
+        where = self.where(name)
+        try:
+            frame = pd.read_csv(io.StringIO(self.read_text(name)), skipinitialspace=True)
+        except (pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
+            raise RoninError(f"cannot parse as CSV ({str(exc).splitlines()[0]})", path=where) from None
+        frame.columns = [str(c).strip().lower() for c in frame.columns]
+        if frame.columns.duplicated().any():
+            dup = sorted(set(frame.columns[frame.columns.duplicated()]))
+            raise RoninError(f"the header names column(s) {', '.join(dup)} twice", path=where)
+        return frame
+
+
+def looks_like_sensor_logger(path: str) -> bool:
+    """A folder or zip holding ``Gyroscope.csv`` and an accelerometer file."""
+    try:
+        rec = Recording(path)
+    except (RoninError, OSError, zipfile.BadZipFile):
+        return False
+    return rec.has(GYRO) and (rec.has(TOTAL) or rec.has(USER))
+
+
+@dataclass(frozen=True)
+class _Series:
+    time_ns: np.ndarray   # (N,) int64
+    values: np.ndarray    # (N, C) float64
+    notes: tuple[str, ...]
+
+
+def _series(rec: Recording, name: str, columns: tuple[str, ...]) -> _Series:
+    where = rec.where(name)
+    frame = rec.table(name)
+    missing = [c for c in ("time",) + columns if c not in frame.columns]
+    if missing:
+        given = [c for c in columns if c in frame.columns]
+        what = "a partly given quaternion" if given and columns == QUAT_COLUMNS else "missing columns"
+        raise RoninError(f"{what}: {', '.join(missing)} not in the header "
+                         f"({', '.join(frame.columns[:12])})", path=where,
+                         hint=f"Sensor Logger writes time,seconds_elapsed,{','.join(columns)}")
+    notes = []
+    frame = frame[["time", *columns]]
+    empty = frame.isna().all(axis=1).to_numpy()
+    if empty.any():
+        trailing = len(empty) - (np.nonzero(~empty)[0][-1] + 1) if (~empty).any() else len(empty)
+        if trailing == empty.sum():
+            frame = frame.iloc[:len(frame) - trailing]
+            notes.append(f"{name}: dropped {trailing} empty trailing row(s)")
+    numeric = frame.apply(pd.to_numeric, errors="coerce")
+    bad = numeric.isna().to_numpy() | ~np.isfinite(numeric.to_numpy(dtype=np.float64))
+    if bad.any():
+        row, col = (int(v[0]) for v in np.nonzero(bad))
+        raise RoninError(f"non-numeric or missing value in column '{frame.columns[col]}' at data row "
+                         f"{row + 1}", path=where, hint="Repair or drop that row")
+    if len(numeric) < 2:
+        raise RoninError(f"has {len(numeric)} data row(s)", path=where)
+    if pd.api.types.is_integer_dtype(frame["time"]):
+        time_ns = frame["time"].to_numpy(dtype=np.int64)
+    else:  # written as floats: ~0.3 us resolution at today's epoch, plenty for 100 Hz
+        time_ns = np.round(numeric["time"].to_numpy(dtype=np.float64)).astype(np.int64)
+    values = numeric[list(columns)].to_numpy(dtype=np.float64)
+    duplicate = np.concatenate([[False], np.diff(time_ns) == 0])
+    if duplicate.any():
+        time_ns, values = time_ns[~duplicate], values[~duplicate]
+        notes.append(f"{name}: dropped {int(duplicate.sum())} row(s) with a repeated timestamp")
+    back = np.nonzero(np.diff(time_ns) < 0)[0]
+    if back.size:
+        raise RoninError(f"timestamps go backwards at data row {int(back[0]) + 2}", path=where,
+                         hint="Sort the rows by the time column")
+    return _Series(time_ns, values, tuple(notes))
+
+
+def _platform(rec: Recording) -> tuple[str, str]:
+    """("android" | "ios", how it was known)."""
+    if rec.has(METADATA):
+        meta = rec.table(METADATA)
+        if "platform" in meta.columns and len(meta):
+            value = str(meta["platform"].iloc[0]).strip().lower()
+            if value in ("android", "ios"):
+                return value, f"platform {value} (Metadata.csv)"
+    if rec.has(TOTAL):
+        return "android", "platform android (TotalAcceleration.csv is Android's)"
+    raise RoninError("cannot tell iOS from Android: no Metadata.csv with a platform and no "
+                     "TotalAcceleration.csv", path=rec.path,
+                     hint="Export the recording with its Metadata.csv (the acceleration sign depends on it)")
+
+
+def _up_error_deg(rot: Rotation, acc_m_s2: np.ndarray) -> float:
+    """Angle (deg) between up and the mean specific force rotated into the world frame."""
+    mean = rot.apply(acc_m_s2).mean(axis=0)
+    return float(np.degrees(np.arccos(np.clip(mean[2] / max(np.linalg.norm(mean), 1e-9), -1, 1))))
+
+
+def orientation_convention(quat_wxyz: np.ndarray, acc_m_s2: np.ndarray, where: str) -> tuple[np.ndarray, str]:
+    """(device -> world quaternions, note): the given rotation or its inverse, whichever turns the
+    (N, 3) specific force to up. Raises when neither does (a wrong component order, a world
+    that is not gravity-aligned)."""
+    rot = Rotation.from_quat(quat_wxyz, scalar_first=True)
+    as_given, inverted = _up_error_deg(rot, acc_m_s2), _up_error_deg(rot.inv(), acc_m_s2)
+    if min(as_given, inverted) > MAX_UP_ERROR_DEG:
+        raise RoninError(
+            f"the orientation's world is not gravity-aligned: the specific force rotated by it points "
+            f"{as_given:.0f} deg from up (and {inverted:.0f} deg with the inverse rotation)", path=where,
+            hint="Check the quaternion columns (qw,qx,qy,qz) and the platform in Metadata.csv (iOS "
+                 "negates the acceleration), or use --orientation ahrs")
+    if as_given <= inverted:
+        return quat_wxyz, f"orientation: device -> world as given (gravity {as_given:.1f} deg from up)"
+    return rot.inv().as_quat(scalar_first=True), (
+        f"orientation: the file's quaternion rotates world -> device; inverted (gravity {inverted:.1f} "
+        f"deg from up, {as_given:.0f} deg as given)")
+
+
+def read_sensor_logger(path: str) -> ImuLog:
+    """Read a Sensor Logger recording folder or ``.zip`` (see the module docstring)."""
+    rec = Recording(path)
+    if not rec.has(GYRO):
+        raise RoninError("holds no Gyroscope.csv", path=path,
+                         hint="Enable the gyroscope in Sensor Logger and export the recording as zip")
+    platform, platform_note = _platform(rec)
+    gyro = _series(rec, GYRO, ("x", "y", "z"))
+    used = [gyro]
+    notes = ["Sensor Logger recording", platform_note]
+    if rec.has(TOTAL):
+        total = _series(rec, TOTAL, ("x", "y", "z"))
+        accel_parts = [(total, 1.0)]
+        notes.append("acceleration: TotalAcceleration.csv")
+    elif rec.has(USER) and rec.has(GRAVITY):
+        user, gravity = _series(rec, USER, ("x", "y", "z")), _series(rec, GRAVITY, ("x", "y", "z"))
+        sign = -1.0 if platform == "ios" else 1.0
+        accel_parts = [(user, sign), (gravity, sign)]
+        notes.append("acceleration: Accelerometer.csv + Gravity.csv" +
+                     (" (iOS sign: negated)" if platform == "ios" else ""))
+    elif rec.has(USER):
+        raise RoninError("has Accelerometer.csv (gravity removed) but no Gravity.csv or "
+                         "TotalAcceleration.csv: this is linear acceleration", path=path,
+                         hint="Enable the Gravity sensor (or Total Acceleration) in Sensor Logger")
+    else:
+        raise RoninError("holds no accelerometer file", path=path)
+    used += [s for s, _ in accel_parts]
+    orientation = _series(rec, ORIENTATION, QUAT_COLUMNS) if rec.has(ORIENTATION) else None
+    magnet = _series(rec, MAGNET, ("x", "y", "z")) if rec.has(MAGNET) else None
+    if orientation is not None:
+        used.append(orientation)
+    else:
+        notes.append("no Orientation.csv: the AHRS estimates the orientation")
+    for series in used + ([magnet] if magnet is not None else []):
+        notes += series.notes
+
+    start = max(int(s.time_ns[0]) for s in used)
+    end = min(int(s.time_ns[-1]) for s in used)
+    keep = (gyro.time_ns >= start) & (gyro.time_ns <= end)
+    if keep.sum() < 2:
+        raise RoninError("the sensors' clocks do not overlap", path=path)
+    t0_ns = int(gyro.time_ns[keep][0])
+    t = (gyro.time_ns[keep] - t0_ns) * 1e-9
+
+    def on_clock(series: _Series) -> np.ndarray:
+        return interp_vectors(t, (series.time_ns - t0_ns) * 1e-9, series.values)
+
+    acc = sum(sign * on_clock(series) for series, sign in accel_parts)
+    quat = None
+    if orientation is not None:
+        q = orientation.values / np.linalg.norm(orientation.values, axis=1, keepdims=True)
+        quat = slerp_quats_wxyz(t, (orientation.time_ns - t0_ns) * 1e-9, q)
+        quat, convention = orientation_convention(quat, acc, rec.where(ORIENTATION))
+        notes.append(convention)
+    mag = on_clock(magnet) if magnet is not None else None
+    if keep.sum() < gyro.time_ns.shape[0]:
+        notes.append(f"trimmed to the {t[-1]:.1f} s all sensors cover")
+    return ImuLog(source=path, format="sensor-logger", t0_s=t0_ns * 1e-9, time_s=t,
+                  gyro_rad_s=gyro.values[keep].copy(), acc_m_s2=acc, quat_wxyz=quat, mag_uT=mag,
+                  notes=tuple(notes))
+
+
+def write_sensor_logger(log: ImuLog, out: str, platform: str, *, total_acceleration: bool = True,
+                        world_to_device: bool = False) -> str:
+    """Write ``log`` in Sensor Logger's export layout (a folder, or a zip when ``out`` ends in
+    ``.zip``); returns ``out``. For tests and examples: simulated walks in the app's layout.
+
+    ``platform`` ``ios`` writes Accelerometer.csv + Gravity.csv with the inertial-force sign,
+    ``android`` writes them with Android's sign and, with ``total_acceleration``, also
+    TotalAcceleration.csv. ``world_to_device`` writes the inverse quaternion (the other
+    convention, which the reader detects). Axis columns in the apps' ``z,y,x`` order.
+    """
+    if log.quat_wxyz is None:
+        raise ValueError("write_sensor_logger needs a log with an orientation (for Gravity.csv)")
+    rot = Rotation.from_quat(log.quat_wxyz, scalar_first=True)
+    gravity = rot.inv().apply(np.array([0.0, 0.0, GRAVITY_M_S2]))   # Android sign: +z when flat
+    user = log.acc_m_s2 - gravity
+    sign = -1.0 if platform == "ios" else 1.0
+    time_ns = np.round((log.t0_s + log.time_s) * 1e9).astype(np.int64)
+    elapsed = log.time_s
+
+    def frame(values: np.ndarray, names: tuple[str, ...]) -> str:
+        table = pd.DataFrame({"time": time_ns, "seconds_elapsed": elapsed})
+        for i, name in enumerate(names):
+            table[name] = values[:, i]
+        return table.to_csv(index=False, float_format="%.9g")
+
+    xyz = lambda v: v[:, ::-1]  # noqa: E731 - written z,y,x as the app does
+    files = {GYRO: frame(xyz(log.gyro_rad_s), ("z", "y", "x")),
+             USER: frame(xyz(sign * user), ("z", "y", "x")),
+             GRAVITY: frame(xyz(sign * gravity), ("z", "y", "x")),
+             METADATA: pd.DataFrame({"version": [3], "device name": ["simulated"],
+                                     "recording time": ["1970-01-01_00-00-00"],
+                                     "platform": [platform], "sampleRateMs": [10]}).to_csv(index=False)}
+    if platform == "android" and total_acceleration:
+        files[TOTAL] = frame(xyz(log.acc_m_s2), ("z", "y", "x"))
+    q = (rot.inv() if world_to_device else rot).as_quat(scalar_first=True)
+    euler = (rot.inv() if world_to_device else rot).as_euler("ZXY")
+    files[ORIENTATION] = frame(np.column_stack([q[:, 3], q[:, 2], q[:, 1], q[:, 0], euler[:, 2], euler[:, 1],
+                                                euler[:, 0]]), ("qz", "qy", "qx", "qw", "roll", "pitch", "yaw"))
+    if log.mag_uT is not None:
+        files[MAGNET] = frame(xyz(log.mag_uT), ("z", "y", "x"))
+    if out.endswith(".zip"):
+        os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
+        with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as archive:
+            for name, text in files.items():
+                archive.writestr(name, text)
+    else:
+        os.makedirs(out, exist_ok=True)
+        for name, text in files.items():
+            with open(os.path.join(out, name), "w", encoding="utf-8", newline="") as handle:
+                handle.write(text)
+    return out

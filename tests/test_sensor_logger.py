@@ -1,0 +1,107 @@
+"""Sensor Logger recordings: the same simulated walk in the app's layouts reads as the ronin CSV."""
+
+import os
+import zipfile
+from dataclasses import replace
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy.spatial.transform import Rotation
+
+from ronin_cli.core.frame import to_world
+from ronin_cli.errors import RoninError
+from ronin_cli.io import detect_format, read_log
+from ronin_cli.io.sensor_logger import write_sensor_logger
+from ronin_cli.predict import PredictConfig, predict
+
+
+@pytest.fixture(scope="module")
+def walk(sim_files):
+    return read_log(sim_files["csv"])
+
+
+def _pdr(log):
+    return predict(log, PredictConfig(method="pdr", heading="off", orientation="device")).xy_m
+
+
+@pytest.mark.parametrize("platform,zipped,inverse,total", [
+    ("android", False, False, True), ("android", True, False, False), ("ios", False, False, False),
+    ("ios", True, True, False), ("android", False, True, True)])
+def test_layouts_read_as_the_same_walk(walk, tmp_path, platform, zipped, inverse, total):
+    out = str(tmp_path / ("rec.zip" if zipped else "rec"))
+    write_sensor_logger(walk, out, platform, total_acceleration=total, world_to_device=inverse)
+    assert detect_format(out) == "sensor-logger"
+    log = read_log(out)
+    np.testing.assert_allclose(log.time_s, walk.time_s, atol=1e-6)
+    np.testing.assert_allclose(log.gyro_rad_s, walk.gyro_rad_s, atol=1e-6)
+    np.testing.assert_allclose(log.acc_m_s2, walk.acc_m_s2, atol=1e-5)
+    # after rotation the specific force is +9.8 up on both platforms, whichever way the file's
+    # quaternion turns
+    world = to_world(log.acc_m_s2, log.quat_wxyz)
+    assert np.mean(world[:, 2]) == pytest.approx(9.8, abs=0.3)
+    assert ("inverted" in " ".join(log.notes)) == inverse
+    np.testing.assert_allclose(_pdr(log), _pdr(walk), atol=1e-6)
+
+
+def test_columns_are_taken_by_name(walk, tmp_path):
+    out = tmp_path / "rec"
+    write_sensor_logger(walk, str(out), "android")
+    gyro = pd.read_csv(out / "Gyroscope.csv")
+    assert list(gyro.columns) == ["time", "seconds_elapsed", "z", "y", "x"]
+    gyro[["time", "x", "y", "z"]].to_csv(out / "Gyroscope.csv", index=False)  # no seconds_elapsed, x,y,z
+    np.testing.assert_allclose(read_log(str(out)).gyro_rad_s, walk.gyro_rad_s, atol=1e-6)
+
+
+def test_sensors_on_other_clocks_are_interpolated_by_time(walk, tmp_path):
+    out = tmp_path / "rec"
+    write_sensor_logger(walk, str(out), "android")
+    gravity = pd.read_csv(out / "Gravity.csv")
+    gravity = gravity.iloc[::2]            # 50 Hz, and starting later: trimmed to the overlap
+    gravity.iloc[3:].to_csv(out / "Gravity.csv", index=False)
+    os.remove(out / "TotalAcceleration.csv")
+    log = read_log(str(out))
+    assert log.time_s[0] == 0.0 and log.n_frames < walk.n_frames
+    assert any("trimmed" in n for n in log.notes)
+    world = to_world(log.acc_m_s2, log.quat_wxyz)
+    assert np.median(world[:, 2]) == pytest.approx(9.8, abs=0.3)
+
+
+def test_mistakes_real_exports_contain(walk, tmp_path):
+    out = tmp_path / "rec"
+    write_sensor_logger(walk, str(out), "ios")
+    # linear acceleration only
+    os.rename(out / "Gravity.csv", out / "Gravity.bak")
+    with pytest.raises(RoninError, match="linear acceleration"):
+        read_log(str(out))
+    os.rename(out / "Gravity.bak", out / "Gravity.csv")
+    # a partly given quaternion is an error, not a silent AHRS fallback
+    orientation = pd.read_csv(out / "Orientation.csv")
+    orientation.drop(columns=["qz"]).to_csv(out / "Orientation.csv", index=False)
+    with pytest.raises(RoninError, match="partly given quaternion"):
+        read_log(str(out))
+    # an orientation whose world is upside down
+    flipped = Rotation.from_euler("x", 180, degrees=True) * Rotation.from_quat(walk.quat_wxyz, scalar_first=True)
+    write_sensor_logger(replace(walk, quat_wxyz=flipped.as_quat(scalar_first=True)), str(out), "ios")
+    with pytest.raises(RoninError, match="not gravity-aligned"):
+        read_log(str(out))
+    # the iOS sign forgotten (Metadata says android, data is iOS): gravity comes out down
+    write_sensor_logger(walk, str(out), "ios")
+    meta = pd.read_csv(out / "Metadata.csv")
+    meta["platform"] = "android"
+    meta.to_csv(out / "Metadata.csv", index=False)
+    with pytest.raises(RoninError, match="not gravity-aligned|magnitude"):
+        read_log(str(out))
+
+
+def test_trailing_empty_row_is_dropped_with_a_note(walk, tmp_path):
+    out = tmp_path / "rec.zip"
+    write_sensor_logger(walk, str(out), "android")
+    with zipfile.ZipFile(out) as z:
+        files = {n: z.read(n).decode() for n in z.namelist()}
+    files["Gyroscope.csv"] += ",,,,\n"
+    with zipfile.ZipFile(out, "w") as z:
+        for n, text in files.items():
+            z.writestr(n, text)
+    log = read_log(str(out))
+    assert any("empty trailing row" in n for n in log.notes)
