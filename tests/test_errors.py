@@ -192,3 +192,52 @@ def test_bad_start_option(tmp_path, sim_files, bad):
     result = CliRunner().invoke(cli, ["predict", sim_files["csv"], "-o", str(tmp_path / "t.csv"),
                                       "--start", bad, "--method", "pdr"])
     assert result.exit_code != 0 and "X,Y" in result.output
+
+
+@pytest.mark.parametrize("scale,unit", [(1e3, "milliseconds"), (1e6, "microseconds"), (1e9, "nanoseconds")])
+def test_time_in_another_unit(tmp_path, scale, unit):
+    t, gyro, acc, quat = _walk_rows()
+    path = write_ronin_csv(tmp_path / "ms.csv", t * scale, gyro, acc, quat)
+    _assert_user_error(*_run_predict(path, tmp_path), unit, f"Divide the time column by {scale:g}")
+
+
+def test_a_1khz_log_stamped_in_ms(tmp_path):
+    n = 5000
+    t = np.arange(n) * 1.0          # 1 kHz in ms: a step of 1, the old gap limit
+    gyro = np.random.default_rng(0).normal(0, 0.3, (n, 3))
+    acc = np.tile([0.0, 0.0, 9.81], (n, 1))
+    path = write_ronin_csv(tmp_path / "khz.csv", t, gyro, acc)
+    _assert_user_error(*_run_predict(path, tmp_path), "milliseconds at 1000 Hz")
+
+
+def test_rate_too_low_and_low(tmp_path):
+    t, gyro, acc, quat = _walk_rows()
+    slow = write_ronin_csv(tmp_path / "5hz.csv", t[::20], gyro[::20], acc[::20], quat[::20])
+    _assert_user_error(*_run_predict(slow, tmp_path), "5.0 Hz", "at least 20 Hz")
+    from ronin_cli.io import read_log
+
+    log = read_log(write_ronin_csv(tmp_path / "25hz.csv", t[::4], gyro[::4], acc[::4], quat[::4]))
+    assert any("warning: sampled at 25 Hz" in n for n in log.notes)
+
+
+def test_linear_acceleration_is_named(tmp_path):
+    t, gyro, acc, quat = _walk_rows()
+    from scipy.spatial.transform import Rotation
+
+    gravity = Rotation.from_quat(quat, scalar_first=True).inv().apply([0.0, 0.0, 9.81])
+    path = write_ronin_csv(tmp_path / "lin.csv", t, gyro, acc - gravity, quat)
+    _assert_user_error(*_run_predict(path, tmp_path), "linear acceleration", "total acceleration")
+
+
+def test_world_upside_down(tmp_path):
+    t, gyro, acc, quat = _walk_rows()
+    from scipy.spatial.transform import Rotation
+
+    flipped = (Rotation.from_euler("x", 180, degrees=True) * Rotation.from_quat(quat, scalar_first=True))
+    path = write_ronin_csv(tmp_path / "flip.csv", t, gyro, acc, flipped.as_quat(scalar_first=True))
+    _assert_user_error(*_run_predict(path, tmp_path), "not gravity-aligned")
+    # a phone held at 40 deg whose quaternion is written the other way round (world -> device)
+    held = Rotation.from_euler("x", np.full(t.shape[0], 40.0), degrees=True)
+    acc_held = held.inv().apply([0.0, 0.0, 9.81]) + np.random.default_rng(2).normal(0, 0.3, acc.shape)
+    inverse = write_ronin_csv(tmp_path / "inv.csv", t, gyro, acc_held, held.inv().as_quat(scalar_first=True))
+    _assert_user_error(*_run_predict(inverse, tmp_path), "not gravity-aligned", "80 deg from up")

@@ -18,6 +18,8 @@ from ronin_cli.imulog import GRAVITY_M_S2, ImuLog
 # percentile above this is a log written in deg/s.
 GYRO_DEG_S_SUSPECT_RAD_S = 25.0
 QUAT_NORM_TOLERANCE = 1e-2
+MIN_RATE_HZ = 20.0      # below this the networks' windows (and step detection) see aliased gait
+WARN_RATE_HZ = 50.0
 
 
 def check_finite(name: str, values: np.ndarray, columns: list[str], path: str,
@@ -58,6 +60,37 @@ def check_time(time_s: np.ndarray, path: str, first_row: int = 1) -> None:
         )
 
 
+def check_time_units(time_s: np.ndarray, path: str) -> None:
+    """Raise when the median time step says the column is in ms, µs or ns, not seconds.
+
+    At 5-5000 Hz a step is 0.2 ms-0.2 s in seconds, 0.2-200 in ms, 200-2e5 in µs, 2e5-2e8 in ns:
+    the ranges do not overlap, so the step names the unit.
+    """
+    if time_s.shape[0] < 3:
+        return
+    step = float(np.median(np.diff(time_s)))
+    for unit, per_second in (("milliseconds", 1e3), ("microseconds", 1e6), ("nanoseconds", 1e9)):
+        if per_second / 5000.0 <= step < per_second / 5.0:
+            raise RoninError(
+                f"the time column steps by {step:g} per sample: that is {unit} at "
+                f"{per_second / step:.0f} Hz, not seconds", path=path,
+                hint=f"Divide the time column by {per_second:g}")
+
+
+def check_rate(time_s: np.ndarray, path: str) -> list[str]:
+    """Raise below ``MIN_RATE_HZ``; a note below ``WARN_RATE_HZ``."""
+    if time_s.shape[0] < 3:
+        return []
+    rate = 1.0 / float(np.median(np.diff(time_s)))
+    if rate < MIN_RATE_HZ:
+        raise RoninError(f"the log is sampled at {rate:.1f} Hz; at least {MIN_RATE_HZ:g} Hz is needed "
+                         f"(a walking step lasts about 0.5 s)", path=path,
+                         hint="Record at 50-200 Hz (phyphox: raise the rate; Sensor Logger: 100 Hz)")
+    if rate < WARN_RATE_HZ:
+        return [f"warning: sampled at {rate:.0f} Hz, under {WARN_RATE_HZ:g} Hz: expect worse results"]
+    return []
+
+
 def find_gaps(time_s: np.ndarray, min_gap_s: float) -> list[tuple[float, float]]:
     """(start_s, length_s) of every interval between samples longer than ``min_gap_s``."""
     dt = np.diff(time_s)
@@ -93,6 +126,16 @@ def check_units(gyro_rad_s: np.ndarray, acc_m_s2: np.ndarray, path: str,
     """
     acc_norm = np.linalg.norm(acc_m_s2, axis=1)
     median_acc = float(np.median(acc_norm))
+    # Gravity dominates the mean of any few seconds of a phone's specific force; user acceleration
+    # alone averages to nearly nothing.
+    k = max(1, min(acc_m_s2.shape[0], 200))
+    windows = acc_m_s2[: acc_m_s2.shape[0] // k * k].reshape(-1, k, 3).mean(axis=1)
+    mean_norm = float(np.median(np.linalg.norm(windows, axis=1))) if windows.size else median_acc
+    if mean_norm < 0.25 * max(median_acc, 1e-9) or (median_acc < 4.0 and mean_norm < 0.3):
+        raise RoninError(
+            f"the acceleration averages to {mean_norm:.2f} m/s^2 over a few seconds (gravity is "
+            f"missing): this is linear acceleration", path=path,
+            hint="Use the total acceleration (with gravity), or add the gravity sensor's reading")
     if 0.4 < median_acc < 2.5:
         raise RoninError(
             f"accelerometer magnitude is {median_acc:.2f} (median), which looks like units of g, "
@@ -157,9 +200,26 @@ def validate_log(log: ImuLog, max_gap_s: float = 1.0) -> ImuLog:
         raise RoninError(f"the log has {log.n_frames} sample(s)", path=path,
                          hint="A log needs at least a few seconds of IMU data")
     check_time(log.time_s, path)
-    notes = check_gaps(log.time_s, path, max_gap_s)
+    check_time_units(log.time_s, path)
+    notes = check_rate(log.time_s, path) + check_gaps(log.time_s, path, max_gap_s)
     quat = log.quat_wxyz
     if quat is not None:
         quat = check_quaternions(quat, path)
     check_units(log.gyro_rad_s, log.acc_m_s2, path, quat, log.time_s)
+    if quat is not None:
+        check_world_is_up(log.acc_m_s2, quat, path)
     return replace(log, quat_wxyz=quat, notes=log.notes + tuple(notes))
+
+
+def check_world_is_up(acc_m_s2: np.ndarray, quat_wxyz: np.ndarray, path: str,
+                      max_error_deg: float = 25.0) -> None:
+    """Raise unless the specific force rotated into the orientation's world points up (on average):
+    an inverted quaternion, a world upside down or a wrong accelerometer sign all fail here."""
+    world = Rotation.from_quat(quat_wxyz, scalar_first=True).apply(acc_m_s2).mean(axis=0)
+    error = float(np.degrees(np.arccos(np.clip(world[2] / max(np.linalg.norm(world), 1e-9), -1.0, 1.0))))
+    if error > max_error_deg:
+        raise RoninError(
+            f"the orientation's world is not gravity-aligned: gravity rotated into it points {error:.0f} "
+            f"deg from up", path=path,
+            hint="The quaternion must be qw,qx,qy,qz rotating device -> world, and the acceleration "
+                 "+9.8 m/s^2 up at rest (iOS exports negate it); or use --orientation ahrs")
