@@ -237,7 +237,7 @@ def test_world_upside_down(tmp_path):
     path = write_ronin_csv(tmp_path / "flip.csv", t, gyro, acc, flipped.as_quat(scalar_first=True))
     _assert_user_error(*_run_predict(path, tmp_path), "not gravity-aligned")
     # a phone held at 40 deg whose quaternion is written the other way round (world -> device)
-    held = Rotation.from_euler("x", np.full(t.shape[0], 40.0), degrees=True)
+    held = Rotation.from_euler("x", np.full((t.shape[0], 1), 40.0), degrees=True)
     acc_held = held.inv().apply([0.0, 0.0, 9.81]) + np.random.default_rng(2).normal(0, 0.3, acc.shape)
     inverse = write_ronin_csv(tmp_path / "inv.csv", t, gyro, acc_held, held.inv().as_quat(scalar_first=True))
     _assert_user_error(*_run_predict(inverse, tmp_path), "not gravity-aligned", "80 deg from up")
