@@ -2,8 +2,9 @@
 
     python examples/make_app_examples.py
 
-Writes examples/sensor_logger_android.zip and examples/sensor_logger_ios.zip (the first 60 s,
-stamped from a 2023 UNIX time as the app does). Never real people's recordings.
+Writes examples/sensor_logger_android.zip, examples/sensor_logger_ios.zip and
+examples/phyphox.zip (the first 60 s, stamped from a 2023 UNIX time). Never real people's
+recordings.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from dataclasses import replace
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from ronin_cli.io import read_log  # noqa: E402
+from ronin_cli.io.phyphox import write_phyphox  # noqa: E402
 from ronin_cli.io.sensor_logger import write_sensor_logger  # noqa: E402
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -28,6 +30,7 @@ def main() -> None:
     for platform in ("android", "ios"):
         print(write_sensor_logger(walk, os.path.join(HERE, f"sensor_logger_{platform}.zip"), platform,
                                   total_acceleration=True))
+    print(write_phyphox(walk, os.path.join(HERE, "phyphox.zip")))
 
 
 if __name__ == "__main__":

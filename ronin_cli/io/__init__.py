@@ -14,15 +14,16 @@ from ronin_cli.io.oxiod import read_oxiod, read_oxiod_ground_truth
 from ronin_cli.io.ronin_csv import (GT_COLUMNS, IMU_COLUMNS, read_ground_truth_csv,
                                     read_ronin_csv)
 from ronin_cli.io.ronin_hdf5 import HDF5_MAGIC, read_ronin_hdf5
+from ronin_cli.io.phyphox import looks_like_phyphox, read_phyphox
 from ronin_cli.io.sensor_logger import looks_like_sensor_logger, read_sensor_logger
 from ronin_cli.io.table import first_line, require_file
 from ronin_cli.io.validate import validate_log
 
 READERS = {"ronin-csv": read_ronin_csv, "ronin-hdf5": read_ronin_hdf5, "oxiod": read_oxiod,
-           "sensor-logger": read_sensor_logger}
+           "sensor-logger": read_sensor_logger, "phyphox": read_phyphox}
 LOG_FORMATS = tuple(READERS)
 SUPPORTED = ("ronin CSV (header time_s,gyro_x,...,acc_z[,qw,qx,qy,qz]), RoNIN HDF5 (data.hdf5), "
-             "OxIOD (imuN.csv or its folder), Sensor Logger (recording folder or .zip)")
+             "OxIOD (imuN.csv or its folder), Sensor Logger or phyphox (export folder or .zip)")
 
 
 def detect_format(path: str) -> str:
@@ -34,20 +35,24 @@ def detect_format(path: str) -> str:
             return "ronin-hdf5"
         if any(n.startswith("imu") and n.endswith(".csv") for n in os.listdir(path)):
             return "oxiod"
-        if looks_like_sensor_logger(path):
+        if looks_like_sensor_logger(path) and not looks_like_phyphox(path):
             return "sensor-logger"
+        if looks_like_phyphox(path):
+            return "phyphox"
         raise RoninError("folder holds none of data.hdf5 (RoNIN), imuN.csv (OxIOD), Gyroscope.csv + "
-                         "an accelerometer file (Sensor Logger)", path=path)
+                         "an accelerometer file (Sensor Logger, phyphox)", path=path)
     require_file(path)
     with open(path, "rb") as handle:
         magic = handle.read(8)
     if magic == HDF5_MAGIC:
         return "ronin-hdf5"
     if magic[:4] == b"PK\x03\x04":
-        if looks_like_sensor_logger(path):
+        if looks_like_sensor_logger(path) and not looks_like_phyphox(path):
             return "sensor-logger"
+        if looks_like_phyphox(path):
+            return "phyphox"
         raise RoninError("is a zip file without Gyroscope.csv and an accelerometer file", path=path,
-                         hint="Supported zips: Sensor Logger exports")
+                         hint="Supported zips: Sensor Logger and phyphox exports")
     line = first_line(path).strip()
     cells = [c.strip() for c in line.split(",")]
     if "gyro_x" in cells or "acc_x" in cells:

@@ -20,7 +20,6 @@ columns are named (exports write them ``z,y,x``: they are selected by name, neve
 
 from __future__ import annotations
 
-import io
 import os
 import zipfile
 from dataclasses import dataclass
@@ -32,57 +31,13 @@ from scipy.spatial.transform import Rotation
 from ronin_cli.core.resample import interp_vectors, slerp_quats_wxyz
 from ronin_cli.errors import RoninError
 from ronin_cli.imulog import GRAVITY_M_S2, ImuLog
+from ronin_cli.io.recording import Recording
 
 GYRO, TOTAL, USER, GRAVITY = "Gyroscope.csv", "TotalAcceleration.csv", "Accelerometer.csv", "Gravity.csv"
 ORIENTATION, MAGNET, METADATA = "Orientation.csv", "Magnetometer.csv", "Metadata.csv"
 QUAT_COLUMNS = ("qw", "qx", "qy", "qz")
 # The rotated specific force must point within this of up for an orientation to be usable.
 MAX_UP_ERROR_DEG = 25.0
-
-
-class Recording:
-    """The files of a recording folder or zip, by (case-insensitive) base name."""
-
-    def __init__(self, path: str):
-        self.path = path
-        self._zip = None
-        if os.path.isdir(path):
-            self._members = {n.lower(): os.path.join(path, n) for n in os.listdir(path)}
-        elif zipfile.is_zipfile(path):
-            self._zip = zipfile.ZipFile(path)
-            self._members = {os.path.basename(n).lower(): n for n in self._zip.namelist()
-                             if not n.endswith("/") and not os.path.basename(n).startswith("._")}
-        else:
-            raise RoninError("is neither a folder nor a zip file", path=path)
-
-    def has(self, name: str) -> bool:
-        return name.lower() in self._members
-
-    def where(self, name: str) -> str:
-        member = self._members[name.lower()]
-        return member if self._zip is None else f"{self.path}:{member}"
-
-    def read_text(self, name: str) -> str:
-        member = self._members[name.lower()]
-        if self._zip is None:
-            with open(member, "rb") as handle:
-                raw = handle.read()
-        else:
-            raw = self._zip.read(member)
-        return raw.decode("utf-8-sig", errors="replace")
-
-    def table(self, name: str) -> pd.DataFrame:
-        """The CSV as a frame with stripped, lower-case column names; trailing empty rows dropped."""
-        where = self.where(name)
-        try:
-            frame = pd.read_csv(io.StringIO(self.read_text(name)), skipinitialspace=True)
-        except (pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
-            raise RoninError(f"cannot parse as CSV ({str(exc).splitlines()[0]})", path=where) from None
-        frame.columns = [str(c).strip().lower() for c in frame.columns]
-        if frame.columns.duplicated().any():
-            dup = sorted(set(frame.columns[frame.columns.duplicated()]))
-            raise RoninError(f"the header names column(s) {', '.join(dup)} twice", path=where)
-        return frame
 
 
 def looks_like_sensor_logger(path: str) -> bool:

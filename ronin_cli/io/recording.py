@@ -1,0 +1,63 @@
+"""A phone app's recording: a folder of per-sensor files, or the same files in a zip."""
+
+from __future__ import annotations
+
+import io
+import os
+import zipfile
+
+import pandas as pd
+
+from ronin_cli.errors import RoninError
+
+
+class Recording:
+    """The files of a recording folder or zip, by (case-insensitive) base name."""
+
+    def __init__(self, path: str):
+        self.path = path
+        self._zip = None
+        if os.path.isdir(path):
+            # files in subfolders too (phyphox keeps meta/time.csv), top level first
+            self._members = {}
+            for root, _, names in sorted(os.walk(path), key=lambda w: -w[0].count(os.sep)):
+                for n in names:
+                    self._members[n.lower()] = os.path.join(root, n)
+        elif zipfile.is_zipfile(path):
+            self._zip = zipfile.ZipFile(path)
+            self._members = {os.path.basename(n).lower(): n for n in self._zip.namelist()
+                             if not n.endswith("/") and not os.path.basename(n).startswith("._")}
+        else:
+            raise RoninError("is neither a folder nor a zip file", path=path)
+
+    def has(self, name: str) -> bool:
+        return name.lower() in self._members
+
+    def where(self, name: str) -> str:
+        member = self._members[name.lower()]
+        return member if self._zip is None else f"{self.path}:{member}"
+
+    def read_text(self, name: str) -> str:
+        member = self._members[name.lower()]
+        if self._zip is None:
+            with open(member, "rb") as handle:
+                raw = handle.read()
+        else:
+            raw = self._zip.read(member)
+        return raw.decode("utf-8-sig", errors="replace")
+
+    def table(self, name: str, sep: str = ",", decimal: str = ".") -> pd.DataFrame:
+        """The CSV as a frame with stripped, lower-case column names."""
+        where = self.where(name)
+        try:
+            frame = pd.read_csv(io.StringIO(self.read_text(name)), sep=sep, decimal=decimal,
+                                skipinitialspace=True)
+        except (pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
+            raise RoninError(f"cannot parse as CSV ({str(exc).splitlines()[0]})", path=where) from None
+        frame.columns = [str(c).strip().lower() for c in frame.columns]
+        if frame.columns.duplicated().any():
+            dup = sorted(set(frame.columns[frame.columns.duplicated()]))
+            raise RoninError(f"the header names column(s) {', '.join(dup)} twice", path=where)
+        return frame
+
+
