@@ -152,8 +152,8 @@ def predict(log, output, output_format, start, plot_path, quiet, model, methods,
 def _format_table(results) -> str:
     with_heading = any(r.heading is not None for r in results)
     extra = f" {'hdg MAE':>8} {'dev MAE':>8}" if with_heading else ""
-    header = (f"{'sequence':<32} {'method':<14} {'ATE m':>8} {'RTE m':>8} {'ATEd m':>8} "
-              f"{'RTEd m':>8} {'length m':>9} {'dur s':>7}{extra}  alignment")
+    header = (f"{'sequence':<32} {'method':<14} {'ATE m':>8} {'RTE m':>8} {'APE m':>8} "
+              f"{'RTEd m':>8} {'length m':>9} {'pred m':>8} {'dur s':>7}{extra}  alignment")
     lines = [header, "-" * len(header)]
     for r in results:
         m = r.metrics
@@ -162,8 +162,9 @@ def _format_table(results) -> str:
             h = r.heading
             cells = "".join(f" {v:8.1f}" if v is not None else f" {'-':>8}"
                             for v in ((h.mae_deg, h.baseline_mae_deg) if h else (None, None)))
+        pred_len = f"{r.pred_length_m:8.1f}" if r.pred_length_m is not None else f"{'-':>8}"
         lines.append(f"{r.sequence[:32]:<32} {r.method[:14]:<14} {m.ate_m:8.2f} {m.rte_m:8.2f} "
-                     f"{m.ate_dist_m:8.2f} {m.rte_dist_m:8.2f} {m.length_m:9.1f} {m.duration_s:7.1f}"
+                     f"{m.ate_dist_m:8.2f} {m.rte_dist_m:8.2f} {m.length_m:9.1f} {pred_len} {m.duration_s:7.1f}"
                      f"{cells}  {r.alignment.describe()}")
     return "\n".join(lines)
 
@@ -206,18 +207,23 @@ def _format_means(by_method: dict) -> str:
                    "turns both see (yaw-rate cross-correlation) and removed when it is 0.5 s or "
                    "more. Without it such a lag is only reported. Needs a log that carries its "
                    "ground truth (OxIOD folder, RoNIN HDF5).")
+@click.option("--gps-max-accuracy", type=click.FloatRange(min=0, min_open=True), default=20.0,
+              show_default=True, help="GPS ground truth (Location.csv): drop fixes whose horizontal "
+                                      "accuracy is worse than this many metres.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
 @_predict_options
-def evaluate(pred, gt_path, list_path, align, json_path, report_dir, sync_gt, quiet, model, methods, fmt,
-             orientation, stride, threads, max_gap_s, heading_flag, heading_model):
+def evaluate(pred, gt_path, list_path, align, json_path, report_dir, sync_gt, gps_max_accuracy, quiet, model,
+             methods, fmt, orientation, stride, threads, max_gap_s, heading_flag, heading_model):
     """Score trajectories against ground truth with the paper's metrics.
 
     \b
     PRED is a trajectory CSV from `ronin predict`, or an IMU log (then it is predicted first).
     Without PRED, --gt must hold IMU and ground truth (RoNIN HDF5, OxIOD sequence folder).
-    ATE: RMS position error (m) over x and y components, the paper's figure; ATEd: RMS of the
-    error distance (= ATE * sqrt 2). RTE / RTEd: the same over every 60 s window (end-point
-    error scaled to 60 s for shorter sequences).
+    ATE: RMS position error (m) over x and y components, the paper's figure; APE: RMS of the
+    error distance (= ATE * sqrt 2), what evo_ape reports as its RMSE. RTE / RTEd: the same over
+    every 60 s window (end-point error scaled to 60 s for shorter sequences). length / pred: the
+    ground truth's and the prediction's path lengths (m). A sparse ground truth (waypoints, GPS)
+    is scored at its own times.
     With a ground-truth body heading: hdg MAE is the heading network's mean angle error (deg),
     its heading rotated into the ground-truth world by the yaw the recording states (info.json
     yaw_offset_rad) or else by the trajectory alignment's rotation; dev MAE is the paper's
@@ -246,12 +252,17 @@ def evaluate(pred, gt_path, list_path, align, json_path, report_dir, sync_gt, qu
                     by_method.setdefault(r.method, []).append(r)
     else:
         for config in configs:
-            result = _evaluate_one(ev, pred, gt_path, config, align, fmt, max_gap_s, sync_gt)
+            result = _evaluate_one(ev, pred, gt_path, config, align, fmt, max_gap_s, sync_gt, gps_max_accuracy)
             by_method.setdefault(result.method, []).append(result)
     results = [r for rs in by_method.values() for r in rs]
     click.echo(_format_table(results))
     lagging = {(r.sequence, r.gt_lag_s, r.gt_lag_removed) for r in results
                if r.gt_lag_s is not None and abs(r.gt_lag_s) >= ev.REPORTED_LAG_S}
+    shown = ("warning", "GPS", "sparse ground truth", "ground truth:")
+    for r in results:
+        for note in r.notes:
+            if note.startswith(shown):
+                click.echo(f"note {r.sequence}: {note}", err=True)
     for name, lag, removed in sorted(lagging):
         click.echo(f"note {name}: the ground truth lags the IMU by {lag:+.2f} s"
                    + (" (removed)" if removed else " (not removed; --sync-gt re-pairs it)"), err=True)
@@ -271,7 +282,7 @@ def evaluate(pred, gt_path, list_path, align, json_path, report_dir, sync_gt, qu
         raise click.ClickException(f"{len(failures)} sequence(s) failed (see above)")
 
 
-def _evaluate_one(ev, pred, gt_path, config, align, fmt, max_gap_s, sync_gt=False):
+def _evaluate_one(ev, pred, gt_path, config, align, fmt, max_gap_s, sync_gt=False, gps_max_accuracy=20.0):
     from ronin_cli.io import read_ground_truth, read_log
     from ronin_cli.io.ronin_csv import read_trajectory_csv
     from ronin_cli.io.table import first_line
@@ -280,10 +291,17 @@ def _evaluate_one(ev, pred, gt_path, config, align, fmt, max_gap_s, sync_gt=Fals
     if pred is None:
         result, _ = ev.evaluate_log_path(gt_path, config, align, fmt, max_gap_s, sync_gt)
         return result
-    gt_t0, gt = read_ground_truth(gt_path)
-    is_trajectory = (os.path.isfile(pred) and "x_m" in first_line(pred).split(",")
-                     and "gyro_x" not in first_line(pred))
-    if is_trajectory:
+    gt_t0, gt = read_ground_truth(gt_path, gps_max_accuracy)
+    from ronin_cli.io.trajectory_formats import looks_like_tum, read_tum
+
+    is_tum = os.path.isfile(pred) and looks_like_tum(pred)
+    is_trajectory = is_tum or (os.path.isfile(pred) and "x_m" in first_line(pred).split(",")
+                               and "gyro_x" not in first_line(pred))
+    if is_tum:
+        t0, tum = read_tum(pred)
+        time_s, xy = t0 + tum.time_s, tum.pos_m[:, :2]
+        method, notes = "trajectory", ("trajectory read as TUM",)
+    elif is_trajectory:
         time_s, xy = read_trajectory_csv(pred)
         method, notes = "trajectory", ()
     else:

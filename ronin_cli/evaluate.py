@@ -9,7 +9,7 @@ from typing import Callable
 import numpy as np
 
 from ronin_cli.core.align import Alignment, align_trajectory
-from ronin_cli.core.metrics import PositionMetrics, heading_errors, position_metrics
+from ronin_cli.core.metrics import PositionMetrics, heading_errors, path_length, position_metrics
 from ronin_cli.core.resample import interp_angle, slerp_quats_wxyz
 from ronin_cli.core.sync import ClockOffset, estimate_clock_offset, yaw_rate_from_quats, yaw_rate_from_travel
 from ronin_cli.errors import RoninError
@@ -77,6 +77,7 @@ class SequenceResult:
     gt_xy_m: np.ndarray
     notes: tuple[str, ...]
     heading: HeadingMetrics | None = None
+    pred_length_m: float | None = None   # the prediction's path length over the scored span
     gt_lag_s: float | None = None       # measured delay of the ground truth (reliable measurements only)
     gt_lag_removed: bool = False
 
@@ -86,6 +87,7 @@ class SequenceResult:
         row = {"sequence": self.sequence, "ate_m": m["ate_m"], "rte_m": m["rte_m"],
                "ate_dist_m": m["ate_dist_m"], "rte_dist_m": m["rte_dist_m"],
                "duration_s": m["duration_s"], "length_m": m["length_m"], "method": self.method,
+               "ape_rmse_m": m["ate_dist_m"], "pred_length_m": self.pred_length_m,
                "alignment": self.alignment.describe(), "gt_lag_s": self.gt_lag_s,
                "gt_lag_removed": self.gt_lag_removed}
         if self.heading is not None:
@@ -123,19 +125,36 @@ def evaluate_trajectory(name: str, traj_time_s: np.ndarray, pred_xy_m: np.ndarra
                         device_heading_rad: np.ndarray | None = None) -> SequenceResult:
     """Align and score a trajectory (absolute times) against ground truth (times from ``gt_t0_s``).
 
-    The ground truth is interpolated at the trajectory's times inside the span both cover.
+    The ground truth is interpolated at the trajectory's times inside the span both cover; a
+    sparse one (waypoints, 1 Hz GPS: ``is_sparse``) is scored at its own times instead.
     """
     gt_time = gt_t0_s + gt.time_s
+    notes = tuple(notes) + tuple(gt.notes)
+    if is_sparse(traj_time_s, gt_time):
+        # Waypoints or 1 Hz GPS: score at the ground truth's own times (interpolating it between
+        # waypoints would invent a straight walk); the prediction is interpolated there.
+        keep = (gt_time >= traj_time_s[0]) & (gt_time <= traj_time_s[-1])
+        if keep.sum() < 2 or np.ptp(gt_time[keep]) < MIN_OVERLAP_S:
+            raise _no_overlap(traj_time_s, gt_time)
+        t = gt_time[keep]
+        gt_xy = gt.pos_m[keep, :2]
+        pred_at = np.stack([np.interp(t, traj_time_s, pred_xy_m[:, c]) for c in range(2)], axis=1)
+        notes += (f"sparse ground truth: scored at its {t.shape[0]} own times (median "
+                  f"{np.median(np.diff(t)):.1f} s apart); RTE over pairs of them at least 60 s apart",)
+        aligned, alignment = align_trajectory(t, pred_at, gt_xy, align)
+        metrics = position_metrics(t, aligned, gt_xy)
+        notes += _alignment_warnings(alignment, aligned, gt_xy, t)
+        return SequenceResult(sequence=name, method=method, metrics=metrics, alignment=alignment, time_s=t,
+                              pred_xy_m=aligned, gt_xy_m=gt_xy, notes=notes,
+                              pred_length_m=path_length(pred_xy_m[(traj_time_s >= t[0]) & (traj_time_s <= t[-1])]))
     inside = (traj_time_s >= gt_time[0]) & (traj_time_s <= gt_time[-1])
     if inside.sum() < 2 or np.ptp(traj_time_s[inside]) < MIN_OVERLAP_S:
-        raise RoninError(
-            f"trajectory ({traj_time_s[0]:.2f}-{traj_time_s[-1]:.2f} s) and ground truth "
-            f"({gt_time[0]:.2f}-{gt_time[-1]:.2f} s) do not overlap in time",
-            hint="Both must use the same clock (the IMU log's time_s)")
+        raise _no_overlap(traj_time_s, gt_time)
     t = traj_time_s[inside]
     gt_xy = np.stack([np.interp(t, gt_time, gt.pos_m[:, c]) for c in range(2)], axis=1)
     aligned, alignment = align_trajectory(t, pred_xy_m[inside], gt_xy, align)
     metrics = position_metrics(t, aligned, gt_xy)
+    notes += _alignment_warnings(alignment, aligned, gt_xy, t)
     heading = None
     if gt.heading_rad is not None and (heading_rad is not None or device_heading_rad is not None):
         gt_heading = interp_angle(t, gt_time, gt.heading_rad)
@@ -147,7 +166,44 @@ def evaluate_trajectory(name: str, traj_time_s: np.ndarray, pred_xy_m: np.ndarra
                                   None if device_heading_rad is None else device_heading_rad[inside],
                                   to_gt, how)
     return SequenceResult(sequence=name, method=method, metrics=metrics, alignment=alignment,
-                          time_s=t, pred_xy_m=aligned, gt_xy_m=gt_xy, notes=notes, heading=heading)
+                          time_s=t, pred_xy_m=aligned, gt_xy_m=gt_xy, notes=notes, heading=heading,
+                          pred_length_m=path_length(aligned))
+
+
+SPARSE_GT_STEP_S = 0.25   # a ground truth sampled more coarsely than this is scored at its own times
+
+
+def is_sparse(traj_time_s: np.ndarray, gt_time_s: np.ndarray) -> bool:
+    """Waypoints or 1 Hz GPS against a 100 Hz trajectory."""
+    if gt_time_s.shape[0] < 2:
+        return False
+    gt_step = float(np.median(np.diff(gt_time_s)))
+    traj_step = float(np.median(np.diff(traj_time_s))) if traj_time_s.shape[0] > 1 else 0.0
+    return gt_step > SPARSE_GT_STEP_S and gt_step > 2 * traj_step
+
+
+def _no_overlap(traj_time_s: np.ndarray, gt_time: np.ndarray) -> RoninError:
+    return RoninError(
+        f"trajectory ({traj_time_s[0]:.2f}-{traj_time_s[-1]:.2f} s) and ground truth "
+        f"({gt_time[0]:.2f}-{gt_time[-1]:.2f} s) do not overlap in time",
+        hint="Both must use the same clock (the IMU log's time_s)")
+
+
+def _alignment_warnings(alignment: Alignment, aligned: np.ndarray, gt_xy: np.ndarray,
+                        time_s: np.ndarray) -> tuple[str, ...]:
+    """A note when the start segment the alignment was fitted on moved in the ground truth but not
+    in the prediction (GPS wandering while the walker stood): its rotation is then noise."""
+    if alignment.mode not in ("first5", "first5m"):
+        return ()
+    end = int(np.searchsorted(time_s, time_s[0] + alignment.segment_s, side="right"))
+    end = max(end, 2)
+    pred_travel = path_length(aligned[:end])
+    gt_travel = path_length(gt_xy[:end])
+    if gt_travel >= 3.0 and pred_travel < 0.3 * gt_travel:
+        return (f"warning: the {alignment.mode} alignment was fitted on {gt_travel:.1f} m of ground-truth "
+                f"travel while the prediction moved {pred_travel:.1f} m (GPS wander at the start?): "
+                f"its rotation is unreliable; try --align full",)
+    return ()
 
 
 def sequence_name(path: str) -> str:

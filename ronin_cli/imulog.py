@@ -21,6 +21,7 @@ class GroundTruth:
         phone_world_yaw_rad: the recorded yaw (rad) taking ground-truth-world vectors into the
             world of the log's own orientation (``quat_wxyz``), when the recording knows it (this
             project's simulator writes it to ``info.json`` as ``yaw_offset_rad``), else None.
+        notes: facts about how it was read, carried into the evaluation's notes.
     """
 
     time_s: np.ndarray
@@ -28,6 +29,7 @@ class GroundTruth:
     quat_wxyz: np.ndarray | None = None
     heading_rad: np.ndarray | None = None
     phone_world_yaw_rad: float | None = None
+    notes: tuple[str, ...] = ()      # how it was read (GPS accuracy, waypoints...), for reports
 
 
 @dataclass(frozen=True)

@@ -14,16 +14,21 @@ from ronin_cli.io.oxiod import read_oxiod, read_oxiod_ground_truth
 from ronin_cli.io.ronin_csv import (GT_COLUMNS, IMU_COLUMNS, read_ground_truth_csv,
                                     read_ronin_csv)
 from ronin_cli.io.ronin_hdf5 import HDF5_MAGIC, read_ronin_hdf5
+from ronin_cli.io.getsensordata import looks_like_getsensordata, read_getsensordata, waypoints
+from ronin_cli.io.gps import DEFAULT_MAX_ACCURACY_M, read_location_csv
 from ronin_cli.io.phyphox import looks_like_phyphox, read_phyphox
 from ronin_cli.io.sensor_logger import looks_like_sensor_logger, read_sensor_logger
 from ronin_cli.io.table import first_line, require_file
+from ronin_cli.io.trajectory_formats import looks_like_euroc, looks_like_tum, read_euroc, read_tum
 from ronin_cli.io.validate import validate_log
 
 READERS = {"ronin-csv": read_ronin_csv, "ronin-hdf5": read_ronin_hdf5, "oxiod": read_oxiod,
-           "sensor-logger": read_sensor_logger, "phyphox": read_phyphox}
+           "sensor-logger": read_sensor_logger, "phyphox": read_phyphox,
+           "getsensordata": read_getsensordata}
 LOG_FORMATS = tuple(READERS)
 SUPPORTED = ("ronin CSV (header time_s,gyro_x,...,acc_z[,qw,qx,qy,qz]), RoNIN HDF5 (data.hdf5), "
-             "OxIOD (imuN.csv or its folder), Sensor Logger or phyphox (export folder or .zip)")
+             "OxIOD (imuN.csv or its folder), Sensor Logger or phyphox (export folder or .zip), "
+             "GetSensorData (logfile .txt)")
 
 
 def detect_format(path: str) -> str:
@@ -46,6 +51,8 @@ def detect_format(path: str) -> str:
         magic = handle.read(8)
     if magic == HDF5_MAGIC:
         return "ronin-hdf5"
+    if looks_like_getsensordata(path):
+        return "getsensordata"
     if magic[:4] == b"PK\x03\x04":
         if looks_like_sensor_logger(path) and not looks_like_phyphox(path):
             return "sensor-logger"
@@ -95,11 +102,14 @@ def read_log(path: str, fmt: str | None = None, *, max_gap_s: float = 1.0) -> Im
     return validate_log(log, max_gap_s=max_gap_s)
 
 
-def read_ground_truth(path: str) -> tuple[float, GroundTruth]:
+def read_ground_truth(path: str, gps_max_accuracy_m: float = DEFAULT_MAX_ACCURACY_M) -> tuple[float, GroundTruth]:
     """Read ground truth alone: returns (absolute t0 of its clock, GroundTruth relative to it).
 
-    Accepts a ground-truth CSV (``time_s,x_m,y_m[,z_m]``), a RoNIN HDF5 file or folder with
-    ``pose/``, an OxIOD sequence folder, or an OxIOD ``viN/tangoN/handN.csv``.
+    Accepts a ground-truth CSV (``time_s,x_m,y_m[,z_m]``), a TUM or EuRoC trajectory, an app's GPS
+    ``Location.csv`` (Sensor Logger, phyphox: local east-north metres, fixes worse than
+    ``gps_max_accuracy_m`` dropped), a GetSensorData logfile (its POSI waypoints), a RoNIN HDF5
+    file or folder with ``pose/``, an OxIOD sequence folder, or an OxIOD ``viN/tangoN/handN.csv``
+    (on the clock of the ``imuN.csv`` beside it, when there is one).
     """
     if not os.path.exists(path):
         raise RoninError("file not found", path=path, hint="Check the path")
@@ -108,20 +118,44 @@ def read_ground_truth(path: str) -> tuple[float, GroundTruth]:
         with open(path, "rb") as handle:
             is_hdf5 = handle.read(8) == HDF5_MAGIC
         if not is_hdf5:
+            if looks_like_getsensordata(path):
+                return waypoints(path)
+            if looks_like_euroc(path):
+                return read_euroc(path)
+            if looks_like_tum(path):
+                return read_tum(path)
             line = first_line(path)
-            cells = [c.strip() for c in line.split(",")]
+            cells = [c.strip().strip('"') for c in line.replace(";", ",").replace("\t", ",").split(",")]
+            lowered = [c.lower() for c in cells]
+            if any(c.startswith("latitude") for c in lowered):
+                return read_location_csv(path, max_accuracy_m=gps_max_accuracy_m)
             if "x_m" in cells or "time_s" in cells:
                 return read_ground_truth_csv(path)
             if len(cells) == 9 and all(_is_number(c) for c in cells):
-                return 0.0, read_oxiod_ground_truth(path)
+                return _oxiod_ground_truth_alone(path)
             raise RoninError("unknown ground-truth format", path=path,
-                             hint=f"Expected a CSV with header {','.join(GT_COLUMNS)}[,z_m], a RoNIN "
-                             "data.hdf5 with pose/tango_pos, or an OxIOD sequence")
+                             hint=f"Expected a CSV with header {','.join(GT_COLUMNS)}[,z_m], TUM, EuRoC, a "
+                             "Location.csv (GPS), a GetSensorData logfile, a RoNIN data.hdf5 with "
+                             "pose/tango_pos, or an OxIOD sequence")
     log = read_log(path)
     if log.ground_truth is None:
         raise RoninError("holds no ground truth", path=path,
                          hint="RoNIN HDF5 needs pose/tango_pos; OxIOD needs viN/tangoN/handN.csv")
     return log.t0_s, log.ground_truth
+
+
+def _oxiod_ground_truth_alone(path: str) -> tuple[float, GroundTruth]:
+    """An OxIOD ground-truth file: its rows belong to the IMU rows of ``imuN.csv`` beside it, so
+    that file gives the clock (UNIX seconds on the office floors); without it, row / 100 Hz."""
+    import re
+
+    match = re.search(r"(\d+)\.csv$", os.path.basename(path))
+    imu = os.path.join(os.path.dirname(os.path.abspath(path)), f"imu{match.group(1)}.csv") if match else ""
+    if imu and os.path.exists(imu):
+        log = read_oxiod(imu)
+        if log.ground_truth is not None:
+            return log.t0_s, log.ground_truth
+    return 0.0, read_oxiod_ground_truth(path)
 
 
 __all__ = ["LOG_FORMATS", "detect_format", "read_ground_truth", "read_log"]
