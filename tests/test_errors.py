@@ -241,3 +241,42 @@ def test_world_upside_down(tmp_path):
     acc_held = held.inv().apply([0.0, 0.0, 9.81]) + np.random.default_rng(2).normal(0, 0.3, acc.shape)
     inverse = write_ronin_csv(tmp_path / "inv.csv", t, gyro, acc_held, held.inv().as_quat(scalar_first=True))
     _assert_user_error(*_run_predict(inverse, tmp_path), "not gravity-aligned", "80 deg from up")
+
+
+def test_partial_quaternion_and_duplicated_columns(tmp_path):
+    t, gyro, acc, quat = _walk_rows()
+    path = tmp_path / "partial.csv"
+    np.savetxt(path, np.column_stack([t, gyro, acc, quat[:, :3]]), delimiter=",", comments="",
+               header="time_s,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z,qw,qx,qy")
+    _assert_user_error(*_run_predict(path, tmp_path), "partly given quaternion", "qz")
+    for header in ("time_s,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z,gyro_x",
+                   "time_s,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z,gyro_x "):
+        dup = tmp_path / "dup.csv"
+        np.savetxt(dup, np.column_stack([t, gyro, acc, gyro[:, 0]]), delimiter=",", comments="", header=header)
+        _assert_user_error(*_run_predict(dup, tmp_path), "gyro_x", "more than once")
+
+
+def test_trailing_empty_row_is_dropped_with_a_note(tmp_path):
+    from ronin_cli.io import read_log
+
+    t, gyro, acc, quat = _walk_rows()
+    path = write_ronin_csv(tmp_path / "trail.csv", t, gyro, acc, quat)
+    with open(path, "a") as handle:
+        handle.write(",,,,,,,,,,\n")
+    log = read_log(path)
+    assert log.n_frames == t.shape[0]
+    assert any("empty row" in n for n in log.notes)
+
+
+def test_magnetometer_columns_enable_ahrs_mag(tmp_path):
+    from ronin_cli.io import read_log
+
+    t, gyro, acc, quat = _walk_rows()
+    path = tmp_path / "mag.csv"
+    mag = np.tile([20.0, 0.0, -40.0], (t.shape[0], 1))
+    np.savetxt(path, np.column_stack([t, gyro, acc, quat, mag]), delimiter=",", comments="",
+               header="time_s,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z,qw,qx,qy,qz,mag_x,mag_y,mag_z")
+    log = read_log(str(path))
+    np.testing.assert_allclose(log.mag_uT, mag)
+    result, out = _run_predict(path, tmp_path, "--orientation", "ahrs-mag")
+    assert result.exit_code == 0, result.output

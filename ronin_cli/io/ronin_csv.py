@@ -1,8 +1,9 @@
 """The project's own documented CSV formats ("ronin CSV").
 
-IMU log: header row ``time_s,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z[,qw,qx,qy,qz]``:
+IMU log: header row ``time_s,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z[,qw,qx,qy,qz][,mag_x,mag_y,mag_z]``:
 time in seconds (any origin), gyro in rad/s and acceleration in m/s^2 including gravity, both in
-the device frame; optional device orientation quaternion (device -> gravity-aligned world, z up).
+the device frame; optional device orientation quaternion (device -> gravity-aligned world, z up)
+and magnetometer (µT, device frame; for ``--orientation ahrs-mag``).
 
 Ground truth: header row ``time_s,x_m,y_m[,z_m]`` on the same clock as the IMU log.
 
@@ -20,6 +21,7 @@ from ronin_cli.io.validate import check_finite
 
 IMU_COLUMNS = ["time_s", "gyro_x", "gyro_y", "gyro_z", "acc_x", "acc_y", "acc_z"]
 QUAT_COLUMNS = ["qw", "qx", "qy", "qz"]
+MAG_COLUMNS = ["mag_x", "mag_y", "mag_z"]
 GT_COLUMNS = ["time_s", "x_m", "y_m"]
 TRAJECTORY_COLUMNS = ["time_s", "x_m", "y_m", "vx_m_s", "vy_m_s"]
 
@@ -35,15 +37,18 @@ def _require_columns(columns: list[str], required: list[str], path: str, what: s
 
 def read_ronin_csv(path: str) -> ImuLog:
     """Read an IMU log in the ronin CSV format (see module docstring)."""
-    columns, data = read_numeric_csv(path, header=True)
+    notes: list[str] = []
+    columns, data = read_numeric_csv(path, header=True, notes=notes)
     _require_columns(columns, IMU_COLUMNS, path, "ronin CSV IMU log "
                      "(optional qw,qx,qy,qz for the orientation)")
     col = {name: i for i, name in enumerate(columns)}
-    has_quat = all(c in col for c in QUAT_COLUMNS)
-    used = IMU_COLUMNS + (QUAT_COLUMNS if has_quat else [])
+    has_quat = _all_or_none(col, QUAT_COLUMNS, path, "quaternion")
+    has_mag = _all_or_none(col, MAG_COLUMNS, path, "magnetometer")
+    used = IMU_COLUMNS + (QUAT_COLUMNS if has_quat else []) + (MAG_COLUMNS if has_mag else [])
     values = data[:, [col[c] for c in used]]
     check_finite("the log", values, used, path)
     time_abs = values[:, 0]
+    q_end = 11 if has_quat else 7
     return ImuLog(
         source=path,
         format="ronin-csv",
@@ -52,7 +57,18 @@ def read_ronin_csv(path: str) -> ImuLog:
         gyro_rad_s=values[:, 1:4].copy(),
         acc_m_s2=values[:, 4:7].copy(),
         quat_wxyz=values[:, 7:11].copy() if has_quat else None,
+        mag_uT=values[:, q_end:q_end + 3].copy() if has_mag else None,
+        notes=tuple(notes),
     )
+
+
+def _all_or_none(col: dict[str, int], names: list[str], path: str, what: str) -> bool:
+    present = [c for c in names if c in col]
+    if present and len(present) < len(names):
+        missing = [c for c in names if c not in col]
+        raise RoninError(f"a partly given {what}: {','.join(present)} without {','.join(missing)}",
+                         path=path, hint=f"Give all of {','.join(names)} or none")
+    return bool(present)
 
 
 def read_ground_truth_csv(path: str) -> tuple[float, GroundTruth]:

@@ -1,7 +1,7 @@
 """The RoNIN dataset layout: ``data.hdf5`` with an optional ``info.json`` beside it.
 
 Groups used: ``synced/time`` (s), ``synced/gyro_uncalib`` (or ``synced/gyro``, rad/s),
-``synced/acce`` (m/s^2 incl. gravity), ``synced/game_rv`` (device orientation, quaternion w,x,y,z;
+``synced/acce`` (m/s^2 incl. gravity), optional ``synced/magnet`` (µT), ``synced/game_rv`` (device orientation, quaternion w,x,y,z;
 Android's game rotation vector), and when present ``pose/tango_pos`` (m), ``pose/tango_ori``
 (quaternion w,x,y,z) and ``pose/body_heading`` (rad, this project's simulator). ``info.json``
 calibration, when present: ``gyro = gyro_uncalib - imu_init_gyro_bias``,
@@ -80,6 +80,7 @@ def read_ronin_hdf5(path: str) -> ImuLog:
         gyro = np.asarray(synced[gyro_key], dtype=np.float64)
         acc = np.asarray(synced["acce"], dtype=np.float64)
         quat = np.asarray(synced["game_rv"], dtype=np.float64) if "game_rv" in synced else None
+        mag = np.asarray(synced["magnet"], dtype=np.float64) if "magnet" in synced else None
         gt = None
         if "pose" in f and "tango_pos" in f["pose"]:
             pose = f["pose"]
@@ -90,7 +91,7 @@ def read_ronin_hdf5(path: str) -> ImuLog:
             gt = (gt_pos, gt_ori, heading)
     n = time_abs.shape[0]
     for name, arr, width in (("synced/" + gyro_key, gyro, 3), ("synced/acce", acc, 3),
-                             ("synced/game_rv", quat, 4)):
+                             ("synced/game_rv", quat, 4), ("synced/magnet", mag, 3)):
         if arr is not None and arr.shape != (n, width):
             raise RoninError(f"{name} has shape {arr.shape}, expected ({n}, {width}) to match "
                              f"synced/time", path=data_path)
@@ -99,6 +100,8 @@ def read_ronin_hdf5(path: str) -> ImuLog:
     check_finite("synced/acce", acc, ["x", "y", "z"], data_path)
     if quat is not None:
         check_finite("synced/game_rv", quat, ["w", "x", "y", "z"], data_path)
+    if mag is not None:
+        check_finite("synced/magnet", mag, ["x", "y", "z"], data_path)
 
     notes = [f"RoNIN HDF5 ({gyro_key})"]
     if gyro_key == "gyro_uncalib":
@@ -124,6 +127,6 @@ def read_ronin_hdf5(path: str) -> ImuLog:
                                    phone_world_yaw_rad=None if yaw is None else float(yaw))
     return ImuLog(
         source=data_path, format="ronin-hdf5", t0_s=float(time_abs[0]),
-        time_s=time_abs - time_abs[0], gyro_rad_s=gyro, acc_m_s2=acc, quat_wxyz=quat,
+        time_s=time_abs - time_abs[0], gyro_rad_s=gyro, acc_m_s2=acc, quat_wxyz=quat, mag_uT=mag,
         ground_truth=ground_truth, notes=tuple(notes),
     )

@@ -20,12 +20,14 @@ def require_file(path: str) -> None:
         raise RoninError("file is empty", path=path, hint="The logger may have crashed before writing")
 
 
-def read_numeric_csv(path: str, *, header: bool, min_rows: int = 2) -> tuple[list[str], np.ndarray]:
+def read_numeric_csv(path: str, *, header: bool, min_rows: int = 2,
+                     notes: list[str] | None = None) -> tuple[list[str], np.ndarray]:
     """Read a comma-separated table of numbers.
 
     Returns the column names (from the header row, or ``col0..`` without one) and a (N, C)
     float64 array. Raises on an unreadable, empty, header-only or non-numeric table, naming the
-    first bad cell.
+    first bad cell. Empty rows at the very end (an export's trailing separator line) are dropped,
+    with a line in ``notes``.
     """
     require_file(path)
     try:
@@ -40,6 +42,22 @@ def read_numeric_csv(path: str, *, header: bool, min_rows: int = 2) -> tuple[lis
         frame.columns = [str(c).strip() for c in frame.columns]
     else:
         frame.columns = [f"col{i}" for i in range(frame.shape[1])]
+    empty = frame.isna().all(axis=1).to_numpy()
+    if empty.any() and empty[-1]:
+        last = int(np.nonzero(~empty)[0][-1]) + 1 if (~empty).any() else 0
+        dropped = frame.shape[0] - last
+        frame = frame.iloc[:last]
+        if notes is not None:
+            notes.append(f"dropped {dropped} empty row(s) at the end of the file")
+    if header:
+        names = list(frame.columns)
+        # pandas renames a repeated header cell "x" to "x.1"
+        duplicated = [c for c in set(names) if names.count(c) > 1]
+        duplicated += [c.rsplit(".", 1)[0] for c in names
+                       if "." in c and c.rsplit(".", 1)[1].isdigit() and c.rsplit(".", 1)[0] in names]
+        if duplicated:
+            raise RoninError(f"the header names column(s) {', '.join(sorted(duplicated))} more than once",
+                             path=path, hint="Rename or drop the repeated column")
     if frame.shape[0] == 0:
         raise RoninError("file has a header row but no data rows", path=path)
     if frame.shape[0] < min_rows:
