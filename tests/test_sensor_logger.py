@@ -85,13 +85,15 @@ def test_mistakes_real_exports_contain(walk, tmp_path):
     write_sensor_logger(replace(walk, quat_wxyz=flipped.as_quat(scalar_first=True)), str(out), "ios")
     with pytest.raises(RoninError, match="not gravity-aligned"):
         read_log(str(out))
-    # the iOS sign forgotten (Metadata says android, data is iOS): gravity comes out down
+    # the sign of another platform (Metadata says android, data has iOS's sign, as the app's
+    # "Standardise Units & Frames" setting can make it): the orientation says which sign is up
     write_sensor_logger(walk, str(out), "ios")
     meta = pd.read_csv(out / "Metadata.csv")
     meta["platform"] = "android"
     meta.to_csv(out / "Metadata.csv", index=False)
-    with pytest.raises(RoninError, match="not gravity-aligned|magnitude"):
-        read_log(str(out))
+    log = read_log(str(out))
+    assert any("opposite of android's documented" in n for n in log.notes)
+    np.testing.assert_allclose(log.acc_m_s2, walk.acc_m_s2, atol=1e-5)
 
 
 def test_trailing_empty_row_is_dropped_with_a_note(walk, tmp_path):

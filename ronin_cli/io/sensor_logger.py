@@ -190,7 +190,15 @@ def read_sensor_logger(path: str) -> ImuLog:
     if orientation is not None:
         q = orientation.values / np.linalg.norm(orientation.values, axis=1, keepdims=True)
         quat = slerp_quats_wxyz(t, (orientation.time_ns - t0_ns) * 1e-9, q)
-        quat, convention = orientation_convention(quat, acc, rec.where(ORIENTATION))
+        try:
+            quat, convention = orientation_convention(quat, acc, rec.where(ORIENTATION))
+        except RoninError:
+            # The app's "Standardise Units & Frames" setting gives iOS exports Android's sign (and
+            # the reverse for a mislabelled platform): the other sign may be the one that fits.
+            quat, convention = orientation_convention(quat, -acc, rec.where(ORIENTATION))
+            acc = -acc
+            notes.append(f"acceleration sign: the opposite of {platform}'s documented one fits the "
+                         f"orientation (gravity up); used it (\"Standardise Units & Frames\" export?)")
         notes.append(convention)
     mag = on_clock(magnet) if magnet is not None else None
     if keep.sum() < gyro.time_ns.shape[0]:
