@@ -82,17 +82,24 @@ def test_mistakes_real_exports_contain(walk, tmp_path):
         read_log(str(out))
     # an orientation whose world is upside down
     flipped = Rotation.from_euler("x", 180, degrees=True) * Rotation.from_quat(walk.quat_wxyz, scalar_first=True)
-    write_sensor_logger(replace(walk, quat_wxyz=flipped.as_quat(scalar_first=True)), str(out), "ios")
+    write_sensor_logger(replace(walk, quat_wxyz=flipped.as_quat(scalar_first=True)), str(out), "android",
+                        total_acceleration=False)
     with pytest.raises(RoninError, match="not gravity-aligned"):
         read_log(str(out))
-    # the sign of another platform (Metadata says android, data has iOS's sign, as the app's
-    # "Standardise Units & Frames" setting can make it): the orientation says which sign is up
+    # iOS data labelled android: gravity comes out down
     write_sensor_logger(walk, str(out), "ios")
     meta = pd.read_csv(out / "Metadata.csv")
     meta["platform"] = "android"
     meta.to_csv(out / "Metadata.csv", index=False)
+    with pytest.raises(RoninError, match="not gravity-aligned"):
+        read_log(str(out))
+    # an iOS export with standardised frames (Android's sign): the orientation says which is up
+    write_sensor_logger(walk, str(out), "android", total_acceleration=False)
+    meta = pd.read_csv(out / "Metadata.csv")
+    meta["platform"] = "ios"
+    meta.to_csv(out / "Metadata.csv", index=False)
     log = read_log(str(out))
-    assert any("opposite of android's documented" in n for n in log.notes)
+    assert any("Standardise Units & Frames" in n for n in log.notes)
     np.testing.assert_allclose(log.acc_m_s2, walk.acc_m_s2, atol=1e-5)
 
 

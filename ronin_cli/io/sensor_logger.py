@@ -193,12 +193,16 @@ def read_sensor_logger(path: str) -> ImuLog:
         try:
             quat, convention = orientation_convention(quat, acc, rec.where(ORIENTATION))
         except RoninError:
-            # The app's "Standardise Units & Frames" setting gives iOS exports Android's sign (and
-            # the reverse for a mislabelled platform): the other sign may be the one that fits.
+            # The app's "Standardise Units & Frames" setting gives iOS exports Android's sign: then
+            # the un-negated acceleration is the one the orientation turns up. (Only for iOS: an
+            # Android export always has Android's sign, and a world upside down with a negated
+            # acceleration looks the same as this, so no guess is made there.)
+            if platform != "ios" or not rec.has(USER):
+                raise
             quat, convention = orientation_convention(quat, -acc, rec.where(ORIENTATION))
             acc = -acc
-            notes.append(f"acceleration sign: the opposite of {platform}'s documented one fits the "
-                         f"orientation (gravity up); used it (\"Standardise Units & Frames\" export?)")
+            notes.append("acceleration sign: Android's (a \"Standardise Units & Frames\" iOS export): the "
+                         "iOS negation does not fit the orientation, the Android sign does")
         notes.append(convention)
     mag = on_clock(magnet) if magnet is not None else None
     if keep.sum() < gyro.time_ns.shape[0]:
