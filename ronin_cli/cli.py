@@ -6,6 +6,7 @@ import os
 import sys
 
 import click
+import numpy as np
 
 from ronin_cli import __version__
 from ronin_cli.core.align import ALIGN_MODES
@@ -40,8 +41,35 @@ def _parse_start(value: str) -> tuple[float, float]:
     try:
         x, y = (float(v) for v in value.split(","))
     except ValueError:
-        raise click.BadParameter(f"expected X,Y in metres, got {value!r}") from None
+        raise click.BadParameter(f"expected X,Y in metres, got {value!r}", param_hint="--start") from None
+    if not (np.isfinite(x) and np.isfinite(y)):
+        raise click.BadParameter(f"expected finite X,Y in metres, got {value!r}", param_hint="--start")
     return x, y
+
+
+PLOT_EXTENSIONS = (".png", ".pdf", ".svg", ".jpg", ".jpeg")
+
+
+def _check_plot_output(path: str, inputs: tuple[str, ...]) -> None:
+    """--plot / --report: the extension, matplotlib and the folder, before any work."""
+    from ronin_cli.io.writers import check_output_path
+
+    if not path.lower().endswith(PLOT_EXTENSIONS):
+        raise RoninError(f"unknown plot file type (use {', '.join(PLOT_EXTENSIONS)})", path=path)
+    _require_matplotlib()
+    check_output_path(path, inputs)
+
+
+def _require_matplotlib() -> None:
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        raise RoninError("plots need matplotlib", hint="pip install 'ronin-inertial[plot]'") from None
+
+
+def _check_max_gap(max_gap_s: float) -> None:
+    if not np.isfinite(max_gap_s) or max_gap_s <= 0:
+        raise click.BadParameter(f"must be a positive number of seconds, got {max_gap_s}", param_hint="--max-gap")
 
 
 def _predict_options(func):
@@ -58,9 +86,9 @@ def _predict_options(func):
                           "accelerometer (ahrs) and magnetometer (ahrs-mag). auto = the log's own "
                           "while its yaw follows its own gyro (within 0.5 deg/s RMS), else the AHRS "
                           "without magnetometer; the output's notes say which and why."),
-        click.option("--stride", type=click.IntRange(min=1), default=None,
+        click.option("--stride", type=click.IntRange(min=1, max=100_000), default=None,
                      help="Frames between model windows (default: the model's own)."),
-        click.option("--threads", type=click.IntRange(min=1), default=None,
+        click.option("--threads", type=click.IntRange(min=1, max=64), default=None,
                      help="onnxruntime threads (default: all cores)."),
         click.option("--max-gap", "max_gap_s", type=float, default=1.0, show_default=True,
                      help="Longest gap between samples (s) that is interpolated; longer is an error."),
@@ -121,13 +149,18 @@ def predict(log, output, output_format, start, plot_path, quiet, model, methods,
     relative headings are meaningful), starting at --start.
     """
     from ronin_cli.io import read_log
-    from ronin_cli.io.writers import write_trajectory_csv, write_tum
+    from ronin_cli.io.writers import check_output_path, write_trajectory_csv, write_tum
     from ronin_cli.predict import predict as run_predict
 
     if len(methods) > 1:
         raise click.BadParameter("predict takes one --method", param_hint="--method")
+    _check_max_gap(max_gap_s)
     config = _config(model, methods, orientation, stride, threads, _parse_start(start),
                      _heading_choice(heading_flag, heading_model))[0]
+    inputs = tuple(p for p in (log, model, heading_model) if p)
+    check_output_path(output, inputs)
+    if plot_path:
+        _check_plot_output(plot_path, inputs + (output,))
     imu = read_log(log, fmt, max_gap_s=max_gap_s)
     traj = run_predict(imu, config)
     kind = output_format or ("tum" if output.endswith((".tum", ".txt")) else "csv")
@@ -231,7 +264,19 @@ def evaluate(pred, gt_path, list_path, align, json_path, report_dir, sync_gt, gp
     has the MSE of (sin, cos).
     """
     from ronin_cli import evaluate as ev
+    from ronin_cli.io.writers import check_output_path
 
+    _check_max_gap(max_gap_s)
+    inputs = tuple(p for p in (pred, gt_path, list_path, model, heading_model) if p)
+    if json_path:
+        check_output_path(json_path, inputs)
+    if report_dir:
+        if os.path.exists(report_dir) and not os.path.isdir(report_dir):
+            raise RoninError("the report folder is an existing file", path=report_dir,
+                             hint="Name a folder (it is created)")
+        if os.path.realpath(report_dir) in {os.path.realpath(p) for p in inputs}:
+            raise RoninError("the report folder is an input", path=report_dir)
+        _require_matplotlib()
     configs = _config(model, methods, orientation, stride, threads,
                       heading=_heading_choice(heading_flag, heading_model))
     by_method: dict[str, list] = {}
@@ -354,8 +399,9 @@ def info(model):
 @click.option("--seed", type=int, default=0, show_default=True, help="Random seed.")
 @click.option("--rate", "rate_hz", type=float, default=200.0, show_default=True, help="IMU rate (Hz).")
 @click.option("--name", default="walk", show_default=True, help="File name stem (single walk).")
+@click.option("--overwrite", is_flag=True, help="Write into a folder that already holds files.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
-def simulate(out_dir, subjects, minutes, seed, rate_hz, name, quiet):
+def simulate(out_dir, subjects, minutes, seed, rate_hz, name, overwrite, quiet):
     """Write SYNTHETIC pedestrian IMU data with ground truth (RoNIN layout).
 
     A physical model in numpy: walks, turns, stops, sitting, backward/sideways steps, turns on
@@ -366,6 +412,22 @@ def simulate(out_dir, subjects, minutes, seed, rate_hz, name, quiet):
     """
     from ronin_cli.simulate import SimConfig, simulate_dataset, simulate_walk, write_sequence
 
+    if not (np.isfinite(minutes) and 0 < minutes <= 24 * 60):
+        raise click.BadParameter(f"must be between 0 and 1440 minutes, got {minutes}", param_hint="--minutes")
+    if not (np.isfinite(rate_hz) and 20.0 <= rate_hz <= 2000.0):
+        raise click.BadParameter(f"must be 20-2000 Hz, got {rate_hz}", param_hint="--rate")
+    if subjects and minutes * 60.0 / subjects <= 30.0:
+        raise click.BadParameter(f"{minutes:g} minutes over {subjects} subjects leaves each under 30 s (the "
+                                 f"shortest sequence written)", param_hint="--minutes")
+    if os.path.exists(out_dir) and not os.path.isdir(out_dir):
+        raise RoninError("the output is an existing file, not a folder", path=out_dir)
+    if not overwrite and os.path.isdir(out_dir):
+        taken = os.listdir(out_dir) if subjects else [n for n in (f"{name}.csv", f"{name}_gt.csv", name)
+                                                      if os.path.exists(os.path.join(out_dir, n))]
+        if taken:
+            raise RoninError(f"the output folder already holds {', '.join(sorted(taken)[:3])}"
+                             f"{' ...' if len(taken) > 3 else ''}", path=out_dir,
+                             hint="Choose an empty folder, or pass --overwrite")
     if subjects == 0:
         sequence = simulate_walk(SimConfig(duration_s=minutes * 60.0, seed=seed, rate_hz=rate_hz))
         for path in write_sequence(sequence, out_dir, name):

@@ -130,12 +130,25 @@ def evaluate_trajectory(name: str, traj_time_s: np.ndarray, pred_xy_m: np.ndarra
     """
     gt_time = gt_t0_s + gt.time_s
     notes = tuple(notes) + tuple(gt.notes)
+    if np.any(np.diff(gt_time) <= 0):
+        raise RoninError("the ground truth's timestamps are not strictly increasing", path=name,
+                         hint="Sort it by time and drop repeated rows")
+    gt_span, traj_span = float(np.ptp(gt_time)), float(np.ptp(traj_time_s))
+    for ratio, unit in ((1e3, "milliseconds"), (1e6, "microseconds"), (1e9, "nanoseconds")):
+        if traj_span > 0 and 0.5 * ratio < gt_span / traj_span < 2 * ratio:
+            raise RoninError(f"the ground truth spans {gt_span:g} time units against the trajectory's "
+                             f"{traj_span:.1f} s: its time looks like {unit}", path=name,
+                             hint=f"Divide its time by {ratio:g}")
+        if gt_span > 0 and 0.5 * ratio < traj_span / gt_span < 2 * ratio:
+            raise RoninError(f"the trajectory spans {traj_span:g} time units against the ground truth's "
+                             f"{gt_span:.1f} s: its time looks like {unit}", path=name,
+                             hint=f"Divide its time by {ratio:g}")
     if is_sparse(traj_time_s, gt_time):
         # Waypoints or 1 Hz GPS: score at the ground truth's own times (interpolating it between
         # waypoints would invent a straight walk); the prediction is interpolated there.
         keep = (gt_time >= traj_time_s[0]) & (gt_time <= traj_time_s[-1])
         if keep.sum() < 2 or np.ptp(gt_time[keep]) < MIN_OVERLAP_S:
-            raise _no_overlap(traj_time_s, gt_time)
+            raise _no_overlap(traj_time_s, gt_time, name)
         t = gt_time[keep]
         gt_xy = gt.pos_m[keep, :2]
         pred_at = np.stack([np.interp(t, traj_time_s, pred_xy_m[:, c]) for c in range(2)], axis=1)
@@ -149,7 +162,7 @@ def evaluate_trajectory(name: str, traj_time_s: np.ndarray, pred_xy_m: np.ndarra
                               pred_length_m=path_length(pred_xy_m[(traj_time_s >= t[0]) & (traj_time_s <= t[-1])]))
     inside = (traj_time_s >= gt_time[0]) & (traj_time_s <= gt_time[-1])
     if inside.sum() < 2 or np.ptp(traj_time_s[inside]) < MIN_OVERLAP_S:
-        raise _no_overlap(traj_time_s, gt_time)
+        raise _no_overlap(traj_time_s, gt_time, name)
     t = traj_time_s[inside]
     gt_xy = np.stack([np.interp(t, gt_time, gt.pos_m[:, c]) for c in range(2)], axis=1)
     aligned, alignment = align_trajectory(t, pred_xy_m[inside], gt_xy, align)
@@ -182,10 +195,10 @@ def is_sparse(traj_time_s: np.ndarray, gt_time_s: np.ndarray) -> bool:
     return gt_step > SPARSE_GT_STEP_S and gt_step > 2 * traj_step
 
 
-def _no_overlap(traj_time_s: np.ndarray, gt_time: np.ndarray) -> RoninError:
+def _no_overlap(traj_time_s: np.ndarray, gt_time: np.ndarray, name: str) -> RoninError:
     return RoninError(
         f"trajectory ({traj_time_s[0]:.2f}-{traj_time_s[-1]:.2f} s) and ground truth "
-        f"({gt_time[0]:.2f}-{gt_time[-1]:.2f} s) do not overlap in time",
+        f"({gt_time[0]:.2f}-{gt_time[-1]:.2f} s) do not overlap in time", path=name,
         hint="Both must use the same clock (the IMU log's time_s)")
 
 
@@ -269,8 +282,17 @@ def read_list(list_path: str) -> list[str]:
     """Sequence names from a list file: one per line, blank lines and ``#`` comments ignored."""
     if not os.path.exists(list_path):
         raise RoninError("list file not found", path=list_path)
-    with open(list_path, encoding="utf-8") as handle:
-        names = [ln.split("#", 1)[0].strip() for ln in handle]
+    if os.path.isdir(list_path):
+        raise RoninError("is a folder, expected a list file (one sequence name per line)", path=list_path)
+    with open(list_path, "rb") as handle:
+        raw = handle.read()
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        text = raw.decode("latin-1")   # never fails: every byte is a character
+    if "\x00" in text:
+        raise RoninError("is a binary file, expected a list file (one sequence name per line)", path=list_path)
+    names = [ln.split("#", 1)[0].strip() for ln in text.splitlines()]
     names = [n for n in names if n]
     if not names:
         raise RoninError("list file names no sequences", path=list_path)
@@ -289,6 +311,9 @@ def evaluate_dataset(root: str, names: list[str], config: PredictConfig, align: 
             results.append(result)
         except RoninError as exc:
             failures.append((name, str(exc)))
+        except Exception as exc:  # noqa: BLE001 - one broken sequence must not end a dataset run
+            first = str(exc).splitlines()[0][:160] if str(exc) else ""
+            failures.append((name, f"{os.path.join(root, name)}: unexpected {type(exc).__name__}: {first}"))
         if on_progress is not None:
             on_progress(name)
     return DatasetResult(results=results, failures=failures)

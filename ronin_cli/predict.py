@@ -125,6 +125,9 @@ def predict(log: ImuLog, config: PredictConfig = PredictConfig()) -> Trajectory:
         velocity = velocity_from_positions(t, xy)
         method = "pdr"
     timings["integrate"] = time.perf_counter() - tick
+    if not (np.isfinite(xy).all() and np.isfinite(velocity).all()):
+        raise RoninError(f"the {method} trajectory has NaN/inf values", path=log.source,
+                         hint="A corrupt stretch of the log; check it, or try --method pdr")
     heading_path = _heading_model_path(config.heading)
     if heading_path is not None:
         tick = time.perf_counter()

@@ -55,6 +55,7 @@ class ModelInfo:
     output_name: str
     metadata: dict[str, str]
     dynamic_length: bool = False   # the input's time axis is symbolic: any length runs
+    fixed_batch: int | None = None  # the graph's batch size when it is not symbolic
 
 
 @dataclass
@@ -95,11 +96,23 @@ def load_model(path: str, threads: int | None = None) -> LoadedModel:
     return LoadedModel(info=info, session=session)
 
 
+# Bounds on what a model's metadata may make the runtime allocate or do.
+RATE_RANGE_HZ = (1.0, 2000.0)
+MAX_WINDOW = 100_000
+
+
 def _parse_info(path: str, meta: dict[str, str], session) -> ModelInfo:
     try:
         rate, window, stride = float(meta["sample_rate_hz"]), int(meta["window"]), int(meta["stride"])
     except ValueError:
         raise _not_ronin(path, "sample_rate_hz / window / stride are not numbers") from None
+    if not (RATE_RANGE_HZ[0] <= rate <= RATE_RANGE_HZ[1]):  # also false for NaN
+        raise _not_ronin(path, f"sample_rate_hz {meta['sample_rate_hz']} is outside "
+                         f"{RATE_RANGE_HZ[0]:g}-{RATE_RANGE_HZ[1]:g} Hz")
+    if not 1 <= window <= MAX_WINDOW:
+        raise _not_ronin(path, f"window {window} is outside 1-{MAX_WINDOW} frames")
+    if not 1 <= stride <= window:
+        raise _not_ronin(path, f"stride {stride} is outside 1-{window} (the window)")
     channels = tuple(c.strip() for c in meta["channels"].split(","))
     if channels != CHANNELS:
         raise _not_ronin(path, f"channels {','.join(channels)} (supported: {','.join(CHANNELS)})")
@@ -118,11 +131,16 @@ def _parse_info(path: str, meta: dict[str, str], session) -> ModelInfo:
     shape = inputs[0].shape
     if len(shape) != 3 or shape[1] != 6:
         raise _not_ronin(path, f"input '{inputs[0].name}' has shape {shape}, expected (batch, 6, window)")
+    if inputs[0].type != "tensor(float)":
+        raise _not_ronin(path, f"input '{inputs[0].name}' is {inputs[0].type}, expected float32 (tensor(float))")
+    if isinstance(shape[2], int) and shape[2] != window:
+        raise _not_ronin(path, f"metadata window {window} differs from the graph's input length {shape[2]}")
+    fixed_batch = shape[0] if isinstance(shape[0], int) and shape[0] > 0 else None
     return ModelInfo(
         path=path, task=meta["task"], architecture=meta["architecture"], sample_rate_hz=rate,
         window=window, stride=stride, channels=channels, frame=meta["frame"],
         output_timing=meta["output_timing"], version=meta["version"],
         training_data=meta["training_data"], input_name=inputs[0].name,
         output_name=outputs[0].name, metadata={PREFIX + k: v for k, v in meta.items()},
-        dynamic_length=not isinstance(shape[2], int),
+        dynamic_length=not isinstance(shape[2], int), fixed_batch=fixed_batch,
     )

@@ -43,12 +43,16 @@ def run_windows(model: LoadedModel, features: np.ndarray, starts: np.ndarray,
             raise RoninError("a device_heading model needs the device orientation", path=info.path)
         yaw = window_yaw_rad(phasor_cumsum(quat_wxyz), starts, info.window)
     views = np.lib.stride_tricks.sliding_window_view(features, info.window, axis=0)  # (N-W+1, 6, W)
+    if info.fixed_batch is not None:
+        batch_size = info.fixed_batch
     outputs = []
     for begin in range(0, starts.shape[0], batch_size):
         batch = np.ascontiguousarray(views[starts[begin:begin + batch_size]], dtype=np.float32)
         if yaw is not None:
             batch = rotate_windows_about_z(batch, -yaw[begin:begin + batch_size])
-        outputs.append(model.session.run([info.output_name], {info.input_name: batch})[0])
+        if info.fixed_batch is not None and batch.shape[0] < info.fixed_batch:  # pad the last batch
+            batch = np.concatenate([batch, np.repeat(batch[-1:], info.fixed_batch - batch.shape[0], 0)])
+        outputs.append(_run(model, batch)[: min(batch_size, starts.shape[0] - begin)])
     out = np.concatenate(outputs, axis=0).astype(np.float64)
     if yaw is not None:
         out = rotate_about_z(out, yaw if out.ndim == 2 else yaw[:, None])
@@ -57,7 +61,21 @@ def run_windows(model: LoadedModel, features: np.ndarray, starts: np.ndarray,
     if out.shape != expected:
         raise RoninError(f"model output has shape {out.shape}, expected {expected} for "
                          f"output_timing={info.output_timing}", path=info.path)
+    bad = ~np.isfinite(out)
+    if bad.any():
+        raise RoninError(f"the model produced NaN/inf for {int(bad.reshape(bad.shape[0], -1).any(1).sum())} of "
+                         f"{out.shape[0]} windows", path=info.path,
+                         hint="The model is broken, or the inputs are far outside what it was trained on")
     return out
+
+
+def _run(model: LoadedModel, batch: np.ndarray) -> np.ndarray:
+    info = model.info
+    try:
+        return model.session.run([info.output_name], {info.input_name: batch})[0]
+    except Exception as exc:  # onnxruntime raises its own types for a graph that fails to run
+        raise RoninError(f"the model failed to run ({str(exc).splitlines()[0][:160]})", path=info.path,
+                         hint="Re-export it with `ronin export`") from None
 
 
 def predict_per_frame(model: LoadedModel, time_s: np.ndarray, features: np.ndarray,
@@ -74,15 +92,19 @@ def predict_per_frame(model: LoadedModel, time_s: np.ndarray, features: np.ndarr
     """
     info = model.info
     stride = int(stride or info.stride)
-    if stride < 1:
-        raise RoninError(f"stride must be >= 1, got {stride}")
+    if not 1 <= stride <= info.window:
+        raise RoninError(f"stride must be between 1 and the model's window ({info.window} frames), got {stride}",
+                         path=info.path, hint="Use a smaller --stride")
     n = features.shape[0]
     if info.output_timing == "per_frame" and info.dynamic_length and 0 < n < info.window:
         if info.frame == "device_heading":
             raise RoninError(f"the log has {n} frames, shorter than the model's window ({info.window})",
                              path=info.path)
         whole = np.ascontiguousarray(features.T[None], dtype=np.float32)  # (1, 6, N)
-        return model.session.run([info.output_name], {info.input_name: whole})[0][0].astype(np.float64)
+        out = _run(model, whole)[0].astype(np.float64)
+        if not np.isfinite(out).all():
+            raise RoninError("the model produced NaN/inf", path=info.path)
+        return out
     starts = window_starts(n, info.window, stride)
     if info.output_timing == "window_mean":
         out = run_windows(model, features, starts, batch_size, quat_wxyz)

@@ -17,7 +17,7 @@ import numpy as np
 from ronin_cli.errors import RoninError
 from ronin_cli.imulog import GroundTruth, ImuLog
 from ronin_cli.io.table import read_numeric_csv
-from ronin_cli.io.validate import check_finite
+from ronin_cli.io.validate import check_finite, check_time, check_time_units
 
 IMU_COLUMNS = ["time_s", "gyro_x", "gyro_y", "gyro_z", "acc_x", "acc_y", "acc_z"]
 QUAT_COLUMNS = ["qw", "qx", "qy", "qz"]
@@ -79,6 +79,7 @@ def read_ground_truth_csv(path: str) -> tuple[float, GroundTruth]:
     used = GT_COLUMNS + (["z_m"] if "z_m" in col else [])
     values = data[:, [col[c] for c in used]]
     check_finite("the ground truth", values, used, path)
+    check_time(values[:, 0], path)   # (its unit is checked against the trajectory's span when scored)
     pos = np.zeros((values.shape[0], 3))
     pos[:, : values.shape[1] - 1] = values[:, 1:]
     return float(values[0, 0]), GroundTruth(time_s=values[:, 0] - values[0, 0], pos_m=pos)
@@ -91,4 +92,6 @@ def read_trajectory_csv(path: str) -> tuple[np.ndarray, np.ndarray]:
     col = {name: i for i, name in enumerate(columns)}
     values = data[:, [col["time_s"], col["x_m"], col["y_m"]]]
     check_finite("the trajectory", values, ["time_s", "x_m", "y_m"], path)
+    check_time(values[:, 0], path)
+    check_time_units(values[:, 0], path)
     return values[:, 0], values[:, 1:3]

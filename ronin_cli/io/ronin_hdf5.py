@@ -39,17 +39,56 @@ def read_info(info_path: str | None) -> dict:
     try:
         with open(info_path, encoding="utf-8") as handle:
             info = json.load(handle)
-    except (OSError, json.JSONDecodeError) as exc:
-        raise RoninError(f"cannot read info.json ({exc})", path=info_path) from None
+    except (OSError, json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise RoninError(f"cannot read info.json ({str(exc).splitlines()[0][:120]})", path=info_path) from None
     if not isinstance(info, dict):
         raise RoninError("info.json must hold a JSON object", path=info_path)
     return info
 
 
 def _vector(info: dict, key: str, default: float, info_path: str | None) -> np.ndarray:
-    value = np.asarray(info.get(key, [default] * 3), dtype=np.float64).reshape(-1)
-    if value.shape != (3,):
-        raise RoninError(f"'{key}' must be 3 numbers, got {value.shape[0]}", path=info_path)
+    raw = info.get(key, [default] * 3)
+    try:
+        value = np.asarray(raw, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError):
+        raise RoninError(f"'{key}' must be 3 numbers, got {str(raw)[:60]}", path=info_path) from None
+    if value.shape != (3,) or not np.isfinite(value).all():
+        raise RoninError(f"'{key}' must be 3 finite numbers, got {str(raw)[:60]}", path=info_path)
+    return value
+
+
+# A dataset may declare any size; reading one far larger than its file is refused before it is
+# allocated (compression rarely exceeds 50x on IMU data).
+MAX_EXPANSION = 50.0
+
+
+def _dataset(group, key: str, path: str, width: int | None) -> np.ndarray:
+    """A numeric dataset as float64, checked before it is read: kind, declared size, shape."""
+    import h5py
+
+    where = f"{group.name.rstrip('/')}/{key}"
+    try:
+        item = group[key]
+    except (KeyError, OSError, ValueError) as exc:   # dangling soft link, missing external file
+        raise RoninError(f"{where} cannot be opened ({str(exc).splitlines()[0][:100]})", path=path) from None
+    if not isinstance(item, h5py.Dataset):
+        raise RoninError(f"{where} is a group, expected a dataset", path=path)
+    if item.dtype.kind not in "fiu":
+        raise RoninError(f"{where} has dtype {item.dtype}, expected numbers", path=path)
+    limit = max(1 << 30, MAX_EXPANSION * os.path.getsize(path))
+    if item.size * 8 > limit:
+        raise RoninError(f"{where} declares {item.size * 8 / 2**30:.1f} GiB, far more than the file holds",
+                         path=path, hint="The file is corrupt or truncated")
+    try:
+        value = np.asarray(item[()], dtype=np.float64)
+    except (OSError, ValueError, TypeError) as exc:
+        raise RoninError(f"{where} cannot be read ({str(exc).splitlines()[0][:100]})", path=path) from None
+    if width is None:
+        value = value.reshape(-1)
+    elif value.ndim != 2 or value.shape[1] != width:
+        raise RoninError(f"{where} has shape {value.shape}, expected (N, {width})", path=path)
+    if value.shape[0] == 0:
+        raise RoninError(f"{where} is empty", path=path)
     return value
 
 
@@ -62,8 +101,15 @@ def read_ronin_hdf5(path: str) -> ImuLog:
         if handle.read(8) != HDF5_MAGIC:
             raise RoninError("is not an HDF5 file", path=data_path)
     info = read_info(info_path)
+    try:
+        return _read(h5py, data_path, info, info_path)
+    except OSError as exc:  # truncated or otherwise unreadable file
+        raise RoninError(f"cannot read the HDF5 file ({str(exc).splitlines()[0][:120]})", path=data_path) from None
+
+
+def _read(h5py, data_path: str, info: dict, info_path: str | None) -> ImuLog:
     with h5py.File(data_path, "r") as f:
-        if "synced" not in f:
+        if "synced" not in f or not isinstance(f["synced"], h5py.Group):
             raise RoninError(
                 f"HDF5 file has no 'synced' group (groups: {', '.join(sorted(f.keys())) or 'none'})",
                 path=data_path, hint="Expected the RoNIN layout: synced/time, synced/gyro_uncalib "
@@ -76,18 +122,17 @@ def read_ronin_hdf5(path: str) -> ImuLog:
                 f"HDF5 group 'synced' lacks {', '.join('synced/' + m for m in missing)}",
                 path=data_path, hint="Expected synced/time, synced/gyro_uncalib (or synced/gyro), "
                 "synced/acce and optionally synced/game_rv")
-        time_abs = np.asarray(synced["time"], dtype=np.float64).reshape(-1)
-        gyro = np.asarray(synced[gyro_key], dtype=np.float64)
-        acc = np.asarray(synced["acce"], dtype=np.float64)
-        quat = np.asarray(synced["game_rv"], dtype=np.float64) if "game_rv" in synced else None
-        mag = np.asarray(synced["magnet"], dtype=np.float64) if "magnet" in synced else None
+        time_abs = _dataset(synced, "time", data_path, None)
+        gyro = _dataset(synced, gyro_key, data_path, 3)
+        acc = _dataset(synced, "acce", data_path, 3)
+        quat = _dataset(synced, "game_rv", data_path, 4) if "game_rv" in synced else None
+        mag = _dataset(synced, "magnet", data_path, 3) if "magnet" in synced else None
         gt = None
-        if "pose" in f and "tango_pos" in f["pose"]:
+        if "pose" in f and isinstance(f["pose"], h5py.Group) and "tango_pos" in f["pose"]:
             pose = f["pose"]
-            gt_pos = np.asarray(pose["tango_pos"], dtype=np.float64)
-            gt_ori = np.asarray(pose["tango_ori"], dtype=np.float64) if "tango_ori" in pose else None
-            heading = (np.asarray(pose["body_heading"], dtype=np.float64).reshape(-1)
-                       if "body_heading" in pose else None)
+            gt_pos = _dataset(pose, "tango_pos", data_path, 3)
+            gt_ori = _dataset(pose, "tango_ori", data_path, 4) if "tango_ori" in pose else None
+            heading = _dataset(pose, "body_heading", data_path, None) if "body_heading" in pose else None
             gt = (gt_pos, gt_ori, heading)
     n = time_abs.shape[0]
     for name, arr, width in (("synced/" + gyro_key, gyro, 3), ("synced/acce", acc, 3),
@@ -120,8 +165,19 @@ def read_ronin_hdf5(path: str) -> ImuLog:
                              path=data_path)
         check_finite("pose/tango_pos", gt_pos, ["x", "y", "z"], data_path)
         if gt_ori is not None:
-            gt_ori = gt_ori / np.linalg.norm(gt_ori, axis=1, keepdims=True)
+            if gt_ori.shape[0] != n:
+                raise RoninError(f"pose/tango_ori has {gt_ori.shape[0]} rows, expected {n}", path=data_path)
+            check_finite("pose/tango_ori", gt_ori, ["w", "x", "y", "z"], data_path)
+            norm = np.linalg.norm(gt_ori, axis=1, keepdims=True)
+            zero = np.nonzero(norm[:, 0] < 1e-6)[0]
+            if zero.size:
+                raise RoninError(f"pose/tango_ori has a zero quaternion at row {int(zero[0]) + 1}", path=data_path)
+            gt_ori = gt_ori / norm
+        if heading is not None and heading.shape[0] != n:
+            raise RoninError(f"pose/body_heading has {heading.shape[0]} rows, expected {n}", path=data_path)
         yaw = info.get("yaw_offset_rad")
+        if yaw is not None and (not isinstance(yaw, (int, float)) or not np.isfinite(yaw)):
+            raise RoninError(f"'yaw_offset_rad' must be a number, got {str(yaw)[:40]}", path=info_path)
         ground_truth = GroundTruth(time_s=time_abs - time_abs[0], pos_m=gt_pos, quat_wxyz=gt_ori,
                                    heading_rad=heading,
                                    phone_world_yaw_rad=None if yaw is None else float(yaw))

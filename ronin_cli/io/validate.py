@@ -18,6 +18,10 @@ from ronin_cli.imulog import GRAVITY_M_S2, ImuLog
 # percentile above this is a log written in deg/s.
 GYRO_DEG_S_SUSPECT_RAD_S = 25.0
 QUAT_NORM_TOLERANCE = 1e-2
+# Far beyond any phone (accelerometers clip at 16 g = 157 m/s^2, gyros at 2000 deg/s = 35 rad/s):
+# a value past these is a corrupt cell, not motion.
+MAX_ACC_M_S2 = 1000.0
+MAX_GYRO_RAD_S = 200.0
 MIN_RATE_HZ = 20.0      # below this the networks' windows (and step detection) see aliased gait
 WARN_RATE_HZ = 50.0
 
@@ -116,6 +120,22 @@ def check_gaps(time_s: np.ndarray, path: str, max_gap_s: float) -> list[str]:
     return []
 
 
+def check_plausible(gyro_rad_s: np.ndarray, acc_m_s2: np.ndarray, path: str) -> None:
+    """Raise on a value no phone can measure (names the row) and on a gyro that reads exactly 0."""
+    for name, values, limit, unit in (("acceleration", acc_m_s2, MAX_ACC_M_S2, "m/s^2"),
+                                      ("gyro", gyro_rad_s, MAX_GYRO_RAD_S, "rad/s")):
+        norm = np.linalg.norm(values, axis=1)
+        bad = np.nonzero(norm > limit)[0]
+        if bad.size:
+            i = int(bad[0])
+            raise RoninError(f"{name} magnitude {norm[i]:.3g} {unit} at data row {i + 1} is beyond any "
+                             f"phone's sensor ({bad.size} row(s) over {limit:g} {unit})", path=path,
+                             hint="Repair or drop the corrupt rows")
+    if np.all(gyro_rad_s == 0.0):
+        raise RoninError("the gyro reads exactly 0 on every row (a sensor that never started)", path=path,
+                         hint="Record again with the gyroscope enabled")
+
+
 def check_units(gyro_rad_s: np.ndarray, acc_m_s2: np.ndarray, path: str,
                 quat_wxyz: np.ndarray | None = None, time_s: np.ndarray | None = None) -> None:
     """Raise when gyro looks like deg/s or acceleration looks like g.
@@ -205,7 +225,8 @@ def validate_log(log: ImuLog, max_gap_s: float = 1.0) -> ImuLog:
     quat = log.quat_wxyz
     if quat is not None:
         quat = check_quaternions(quat, path)
-    check_units(log.gyro_rad_s, log.acc_m_s2, path, quat, log.time_s)
+    check_units(log.gyro_rad_s, log.acc_m_s2, path, quat, log.time_s)   # systematic (units) first
+    check_plausible(log.gyro_rad_s, log.acc_m_s2, path)                  # then single corrupt cells
     if quat is not None:
         check_world_is_up(log.acc_m_s2, quat, path)
     return replace(log, quat_wxyz=quat, notes=log.notes + tuple(notes))

@@ -17,24 +17,74 @@ from ronin_cli.errors import RoninError
 from ronin_cli.io.ronin_csv import TRAJECTORY_COLUMNS
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def check_output_path(path: str, inputs: tuple[str, ...] = ()) -> None:
+    """Raise before any work when ``path`` cannot be written or would destroy an input.
+
+    Refused: an output that resolves (through links) to an input file or to a data file inside an
+    input folder, a folder, a file in a missing or unwritable folder. ``-`` and non-regular
+    files (``/dev/null``, a pipe) are fine: they are written directly.
+    """
+    if path == "-":
+        return
+    real = os.path.realpath(path)
+    if os.path.isdir(real):
+        raise RoninError("the output is a folder", path=path, hint="Name a file to write")
+    for given in inputs:
+        if not given or given == "-":
+            continue
+        source = os.path.realpath(given)
+        if real == source:
+            raise RoninError("the output would overwrite an input", path=path,
+                             hint="Write the output to another file")
+        if os.path.isdir(source) and os.path.dirname(real) == source and os.path.exists(real) and \
+                os.path.basename(real).lower().endswith((".csv", ".hdf5", ".json", ".txt", ".zip")):
+            raise RoninError("the output would overwrite a file of the input folder", path=path,
+                             hint="Write the output outside the recording's folder")
+    if os.path.exists(real) and not os.path.isfile(real):
+        return  # a device or pipe: written in place
+    folder = os.path.dirname(real)
+    if not os.path.isdir(folder):
+        raise RoninError("output folder does not exist", path=os.path.dirname(os.path.abspath(path)),
+                         hint="Create it first")
+    if not os.access(folder, os.W_OK):
+        raise RoninError("output folder is not writable", path=folder)
+
+
 @contextlib.contextmanager
 def atomic_output(path: str, mode: str = "w") -> Iterator[io.TextIOBase]:
     """Open ``path`` for writing through a temp file renamed into place on success.
 
-    ``-`` writes to stdout. On any exception the temp file is removed, so no half file is left.
+    ``-`` writes to stdout; a device or pipe (``/dev/null``) is written directly, never replaced
+    by a regular file. A symlink is written through (its target is replaced, the link stays). The
+    file gets the mode an ordinary open would give it (the umask's, or the replaced file's own).
+    On any exception (Ctrl-C included) the temp file is removed, so no half file is left.
     """
     if path == "-":
         yield sys.stdout
         sys.stdout.flush()
         return
-    folder = os.path.dirname(os.path.abspath(path))
+    real = os.path.realpath(path)
+    if os.path.exists(real) and not os.path.isfile(real):
+        with open(real, mode, encoding=None if "b" in mode else "utf-8", newline=None if "b" in mode else "") as handle:
+            yield handle
+        return
+    folder = os.path.dirname(real)
     if not os.path.isdir(folder):
-        raise RoninError("output folder does not exist", path=folder, hint="Create it first")
+        raise RoninError("output folder does not exist", path=os.path.dirname(os.path.abspath(path)),
+                         hint="Create it first")
+    file_mode = (os.stat(real).st_mode & 0o7777) if os.path.exists(real) else (0o666 & ~_umask())
     fd, tmp = tempfile.mkstemp(prefix=".ronin-", suffix=".tmp", dir=folder)
     try:
-        with os.fdopen(fd, mode, encoding=None if "b" in mode else "utf-8", newline="") as handle:
+        with os.fdopen(fd, mode, encoding=None if "b" in mode else "utf-8", newline=None if "b" in mode else "") as handle:
             yield handle
-        os.replace(tmp, path)
+        os.chmod(tmp, file_mode)
+        os.replace(tmp, real)
     except BaseException:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
@@ -74,7 +124,21 @@ def write_tum(path: str, time_s: np.ndarray, xy_m: np.ndarray,
         handle.write(buffer.getvalue())
 
 
+def _no_nan(value):
+    """JSON has no NaN or infinity: they become null."""
+    if isinstance(value, float):
+        return value if np.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _no_nan(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_no_nan(v) for v in value]
+    if isinstance(value, np.generic):
+        return _no_nan(value.item())
+    return value
+
+
 def write_json(path: str, payload: dict) -> None:
+    """Strict JSON (NaN and infinities written as null)."""
     with atomic_output(path) as handle:
-        json.dump(payload, handle, indent=2, allow_nan=True)
+        json.dump(_no_nan(payload), handle, indent=2, allow_nan=False)
         handle.write("\n")
