@@ -523,7 +523,9 @@ def export_command(checkpoint, output, training_data, stride, verify_log):
 
 
 def main() -> None:
-    cli(prog_name="ronin")
+    from ronin_cli.entry import main as entry
+
+    entry()
 
 
 if __name__ == "__main__":

@@ -363,3 +363,31 @@ def test_random_valid_logs_round_trip(tmp_path_factory, n, seed):
     np.testing.assert_allclose(log.time_s, t - t[0], atol=1e-6)
     np.testing.assert_allclose(log.gyro_rad_s, gyro, atol=1e-6)
     np.testing.assert_allclose(log.acc_m_s2, acc, atol=1e-6)
+
+
+# 8. signals ------------------------------------------------------------------------------------
+
+def test_sigterm_mid_write_leaves_no_temp_file(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    # A writer that is killed while its temp file is open: the clean-up must still run.
+    script = tmp_path / "slow.py"
+    script.write_text(
+        "import signal, time, sys\n"
+        "from ronin_cli.entry import _terminate\n"
+        "from ronin_cli.io.writers import atomic_output\n"
+        "signal.signal(signal.SIGTERM, _terminate)\n"
+        f"with atomic_output({str(tmp_path / 'out.csv')!r}) as h:\n"
+        "    h.write('partial'); h.flush(); print('ready', flush=True); time.sleep(30)\n")
+    proc = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True,
+                            cwd=os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    assert proc.stdout.readline().strip() == "ready"
+    assert [p for p in os.listdir(tmp_path) if p.startswith(".ronin-")]
+    proc.send_signal(signal.SIGTERM)
+    assert proc.wait(timeout=20) == 128 + signal.SIGTERM
+    time.sleep(0.1)
+    assert not [p for p in os.listdir(tmp_path) if p.startswith(".ronin-")]
+    assert not (tmp_path / "out.csv").exists()
