@@ -74,7 +74,17 @@ def default_method() -> str:
 
 
 def predict(log: ImuLog, config: PredictConfig = PredictConfig()) -> Trajectory:
-    """Trajectory of a validated log by the configured method."""
+    """Trajectory of a validated log by the configured method. Errors name the log's file when
+    they have no file of their own (a log shorter than the model's window, a stride...)."""
+    try:
+        return _predict(log, config)
+    except RoninError as exc:
+        if exc.path is None:
+            raise RoninError(exc.detail, path=log.source, hint=exc.hint) from None
+        raise
+
+
+def _predict(log: ImuLog, config: PredictConfig) -> Trajectory:
     if config.method not in METHODS:
         raise RoninError(f"unknown method '{config.method}'", hint=f"Choose one of {', '.join(METHODS)}")
     timings: dict[str, float] = {}
