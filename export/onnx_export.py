@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 import tempfile
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -122,8 +123,13 @@ def export_checkpoint(checkpoint: str, output: str, training_data: str | None = 
     fd, tmp = tempfile.mkstemp(suffix=".onnx", dir=folder)
     os.close(fd)
     try:
-        torch.onnx.export(export_model, (dummy,), tmp, input_names=["imu"], output_names=[output_name],
-                          dynamic_axes=axes, opset_version=OPSET, do_constant_folding=True, dynamo=False)
+        with warnings.catch_warnings():
+            # The TorchScript exporter is chosen on purpose (opset 17, a static graph the parity
+            # check verifies); its deprecation notice and the LSTM tracer's notes are noise here.
+            warnings.filterwarnings("ignore", category=DeprecationWarning)
+            warnings.filterwarnings("ignore", category=torch.jit.TracerWarning)
+            torch.onnx.export(export_model, (dummy,), tmp, input_names=["imu"], output_names=[output_name],
+                              dynamic_axes=axes, opset_version=OPSET, do_constant_folding=True, dynamo=False)
         proto = onnx.load(tmp)
         default_stride = stride or (5 if not sequence else window // 4)
         data = training_data or f"{config.data.root} ({os.path.basename(config.data.train_list)})"

@@ -2,17 +2,16 @@
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 
 import click
-import numpy as np
 
 from ronin_cli import __version__
-from ronin_cli.core.align import ALIGN_MODES
+from ronin_cli.choices import ALIGN_MODES, LOG_FORMATS, METHODS, ORIENTATIONS
 from ronin_cli.errors import RoninError
-from ronin_cli.io import LOG_FORMATS
-from ronin_cli.predict import METHODS, ORIENTATIONS
+
 
 class RoninGroup(click.Group):
     """Turns the user's mistakes (RoninError) into one-line messages and a non-zero exit."""
@@ -42,7 +41,7 @@ def _parse_start(value: str) -> tuple[float, float]:
         x, y = (float(v) for v in value.split(","))
     except ValueError:
         raise click.BadParameter(f"expected X,Y in metres, got {value!r}", param_hint="--start") from None
-    if not (np.isfinite(x) and np.isfinite(y)):
+    if not (math.isfinite(x) and math.isfinite(y)):
         raise click.BadParameter(f"expected finite X,Y in metres, got {value!r}", param_hint="--start")
     return x, y
 
@@ -68,7 +67,7 @@ def _require_matplotlib() -> None:
 
 
 def _check_max_gap(max_gap_s: float) -> None:
-    if not np.isfinite(max_gap_s) or max_gap_s <= 0:
+    if not math.isfinite(max_gap_s) or max_gap_s <= 0:
         raise click.BadParameter(f"must be a positive number of seconds, got {max_gap_s}", param_hint="--max-gap")
 
 
@@ -412,9 +411,9 @@ def simulate(out_dir, subjects, minutes, seed, rate_hz, name, overwrite, quiet):
     """
     from ronin_cli.simulate import SimConfig, simulate_dataset, simulate_walk, write_sequence
 
-    if not (np.isfinite(minutes) and 0 < minutes <= 24 * 60):
+    if not (math.isfinite(minutes) and 0 < minutes <= 24 * 60):
         raise click.BadParameter(f"must be between 0 and 1440 minutes, got {minutes}", param_hint="--minutes")
-    if not (np.isfinite(rate_hz) and 20.0 <= rate_hz <= 2000.0):
+    if not (math.isfinite(rate_hz) and 20.0 <= rate_hz <= 2000.0):
         raise click.BadParameter(f"must be 20-2000 Hz, got {rate_hz}", param_hint="--rate")
     if subjects and minutes * 60.0 / subjects <= 30.0:
         raise click.BadParameter(f"{minutes:g} minutes over {subjects} subjects leaves each under 30 s (the "
@@ -505,9 +504,9 @@ def export_command(checkpoint, output, training_data, stride, verify_log):
     real = None
     if verify_log:
         from ronin_cli.core.frame import world_frame_features
+        from ronin_cli.core.orientation import choose_orientation
         from ronin_cli.core.resample import resample_log
         from ronin_cli.io import read_log
-        from ronin_cli.core.orientation import choose_orientation
 
         log = resample_log(read_log(verify_log), 100.0)
         quat, _ = choose_orientation(log, "auto")

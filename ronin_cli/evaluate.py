@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, replace
-from typing import Callable
 
 import numpy as np
 
@@ -52,7 +52,7 @@ def heading_metrics(time_s: np.ndarray, gt_rad: np.ndarray, pred_rad: np.ndarray
     """Scores on the (N,) clock ``time_s`` of the ground-truth heading (rad) against the network's
     heading ``pred_rad`` (phone world, rotated by ``phone_to_gt_yaw_rad`` into the ground truth's)
     and the device heading ``device_rad`` (aligned on the first 5 s)."""
-    values = []
+    values: list[float | None] = []
     if pred_rad is None:
         values += [None, None]
     else:
@@ -61,7 +61,8 @@ def heading_metrics(time_s: np.ndarray, gt_rad: np.ndarray, pred_rad: np.ndarray
         values += [None, None]
     else:
         values += list(heading_errors(_align_first_seconds(time_s, device_rad, gt_rad), gt_rad))
-    return HeadingMetrics(*values, alignment=alignment if pred_rad is not None else None)
+    return HeadingMetrics(values[0], values[1], values[2], values[3],
+                          alignment=alignment if pred_rad is not None else None)
 
 
 @dataclass(frozen=True)
@@ -265,7 +266,7 @@ def evaluate_log_path(path: str, config: PredictConfig, align: str,
     offset = measure_gt_lag(traj, log.t0_s, gt)
     lag = offset.lag_s if offset is not None and offset.reliable else None
     removed = False
-    if lag is not None and abs(lag) >= REPORTED_LAG_S:
+    if offset is not None and lag is not None and abs(lag) >= REPORTED_LAG_S:
         if sync_gt:
             gt = replace(gt, time_s=gt.time_s - lag)
             removed = True

@@ -77,5 +77,5 @@ class ImuLog:
             return 0.0
         return float(1.0 / np.median(np.diff(self.time_s)))
 
-    def with_notes(self, *notes: str) -> "ImuLog":
+    def with_notes(self, *notes: str) -> ImuLog:
         return replace(self, notes=self.notes + tuple(notes))

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from ronin_cli.choices import METHODS  # noqa: F401 - re-exported
 from ronin_cli.core.baselines import PdrConfig, ndi_velocity, pdr_positions
 from ronin_cli.core.frame import device_heading_rad, to_world, world_frame_features
 from ronin_cli.core.integrate import integrate_velocity, velocity_from_positions
@@ -16,8 +17,6 @@ from ronin_cli.errors import RoninError
 from ronin_cli.imulog import ImuLog
 from ronin_cli.inference.model import ModelInfo
 from ronin_cli.shipped import DEFAULT_MODEL, HEADING_MODEL, resolve_model, shipped_model_path
-
-METHODS = ("model", "pdr", "ndi")
 
 
 @dataclass(frozen=True)
@@ -183,6 +182,7 @@ def predict_heading(log: ImuLog, model_path: str, time_s: np.ndarray, config: Pr
         uniform = replace(resampled[0], quat_wxyz=resampled[1])
         if abs(uniform.rate_hz - rate) > 1e-6:
             uniform = resample_log(uniform, rate)
+        assert uniform.quat_wxyz is not None  # set just above
         quat = uniform.quat_wxyz
     features = world_frame_features(uniform.gyro_rad_s, uniform.acc_m_s2, quat)
     sin_cos = predict_per_frame(model, uniform.time_s, features, batch_size=max(1, config.batch_size // 8))

@@ -54,7 +54,7 @@ class Subject:
     arm_swing_deg: float = 30.0
 
     @staticmethod
-    def draw(rng: np.random.Generator, name: str) -> "Subject":
+    def draw(rng: np.random.Generator, name: str) -> Subject:
         height = float(rng.uniform(1.55, 1.95))
         return Subject(name=name, height_m=height, cadence_scale=float(rng.uniform(0.88, 1.12) * 1.75 / height) ** 0.5,
                        bounce_m=float(rng.uniform(0.01, 0.025)), sway_m=float(rng.uniform(0.01, 0.035)),
@@ -149,14 +149,14 @@ def _qfrom_matrix(m: np.ndarray) -> np.ndarray:
         w = 0.5 * np.sqrt(1 + trace)
         q = [w, (m[2, 1] - m[1, 2]) / (4 * w), (m[0, 2] - m[2, 0]) / (4 * w), (m[1, 0] - m[0, 1]) / (4 * w)]
     else:
-        i, j, l = k - 1, k % 3, (k + 1) % 3
+        i, j, m3 = k - 1, k % 3, (k + 1) % 3
         v = np.zeros(3)
-        v[i] = 0.5 * np.sqrt(1 + m[i, i] - m[j, j] - m[l, l])
+        v[i] = 0.5 * np.sqrt(1 + m[i, i] - m[j, j] - m[m3, m3])
         v[j] = (m[j, i] + m[i, j]) / (4 * v[i])
-        v[l] = (m[l, i] + m[i, l]) / (4 * v[i])
-        q = [(m[l, j] - m[j, l]) / (4 * v[i]), *v]
-    q = np.asarray(q)
-    return q / np.linalg.norm(q)
+        v[m3] = (m[m3, i] + m[i, m3]) / (4 * v[i])
+        q = [(m[m3, j] - m[j, m3]) / (4 * v[i]), *v]
+    quat = np.asarray(q)
+    return quat / np.linalg.norm(quat)
 
 
 def _nlerp(a: np.ndarray, b: np.ndarray, w: np.ndarray) -> np.ndarray:
@@ -281,8 +281,8 @@ def _placement_pose(name: str, rng, body_xy, chest_z, heading, phase, gait, subj
     up = np.array([0.0, 0.0, 1.0])
     base = np.concatenate([body_xy, chest_z[:, None]], axis=1)
 
-    def at(f, l, u):
-        return base + f[:, None] * fwd + l[:, None] * left + u[:, None] * up
+    def at(f, lateral, u):
+        return base + f[:, None] * fwd + lateral[:, None] * left + u[:, None] * up
 
     zeros = np.zeros(n)
     stride = phase / 2  # one stride = two steps
@@ -372,7 +372,7 @@ def simulate_walk(config: SimConfig = SimConfig()) -> SimSequence:
              for _, name in schedule]
     phone, device_quat = (a.copy() for a in poses[0])
     blend = int(1.5 * rate)
-    for (start, name), (pos_b, quat_b) in zip(schedule[1:], poses[1:]):
+    for (start, _name), (pos_b, quat_b) in zip(schedule[1:], poses[1:]):
         w = _smoothstep((np.arange(n) - start) / blend)
         phone = phone + w[:, None] * (pos_b - phone)
         device_quat = _nlerp(device_quat, quat_b, w)

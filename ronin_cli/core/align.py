@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-ALIGN_MODES = ("first5m", "first5", "full", "none")
+from ronin_cli.choices import ALIGN_MODES  # noqa: F401 - re-exported
 
 
 @dataclass(frozen=True)

@@ -8,6 +8,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from ronin_cli.choices import FRAMES  # noqa: F401 - re-exported
+
 CHANNELS = ("gyro_x", "gyro_y", "gyro_z", "acc_x", "acc_y", "acc_z")
 
 
@@ -54,7 +56,6 @@ def device_heading_rad(quat_wxyz: np.ndarray) -> np.ndarray:
 # alone (12-24 deg RMS error on OxIOD). Rotating each window about z so that x points along the
 # device's own mean heading leaves the network to learn only the offset between where the phone
 # points and where the person walks: zero in the hand, a habit of the placement in a pocket or bag.
-FRAMES = ("hacf", "device_heading")
 
 
 def yaw_phasor(quat_wxyz: np.ndarray) -> np.ndarray:

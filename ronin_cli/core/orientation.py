@@ -12,10 +12,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from ronin_cli.choices import ORIENTATIONS  # noqa: F401 - re-exported
 from ronin_cli.errors import RoninError
 from ronin_cli.imulog import GRAVITY_M_S2, ImuLog
 
-ORIENTATIONS = ("auto", "device", "ahrs", "ahrs-mag")
 # The device orientation is trusted while its yaw moves as its own gyro says: the RMS of the
 # 1 s mean difference between the orientation's yaw rate and the world-frame gyro z stays
 # below this. Measured on OxIOD's 56 iPhone logs: 0.06-0.5 deg/s where the attitude is a clean
@@ -110,10 +110,10 @@ def choose_orientation(log: ImuLog, mode: str) -> tuple[np.ndarray, str]:
     if mode not in ORIENTATIONS:
         raise RoninError(f"unknown orientation source '{mode}'",
                          hint=f"Choose one of {', '.join(ORIENTATIONS)}")
-    if mode == "device" and log.quat_wxyz is None:
-        raise RoninError("the log has no device orientation", path=log.source,
-                         hint="Use --orientation ahrs to estimate one from gyro and accelerometer")
     if mode == "device":
+        if log.quat_wxyz is None:
+            raise RoninError("the log has no device orientation", path=log.source,
+                             hint="Use --orientation ahrs to estimate one from gyro and accelerometer")
         return log.quat_wxyz, "orientation: the device's own (game rotation vector / attitude), as asked"
     reason = ""
     if mode == "auto":

@@ -27,15 +27,15 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass
+from typing import Any
 
+from ronin_cli.choices import TASKS, TIMINGS  # noqa: F401 - re-exported
 from ronin_cli.core.frame import CHANNELS, FRAMES
 from ronin_cli.errors import RoninError
 
 PREFIX = "ronin."
 REQUIRED_KEYS = ("task", "architecture", "sample_rate_hz", "window", "stride", "channels", "frame",
                  "output_timing", "version", "training_data")
-TASKS = ("velocity", "heading")
-TIMINGS = ("window_mean", "per_frame")
 
 
 @dataclass(frozen=True)
@@ -61,7 +61,7 @@ class ModelInfo:
 @dataclass
 class LoadedModel:
     info: ModelInfo
-    session: object  # onnxruntime.InferenceSession
+    session: Any  # onnxruntime.InferenceSession (imported lazily)
 
 
 def _not_ronin(path: str, why: str) -> RoninError:

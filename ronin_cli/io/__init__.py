@@ -7,16 +7,15 @@ from __future__ import annotations
 
 import os
 
-
+from ronin_cli.choices import LOG_FORMATS as _CHOICES
 from ronin_cli.errors import RoninError
 from ronin_cli.imulog import GroundTruth, ImuLog
-from ronin_cli.io.oxiod import read_oxiod, read_oxiod_ground_truth
-from ronin_cli.io.ronin_csv import (GT_COLUMNS, IMU_COLUMNS, read_ground_truth_csv,
-                                    read_ronin_csv)
-from ronin_cli.io.ronin_hdf5 import HDF5_MAGIC, read_ronin_hdf5
 from ronin_cli.io.getsensordata import looks_like_getsensordata, read_getsensordata, waypoints
 from ronin_cli.io.gps import DEFAULT_MAX_ACCURACY_M, read_location_csv
+from ronin_cli.io.oxiod import read_oxiod, read_oxiod_ground_truth
 from ronin_cli.io.phyphox import looks_like_phyphox, read_phyphox
+from ronin_cli.io.ronin_csv import GT_COLUMNS, IMU_COLUMNS, read_ground_truth_csv, read_ronin_csv
+from ronin_cli.io.ronin_hdf5 import HDF5_MAGIC, read_ronin_hdf5
 from ronin_cli.io.sensor_logger import looks_like_sensor_logger, read_sensor_logger
 from ronin_cli.io.table import first_line, require_file
 from ronin_cli.io.trajectory_formats import looks_like_euroc, looks_like_tum, read_euroc, read_tum
@@ -26,6 +25,7 @@ READERS = {"ronin-csv": read_ronin_csv, "ronin-hdf5": read_ronin_hdf5, "oxiod": 
            "sensor-logger": read_sensor_logger, "phyphox": read_phyphox,
            "getsensordata": read_getsensordata}
 LOG_FORMATS = tuple(READERS)
+assert LOG_FORMATS == _CHOICES, "ronin_cli.choices.LogFormat must list every reader"
 SUPPORTED = ("ronin CSV (header time_s,gyro_x,...,acc_z[,qw,qx,qy,qz]), RoNIN HDF5 (data.hdf5), "
              "OxIOD (imuN.csv or its folder), Sensor Logger or phyphox (export folder or .zip), "
              "GetSensorData (logfile .txt)")

@@ -193,6 +193,7 @@ def write_getsensordata(log: ImuLog, path: str, waypoints_s: np.ndarray | None =
     rows.sort(key=lambda r: r[0])
     with open(path, "w", encoding="utf-8") as handle:
         handle.write("% LogFile created by the ronin toolkit's simulator (SYNTHETIC), GetSensorData layout\n")
-        handle.write("% ACCE;AppTimestamp(s);SensorTimestamp(s);Acc_X(m/s^2);Acc_Y(m/s^2);Acc_Z(m/s^2);Accuracy(integer)\n")
+        handle.write("% ACCE;AppTimestamp(s);SensorTimestamp(s);Acc_X(m/s^2);Acc_Y(m/s^2);Acc_Z(m/s^2);"
+                     "Accuracy(integer)\n")
         handle.write("\n".join(r[1] for r in rows) + "\n")
     return path

@@ -114,8 +114,9 @@ def read_oxiod(path: str) -> ImuLog:
     ground_truth = None
     if gt_path is not None:
         ground_truth = read_oxiod_ground_truth(gt_path, n_rows=data.shape[0], time_s=time_s)
+        gt_quat = ground_truth.quat_wxyz
         ground_truth = GroundTruth(time_s=ground_truth.time_s[keep], pos_m=ground_truth.pos_m[keep],
-                                   quat_wxyz=ground_truth.quat_wxyz[keep])
+                                   quat_wxyz=None if gt_quat is None else gt_quat[keep])
         notes.append(f"ground truth from {os.path.basename(gt_path)}")
     time_kept = time_s[keep]
     first = time_kept[0]

@@ -66,7 +66,7 @@ def _table(rec: Recording, name: str) -> _Table:
     frame = rec.table(name, sep=sep, decimal=decimal)
     columns = list(frame.columns)
     time_col = next((c for c in columns if c.startswith("time") or c == "t"), None)
-    axes = {}
+    axes: dict[str, str] = {}
     for c in columns:
         match = _AXIS.search(c.replace('"', ""))
         if match and c != time_col:

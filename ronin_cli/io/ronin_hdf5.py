@@ -1,10 +1,10 @@
 """The RoNIN dataset layout: ``data.hdf5`` with an optional ``info.json`` beside it.
 
 Groups used: ``synced/time`` (s), ``synced/gyro_uncalib`` (or ``synced/gyro``, rad/s),
-``synced/acce`` (m/s^2 incl. gravity), optional ``synced/magnet`` (µT), ``synced/game_rv`` (device orientation, quaternion w,x,y,z;
-Android's game rotation vector), and when present ``pose/tango_pos`` (m), ``pose/tango_ori``
-(quaternion w,x,y,z) and ``pose/body_heading`` (rad, this project's simulator). ``info.json``
-calibration, when present: ``gyro = gyro_uncalib - imu_init_gyro_bias``,
+``synced/acce`` (m/s^2 incl. gravity), optional ``synced/magnet`` (µT), ``synced/game_rv``
+(device orientation, quaternion w,x,y,z; Android's game rotation vector), and when present
+``pose/tango_pos`` (m), ``pose/tango_ori`` (quaternion w,x,y,z) and ``pose/body_heading`` (rad,
+this project's simulator). ``info.json`` calibration, when present: ``gyro = gyro_uncalib - imu_init_gyro_bias``,
 ``acc = imu_acce_scale * (acce - imu_acce_bias)``; identity otherwise. A file without ``pose/`` is
 a valid input to ``ronin predict``.
 """

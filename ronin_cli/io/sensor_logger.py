@@ -185,7 +185,7 @@ def read_sensor_logger(path: str) -> ImuLog:
     def on_clock(series: _Series) -> np.ndarray:
         return interp_vectors(t, (series.time_ns - t0_ns) * 1e-9, series.values)
 
-    acc = sum(sign * on_clock(series) for series, sign in accel_parts)
+    acc = np.sum([sign * on_clock(series) for series, sign in accel_parts], axis=0)
     quat = None
     if orientation is not None:
         q = orientation.values / np.linalg.norm(orientation.values, axis=1, keepdims=True)

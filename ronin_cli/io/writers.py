@@ -8,7 +8,8 @@ import json
 import os
 import sys
 import tempfile
-from typing import Iterator
+from collections.abc import Iterator
+from typing import IO, Any
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -57,7 +58,7 @@ def check_output_path(path: str, inputs: tuple[str, ...] = ()) -> None:
 
 
 @contextlib.contextmanager
-def atomic_output(path: str, mode: str = "w") -> Iterator[io.TextIOBase]:
+def atomic_output(path: str, mode: str = "w") -> Iterator[IO[Any]]:
     """Open ``path`` for writing through a temp file renamed into place on success.
 
     ``-`` writes to stdout; a device or pipe (``/dev/null``) is written directly, never replaced
@@ -80,8 +81,9 @@ def atomic_output(path: str, mode: str = "w") -> Iterator[io.TextIOBase]:
                          hint="Create it first")
     file_mode = (os.stat(real).st_mode & 0o7777) if os.path.exists(real) else (0o666 & ~_umask())
     fd, tmp = tempfile.mkstemp(prefix=".ronin-", suffix=".tmp", dir=folder)
+    text = "b" not in mode
     try:
-        with os.fdopen(fd, mode, encoding=None if "b" in mode else "utf-8", newline=None if "b" in mode else "") as handle:
+        with os.fdopen(fd, mode, encoding="utf-8" if text else None, newline="" if text else None) as handle:
             yield handle
         os.chmod(tmp, file_mode)
         os.replace(tmp, real)

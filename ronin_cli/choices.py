@@ -1,0 +1,72 @@
+"""The named choices of the toolkit, in one light module (no numpy, no scipy): the CLI builds its
+options from these without importing the machinery behind them, so ``ronin --help`` is instant.
+
+Each is a ``str`` Enum: members compare equal to their values (``Method.PDR == "pdr"``), so
+configs and JSON keep plain strings.
+"""
+
+from __future__ import annotations
+
+from enum import Enum
+
+
+class Choice(str, Enum):
+    @classmethod
+    def values(cls) -> tuple[str, ...]:
+        return tuple(member.value for member in cls)
+
+    def __str__(self) -> str:
+        return self.value
+
+
+class Method(Choice):
+    MODEL = "model"      # a RoNIN network (ONNX)
+    PDR = "pdr"          # step counting along the device heading
+    NDI = "ndi"          # naive double integration
+
+
+class Orientation(Choice):
+    AUTO = "auto"        # the log's own while its yaw follows its gyro, else the AHRS
+    DEVICE = "device"
+    AHRS = "ahrs"
+    AHRS_MAG = "ahrs-mag"
+
+
+class Alignment(Choice):
+    FIRST5M = "first5m"
+    FIRST5 = "first5"
+    FULL = "full"
+    NONE = "none"
+
+
+class Task(Choice):
+    VELOCITY = "velocity"
+    HEADING = "heading"
+
+
+class OutputTiming(Choice):
+    WINDOW_MEAN = "window_mean"
+    PER_FRAME = "per_frame"
+
+
+class Frame(Choice):
+    HACF = "hacf"
+    DEVICE_HEADING = "device_heading"
+
+
+class LogFormat(Choice):
+    RONIN_CSV = "ronin-csv"
+    RONIN_HDF5 = "ronin-hdf5"
+    OXIOD = "oxiod"
+    SENSOR_LOGGER = "sensor-logger"
+    PHYPHOX = "phyphox"
+    GETSENSORDATA = "getsensordata"
+
+
+METHODS = Method.values()
+ORIENTATIONS = Orientation.values()
+ALIGN_MODES = Alignment.values()
+TASKS = Task.values()
+TIMINGS = OutputTiming.values()
+FRAMES = Frame.values()
+LOG_FORMATS = LogFormat.values()
