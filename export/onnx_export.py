@@ -128,6 +128,7 @@ def export_checkpoint(checkpoint: str, output: str, training_data: str | None = 
             # check verifies); its deprecation notice and the LSTM tracer's notes are noise here.
             warnings.filterwarnings("ignore", category=DeprecationWarning)
             warnings.filterwarnings("ignore", category=torch.jit.TracerWarning)
+            warnings.filterwarnings("ignore", category=UserWarning, module=r"torch\.onnx")
             torch.onnx.export(export_model, (dummy,), tmp, input_names=["imu"], output_names=[output_name],
                               dynamic_axes=axes, opset_version=OPSET, do_constant_folding=True, dynamo=False)
         proto = onnx.load(tmp)
