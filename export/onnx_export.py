@@ -15,6 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ronin_cli.errors import ExportError
+
 from ronin_cli import __version__
 
 OPSET = 17
@@ -28,10 +30,6 @@ class ExportReport:
     parameters: int
     max_abs_diff: float
     checks: tuple[str, ...]
-
-
-class ExportError(Exception):
-    pass
 
 
 def _torch_model(state: dict):
@@ -144,7 +142,7 @@ def export_checkpoint(checkpoint: str, output: str, training_data: str | None = 
         worst, notes = _verify(session, torch_model, window, sequence, real_features)
         if not worst <= TOLERANCE:
             raise ExportError(f"onnxruntime disagrees with PyTorch by {worst:.2e} > {TOLERANCE:g}; "
-                              f"not writing {output}\n" + "\n".join(notes))
+                              f"not writing {output} ({'; '.join(notes)})", path=checkpoint)
         os.replace(tmp, output)
     finally:
         if os.path.exists(tmp):

@@ -471,10 +471,7 @@ def train(config_path, arch, overrides, resume, init_path):
     from training.config import load_config
     from training.train import train as run_train
 
-    try:
-        config = load_config(config_path, tuple(overrides), arch)
-    except (ValueError, OSError) as exc:
-        raise RoninError(str(exc), path=config_path) from None
+    config = load_config(config_path, tuple(overrides), arch)
     if resume and any(not item.startswith("optim.") for item in overrides):
         raise RoninError("a resumed run takes only --set optim.KEY=VALUE (its data and model are "
                          "fixed)", path=resume)
@@ -499,7 +496,7 @@ def export_command(checkpoint, output, training_data, stride, verify_log):
     by more than 1e-4.
     """
     _require_torch("export")
-    from export.onnx_export import ExportError, export_checkpoint
+    from export.onnx_export import export_checkpoint
 
     real = None
     if verify_log:
@@ -511,10 +508,7 @@ def export_command(checkpoint, output, training_data, stride, verify_log):
         log = resample_log(read_log(verify_log), 100.0)
         quat, _ = choose_orientation(log, "auto")
         real = world_frame_features(log.gyro_rad_s, log.acc_m_s2, quat)
-    try:
-        report = export_checkpoint(checkpoint, output, training_data, stride, real)
-    except ExportError as exc:
-        raise RoninError(str(exc), path=checkpoint) from None
+    report = export_checkpoint(checkpoint, output, training_data, stride, real)
     for line in report.checks:
         click.echo(f"  {line}", err=True)
     click.echo(f"{report.path}: {report.architecture}, {report.parameters:,} parameters, "

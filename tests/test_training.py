@@ -6,6 +6,8 @@ import subprocess
 import sys
 
 import numpy as np
+
+from ronin_cli.errors import ConfigError
 import pytest
 
 torch = pytest.importorskip("torch")
@@ -64,8 +66,14 @@ def test_config_defaults_overrides_and_roundtrip(tmp_path):
     path = tmp_path / "c.toml"
     path.write_text(to_toml(cfg))
     assert load_config(str(path)) == cfg
-    with pytest.raises(ValueError, match="unknown key"):
+    with pytest.raises(ConfigError, match="unknown key"):
         load_config(None, ("optim.learning_rate=1",))
+    # every key and type checked at load, before any data is read; no torch needed for that
+    for bad, fragment in (("optim.lr=1e-4x", "lr must be a number"), ("run.outdir='x'", r"\[run\]"),
+                          ("model.blocks=[1,'a']", "list of integers"), ("optim.mirror=1", "true or false"),
+                          ("model.arch='gru'", "unknown architecture")):
+        with pytest.raises(ConfigError, match=fragment):
+            load_config(None, (bad,))
 
 
 def test_window_bank_targets_and_views():

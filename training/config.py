@@ -17,14 +17,43 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-from training.models import ModelConfig
+from ronin_cli.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    arch: str = "resnet"            # resnet | lstm | tcn (velocity); heading (body heading LSTM)
+    # hacf: the paper's frame (world yaw arbitrary, random yaw in training); device_heading: each
+    # window turned so that x is the device's own mean heading (ronin_cli.core.frame)
+    frame: str = "hacf"
+    window: int = 200               # frames per input window (resnet); sequence length (lstm, tcn)
+    dropout: float = 0.5            # paper: keep 0.5 (resnet), 0.8 (lstm, tcn)
+    # resnet
+    base_channels: int = 64
+    blocks: tuple[int, ...] = (2, 2, 2, 2)
+    fc_units: int = 512
+    # "all": dropout after both hidden FC layers; "last": only before the output layer. Dropout
+    # feeding a ReLU shifts the activations' mean between training and inference (measured here:
+    # eval-mode speeds ~10% low with "all"); before the last, linear layer it is unbiased.
+    dropout_placement: str = "all"
+    # lstm
+    lstm_units: int = 100
+    lstm_layers: int = 3
+    bilinear_units: int = 30
+    # Raw world-frame inputs put gravity (9.8 m/s^2) on acc z, and the bilinear layer squares it
+    # (~96): the LSTM's gates start saturated. True: acc -> (acc - g e_z) / 2 m/s^2 inside the
+    # model (a constant affine map, so the exported model takes the same inputs).
+    input_norm: bool = False
+    # tcn
+    tcn_channels: tuple[int, ...] = (16, 32, 64, 128, 72, 36)
+    tcn_kernel: int = 3
 
 
 @dataclass(frozen=True)
 class DataConfig:
-    root: str = "../shared/oxiod"                       # dataset folder
-    train_list: str = "../shared/oxiod/splits/train.txt"
-    val_list: str = "../shared/oxiod/splits/val.txt"
+    root: str = ""                                      # dataset folder (required: the config names it)
+    train_list: str = ""                                # one sequence name per line
+    val_list: str = ""
     rate_hz: float = 100.0                              # OxIOD's own rate: no upsampling
     train_stride: int = 10                              # frames between training windows
     val_stride: int = 20
@@ -82,17 +111,46 @@ ARCH_DEFAULTS = {
 }
 
 
+RUN_KEYS = ("out_dir",)
+
+
+def _typed(value, default, key: str, where: str):
+    """``value`` as the type of the field's ``default``; a one-line error naming the key otherwise."""
+    def bad(expected: str):
+        return ConfigError(f"[{where}] {key} must be {expected}, got {value!r}")
+
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            raise bad("true or false")
+        return value
+    if isinstance(default, int):
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise bad("an integer")
+        return value
+    if isinstance(default, float):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise bad("a number")
+        return float(value)
+    if isinstance(default, str):
+        if not isinstance(value, str):
+            raise bad("a string")
+        return value
+    if isinstance(default, tuple):
+        if not isinstance(value, (list, tuple)) or not all(isinstance(v, int) and not isinstance(v, bool)
+                                                            for v in value):
+            raise bad("a list of integers")
+        return tuple(value)
+    return value
+
+
 def _build(cls, values: dict, where: str):
     names = {f.name: f for f in dataclasses.fields(cls)}
     unknown = sorted(set(values) - set(names))
     if unknown:
-        raise ValueError(f"unknown key(s) in [{where}]: {', '.join(unknown)} "
-                         f"(known: {', '.join(sorted(names))})")
-    kwargs = {}
-    for key, value in values.items():
-        default = getattr(cls(), key) if key in names else None
-        kwargs[key] = tuple(value) if isinstance(default, tuple) else value
-    return cls(**kwargs)
+        raise ConfigError(f"unknown key(s) in [{where}]: {', '.join(unknown)} "
+                          f"(known: {', '.join(sorted(names))})")
+    defaults = cls()
+    return cls(**{key: _typed(value, getattr(defaults, key), key, where) for key, value in values.items()})
 
 
 def _parse_value(text: str):
@@ -106,22 +164,34 @@ def load_config(path: str | None = None, overrides: tuple[str, ...] = (), arch: 
     """Defaults (per architecture), then the TOML file, then ``section.key=value`` overrides."""
     tables: dict[str, dict] = {"data": {}, "model": {}, "optim": {}, "run": {}}
     if path:
-        with open(path, "rb") as handle:
-            loaded = tomllib.load(handle)
+        try:
+            with open(path, "rb") as handle:
+                loaded = tomllib.load(handle)
+        except OSError as exc:
+            raise ConfigError(f"cannot read the config ({exc.strerror})", path=path) from None
+        except tomllib.TOMLDecodeError as exc:
+            raise ConfigError(f"is not valid TOML ({exc})", path=path) from None
         unknown = sorted(set(loaded) - set(tables))
         if unknown:
-            raise ValueError(f"unknown table(s) {unknown} in {path} (data, model, optim, run)")
+            raise ConfigError(f"unknown table(s) {unknown} (data, model, optim, run)", path=path)
         for key, value in loaded.items():
             tables[key].update(value)
     for item in overrides:
         if "=" not in item or "." not in item.split("=", 1)[0]:
-            raise ValueError(f"override {item!r} must look like section.key=value")
+            raise ConfigError(f"override {item!r} must look like section.key=value")
         key, value = item.split("=", 1)
         section, name = key.split(".", 1)
         if section not in tables:
-            raise ValueError(f"unknown section {section!r} in override {item!r}")
+            raise ConfigError(f"unknown section {section!r} in override {item!r}")
         tables[section][name] = _parse_value(value)
+    unknown_run = sorted(set(tables["run"]) - set(RUN_KEYS))
+    if unknown_run:
+        raise ConfigError(f"unknown key(s) in [run]: {', '.join(unknown_run)} (known: {', '.join(RUN_KEYS)})")
+    if not isinstance(tables["run"].get("out_dir", ""), str):
+        raise ConfigError(f"[run] out_dir must be a string, got {tables['run']['out_dir']!r}")
     arch = arch or tables["model"].get("arch", "resnet")
+    if arch not in ARCH_DEFAULTS:
+        raise ConfigError(f"unknown architecture {arch!r} ({', '.join(ARCH_DEFAULTS)})")
     tables["model"]["arch"] = arch
     defaults = ARCH_DEFAULTS.get(arch, {})
     model_values = {**defaults.get("model", {}), **tables["model"]}
@@ -153,7 +223,7 @@ def apply_optim_overrides(config: TrainConfig, overrides: tuple[str, ...]) -> Tr
         key, _, value = item.partition("=")
         section, _, name = key.partition(".")
         if not value or section != "optim" or not name:
-            raise ValueError(f"a resumed run takes only optim.key=value overrides, not {item!r}")
+            raise ConfigError(f"a resumed run takes only optim.key=value overrides, not {item!r}")
         values["optim"][name] = _parse_value(value)
     return config_from_dict(values)
 

@@ -21,7 +21,7 @@ from ronin_cli.core.integrate import velocity_from_positions
 from ronin_cli.core.resample import resample_ground_truth, resample_log
 from ronin_cli.core.sync import estimate_clock_offset, yaw_rate_from_quats, yaw_rate_from_travel
 from ronin_cli.imulog import GroundTruth
-from ronin_cli.errors import RoninError
+from ronin_cli.errors import DataError, RoninError
 from ronin_cli.io import read_log
 from ronin_cli.core.orientation import choose_orientation
 from training.config import DataConfig
@@ -35,7 +35,7 @@ MIN_APPLIED_LAG_S = 0.1
 CACHE_VERSION = 6  # 5: auto orientation from evidence; 6: coarse lags under MIN_APPLIED_LAG_S left to the refinement
 
 
-class SkippedSequence(Exception):
+class SkippedSequence(DataError):
     """A sequence that cannot serve as training data (the reason is the message)."""
 
 
@@ -201,7 +201,7 @@ def load_sequences(names: list[str], config: DataConfig, log=print) -> list[Prep
             continue
         try:
             seq = prepare_sequence(os.path.join(config.root, name), config)
-        except (SkippedSequence, RoninError) as exc:
+        except RoninError as exc:   # SkippedSequence, or a sequence the readers refuse
             log(f"  skip {name}: {exc}")
             np.savez(cache, skipped=str(exc))
             continue

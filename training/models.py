@@ -23,35 +23,7 @@ import torch
 from torch import nn
 
 from ronin_cli.imulog import GRAVITY_M_S2
-
-
-@dataclass(frozen=True)
-class ModelConfig:
-    arch: str = "resnet"            # resnet | lstm | tcn (velocity); heading (body heading LSTM)
-    # hacf: the paper's frame (world yaw arbitrary, random yaw in training); device_heading: each
-    # window turned so that x is the device's own mean heading (ronin_cli.core.frame)
-    frame: str = "hacf"
-    window: int = 200               # frames per input window (resnet); sequence length (lstm, tcn)
-    dropout: float = 0.5            # paper: keep 0.5 (resnet), 0.8 (lstm, tcn)
-    # resnet
-    base_channels: int = 64
-    blocks: tuple[int, ...] = (2, 2, 2, 2)
-    fc_units: int = 512
-    # "all": dropout after both hidden FC layers; "last": only before the output layer. Dropout
-    # feeding a ReLU shifts the activations' mean between training and inference (measured here:
-    # eval-mode speeds ~10% low with "all"); before the last, linear layer it is unbiased.
-    dropout_placement: str = "all"
-    # lstm
-    lstm_units: int = 100
-    lstm_layers: int = 3
-    bilinear_units: int = 30
-    # Raw world-frame inputs put gravity (9.8 m/s^2) on acc z, and the bilinear layer squares it
-    # (~96): the LSTM's gates start saturated. True: acc -> (acc - g e_z) / 2 m/s^2 inside the
-    # model (a constant affine map, so the exported model takes the same inputs).
-    input_norm: bool = False
-    # tcn
-    tcn_channels: tuple[int, ...] = (16, 32, 64, 128, 72, 36)
-    tcn_kernel: int = 3
+from training.config import ModelConfig  # noqa: F401 - it lives with the other configs (no torch)
 
 
 def _layers(dims: int):

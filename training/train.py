@@ -19,6 +19,7 @@ import torch
 import torch.distributed as dist
 from torch import nn
 
+from ronin_cli.errors import ConfigError
 from training.config import TrainConfig, apply_optim_overrides, config_from_dict, config_to_dict, to_toml
 from training.data import WindowBank, load_sequences, read_names
 from training.models import build_model, parameter_count
@@ -221,6 +222,9 @@ def train(config: TrainConfig, resume: str | None = None, log=print, init: str |
         with open(os.path.join(config.out_dir, "config.toml"), "w", encoding="utf-8") as handle:
             handle.write(to_toml(config))
 
+    for key in ("root", "train_list", "val_list"):
+        if not getattr(config.data, key):
+            raise ConfigError(f"data.{key} is not set", hint="Name the dataset in the config's [data] table")
     say(f"loading training sequences from {config.data.root}")
     train_seqs = load_sequences(read_names(config.data.train_list), config.data, say)
     val_seqs = load_sequences(read_names(config.data.val_list), config.data, say)

@@ -31,7 +31,7 @@ from typing import Any
 
 from ronin_cli.choices import TASKS, TIMINGS  # noqa: F401 - re-exported
 from ronin_cli.core.frame import CHANNELS, FRAMES
-from ronin_cli.errors import RoninError
+from ronin_cli.errors import ModelError, RoninError
 
 PREFIX = "ronin."
 REQUIRED_KEYS = ("task", "architecture", "sample_rate_hz", "window", "stride", "channels", "frame",
@@ -65,7 +65,7 @@ class LoadedModel:
 
 
 def _not_ronin(path: str, why: str) -> RoninError:
-    return RoninError(f"not a ronin model: {why}", path=path,
+    return ModelError(f"not a ronin model: {why}", path=path,
                       hint="Export one with `ronin export CHECKPOINT -o model.onnx`, or pass "
                       "--method pdr|ndi")
 
