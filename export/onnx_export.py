@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ronin_cli.errors import ExportError
+from ronin_cli.inference.metadata import ModelMetadata
 
 from ronin_cli import __version__
 
@@ -52,24 +53,16 @@ def _torch_model(state: dict):
 
 
 def metadata_for(config, parameters: int, training_data: str, stride: int) -> dict[str, str]:
+    """The ``ronin.*`` props of an exported checkpoint (``ModelMetadata``, the runtime's contract)."""
     sequence = config.model.arch != "resnet"
     heading = config.model.arch == "heading"
-    return {
-        "ronin.task": "heading" if heading else "velocity",
-        "ronin.architecture": config.model.arch,
-        "ronin.sample_rate_hz": f"{config.data.rate_hz:g}",
-        "ronin.window": str(config.model.window),
-        "ronin.stride": str(stride),
-        "ronin.channels": "gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z",
-        "ronin.channel_units": "rad/s,rad/s,rad/s,m/s^2,m/s^2,m/s^2",
-        "ronin.frame": config.model.frame,
-        "ronin.output_timing": "per_frame" if sequence else "window_mean",
-        "ronin.output_units": "sin, cos of the body heading" if heading else "m/s",
-        "ronin.version": __version__,
-        "ronin.training_data": training_data,
-        "ronin.parameters": str(parameters),
-        "ronin.orientation": config.data.orientation,
-    }
+    return ModelMetadata(
+        task="heading" if heading else "velocity", architecture=config.model.arch,
+        sample_rate_hz=float(config.data.rate_hz), window=config.model.window, stride=stride,
+        frame=config.model.frame, output_timing="per_frame" if sequence else "window_mean",
+        version=__version__, training_data=training_data,
+        output_units="sin, cos of the body heading" if heading else "m/s", parameters=parameters,
+        orientation=config.data.orientation).to_props()
 
 
 def _verify(session, torch_model, window: int, sequence: bool, real: np.ndarray | None) -> tuple[float, list[str]]:

@@ -74,10 +74,12 @@ def make_onnx_model(path, *, kind="mean_acc", window=50, rate=100.0, stride=5, m
     inp = helper.make_tensor_value_info("imu", TensorProto.FLOAT, ["batch", 6, "time" if dynamic_time else window])
     graph = helper.make_graph(nodes, "test", [inp], [out], initializer=inits)
     model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)])
-    meta = {"task": "velocity", "architecture": f"test-{kind}", "sample_rate_hz": str(rate),
-            "window": str(window), "stride": str(stride),
-            "channels": "gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z", "frame": "hacf",
-            "output_timing": timing, "version": "0", "training_data": "none (test)"}
+    from ronin_cli.inference.metadata import PREFIX, ModelMetadata
+
+    props = ModelMetadata(task="velocity", architecture=f"test-{kind}", sample_rate_hz=rate, window=window,
+                          stride=stride, frame="hacf", output_timing=timing, version="0",
+                          training_data="none (test)").to_props()
+    meta = {k[len(PREFIX):]: v for k, v in props.items()}
     meta.update(meta_overrides or {})
     for key, value in meta.items():
         if key in drop_keys:

@@ -78,3 +78,18 @@ def test_garbage_file_is_not_a_model(tmp_path):
     path.write_bytes(b"this is not protobuf at all" * 10)
     with pytest.raises(RoninError, match="not a ronin model"):
         load_model(str(path))
+
+
+def test_model_metadata_round_trips_and_validates():
+    from ronin_cli.inference.metadata import ModelMetadata
+
+    meta = ModelMetadata(task="velocity", architecture="resnet", sample_rate_hz=100.0, window=200, stride=10,
+                         frame="device_heading", output_timing="window_mean", version="1", training_data="x",
+                         parameters=42, orientation="auto", extra=(("quantization", "none"),))
+    props = meta.to_props()
+    assert props["ronin.window"] == "200" and props["ronin.frame"] == "device_heading"
+    assert ModelMetadata.from_props(props) == meta
+    for key, value, fragment in (("ronin.window", "0", "window"), ("ronin.task", "speed", "task"),
+                                 ("ronin.sample_rate_hz", "inf", "sample_rate_hz")):
+        with pytest.raises(ValueError, match=fragment):
+            ModelMetadata.from_props({**props, key: value})

@@ -10,7 +10,7 @@ from scipy.spatial.transform import Rotation
 
 from ronin_cli.choices import FRAMES  # noqa: F401 - re-exported
 
-CHANNELS = ("gyro_x", "gyro_y", "gyro_z", "acc_x", "acc_y", "acc_z")
+CHANNELS = ("gyro_x", "gyro_y", "gyro_z", "acc_x", "acc_y", "acc_z")  # the model contract's order
 
 
 def to_world(vectors_device: np.ndarray, quat_wxyz: np.ndarray) -> np.ndarray:

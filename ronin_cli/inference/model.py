@@ -29,13 +29,8 @@ import os
 from dataclasses import dataclass
 from typing import Any
 
-from ronin_cli.choices import TASKS, TIMINGS  # noqa: F401 - re-exported
-from ronin_cli.core.frame import CHANNELS, FRAMES
 from ronin_cli.errors import ModelError, RoninError
-
-PREFIX = "ronin."
-REQUIRED_KEYS = ("task", "architecture", "sample_rate_hz", "window", "stride", "channels", "frame",
-                 "output_timing", "version", "training_data")
+from ronin_cli.inference.metadata import PREFIX, ModelMetadata
 
 
 @dataclass(frozen=True)
@@ -87,44 +82,16 @@ def load_model(path: str, threads: int | None = None) -> LoadedModel:
         session = ort.InferenceSession(path, sess_options=options, providers=["CPUExecutionProvider"])
     except Exception as exc:  # onnxruntime raises its own exception types for unreadable files
         raise _not_ronin(path, f"onnxruntime cannot load it ({str(exc).splitlines()[0][:120]})") from None
-    meta = session.get_modelmeta().custom_metadata_map
-    ronin_meta = {k[len(PREFIX):]: v for k, v in meta.items() if k.startswith(PREFIX)}
-    missing = [k for k in REQUIRED_KEYS if k not in ronin_meta]
-    if missing:
-        raise _not_ronin(path, f"metadata lacks {', '.join(PREFIX + k for k in missing)}")
-    info = _parse_info(path, ronin_meta, session)
+    info = _parse_info(path, dict(session.get_modelmeta().custom_metadata_map), session)
     return LoadedModel(info=info, session=session)
 
 
-# Bounds on what a model's metadata may make the runtime allocate or do.
-RATE_RANGE_HZ = (1.0, 2000.0)
-MAX_WINDOW = 100_000
-
-
-def _parse_info(path: str, meta: dict[str, str], session) -> ModelInfo:
+def _parse_info(path: str, props: dict[str, str], session) -> ModelInfo:
     try:
-        rate, window, stride = float(meta["sample_rate_hz"]), int(meta["window"]), int(meta["stride"])
-    except ValueError:
-        raise _not_ronin(path, "sample_rate_hz / window / stride are not numbers") from None
-    if not (RATE_RANGE_HZ[0] <= rate <= RATE_RANGE_HZ[1]):  # also false for NaN
-        raise _not_ronin(path, f"sample_rate_hz {meta['sample_rate_hz']} is outside "
-                         f"{RATE_RANGE_HZ[0]:g}-{RATE_RANGE_HZ[1]:g} Hz")
-    if not 1 <= window <= MAX_WINDOW:
-        raise _not_ronin(path, f"window {window} is outside 1-{MAX_WINDOW} frames")
-    if not 1 <= stride <= window:
-        raise _not_ronin(path, f"stride {stride} is outside 1-{window} (the window)")
-    channels = tuple(c.strip() for c in meta["channels"].split(","))
-    if channels != CHANNELS:
-        raise _not_ronin(path, f"channels {','.join(channels)} (supported: {','.join(CHANNELS)})")
-    if meta["task"] not in TASKS:
-        raise _not_ronin(path, f"task '{meta['task']}' (supported: {', '.join(TASKS)})")
-    if meta["output_timing"] not in TIMINGS:
-        raise _not_ronin(path, f"output_timing '{meta['output_timing']}' "
-                         f"(supported: {', '.join(TIMINGS)})")
-    if meta["frame"] not in FRAMES:
-        raise _not_ronin(path, f"frame '{meta['frame']}' (supported: {', '.join(FRAMES)})")
-    if meta["frame"] == "device_heading" and meta["task"] != "velocity":
-        raise _not_ronin(path, "frame 'device_heading' is defined for velocity models only")
+        meta = ModelMetadata.from_props(props)
+    except ValueError as exc:
+        raise _not_ronin(path, str(exc)) from None
+    window = meta.window
     inputs, outputs = session.get_inputs(), session.get_outputs()
     if len(inputs) != 1 or len(outputs) < 1:
         raise _not_ronin(path, f"expected one input, has {len(inputs)}")
@@ -137,10 +104,10 @@ def _parse_info(path: str, meta: dict[str, str], session) -> ModelInfo:
         raise _not_ronin(path, f"metadata window {window} differs from the graph's input length {shape[2]}")
     fixed_batch = shape[0] if isinstance(shape[0], int) and shape[0] > 0 else None
     return ModelInfo(
-        path=path, task=meta["task"], architecture=meta["architecture"], sample_rate_hz=rate,
-        window=window, stride=stride, channels=channels, frame=meta["frame"],
-        output_timing=meta["output_timing"], version=meta["version"],
-        training_data=meta["training_data"], input_name=inputs[0].name,
-        output_name=outputs[0].name, metadata={PREFIX + k: v for k, v in meta.items()},
+        path=path, task=meta.task, architecture=meta.architecture, sample_rate_hz=meta.sample_rate_hz,
+        window=window, stride=meta.stride, channels=meta.channels, frame=meta.frame,
+        output_timing=meta.output_timing, version=meta.version, training_data=meta.training_data,
+        input_name=inputs[0].name, output_name=outputs[0].name,
+        metadata={k: v for k, v in props.items() if k.startswith(PREFIX)},
         dynamic_length=not isinstance(shape[2], int), fixed_batch=fixed_batch,
     )

@@ -1,0 +1,96 @@
+"""The contract a ronin ONNX model carries in its ``metadata_props``: one type, written by export,
+read by the runtime, built by tests.
+
+Every key is prefixed ``ronin.``; values are strings in the file. ``ModelMetadata.from_props``
+validates what the runtime relies on (and bounds what a model may make it allocate); a
+violation is a :class:`ValueError` with the reason, which the loader turns into a one-line
+:class:`~ronin_cli.errors.ModelError` naming the file.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, fields
+
+from ronin_cli.choices import FRAMES, TASKS, TIMINGS
+from ronin_cli.core.frame import CHANNELS
+
+PREFIX = "ronin."
+CHANNEL_UNITS = ("rad/s", "rad/s", "rad/s", "m/s^2", "m/s^2", "m/s^2")
+REQUIRED_KEYS = ("task", "architecture", "sample_rate_hz", "window", "stride", "channels", "frame",
+                 "output_timing", "version", "training_data")
+# Bounds on what a model's metadata may make the runtime allocate or do.
+RATE_RANGE_HZ = (1.0, 2000.0)
+MAX_WINDOW = 100_000
+
+
+@dataclass(frozen=True)
+class ModelMetadata:
+    task: str                      # velocity | heading
+    architecture: str
+    sample_rate_hz: float
+    window: int                    # frames per input window
+    stride: int                    # default frames between window starts
+    frame: str                     # hacf | device_heading
+    output_timing: str             # window_mean | per_frame
+    version: str
+    training_data: str
+    channels: tuple[str, ...] = CHANNELS
+    channel_units: tuple[str, ...] = CHANNEL_UNITS
+    output_units: str = ""
+    parameters: int | None = None
+    orientation: str = ""          # the orientation source the training features used
+    extra: tuple[tuple[str, str], ...] = ()   # any other ronin.* key, kept as read
+
+    def to_props(self) -> dict[str, str]:
+        """``{"ronin.key": "value"}`` for ``metadata_props``."""
+        values = asdict(self)
+        extra = dict(values.pop("extra"))
+        props = {}
+        for key, value in values.items():
+            if value is None or value == "":
+                continue
+            if isinstance(value, (tuple, list)):
+                value = ",".join(value)
+            elif isinstance(value, float):
+                value = f"{value:g}"
+            props[PREFIX + key] = str(value)
+        props.update({PREFIX + k: v for k, v in extra.items()})
+        return props
+
+    @classmethod
+    def from_props(cls, props: dict[str, str]) -> ModelMetadata:
+        """Parse and validate ``ronin.*`` props (other keys ignored); ValueError says what is wrong."""
+        meta = {k[len(PREFIX):]: v for k, v in props.items() if k.startswith(PREFIX)}
+        missing = [k for k in REQUIRED_KEYS if k not in meta]
+        if missing:
+            raise ValueError(f"metadata lacks {', '.join(PREFIX + k for k in missing)}")
+        try:
+            rate, window, stride = float(meta["sample_rate_hz"]), int(meta["window"]), int(meta["stride"])
+        except ValueError:
+            raise ValueError("sample_rate_hz / window / stride are not numbers") from None
+        if not (RATE_RANGE_HZ[0] <= rate <= RATE_RANGE_HZ[1]):  # also false for NaN
+            raise ValueError(f"sample_rate_hz {meta['sample_rate_hz']} is outside "
+                             f"{RATE_RANGE_HZ[0]:g}-{RATE_RANGE_HZ[1]:g} Hz")
+        if not 1 <= window <= MAX_WINDOW:
+            raise ValueError(f"window {window} is outside 1-{MAX_WINDOW} frames")
+        if not 1 <= stride <= window:
+            raise ValueError(f"stride {stride} is outside 1-{window} (the window)")
+        channels = tuple(c.strip() for c in meta["channels"].split(","))
+        if channels != CHANNELS:
+            raise ValueError(f"channels {','.join(channels)} (supported: {','.join(CHANNELS)})")
+        for key, allowed in (("task", TASKS), ("output_timing", TIMINGS), ("frame", FRAMES)):
+            if meta[key] not in allowed:
+                raise ValueError(f"{key} '{meta[key]}' (supported: {', '.join(allowed)})")
+        if meta["frame"] == "device_heading" and meta["task"] != "velocity":
+            raise ValueError("frame 'device_heading' is defined for velocity models only")
+        known = {f.name for f in fields(cls)}
+        parameters = meta.get("parameters")
+        return cls(
+            task=meta["task"], architecture=meta["architecture"], sample_rate_hz=rate, window=window,
+            stride=stride, frame=meta["frame"], output_timing=meta["output_timing"],
+            version=meta["version"], training_data=meta["training_data"], channels=channels,
+            channel_units=tuple(c.strip() for c in meta.get("channel_units", ",".join(CHANNEL_UNITS)).split(",")),
+            output_units=meta.get("output_units", ""),
+            parameters=int(parameters) if parameters and parameters.isdigit() else None,
+            orientation=meta.get("orientation", ""),
+            extra=tuple(sorted((k, v) for k, v in meta.items() if k not in known)))
