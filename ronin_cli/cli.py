@@ -500,14 +500,10 @@ def export_command(checkpoint, output, training_data, stride, verify_log):
 
     real = None
     if verify_log:
-        from ronin_cli.core.frame import world_frame_features
-        from ronin_cli.core.orientation import choose_orientation
-        from ronin_cli.core.resample import resample_log
+        from ronin_cli.core.features import model_inputs
         from ronin_cli.io import read_log
 
-        log = resample_log(read_log(verify_log), 100.0)
-        quat, _ = choose_orientation(log, "auto")
-        real = world_frame_features(log.gyro_rad_s, log.acc_m_s2, quat)
+        real = model_inputs(read_log(verify_log), 100.0).features
     report = export_checkpoint(checkpoint, output, training_data, stride, real)
     for line in report.checks:
         click.echo(f"  {line}", err=True)

@@ -9,10 +9,11 @@ import numpy as np
 
 from ronin_cli.choices import METHODS  # noqa: F401 - re-exported
 from ronin_cli.core.baselines import PdrConfig, ndi_velocity, pdr_positions
-from ronin_cli.core.frame import device_heading_rad, to_world, world_frame_features
+from ronin_cli.core.features import model_inputs
+from ronin_cli.core.frame import device_heading_rad, to_world
 from ronin_cli.core.integrate import integrate_velocity, velocity_from_positions
 from ronin_cli.core.orientation import ORIENTATIONS, choose_orientation  # noqa: F401 - re-exported
-from ronin_cli.core.resample import interp_angle, resample_log
+from ronin_cli.core.resample import interp_angle
 from ronin_cli.errors import RoninError
 from ronin_cli.imulog import ImuLog
 from ronin_cli.inference.model import ModelInfo
@@ -98,9 +99,9 @@ def _predict(log: ImuLog, config: PredictConfig) -> Trajectory:
         rate = model.info.sample_rate_hz
     else:
         rate = config.rate_hz or float(np.round(log.rate_hz))
-    uniform = resample_log(log, rate)
-    quat, orientation_note = choose_orientation(uniform, config.orientation)
-    notes = list(log.notes) + [f"resampled to {rate:g} Hz", orientation_note]
+    inputs = model_inputs(log, rate, config.orientation)
+    uniform, quat = inputs.uniform, inputs.quat_wxyz
+    notes = list(log.notes) + [f"resampled to {rate:g} Hz", inputs.orientation_note]
     timings["preprocess"] = time.perf_counter() - tick
 
     tick = time.perf_counter()
@@ -109,7 +110,7 @@ def _predict(log: ImuLog, config: PredictConfig) -> Trajectory:
     if model is not None:
         from ronin_cli.inference.runner import predict_per_frame
 
-        features = world_frame_features(uniform.gyro_rad_s, uniform.acc_m_s2, quat)
+        features = inputs.features
         timings["features"] = time.perf_counter() - tick
         tick = time.perf_counter()
         velocity = predict_per_frame(model, t, features, stride=config.stride,
@@ -176,15 +177,10 @@ def predict_heading(log: ImuLog, model_path: str, time_s: np.ndarray, config: Pr
         raise RoninError(f"model task is '{model.info.task}', not heading", path=model_path)
     rate = model.info.sample_rate_hz
     if resampled is None:
-        uniform = resample_log(log, rate)
-        quat, _ = choose_orientation(uniform, config.orientation)
-    else:
-        uniform = replace(resampled[0], quat_wxyz=resampled[1])
-        if abs(uniform.rate_hz - rate) > 1e-6:
-            uniform = resample_log(uniform, rate)
-        assert uniform.quat_wxyz is not None  # set just above
-        quat = uniform.quat_wxyz
-    features = world_frame_features(uniform.gyro_rad_s, uniform.acc_m_s2, quat)
+        inputs = model_inputs(log, rate, config.orientation)
+    else:  # the trajectory's own orientation, resampled (never a second AHRS pass)
+        inputs = model_inputs(replace(resampled[0], quat_wxyz=resampled[1]), rate, "device")
+    uniform, features = inputs.uniform, inputs.features
     sin_cos = predict_per_frame(model, uniform.time_s, features, batch_size=max(1, config.batch_size // 8))
     heading = np.arctan2(sin_cos[:, 0], sin_cos[:, 1])
     return interp_angle(time_s, uniform.time_s, heading), model.info

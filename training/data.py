@@ -15,15 +15,15 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from ronin_cli.core.features import model_inputs
 from ronin_cli.core.frame import rotate_about_z, rotate_windows_about_z, to_world, window_yaw_rad, \
     world_frame_features, yaw_phasor
 from ronin_cli.core.integrate import velocity_from_positions
-from ronin_cli.core.resample import resample_ground_truth, resample_log
+from ronin_cli.core.resample import resample_ground_truth
 from ronin_cli.core.sync import estimate_clock_offset, yaw_rate_from_quats, yaw_rate_from_travel
 from ronin_cli.imulog import GroundTruth
 from ronin_cli.errors import DataError, RoninError
 from ronin_cli.io import read_log
-from ronin_cli.core.orientation import choose_orientation
 from training.config import DataConfig
 from training.frames import fit_yaw_offset, refine_lag_by_acceleration, shift_frames, valid_velocity_mask, \
     yaw_correction_from_acceleration
@@ -92,9 +92,9 @@ def prepare_sequence(path: str, config: DataConfig) -> PreparedSequence:
     log = read_log(path)
     if log.ground_truth is None:
         raise SkippedSequence("no ground truth")
-    uniform = resample_log(log, config.rate_hz)
-    quat, note = choose_orientation(uniform, config.orientation)
-    notes = [note]
+    inputs = model_inputs(log, config.rate_hz, config.orientation)
+    uniform, quat = inputs.uniform, inputs.quat_wxyz
+    notes = [inputs.orientation_note]
     lag = 0.0
     gt = uniform.ground_truth
     if config.sync_ground_truth:
@@ -116,7 +116,7 @@ def prepare_sequence(path: str, config: DataConfig) -> PreparedSequence:
         notes.append(f"frame fit residual tilt {fit.tilt_residual_deg:.1f} deg")
     heading = None
     if config.target_frame == "phone":
-        features = world_frame_features(uniform.gyro_rad_s, uniform.acc_m_s2, quat)
+        features = inputs.features
         # The rotation taking ground-truth-world vectors into the phone's world.
         to_phone = np.full(v_gt.shape[0], known) if fit is None else -fit.yaw_offset_rad
         if fit is None:

@@ -17,7 +17,6 @@ convolutions (DESIGN.md: ~1.8x faster). Its state dict maps from the 1-D one by
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 
 import torch
 from torch import nn
