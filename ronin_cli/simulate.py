@@ -410,22 +410,16 @@ def simulate_walk(config: SimConfig = SimConfig()) -> SimSequence:
 def write_sequence(seq: SimSequence, out_dir: str, name: str = "walk", *, csv: bool = True) -> list[str]:
     """Write ``NAME/data.hdf5`` + ``NAME/info.json`` (RoNIN layout) and, with ``csv``,
     ``NAME.csv`` (ronin CSV) and ``NAME_gt.csv``. Returns the paths written."""
-    import h5py
-
+    from ronin_cli.io.ronin_csv import write_ground_truth_csv, write_imu_csv
+    from ronin_cli.io.ronin_hdf5 import write_ronin_hdf5
     from ronin_cli.io.writers import atomic_output
 
     os.makedirs(out_dir, exist_ok=True)
     paths = []
     if csv:  # every file through a temp file renamed into place: Ctrl-C leaves no short walk
-        imu_path = os.path.join(out_dir, f"{name}.csv")
-        imu = np.concatenate([seq.time_s[:, None], seq.gyro_rad_s, seq.acc_m_s2, seq.game_rv_wxyz], 1)
-        with atomic_output(imu_path) as handle:
-            np.savetxt(handle, imu, fmt=["%.4f"] + ["%.6f"] * 6 + ["%.7f"] * 4, delimiter=",",
-                       header="time_s,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z,qw,qx,qy,qz", comments="")
-        gt_path = os.path.join(out_dir, f"{name}_gt.csv")
-        with atomic_output(gt_path) as handle:
-            np.savetxt(handle, np.concatenate([seq.time_s[:, None], seq.body_pos_m], 1), fmt="%.4f",
-                       delimiter=",", header="time_s,x_m,y_m,z_m", comments="")
+        imu_path = write_imu_csv(os.path.join(out_dir, f"{name}.csv"), seq.time_s, seq.gyro_rad_s, seq.acc_m_s2,
+                                 seq.game_rv_wxyz, fmt=["%.4f"] + ["%.6f"] * 6 + ["%.7f"] * 4)
+        gt_path = write_ground_truth_csv(os.path.join(out_dir, f"{name}_gt.csv"), seq.time_s, seq.body_pos_m)
         paths += [imu_path, gt_path]
     folder = os.path.join(out_dir, name)
     os.makedirs(folder, exist_ok=True)
@@ -435,14 +429,9 @@ def write_sequence(seq: SimSequence, out_dir: str, name: str = "walk", *, csv: b
     measured_gyro_bias = seq.gyro_bias_rad_s + rng.normal(0, err * seq.config.gyro_bias_rad_s, 3)
     measured_acc_bias = seq.acc_bias_m_s2 + rng.normal(0, err * seq.config.acc_bias_m_s2, 3)
     measured_scale = 1.0 / seq.acc_scale + rng.normal(0, err * seq.config.scale_error, 3)
-    tmp_h5 = os.path.join(folder, ".data.hdf5.tmp")
-    try:
-        _write_hdf5(h5py, tmp_h5, seq, measured_gyro_bias)
-        os.replace(tmp_h5, h5_path)
-    except BaseException:
-        if os.path.exists(tmp_h5):
-            os.unlink(tmp_h5)
-        raise
+    write_ronin_hdf5(h5_path, seq.time_s, seq.gyro_rad_s, seq.acc_m_s2, seq.game_rv_wxyz,
+                     gyro_rad_s=seq.gyro_rad_s - measured_gyro_bias, tango_pos_m=seq.body_pos_m,
+                     tango_ori_wxyz=seq.body_quat_wxyz, body_heading_rad=seq.body_heading_rad)
     info = {
         "synthetic": True, "simulator": "ronin_cli.simulate", "subject": asdict(seq.subject),
         "config": {k: v for k, v in asdict(seq.config).items() if k != "subject"},
@@ -456,20 +445,6 @@ def write_sequence(seq: SimSequence, out_dir: str, name: str = "walk", *, csv: b
     with atomic_output(info_path) as handle:
         json.dump(info, handle, indent=2)
     return paths + [h5_path, info_path]
-
-
-def _write_hdf5(h5py, path: str, seq: SimSequence, measured_gyro_bias: np.ndarray) -> None:
-    with h5py.File(path, "w") as f:
-        synced = f.create_group("synced")
-        synced["time"] = seq.time_s
-        synced["gyro_uncalib"] = seq.gyro_rad_s
-        synced["gyro"] = seq.gyro_rad_s - measured_gyro_bias
-        synced["acce"] = seq.acc_m_s2
-        synced["game_rv"] = seq.game_rv_wxyz
-        pose = f.create_group("pose")
-        pose["tango_pos"] = seq.body_pos_m
-        pose["tango_ori"] = seq.body_quat_wxyz
-        pose["body_heading"] = seq.body_heading_rad
 
 
 @dataclass(frozen=True)

@@ -24,10 +24,9 @@ def sim_files(tmp_path_factory, sim_sequence):
 
 
 def write_ronin_csv(path, time_s, gyro, acc, quat=None):
-    cols = [time_s[:, None], gyro, acc] + ([quat] if quat is not None else [])
-    header = "time_s,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z" + (",qw,qx,qy,qz" if quat is not None else "")
-    np.savetxt(path, np.concatenate(cols, axis=1), delimiter=",", header=header, comments="", fmt="%.7f")
-    return str(path)
+    from ronin_cli.io.ronin_csv import write_imu_csv
+
+    return write_imu_csv(str(path), time_s, gyro, acc, quat)
 
 
 def still_log(n=1000, rate=100.0):

@@ -55,3 +55,20 @@ def test_walk_is_plausible(sim_sequence):
     speed = np.linalg.norm(np.diff(sim_sequence.body_pos_m[:, :2], axis=0), axis=1) * 100.0
     assert speed.max() < 3.5  # running tops out at 3 m/s
     assert np.percentile(np.linalg.norm(sim_sequence.acc_m_s2, axis=1), 50) == pytest.approx(9.8, abs=0.5)
+
+
+def test_output_for_a_seed_is_pinned():
+    """Refactors of the simulator must not change what a seed produces (values computed before
+    the writer moved into io/; compared with a relative tolerance, since the last bits of
+    vectorised trigonometry differ between CPUs)."""
+    from ronin_cli.simulate import SimConfig, simulate_walk
+
+    seq = simulate_walk(SimConfig(duration_s=30.0, rate_hz=100.0, seed=0))
+    pinned = {"gyro_rad_s": (288.166069468112, 5788.848894517167), "acc_m_s2": (30338.350897911085, 32354.007014479663),
+              "game_rv_wxyz": (1297.2561724006273, 5514.5624905071545),
+              "body_pos_m": (38961.579886352236, 49211.010923322916),
+              "body_heading_rad": (1820.7213304678214, 3441.90357053387)}
+    for key, (total, magnitude) in pinned.items():
+        values = getattr(seq, key)
+        assert float(np.sum(values)) == pytest.approx(total, rel=1e-7), key
+        assert float(np.sum(np.abs(values))) == pytest.approx(magnitude, rel=1e-7), key

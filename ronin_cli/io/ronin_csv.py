@@ -95,3 +95,28 @@ def read_trajectory_csv(path: str) -> tuple[np.ndarray, np.ndarray]:
     check_time(values[:, 0], path)
     check_time_units(values[:, 0], path)
     return values[:, 0], values[:, 1:3]
+
+
+def write_imu_csv(path: str, time_s: np.ndarray, gyro_rad_s: np.ndarray, acc_m_s2: np.ndarray,
+                  quat_wxyz: np.ndarray | None = None, mag_uT: np.ndarray | None = None,
+                  fmt: str | list[str] = "%.7f") -> str:
+    """Write an IMU log in the ronin CSV format (atomically); returns ``path``."""
+    from ronin_cli.io.writers import atomic_output
+
+    columns = list(IMU_COLUMNS) + (QUAT_COLUMNS if quat_wxyz is not None else []) + \
+        (MAG_COLUMNS if mag_uT is not None else [])
+    parts = [time_s[:, None], gyro_rad_s, acc_m_s2] + [a for a in (quat_wxyz, mag_uT) if a is not None]
+    with atomic_output(path) as handle:
+        np.savetxt(handle, np.concatenate(parts, axis=1), fmt=fmt, delimiter=",", header=",".join(columns),
+                   comments="")
+    return path
+
+
+def write_ground_truth_csv(path: str, time_s: np.ndarray, pos_m: np.ndarray, fmt: str = "%.4f") -> str:
+    """Write ``time_s,x_m,y_m,z_m`` (atomically); returns ``path``."""
+    from ronin_cli.io.writers import atomic_output
+
+    with atomic_output(path) as handle:
+        np.savetxt(handle, np.concatenate([time_s[:, None], pos_m], 1), fmt=fmt, delimiter=",",
+                   header="time_s,x_m,y_m,z_m", comments="")
+    return path

@@ -186,3 +186,37 @@ def _read(h5py, data_path: str, info: dict, info_path: str | None) -> ImuLog:
         time_s=time_abs - time_abs[0], gyro_rad_s=gyro, acc_m_s2=acc, quat_wxyz=quat, mag_uT=mag,
         ground_truth=ground_truth, notes=tuple(notes),
     )
+
+
+def write_ronin_hdf5(path: str, time_s: np.ndarray, gyro_uncalib_rad_s: np.ndarray, acce_m_s2: np.ndarray,
+                     game_rv_wxyz: np.ndarray | None = None, gyro_rad_s: np.ndarray | None = None,
+                     tango_pos_m: np.ndarray | None = None, tango_ori_wxyz: np.ndarray | None = None,
+                     body_heading_rad: np.ndarray | None = None) -> str:
+    """Write ``data.hdf5`` in the RoNIN layout, through a temp file renamed into place."""
+    import h5py
+
+    folder = os.path.dirname(os.path.abspath(path))
+    tmp = os.path.join(folder, "." + os.path.basename(path) + ".tmp")
+    try:
+        with h5py.File(tmp, "w") as f:
+            synced = f.create_group("synced")
+            synced["time"] = time_s
+            synced["gyro_uncalib"] = gyro_uncalib_rad_s
+            if gyro_rad_s is not None:
+                synced["gyro"] = gyro_rad_s
+            synced["acce"] = acce_m_s2
+            if game_rv_wxyz is not None:
+                synced["game_rv"] = game_rv_wxyz
+            if tango_pos_m is not None:
+                pose = f.create_group("pose")
+                pose["tango_pos"] = tango_pos_m
+                if tango_ori_wxyz is not None:
+                    pose["tango_ori"] = tango_ori_wxyz
+                if body_heading_rad is not None:
+                    pose["body_heading"] = body_heading_rad
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
