@@ -226,8 +226,12 @@ def train(config: TrainConfig, resume: str | None = None, log=print, init: str |
         if not getattr(config.data, key):
             raise ConfigError(f"data.{key} is not set", hint="Name the dataset in the config's [data] table")
     say(f"loading training sequences from {config.data.root}")
+    if ddp.world > 1 and not ddp.main:
+        dist.barrier()   # rank 0 prepares the cache first; the others then only read it
     train_seqs = load_sequences(read_names(config.data.train_list), config.data, say)
     val_seqs = load_sequences(read_names(config.data.val_list), config.data, say)
+    if ddp.world > 1 and ddp.main:
+        dist.barrier()
     window = config.model.window
     frame = config.model.frame
     train_bank, val_bank = WindowBank(train_seqs, window, frame), WindowBank(val_seqs, window, frame)
@@ -293,7 +297,8 @@ def train(config: TrainConfig, resume: str | None = None, log=print, init: str |
                 line = (f"epoch {epoch + 1}/{config.optim.epochs} batch {b + 1}/{n_batches} "
                         f"loss {np.mean(losses[-50:]):.4f} {rate:.0f} windows/s")
                 print(("\r" + line) if tty else line, end="" if tty else "\n", file=sys.stderr, flush=True)
-            out_of_time = config.optim.max_minutes and (time.time() - began) / 60 > config.optim.max_minutes
+            out_of_time = _agree(ddp, bool(config.optim.max_minutes)
+                                 and (time.time() - began) / 60 > config.optim.max_minutes)
             if ddp.main and (out_of_time or time.time() - last_checkpoint > 60 * config.optim.checkpoint_minutes):
                 save_checkpoint(latest, model, optimizer, scheduler, config, epoch, b + 1, step, best_val)
                 last_checkpoint = time.time()
@@ -325,6 +330,16 @@ def train(config: TrainConfig, resume: str | None = None, log=print, init: str |
             f"lr {optimizer.param_groups[0]['lr']:.2e} {seconds:.0f} s")
     _finish(ddp)
     return TrainResult(best, model, config.optim.epochs)
+
+
+def _agree(ddp: Distributed, flag: bool) -> bool:
+    """True on every rank when any rank says so: a stop decided by one rank alone would leave
+    the others waiting in an all-reduce."""
+    if ddp.world == 1:
+        return flag
+    value = torch.tensor([1.0 if flag else 0.0])
+    dist.all_reduce(value, op=dist.ReduceOp.MAX)
+    return bool(value.item() > 0)
 
 
 def _finish(ddp: Distributed) -> None:
