@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ronin_cli.choices import Task
 from ronin_cli.errors import ExportError
 from ronin_cli.inference.metadata import ModelMetadata
 
@@ -37,29 +38,32 @@ def _torch_model(state: dict):
     import torch
 
     from training.config import config_from_dict
-    from training.models import RoninResNet, build_model, resnet_state_1d_to_2d
+    from training.models import build_model
+    from training.registry import architecture
 
     config = config_from_dict(state["config"])
     model = build_model(config.model)
     model.load_state_dict(state["model"])
     model.eval()
-    if config.model.arch == "resnet":
-        flat = RoninResNet(config.model, dims=2)
-        flat.load_state_dict(resnet_state_1d_to_2d(model.state_dict()))
-        flat.eval()
-        return config, model, flat
+    form = architecture(config.model.arch).export_form
+    if form is not None:
+        exported = form(model.state_dict(), config.model)
+        exported.eval()
+        return config, model, exported
     del torch
     return config, model, model
 
 
 def metadata_for(config, parameters: int, training_data: str, stride: int) -> dict[str, str]:
     """The ``ronin.*`` props of an exported checkpoint (``ModelMetadata``, the runtime's contract)."""
-    sequence = config.model.arch != "resnet"
-    heading = config.model.arch == "heading"
+    from training.registry import architecture
+
+    arch = architecture(config.model.arch)
+    heading = arch.task == Task.HEADING
     return ModelMetadata(
-        task="heading" if heading else "velocity", architecture=config.model.arch,
+        task=arch.task, architecture=config.model.arch,
         sample_rate_hz=float(config.data.rate_hz), window=config.model.window, stride=stride,
-        frame=config.model.frame, output_timing="per_frame" if sequence else "window_mean",
+        frame=config.model.frame, output_timing=arch.output_timing,
         version=__version__, training_data=training_data,
         output_units="sin, cos of the body heading" if heading else "m/s", parameters=parameters,
         orientation=config.data.orientation).to_props()
@@ -100,14 +104,16 @@ def export_checkpoint(checkpoint: str, output: str, training_data: str | None = 
     import torch
 
     from training.models import parameter_count
+    from training.registry import architecture
 
     state = torch.load(checkpoint, map_location="cpu", weights_only=True)
     config, torch_model, export_model = _torch_model(state)
-    sequence = config.model.arch != "resnet"
+    arch = architecture(config.model.arch)
+    sequence = arch.sequence
     window = config.model.window
     dummy = torch.zeros(2, 6, window)
     dummy[:, 5] = 9.8
-    output_name = "heading" if config.model.arch == "heading" else "velocity"
+    output_name = arch.task
     axes = {"imu": {0: "batch", 2: "time"} if sequence else {0: "batch"},
             output_name: {0: "batch", 1: "time"} if sequence else {0: "batch"}}
     folder = os.path.dirname(os.path.abspath(output))

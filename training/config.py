@@ -18,6 +18,7 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 from ronin_cli.errors import ConfigError
+from training.registry import ARCHITECTURES
 
 
 @dataclass(frozen=True)
@@ -99,17 +100,8 @@ class TrainConfig:
     out_dir: str = "runs/resnet"
 
 
-ARCH_DEFAULTS = {
-    "resnet": {"model": {"window": 200, "dropout": 0.5},
-               "optim": {"batch_size": 128, "lr": 1e-4, "plateau_factor": 0.1}},
-    "lstm": {"model": {"window": 400, "dropout": 0.2},
-             "optim": {"batch_size": 72, "lr": 3e-4, "plateau_factor": 0.75}},
-    "heading": {"model": {"window": 1000, "dropout": 0.2},   # paper: unrolled over 1,000 steps
-                "optim": {"batch_size": 32, "lr": 3e-4, "plateau_factor": 0.75}},
-    "tcn": {"model": {"window": 400, "dropout": 0.2},
-            "optim": {"batch_size": 72, "lr": 3e-4, "plateau_factor": 0.75}},
-}
-
+ARCH_DEFAULTS = {name: {"model": a.model_defaults, "optim": a.optim_defaults}
+                 for name, a in ARCHITECTURES.items()}
 
 RUN_KEYS = ("out_dir",)
 

@@ -174,13 +174,10 @@ class RoninTCN(nn.Module):
 
 
 def build_model(config: ModelConfig) -> nn.Module:
-    if config.arch == "resnet":
-        return RoninResNet(config)
-    if config.arch in ("lstm", "heading"):
-        return RoninLSTM(config)  # heading: (sin, cos) per frame, no integration layer
-    if config.arch == "tcn":
-        return RoninTCN(config)
-    raise ValueError(f"unknown architecture {config.arch!r} (resnet, lstm, tcn, heading)")
+    """The network of ``config.arch`` (``training.registry``)."""
+    from training.registry import architecture
+
+    return architecture(config.arch).build(config)
 
 
 def parameter_count(model: nn.Module) -> int:

@@ -23,6 +23,8 @@ from ronin_cli.errors import ConfigError
 from training.config import TrainConfig, apply_optim_overrides, config_from_dict, config_to_dict, to_toml
 from training.data import WindowBank, load_sequences, read_names
 from training.models import build_model, parameter_count
+from ronin_cli.choices import Task
+from training.registry import architecture
 
 CHECKPOINT_FORMAT = 1
 
@@ -48,8 +50,9 @@ def setup_distributed() -> Distributed:
 
 def target_span(config: TrainConfig, model: nn.Module) -> int:
     """Frames the loss integrates over: the whole window (resnet, lstm) or the TCN's receptive field."""
-    if config.model.arch == "tcn":
-        return min(config.model.window, getattr(model, "receptive_field", config.model.window))
+    attr = architecture(config.model.arch).target_span_attr
+    if attr is not None:
+        return min(config.model.window, getattr(model, attr, config.model.window))
     return config.model.window
 
 
@@ -130,14 +133,14 @@ def heading_loss(out: torch.Tensor, target: torch.Tensor, first_speed: torch.Ten
 def task_loss(net, bank: WindowBank, starts: np.ndarray, config: TrainConfig, span: int,
               generator: torch.Generator | None) -> torch.Tensor:
     """The training loss of one batch (random HACF when ``generator`` is given)."""
-    if config.model.arch == "heading":
+    if architecture(config.model.arch).task == Task.HEADING:
         x, y, speed = (torch.from_numpy(a) for a in bank.heading_batch(starts))
         if generator is not None:
             x, y = random_hacf(x, y, generator, heading=True)
             x, y = mirror_and_tilt(x, y, generator, config.optim.mirror, config.optim.tilt_noise_deg, True)
         return heading_loss(net(x), y, speed)
     speed_augment = config.optim.speed_augment if generator is not None else 1.0
-    if speed_augment > 1.0 and config.model.arch == "resnet":
+    if speed_augment > 1.0 and architecture(config.model.arch).speed_augment:
         log_s = (torch.rand(starts.shape[0], generator=generator).numpy() * 2 - 1) * np.log(speed_augment)
         x, y = (torch.from_numpy(a) for a in bank.stretched_batch(starts, np.exp(log_s)))
     else:
@@ -186,7 +189,7 @@ def _validate(model, bank: WindowBank, starts: np.ndarray, batch_size: int, span
 
 def _usable(bank: WindowBank, starts: np.ndarray, config: TrainConfig) -> np.ndarray:
     """The heading network trains only on windows of sequences that have a body heading."""
-    if config.model.arch != "heading":
+    if architecture(config.model.arch).task != Task.HEADING:
         return starts
     return starts[np.isfinite(bank.heading[starts])]
 
@@ -269,8 +272,8 @@ def train(config: TrainConfig, resume: str | None = None, log=print, init: str |
     last_checkpoint = time.time()
     generator = torch.Generator().manual_seed(config.optim.seed + 1000 * ddp.rank)
     tty = sys.stderr.isatty()
-    stride_range = None if config.model.arch in ("resnet", "heading") else (config.optim.min_seq_stride,
-                                                              config.optim.max_seq_stride)
+    stride_range = ((config.optim.min_seq_stride, config.optim.max_seq_stride)
+                    if architecture(config.model.arch).random_sequence_stride else None)
     for epoch in range(start_epoch, config.optim.epochs):
         rng = np.random.default_rng(config.optim.seed + epoch)  # same on every rank
         starts = _usable(train_bank, train_bank.starts(config.data.train_stride, rng, stride_range), config)
@@ -308,7 +311,8 @@ def train(config: TrainConfig, resume: str | None = None, log=print, init: str |
                 return TrainResult(best, model, epoch)
         if tty and ddp.main:
             print(file=sys.stderr)
-        val_loss = _validate(model, val_bank, val_starts, 512 if config.model.arch == "resnet" else 64, span, config)
+        val_loss = _validate(model, val_bank, val_starts, architecture(config.model.arch).validation_batch,
+                             span, config)
         scheduler.step(val_loss)
         seconds = time.time() - epoch_began
         train_loss = float(np.mean(losses)) if losses else float("nan")
