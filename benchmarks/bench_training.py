@@ -19,10 +19,10 @@ import numpy as np
 import torch
 from torch import nn
 
-from training.config import load_config
-from training.data import WindowBank, load_sequences, read_names
-from training.models import build_model
-from training.train import predict_mean_velocity, random_hacf, target_span
+from ronin_training.config import load_config
+from ronin_training.data import WindowBank, load_sequences, read_names
+from ronin_training.models import build_model
+from ronin_training.train import predict_mean_velocity, random_hacf, target_span
 
 
 def main() -> None:

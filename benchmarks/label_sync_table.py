@@ -16,8 +16,8 @@ import sys
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from training.config import load_config  # noqa: E402
-from training.data import load_sequences, read_names  # noqa: E402
+from ronin_training.config import load_config  # noqa: E402
+from ronin_training.data import load_sequences, read_names  # noqa: E402
 
 
 def main() -> None:
@@ -28,9 +28,9 @@ def main() -> None:
                     help="read the cache entries of an older data version (what a finished run trained on)")
     args = ap.parse_args()
     if args.cache_version is not None:
-        import training.data
+        import ronin_training.data
 
-        training.data.CACHE_VERSION = args.cache_version
+        ronin_training.data.CACHE_VERSION = args.cache_version
     config = load_config(args.config)
     lines = ["## Label synchronisation (measured per sequence, kept in the training cache)", "",
              "Lag: the ground truth's delay against the IMU from cross-correlated yaw rates "

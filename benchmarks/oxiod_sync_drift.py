@@ -24,7 +24,7 @@ from ronin_cli.core.orientation import estimate_orientation  # noqa: E402
 from ronin_cli.core.resample import resample_log  # noqa: E402
 from ronin_cli.core.sync import estimate_clock_offset, yaw_rate_from_quats  # noqa: E402
 from ronin_cli.io import read_log  # noqa: E402
-from training.frames import fit_yaw_offset  # noqa: E402
+from ronin_training.frames import fit_yaw_offset  # noqa: E402
 
 
 def shift_rows(values: np.ndarray, lag_frames: int) -> np.ndarray:

@@ -25,7 +25,7 @@ ship_velocity() {  # arch, run folders (first..last stage)
     --json $OUT/val_${arch}.json | tee $OUT/val_${arch}.txt
   local runs=()
   for run in "$@"; do runs+=(--run $run); done
-  python -m export.model_card "${runs[@]}" --onnx models/ronin_${arch}.onnx --eval $OUT/val_${arch}.json \
+  python -m ronin_export.model_card "${runs[@]}" --onnx models/ronin_${arch}.onnx --eval $OUT/val_${arch}.json \
     --baselines $OUT/val_baselines.json --export-log $OUT/export_${arch}.txt "${train_cmds[@]}" \
     ${AVERAGE_CMD:+--command "$AVERAGE_CMD"} \
     --command "ronin export $ckpt -o models/ronin_${arch}.onnx --verify-on $OX/handheld_data1_seq2 $stride --training-data \"$DATA\"" \
@@ -53,7 +53,7 @@ for what in ${*:-resnet tcn lstm heading}; do
       done
       train_cmds=()
       while IFS= read -r line; do train_cmds+=(--command "$line"); done < $run/train_command.txt
-      python -m export.model_card --run $run --onnx models/ronin_heading.onnx --eval $OUT/heading_test_seen.json \
+      python -m ronin_export.model_card --run $run --onnx models/ronin_heading.onnx --eval $OUT/heading_test_seen.json \
         --baselines $OUT/heading_test_seen.json --export-log $OUT/export_heading.txt \
         --eval-title "Simulated test_seen (subjects seen in training)" \
         --extra-eval "Simulated test_unseen (subjects never seen)=$OUT/heading_test_unseen.json" \

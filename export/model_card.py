@@ -1,6 +1,6 @@
 """Write a model card (markdown) for a shipped model from what the run and the evaluation wrote.
 
-    python -m export.model_card --run runs/resnet_oxiod --onnx models/ronin_resnet.onnx \
+    python -m ronin_export.model_card --run runs/resnet_oxiod --onnx models/ronin_resnet.onnx \
         --eval val_resnet.json --baselines val_baselines.json --export-log export.txt \
         --command "ronin train ..." --out models/ronin_resnet.md
 

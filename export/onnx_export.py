@@ -37,9 +37,9 @@ class ExportReport:
 def _torch_model(state: dict):
     import torch
 
-    from training.config import config_from_dict
-    from training.models import build_model
-    from training.registry import architecture
+    from ronin_training.config import config_from_dict
+    from ronin_training.models import build_model
+    from ronin_training.registry import architecture
 
     config = config_from_dict(state["config"])
     model = build_model(config.model)
@@ -56,7 +56,7 @@ def _torch_model(state: dict):
 
 def metadata_for(config, parameters: int, training_data: str, stride: int) -> dict[str, str]:
     """The ``ronin.*`` props of an exported checkpoint (``ModelMetadata``, the runtime's contract)."""
-    from training.registry import architecture
+    from ronin_training.registry import architecture
 
     arch = architecture(config.model.arch)
     heading = arch.task == Task.HEADING
@@ -103,8 +103,8 @@ def export_checkpoint(checkpoint: str, output: str, training_data: str | None = 
     import onnxruntime as ort
     import torch
 
-    from training.models import parameter_count
-    from training.registry import architecture
+    from ronin_training.models import parameter_count
+    from ronin_training.registry import architecture
 
     state = torch.load(checkpoint, map_location="cpu", weights_only=True)
     config, torch_model, export_model = _torch_model(state)

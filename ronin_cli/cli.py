@@ -468,8 +468,8 @@ def train(config_path, arch, overrides, resume, init_path):
     (DistributedDataParallel; gloo on CPU, nccl on GPU).
     """
     _require_torch("train")
-    from training.config import load_config
-    from training.train import train as run_train
+    from ronin_training.config import load_config
+    from ronin_training.train import train as run_train
 
     config = load_config(config_path, tuple(overrides), arch)
     if resume and any(not item.startswith("optim.") for item in overrides):
@@ -496,7 +496,7 @@ def export_command(checkpoint, output, training_data, stride, verify_log):
     by more than 1e-4.
     """
     _require_torch("export")
-    from export.onnx_export import export_checkpoint
+    from ronin_export.onnx_export import export_checkpoint
 
     real = None
     if verify_log:

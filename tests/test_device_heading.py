@@ -77,7 +77,7 @@ def test_device_heading_is_refused_for_heading_models(tmp_path):
 
 def test_training_windows_do_not_depend_on_the_world_yaw():
     pytest.importorskip("torch")
-    from training.data import PreparedSequence, WindowBank
+    from ronin_training.data import PreparedSequence, WindowBank
 
     n = 600
     rng = np.random.default_rng(2)

@@ -5,7 +5,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from ronin_cli.core.frame import rotate_about_z
-from training.frames import fit_yaw_offset, valid_velocity_mask, yaw_correction_from_acceleration
+from ronin_training.frames import fit_yaw_offset, valid_velocity_mask, yaw_correction_from_acceleration
 
 
 def test_hand_eye_recovers_marker_rotation_and_yaw_offset():

@@ -59,7 +59,7 @@ def test_simulated_dataset_splits_by_subject(tmp_path):
 
 def test_heading_loss_ignores_windows_that_start_still():
     torch = pytest.importorskip("torch")
-    from training.train import heading_loss
+    from ronin_training.train import heading_loss
 
     out = torch.zeros(2, 5, 2)
     target = torch.ones(2, 5, 2)
@@ -74,10 +74,10 @@ def test_heading_network_trains_exports_and_runs(tmp_path):
     pytest.importorskip("onnx")
     from click.testing import CliRunner
 
-    from export.onnx_export import export_checkpoint
+    from ronin_export.onnx_export import export_checkpoint
     from ronin_cli.cli import cli
-    from training.config import load_config
-    from training.train import train
+    from ronin_training.config import load_config
+    from ronin_training.train import train
 
     root = tmp_path / "data"
     split = simulate_dataset(str(root), subjects=3, minutes=3, seed=4, rate_hz=50.0, sequence_minutes=(0.5, 0.6))

@@ -14,10 +14,10 @@ torch = pytest.importorskip("torch")
 pytest.importorskip("onnx")
 
 from ronin_cli.simulate import SimConfig, simulate_walk, write_sequence  # noqa: E402
-from training.config import load_config, to_toml  # noqa: E402
-from training.data import PreparedSequence, WindowBank  # noqa: E402
-from training.models import ModelConfig, RoninResNet, build_model, parameter_count  # noqa: E402
-from training.train import load_checkpoint, random_hacf, train  # noqa: E402
+from ronin_training.config import load_config, to_toml  # noqa: E402
+from ronin_training.data import PreparedSequence, WindowBank  # noqa: E402
+from ronin_training.models import ModelConfig, RoninResNet, build_model, parameter_count  # noqa: E402
+from ronin_training.train import load_checkpoint, random_hacf, train  # noqa: E402
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -111,7 +111,7 @@ def test_random_hacf_rotates_inputs_and_targets_together():
 def test_train_resume_and_export(tiny_dataset, tmp_path, arch, extra):
     from click.testing import CliRunner
 
-    from export.onnx_export import export_checkpoint
+    from ronin_export.onnx_export import export_checkpoint
     from ronin_cli.cli import cli
 
     out = tmp_path / "run"
@@ -138,7 +138,7 @@ def test_train_resume_and_export(tiny_dataset, tmp_path, arch, extra):
 
 
 def test_lstm_input_norm_is_the_constant_affine_map_of_its_inputs():
-    from training.models import build_model
+    from ronin_training.models import build_model
 
     torch.manual_seed(0)
     plain = build_model(ModelConfig(arch="lstm", window=40, dropout=0.0)).eval()
@@ -155,7 +155,7 @@ def test_lstm_input_norm_is_the_constant_affine_map_of_its_inputs():
 
 def test_resnet_2d_export_form_matches_1d():
     cfg = ModelConfig(base_channels=8, fc_units=16, window=50)
-    from training.models import resnet_state_1d_to_2d
+    from ronin_training.models import resnet_state_1d_to_2d
 
     m1 = RoninResNet(cfg).eval()
     m2 = RoninResNet(cfg, dims=2).eval()
@@ -166,8 +166,8 @@ def test_resnet_2d_export_form_matches_1d():
 
 DDP_SCRIPT = """
 import hashlib, os, sys, torch
-from training.config import load_config
-from training.train import train
+from ronin_training.config import load_config
+from ronin_training.train import train
 cfg = load_config(None, tuple(sys.argv[1:]), "resnet")
 result = train(cfg, log=lambda *_: None)
 digest = hashlib.sha1(b"".join(p.detach().numpy().tobytes() for p in result.model.parameters())).hexdigest()
@@ -196,7 +196,7 @@ def test_ddp_two_cpu_processes_end_with_identical_weights(tiny_dataset, tmp_path
 
 
 def test_mirror_keeps_physics_consistent():
-    from training.train import mirror_and_tilt
+    from ronin_training.train import mirror_and_tilt
 
     # A window whose velocity target is the integral of its acceleration stays so when mirrored.
     x = torch.randn(64, 6, 30)
@@ -211,7 +211,7 @@ def test_mirror_keeps_physics_consistent():
 
 
 def test_tilt_is_a_rotation_of_both_triads():
-    from training.train import mirror_and_tilt
+    from ronin_training.train import mirror_and_tilt
 
     x = torch.randn(16, 6, 10)
     y = torch.randn(16, 2)
@@ -234,7 +234,7 @@ def test_init_starts_a_new_run_from_other_weights(tiny_dataset, tmp_path):
 
 
 def test_average_of_identical_checkpoints_is_the_checkpoint(tiny_dataset, tmp_path):
-    from training.average import average_checkpoints
+    from ronin_training.average import average_checkpoints
 
     out = tmp_path / "run"
     result = train(_tiny_config(tiny_dataset, out), log=lambda *_: None)

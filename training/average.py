@@ -1,6 +1,6 @@
 """Average the weights of several checkpoints of one run (stochastic weight averaging).
 
-    python -m training.average runs/resnet_oxiod_ft/epoch_00{4,5,6,7,8,9}.pt -o runs/resnet_oxiod_ft/swa.pt
+    python -m ronin_training.average runs/resnet_oxiod_ft/epoch_00{4,5,6,7,8,9}.pt -o runs/resnet_oxiod_ft/swa.pt
 
 Weights are averaged element-wise; batch-norm statistics of averaged weights are not the average
 of the statistics, so they are re-estimated with forward passes over training windows (no
@@ -16,10 +16,10 @@ import numpy as np
 import torch
 from torch import nn
 
-from training.config import config_from_dict
-from training.data import WindowBank, load_sequences, read_names
-from training.models import build_model
-from training.train import CHECKPOINT_FORMAT, _usable, _validate, load_checkpoint, target_span
+from ronin_training.config import config_from_dict
+from ronin_training.data import WindowBank, load_sequences, read_names
+from ronin_training.models import build_model
+from ronin_training.train import CHECKPOINT_FORMAT, _usable, _validate, load_checkpoint, target_span
 
 
 def average_checkpoints(paths: list[str], bn_batches: int = 200, log=print) -> dict:

@@ -18,7 +18,7 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 from ronin_cli.errors import ConfigError
-from training.registry import ARCHITECTURES
+from ronin_training.registry import ARCHITECTURES
 
 
 @dataclass(frozen=True)

@@ -24,8 +24,8 @@ from ronin_cli.core.sync import estimate_clock_offset, yaw_rate_from_quats, yaw_
 from ronin_cli.imulog import GroundTruth
 from ronin_cli.errors import DataError, RoninError
 from ronin_cli.io import read_log
-from training.config import DataConfig
-from training.frames import fit_yaw_offset, refine_lag_by_acceleration, shift_frames, valid_velocity_mask, \
+from ronin_training.config import DataConfig
+from ronin_training.frames import fit_yaw_offset, refine_lag_by_acceleration, shift_frames, valid_velocity_mask, \
     yaw_correction_from_acceleration
 
 # Coarse lags under this are left to the accelerometer refinement (OxIOD Vicon: 0.2-0.3 s on

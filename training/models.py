@@ -22,7 +22,7 @@ import torch
 from torch import nn
 
 from ronin_cli.imulog import GRAVITY_M_S2
-from training.config import ModelConfig  # noqa: F401 - it lives with the other configs (no torch)
+from ronin_training.config import ModelConfig  # noqa: F401 - it lives with the other configs (no torch)
 
 
 def _layers(dims: int):
@@ -175,7 +175,7 @@ class RoninTCN(nn.Module):
 
 def build_model(config: ModelConfig) -> nn.Module:
     """The network of ``config.arch`` (``training.registry``)."""
-    from training.registry import architecture
+    from ronin_training.registry import architecture
 
     return architecture(config.arch).build(config)
 

@@ -34,13 +34,13 @@ class Architecture:
 
 
 def _resnet(config):
-    from training.models import RoninResNet
+    from ronin_training.models import RoninResNet
 
     return RoninResNet(config)
 
 
 def _resnet_2d(state, config):
-    from training.models import RoninResNet, resnet_state_1d_to_2d
+    from ronin_training.models import RoninResNet, resnet_state_1d_to_2d
 
     flat = RoninResNet(config, dims=2)
     flat.load_state_dict(resnet_state_1d_to_2d(state))
@@ -48,13 +48,13 @@ def _resnet_2d(state, config):
 
 
 def _lstm(config):
-    from training.models import RoninLSTM
+    from ronin_training.models import RoninLSTM
 
     return RoninLSTM(config)
 
 
 def _tcn(config):
-    from training.models import RoninTCN
+    from ronin_training.models import RoninTCN
 
     return RoninTCN(config)
 
