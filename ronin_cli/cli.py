@@ -327,35 +327,10 @@ def evaluate(pred, gt_path, list_path, align, json_path, report_dir, sync_gt, gp
 
 
 def _evaluate_one(ev, pred, gt_path, config, align, fmt, max_gap_s, sync_gt=False, gps_max_accuracy=20.0):
-    from ronin_cli.io import read_ground_truth, read_log
-    from ronin_cli.io.ronin_csv import read_trajectory_csv
-    from ronin_cli.io.table import first_line
-    from ronin_cli.predict import predict as run_predict
-
     if pred is None:
         result, _ = ev.evaluate_log_path(gt_path, config, align, fmt, max_gap_s, sync_gt)
         return result
-    gt_t0, gt = read_ground_truth(gt_path, gps_max_accuracy)
-    from ronin_cli.io.trajectory_formats import looks_like_tum, read_tum
-
-    is_tum = os.path.isfile(pred) and looks_like_tum(pred)
-    is_trajectory = is_tum or (os.path.isfile(pred) and "x_m" in first_line(pred).split(",")
-                               and "gyro_x" not in first_line(pred))
-    if is_tum:
-        t0, tum = read_tum(pred)
-        time_s, xy = t0 + tum.time_s, tum.pos_m[:, :2]
-        method, notes = "trajectory", ("trajectory read as TUM",)
-    elif is_trajectory:
-        time_s, xy = read_trajectory_csv(pred)
-        method, notes = "trajectory", ()
-    else:
-        traj = run_predict(read_log(pred, fmt, max_gap_s=max_gap_s), config)
-        time_s, xy, method, notes = traj.time_s, traj.xy_m, traj.method, traj.notes
-    heading = device = None
-    if not is_trajectory:
-        heading, device = traj.heading_rad, traj.device_heading_rad
-    return ev.evaluate_trajectory(ev.sequence_name(pred), time_s, xy, gt_t0, gt, align, method, notes,
-                                  heading, device)
+    return ev.evaluate_pred_path(pred, gt_path, config, align, fmt, max_gap_s, gps_max_accuracy)
 
 
 def _write_report(report_dir: str, by_method: dict) -> None:

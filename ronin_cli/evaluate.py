@@ -279,6 +279,22 @@ def evaluate_log_path(path: str, config: PredictConfig, align: str,
     return replace(result, gt_lag_s=lag, gt_lag_removed=removed), traj
 
 
+def evaluate_pred_path(pred: str, gt_path: str, config: PredictConfig, align: str, fmt: str | None = None,
+                       max_gap_s: float = 1.0, gps_max_accuracy_m: float = 20.0) -> SequenceResult:
+    """Score ``pred`` (a trajectory file, or an IMU log that is predicted first) against the ground
+    truth in ``gt_path`` (any format ``io.read_ground_truth`` reads)."""
+    from ronin_cli.io import read_ground_truth, read_trajectory
+
+    gt_t0, gt = read_ground_truth(gt_path, gps_max_accuracy_m)
+    trajectory = read_trajectory(pred)
+    if trajectory is not None:
+        time_s, xy, note = trajectory
+        return evaluate_trajectory(sequence_name(pred), time_s, xy, gt_t0, gt, align, "trajectory", (note,))
+    traj = predict(read_log(pred, fmt, max_gap_s=max_gap_s), config)
+    return evaluate_trajectory(sequence_name(pred), traj.time_s, traj.xy_m, gt_t0, gt, align, traj.method,
+                               traj.notes, traj.heading_rad, traj.device_heading_rad)
+
+
 def read_list(list_path: str) -> list[str]:
     """Sequence names from a list file: one per line, blank lines and ``#`` comments ignored."""
     if not os.path.exists(list_path):

@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import os
 
+import numpy as np
+
 from ronin_cli.choices import LOG_FORMATS as _CHOICES
 from ronin_cli.errors import RoninError
 from ronin_cli.imulog import GroundTruth, ImuLog
@@ -14,7 +16,7 @@ from ronin_cli.io.getsensordata import looks_like_getsensordata, read_getsensord
 from ronin_cli.io.gps import DEFAULT_MAX_ACCURACY_M, read_location_csv
 from ronin_cli.io.oxiod import read_oxiod, read_oxiod_ground_truth
 from ronin_cli.io.phyphox import looks_like_phyphox, read_phyphox
-from ronin_cli.io.ronin_csv import GT_COLUMNS, IMU_COLUMNS, read_ground_truth_csv, read_ronin_csv
+from ronin_cli.io.ronin_csv import GT_COLUMNS, IMU_COLUMNS, read_ground_truth_csv, read_ronin_csv, read_trajectory_csv
 from ronin_cli.io.ronin_hdf5 import HDF5_MAGIC, read_ronin_hdf5
 from ronin_cli.io.sensor_logger import looks_like_sensor_logger, read_sensor_logger
 from ronin_cli.io.table import first_line, require_file
@@ -158,4 +160,19 @@ def _oxiod_ground_truth_alone(path: str) -> tuple[float, GroundTruth]:
     return 0.0, read_oxiod_ground_truth(path)
 
 
-__all__ = ["LOG_FORMATS", "detect_format", "read_ground_truth", "read_log"]
+def read_trajectory(path: str) -> tuple[np.ndarray, np.ndarray, str] | None:
+    """(absolute times (N,), positions (N, 2), note) of a trajectory file (``ronin predict``'s CSV
+    or TUM), or None when ``path`` is not one (an IMU log, to be predicted first)."""
+    if not os.path.isfile(path):
+        return None
+    if looks_like_tum(path):
+        t0, tum = read_tum(path)
+        return t0 + tum.time_s, tum.pos_m[:, :2], "trajectory read as TUM"
+    cells = [c.strip() for c in first_line(path).split(",")]
+    if "x_m" in cells and "gyro_x" not in cells:
+        time_s, xy = read_trajectory_csv(path)
+        return time_s, xy, "trajectory read as ronin CSV"
+    return None
+
+
+__all__ = ["LOG_FORMATS", "detect_format", "read_ground_truth", "read_log", "read_trajectory"]
