@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# Every candidate tried for the default model on the OxIOD validation split, through `ronin evaluate`
+# (ONNX models, the runtime's own code), written as runs/ship/candidates.md (a model-card section).
+#   bash benchmarks/issue8_candidates.sh NEW_MODEL.onnx OLD_MODEL.onnx
+# NEW: the device-heading ResNet; OLD: the HACF ResNet it replaced (the previous models/ronin_resnet.onnx).
+# The stage-1 rows (s1_*) were computed the same way on runs/dh_s1.onnx (runs/resnet_oxiod_dh/best.pt,
+# exported with --stride 10) and renamed cand_s1_*.
+set -euo pipefail
+NEW=${1:-models/ronin_resnet.onnx}
+OLD=${2:-runs/resnet_hacf_v1.onnx}
+OX=../shared/oxiod
+OUT=runs/ship
+mkdir -p $OUT
+run() {  # name, evaluate args...  (a result already there is kept: FORCE=1 recomputes)
+  local name=$1; shift
+  if [ -z "${FORCE:-}" ] && [ -f $OUT/cand_$name.json ]; then return; fi
+  ronin evaluate --gt $OX --list $OX/splits/val.txt --no-heading -q --threads 1 --json $OUT/cand_$name.json "$@" > $OUT/cand_$name.txt
+}
+run hacf_device --model $OLD --orientation device
+run hacf_auto --model $OLD
+run dh_device --model $NEW --orientation device
+run dh_auto --model $NEW
+run pdr_device --method pdr --orientation device
+run pdr_auto --method pdr
+run dh_auto_sync --model $NEW --sync-gt
+run pdr_auto_sync --method pdr --sync-gt
+python benchmarks/candidates_table.py $OUT > $OUT/candidates.md
+cat $OUT/candidates.md
