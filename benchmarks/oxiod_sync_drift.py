@@ -24,13 +24,7 @@ from ronin_cli.core.orientation import estimate_orientation  # noqa: E402
 from ronin_cli.core.resample import resample_log  # noqa: E402
 from ronin_cli.core.sync import estimate_clock_offset, yaw_rate_from_quats  # noqa: E402
 from ronin_cli.io import read_log  # noqa: E402
-from ronin_training.frames import fit_yaw_offset  # noqa: E402
-
-
-def shift_rows(values: np.ndarray, lag_frames: int) -> np.ndarray:
-    """values[i + lag] at row i (edge-held)."""
-    idx = np.clip(np.arange(values.shape[0]) + lag_frames, 0, values.shape[0] - 1)
-    return values[idx]
+from ronin_training.frames import fit_yaw_offset, shift_frames  # noqa: E402
 
 
 def drift_stats(theta: np.ndarray, rate: float) -> tuple[float, float]:
@@ -64,7 +58,7 @@ def main() -> None:
         imu_rate = to_world(u.gyro_rad_s, ref)[:, 2]
         off = estimate_clock_offset(imu_rate, yaw_rate_from_quats(gt.quat_wxyz, 100.0), 100.0)
         lag = int(round(off.lag_s * 100))
-        gt_q = shift_rows(gt.quat_wxyz, lag)
+        gt_q = shift_frames(gt.quat_wxyz, lag)
         row = {"sequence": name, "lag_s": round(off.lag_s, 3), "corr": round(off.correlation, 3),
                "second": round(off.second_best, 3), "duration_s": round(u.duration_s, 1)}
         for key, quat in sources.items():
