@@ -80,13 +80,20 @@ def atomic_output(path: str, mode: str = "w") -> Iterator[IO[Any]]:
         raise RoninError("output folder does not exist", path=os.path.dirname(os.path.abspath(path)),
                          hint="Create it first")
     file_mode = (os.stat(real).st_mode & 0o7777) if os.path.exists(real) else (0o666 & ~_umask())
-    fd, tmp = tempfile.mkstemp(prefix=".ronin-", suffix=".tmp", dir=folder)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=".ronin-", suffix=".tmp", dir=folder)
+    except OSError as exc:
+        raise RoninError(f"cannot write in the output folder ({exc.strerror})", path=folder) from None
     text = "b" not in mode
     try:
         with os.fdopen(fd, mode, encoding="utf-8" if text else None, newline="" if text else None) as handle:
             yield handle
         os.chmod(tmp, file_mode)
         os.replace(tmp, real)
+    except OSError as exc:   # a full disk, a read-only target: the user's problem, said in one line
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise RoninError(f"cannot write the output ({exc.strerror})", path=path) from None
     except BaseException:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
