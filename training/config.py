@@ -85,6 +85,9 @@ class OptimConfig:
     # Replay each window's motion s times faster, s log-uniform in [1/speed_augment, speed_augment]
     # (velocity, gyro x s; acceleration less gravity x s^2): other people's pace. 1 = off.
     speed_augment: float = 1.0
+    # device-heading frame only: this fraction of the windows gets the paper's random yaw instead
+    # (so the network keeps using the motion where the phone's heading says little). 0 = off.
+    heading_dropout: float = 0.0
     min_seq_stride: int = 50                            # lstm/tcn: k random in [50, 150]
     max_seq_stride: int = 150
     threads: int = 0                                    # torch threads; 0 = torch's default

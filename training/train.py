@@ -148,6 +148,12 @@ def task_loss(net, bank: WindowBank, starts: np.ndarray, config: TrainConfig, sp
     if generator is not None:
         if config.model.frame == "hacf":  # the device-heading frame does not depend on the world's yaw
             x, y = random_hacf(x, y, generator)
+        elif config.optim.heading_dropout > 0:
+            drop = torch.rand(x.shape[0], generator=generator) < config.optim.heading_dropout
+            if drop.any():
+                x_r, y_r = random_hacf(x[drop], y[drop], generator)
+                x, y = x.clone(), y.clone()
+                x[drop], y[drop] = x_r, y_r
         x, y = mirror_and_tilt(x, y, generator, config.optim.mirror, config.optim.tilt_noise_deg)
     return nn.functional.mse_loss(predict_mean_velocity(net, x, span), y)
 
