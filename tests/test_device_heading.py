@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from ronin_cli.core.frame import rotate_about_z, window_yaw_rad, world_frame_features, yaw_phasor
+from ronin_cli.core.frame import phasor_cumsum, rotate_about_z, window_yaw_rad, world_frame_features, yaw_phasor
 from ronin_cli.errors import RoninError
 from ronin_cli.inference.model import load_model
-from ronin_cli.inference.runner import phasor_cumsum, predict_per_frame, run_windows, window_starts
+from ronin_cli.inference.runner import predict_per_frame, run_windows, window_starts
 from tests.conftest import make_onnx_model
 
 

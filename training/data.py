@@ -17,7 +17,7 @@ import numpy as np
 
 from ronin_cli.core.features import model_inputs
 from ronin_cli.core.frame import rotate_about_z, rotate_windows_about_z, to_world, window_yaw_rad, \
-    world_frame_features, yaw_phasor
+    phasor_cumsum, world_frame_features
 from ronin_cli.core.integrate import velocity_from_positions
 from ronin_cli.core.resample import resample_ground_truth
 from ronin_cli.core.sync import estimate_clock_offset, yaw_rate_from_quats, yaw_rate_from_travel
@@ -234,8 +234,7 @@ class WindowBank:
         self.frame = frame
         self.phasor_cumsum = None
         if frame == "device_heading":
-            phasor = np.concatenate([yaw_phasor(s.quat_wxyz) for s in sequences])
-            self.phasor_cumsum = np.concatenate([[0j], np.cumsum(phasor)])
+            self.phasor_cumsum = phasor_cumsum(np.concatenate([s.quat_wxyz for s in sequences]))
         self.features = np.concatenate([s.features for s in sequences], axis=0)
         velocity = np.concatenate([s.velocity for s in sequences], axis=0).astype(np.float64)
         valid = np.concatenate([s.valid if s.valid is not None else np.ones(s.features.shape[0], bool)

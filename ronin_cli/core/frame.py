@@ -72,6 +72,12 @@ def yaw_phasor(quat_wxyz: np.ndarray) -> np.ndarray:
     return (q[:, 0] + 1j * q[:, 3]) ** 2
 
 
+def phasor_cumsum(quat_wxyz: np.ndarray) -> np.ndarray:
+    """(N + 1,) complex running sum of the device-heading phasors, 0 first: window sums by
+    difference (``window_yaw_rad``)."""
+    return np.concatenate([[0j], np.cumsum(yaw_phasor(quat_wxyz))])
+
+
 def window_yaw_rad(phasor_cumsum: np.ndarray, starts: np.ndarray, window: int) -> np.ndarray:
     """(K,) the device heading of each window ``[s, s + window)``: the argument of its phasor sum.
 

@@ -21,7 +21,7 @@ from ronin_cli.imulog import GRAVITY_M_S2, ImuLog
 # below this. Measured on OxIOD's 56 iPhone logs: 0.06-0.5 deg/s where the attitude is a clean
 # gyro integral (the AHRS then gives the same trajectories), 1-11 deg/s where it jumps at turns
 # or drifts on its own (there the AHRS, which follows the gyro, cut PDR's mean ATE from 4.27 m
-# to 3.44 m). See benchmarks/orientation_choice.py.
+# to 3.44 m). Reproduced by benchmarks/orientation_choice.py.
 MAX_YAW_INCONSISTENCY_DEG_S = 0.5
 
 
@@ -105,7 +105,7 @@ def choose_orientation(log: ImuLog, mode: str) -> tuple[np.ndarray, str]:
     ``auto``: the log's own orientation when it has one and its yaw agrees with its own gyro
     (``yaw_inconsistency_deg_s`` under ``MAX_YAW_INCONSISTENCY_DEG_S``), else the AHRS on gyro +
     accelerometer. Never the magnetometer by default: on OxIOD the magnetometer-aided AHRS made
-    PDR worse on 49 of 58 sequences (office floors: ATE 2 -> 20-30 m).
+    PDR worse on 47 of 58 sequences, better on 4 (office floors: ATE 2 -> 20-30 m).
     """
     if mode not in ORIENTATIONS:
         raise RoninError(f"unknown orientation source '{mode}'",

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ronin_cli.core.frame import rotate_about_z, rotate_windows_about_z, window_yaw_rad, yaw_phasor
+from ronin_cli.core.frame import phasor_cumsum, rotate_about_z, rotate_windows_about_z, window_yaw_rad
 from ronin_cli.errors import RoninError
 from ronin_cli.inference.model import LoadedModel
 
@@ -19,11 +19,6 @@ def window_starts(n_frames: int, window: int, stride: int) -> np.ndarray:
                          f"model window ({window} frames)",
                          hint="Record a longer log, or use --method pdr|ndi")
     return np.arange(0, n_frames - window + 1, stride)
-
-
-def phasor_cumsum(quat_wxyz: np.ndarray) -> np.ndarray:
-    """(N + 1,) complex running sum of the device-heading phasors (see ``core.frame.yaw_phasor``)."""
-    return np.concatenate([[0j], np.cumsum(yaw_phasor(quat_wxyz))])
 
 
 def run_windows(model: LoadedModel, features: np.ndarray, starts: np.ndarray,
