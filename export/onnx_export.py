@@ -59,13 +59,14 @@ def metadata_for(config, parameters: int, training_data: str, stride: int) -> di
     from ronin_training.registry import architecture
 
     arch = architecture(config.model.arch)
-    heading = arch.task == Task.HEADING
+    units = {Task.HEADING: "sin, cos of the body heading",
+             Task.POLAR: "m, rad: the window's displacement length and walking-direction change"}
     return ModelMetadata(
         task=arch.task, architecture=config.model.arch,
         sample_rate_hz=float(config.data.rate_hz), window=config.model.window, stride=stride,
         frame=config.model.frame, output_timing=arch.output_timing,
         version=__version__, training_data=training_data,
-        output_units="sin, cos of the body heading" if heading else "m/s", parameters=parameters,
+        output_units=units.get(arch.task, "m/s"), parameters=parameters,
         orientation=config.data.orientation).to_props()
 
 

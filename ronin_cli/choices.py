@@ -42,6 +42,7 @@ class Alignment(Choice):
 class Task(Choice):
     VELOCITY = "velocity"
     HEADING = "heading"
+    POLAR = "polar"      # IONet: (length m, heading change rad) of each window's displacement
 
 
 class OutputTiming(Choice):
@@ -52,6 +53,7 @@ class OutputTiming(Choice):
 class Frame(Choice):
     HACF = "hacf"
     DEVICE_HEADING = "device_heading"
+    DEVICE = "device"    # raw device-frame IMU, no orientation (IONet)
 
 
 class LogFormat(Choice):

@@ -442,11 +442,20 @@ def train(config_path, arch, overrides, resume, init_path):
     Runs unchanged under `torchrun --nproc_per_node N -m ronin_cli.cli train ...`
     (DistributedDataParallel; gloo on CPU, nccl on GPU).
     """
-    _require_torch("train")
     from ronin_training.config import load_config
-    from ronin_training.train import train as run_train
+    from ronin_training.registry import architecture
 
     config = load_config(config_path, tuple(overrides), arch)
+    if architecture(config.model.arch).trainer == "sklearn":  # RIDI: scikit-learn, no torch
+        if resume or init_path:
+            raise RoninError("RIDI trains in one pass: --resume / --init do not apply")
+        from ronin_training.ridi import train_ridi
+
+        click.echo(train_ridi(config, log=lambda msg: click.echo(msg, err=True)))
+        return
+    _require_torch("train")
+    from ronin_training.train import train as run_train
+
     if resume and any(not item.startswith("optim.") for item in overrides):
         raise RoninError("a resumed run takes only --set optim.KEY=VALUE (its data and model are "
                          "fixed)", path=resume)
@@ -466,24 +475,53 @@ def train(config_path, arch, overrides, resume, init_path):
 def export_command(checkpoint, output, training_data, stride, verify_log):
     """Export a training CHECKPOINT to a self-describing ONNX model (opset 17).
 
+    A .pt checkpoint of `ronin train` (PyTorch), or a RIDI ridi.npz (scikit-learn, exported
+    with onnx alone; checked against its numpy reference to 1e-3 m/s).
+
     Verifies onnxruntime against PyTorch (random inputs at two batch sizes, two lengths for
     sequence models, and real windows with --verify-on); refuses to write a model that differs
     by more than 1e-4.
     """
-    _require_torch("export")
-    from ronin_export.onnx_export import export_checkpoint
+    if checkpoint.endswith(".npz"):  # a RIDI model (scikit-learn): onnx only, no torch
+        from ronin_export.ridi_onnx import export_ridi
 
-    real = None
-    if verify_log:
-        from ronin_cli.core.features import model_inputs
-        from ronin_cli.io import read_log
+        windows = None
+        if verify_log:
+            windows = _device_heading_windows(verify_log)
+        report = export_ridi(checkpoint, output, training_data, stride, windows)
+    else:
+        _require_torch("export")
+        from ronin_export.onnx_export import export_checkpoint
 
-        real = model_inputs(read_log(verify_log), 100.0).features
-    report = export_checkpoint(checkpoint, output, training_data, stride, real)
+        real = None
+        if verify_log:
+            from ronin_cli.core.features import model_inputs
+            from ronin_cli.io import read_log
+
+            real = model_inputs(read_log(verify_log), 100.0).features
+        report = export_checkpoint(checkpoint, output, training_data, stride, real)
     for line in report.checks:
         click.echo(f"  {line}", err=True)
     click.echo(f"{report.path}: {report.architecture}, {report.parameters:,} parameters, "
                f"max |onnx - torch| {report.max_abs_diff:.2e}")
+
+
+def _device_heading_windows(log_path: str, window: int = 200, count: int = 16):
+    """``count`` windows of a real log in the device-heading frame, at 100 Hz (export checks)."""
+    import numpy as np
+
+    from ronin_cli.core.features import model_inputs
+    from ronin_cli.core.frame import phasor_cumsum, rotate_windows_about_z, window_yaw_rad
+    from ronin_cli.io import read_log
+
+    inputs = model_inputs(read_log(log_path), 100.0)
+    n = inputs.features.shape[0]
+    if n < window:
+        return None
+    starts = np.linspace(0, n - window, count).astype(np.int64)
+    views = np.lib.stride_tricks.sliding_window_view(inputs.features, window, axis=0)[starts]
+    yaw = window_yaw_rad(phasor_cumsum(inputs.quat_wxyz), starts, window)
+    return rotate_windows_about_z(np.ascontiguousarray(views), -yaw)
 
 
 def main() -> None:

@@ -94,8 +94,9 @@ def _predict(log: ImuLog, config: PredictConfig) -> Trajectory:
         from ronin_cli.inference.model import load_model
 
         model = load_model(resolve_model(config.model or DEFAULT_MODEL), threads=config.threads)
-        if model.info.task != "velocity":
-            raise RoninError(f"model task is '{model.info.task}', not velocity", path=model.info.path)
+        if model.info.task not in ("velocity", "polar"):
+            raise RoninError(f"model task is '{model.info.task}', not velocity (or polar)",
+                             path=model.info.path)
         rate = model.info.sample_rate_hz
     else:
         rate = config.rate_hz or float(np.round(log.rate_hz))
@@ -113,8 +114,19 @@ def _predict(log: ImuLog, config: PredictConfig) -> Trajectory:
         features = inputs.features
         timings["features"] = time.perf_counter() - tick
         tick = time.perf_counter()
-        velocity = predict_per_frame(model, t, features, stride=config.stride,
-                                     batch_size=config.batch_size, quat_wxyz=quat)
+        if model.info.task == "polar":
+            from ronin_cli.inference.runner import predict_polar
+
+            # IONet's heading is relative; start it along the device's heading over its first window
+            start = _mean_angle(device_heading_rad(quat[: model.info.window]))
+            raw = np.concatenate([uniform.gyro_rad_s, uniform.acc_m_s2], axis=1).astype(np.float32)
+            velocity, _ = predict_polar(model, t, raw, start, stride=config.stride,
+                                        batch_size=config.batch_size)
+            notes.append("polar model (IONet): raw device-frame IMU, walking direction integrated "
+                         "from its turns, started along the device heading")
+        else:
+            velocity = predict_per_frame(model, t, features, stride=config.stride,
+                                         batch_size=config.batch_size, quat_wxyz=quat)
         timings["infer"] = time.perf_counter() - tick
         tick = time.perf_counter()
         xy = integrate_velocity(t, velocity, config.start_xy_m)
@@ -148,6 +160,10 @@ def _predict(log: ImuLog, config: PredictConfig) -> Trajectory:
                       device_heading_rad=device_heading_rad(quat),
                       yaw_rate_rad_s=to_world(uniform.gyro_rad_s, quat)[:, 2], method=method, rate_hz=rate,
                       notes=tuple(notes), timings_s=timings)
+
+
+def _mean_angle(angles_rad: np.ndarray) -> float:
+    return float(np.angle(np.exp(1j * np.asarray(angles_rad)).sum()))
 
 
 def _heading_model_path(choice: str | None) -> str | None:

@@ -108,7 +108,8 @@ def test_random_hacf_rotates_inputs_and_targets_together():
                                         ("resnet", ('model.frame="device_heading"', "optim.speed_augment=1.25",
                                                     "optim.heading_dropout=0.5")),
                                         ("tcn", ('model.frame="device_heading"',)),
-                                        ("lstm", ("model.input_norm=true", "optim.grad_clip=1.0"))])
+                                        ("lstm", ("model.input_norm=true", "optim.grad_clip=1.0")),
+                                        ("ionet", ("model.ionet_units=16", "optim.mirror=true"))])
 def test_train_resume_and_export(tiny_dataset, tmp_path, arch, extra):
     from click.testing import CliRunner
 

@@ -45,6 +45,12 @@ class ModelConfig:
     # (~96): the LSTM's gates start saturated. True: acc -> (acc - g e_z) / 2 m/s^2 inside the
     # model (a constant affine map, so the exported model takes the same inputs).
     input_norm: bool = False
+    # ionet (bidirectional LSTM layers and units per direction)
+    ionet_layers: int = 2
+    ionet_units: int = 128
+    # ridi (scikit-learn): window subsampling for the features, random Fourier features
+    ridi_subsample: int = 10
+    ridi_rff: int = 400
     # tcn
     tcn_channels: tuple[int, ...] = (16, 32, 64, 128, 72, 36)
     tcn_kernel: int = 3
@@ -90,6 +96,9 @@ class OptimConfig:
     heading_dropout: float = 0.0
     min_seq_stride: int = 50                            # lstm/tcn: k random in [50, 150]
     max_seq_stride: int = 150
+    # polar (IONet) loss: MSE(delta_l, m) + polar_heading_weight * MSE(delta_psi, rad). A heading
+    # error bends every later metre of the path, a length error only its own window.
+    polar_heading_weight: float = 10.0
     threads: int = 0                                    # torch threads; 0 = torch's default
     checkpoint_minutes: float = 10.0                    # also checkpoint mid-epoch this often
     keep_epochs: bool = True                            # keep every epoch's weights (for averaging)
@@ -191,12 +200,31 @@ def load_config(path: str | None = None, overrides: tuple[str, ...] = (), arch: 
     defaults = ARCH_DEFAULTS.get(arch, {})
     model_values = {**defaults.get("model", {}), **tables["model"]}
     optim_values = {**defaults.get("optim", {}), **tables["optim"]}
-    return TrainConfig(
+    config = TrainConfig(
         data=_build(DataConfig, tables["data"], "data"),
         model=_build(ModelConfig, model_values, "model"),
         optim=_build(OptimConfig, optim_values, "optim"),
         out_dir=tables["run"].get("out_dir", f"runs/{arch}"),
     )
+    check_frame(config.model)
+    return config
+
+
+def check_frame(model: ModelConfig) -> None:
+    """The frame must be one the runtime knows, and the one the architecture's task is defined in:
+    a polar (IONet) model reads raw device-frame windows, every other model a world frame."""
+    from ronin_cli.choices import FRAMES, Frame, Task
+
+    if model.frame not in FRAMES:
+        raise ConfigError(f"[model] frame must be one of {', '.join(FRAMES)}, got {model.frame!r}")
+    if model.arch == "ridi" and model.frame != Frame.DEVICE_HEADING:
+        raise ConfigError(f"[model] frame {model.frame!r} does not fit arch 'ridi': it works in "
+                          f"RIDI's stabilised frame, '{Frame.DEVICE_HEADING}'")
+    polar = ARCHITECTURES[model.arch].task == Task.POLAR
+    if polar != (model.frame == Frame.DEVICE):
+        raise ConfigError(f"[model] frame {model.frame!r} does not fit arch {model.arch!r}: "
+                          f"{'a polar model takes frame' if polar else 'only a polar model takes frame'} "
+                          f"'{Frame.DEVICE}'")
 
 
 def config_to_dict(config: TrainConfig) -> dict:

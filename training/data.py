@@ -14,11 +14,13 @@ import os
 from dataclasses import asdict, dataclass
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from ronin_cli.core.features import model_inputs
 from ronin_cli.core.frame import rotate_about_z, rotate_windows_about_z, to_world, window_yaw_rad, \
     phasor_cumsum, world_frame_features
 from ronin_cli.core.integrate import velocity_from_positions
+from ronin_cli.core.polar import motion_heading_rad
 from ronin_cli.core.resample import resample_ground_truth
 from ronin_cli.core.sync import estimate_clock_offset, yaw_rate_from_quats, yaw_rate_from_travel
 from ronin_cli.imulog import GroundTruth
@@ -214,6 +216,14 @@ def load_sequences(names: list[str], config: DataConfig, log=print) -> list[Prep
     return out
 
 
+def to_device(features: np.ndarray, quat_wxyz: np.ndarray) -> np.ndarray:
+    """(N, 6) world-frame gyro + acceleration turned back into the device frame by the (N, 4)
+    device->world orientation they were rotated with: the raw IMU, float32."""
+    inverse = Rotation.from_quat(np.asarray(quat_wxyz, dtype=np.float64), scalar_first=True).inv()
+    f = features.astype(np.float64)
+    return np.concatenate([inverse.apply(f[:, :3]), inverse.apply(f[:, 3:])], axis=1).astype(np.float32)
+
+
 def read_names(list_path: str) -> list[str]:
     with open(list_path, encoding="utf-8") as handle:
         return [ln.split("#", 1)[0].strip() for ln in handle if ln.split("#", 1)[0].strip()]
@@ -227,15 +237,20 @@ class WindowBank:
     ResNet's strided velocity loss, the integration span for the latent velocity loss).
     """
 
-    def __init__(self, sequences: list[PreparedSequence], window: int, frame: str = "hacf"):
+    def __init__(self, sequences: list[PreparedSequence], window: int, frame: str = "hacf",
+                 rate_hz: float = 100.0):
         if not sequences:
             raise ValueError("no training sequences")
         self.window = window
         self.frame = frame
+        self.rate_hz = rate_hz
         self.phasor_cumsum = None
         if frame == "device_heading":
             self.phasor_cumsum = phasor_cumsum(np.concatenate([s.quat_wxyz for s in sequences]))
-        self.features = np.concatenate([s.features for s in sequences], axis=0)
+        if frame == "device":  # the raw IMU: the world-frame features turned back into the device
+            self.features = np.concatenate([to_device(s.features, s.quat_wxyz) for s in sequences], axis=0)
+        else:
+            self.features = np.concatenate([s.features for s in sequences], axis=0)
         velocity = np.concatenate([s.velocity for s in sequences], axis=0).astype(np.float64)
         valid = np.concatenate([s.valid if s.valid is not None else np.ones(s.features.shape[0], bool)
                                 for s in sequences])
@@ -245,6 +260,10 @@ class WindowBank:
         self.heading = np.concatenate([s.heading if s.heading is not None else
                                        np.full(s.features.shape[0], np.nan, np.float32) for s in sequences])
         self.cum_velocity = np.concatenate([np.zeros((1, 2)), np.cumsum(velocity, axis=0)])
+        self.motion_heading = None
+        if frame == "device":  # IONet's polar targets need the walking direction
+            self.motion_heading = np.concatenate([
+                motion_heading_rad(s.velocity, rate_hz, s.valid) for s in sequences]).astype(np.float64)
         self.views = np.lib.stride_tricks.sliding_window_view(self.features, window, axis=0)
         bounds = np.cumsum([0] + [s.features.shape[0] for s in sequences])
         self.sequence_bounds = list(zip(bounds[:-1], bounds[1:]))
@@ -314,6 +333,18 @@ class WindowBank:
             x = rotate_windows_about_z(x, -yaw)
             y = rotate_about_z(y, -yaw)
         return x, y.astype(np.float32)
+
+    def polar_batch(self, starts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Inputs (B, 6, window) and IONet targets (B, 2): each window's displacement length (m)
+        and change of walking direction (rad), as ``ronin_cli.core.polar`` defines them."""
+        if self.motion_heading is None:
+            raise ValueError("polar targets need a bank in the device frame")
+        x = np.ascontiguousarray(self.views[starts], dtype=np.float32)
+        end = starts + self.window
+        mean_v = (self.cum_velocity[end] - self.cum_velocity[starts]) / self.window
+        length = np.linalg.norm(mean_v, axis=1) * self.window / self.rate_hz
+        turn = self.motion_heading[end - 1] - self.motion_heading[starts]
+        return x, np.stack([length, turn], axis=1).astype(np.float32)
 
     def heading_batch(self, starts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Inputs (B, 6, window), per-frame (sin, cos) of the body heading (B, window, 2), and the

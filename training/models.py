@@ -9,6 +9,10 @@ All take ``imu`` (batch, 6, T): world-frame gyro x,y,z (rad/s) then acceleration
 - :class:`RoninTCN`: 6 residual blocks of dilated causal convolutions (16, 32, 64, 128, 72, 36
   channels, kernel 3, dilations 1..32: receptive field 253 frames), per-frame 2-D output.
 
+- :class:`IONet`: the competing method of Chen et al. (AAAI 2018) as the RoNIN paper evaluates
+  it: a 2-layer bidirectional LSTM over raw device-frame IMU, one polar displacement
+  (length m, heading change rad) per window (``ronin_cli.core.polar``).
+
 ``RoninResNet(dims=2)`` is the same network with every 1-D layer written as its 2-D counterpart
 of height 1; export uses it because onnxruntime's fast x86 convolution kernels serve only 2-D
 convolutions (DESIGN.md: ~1.8x faster). Its state dict maps from the 1-D one by
@@ -171,6 +175,31 @@ class RoninTCN(nn.Module):
 
     def forward(self, imu):
         return self.out(self.blocks(imu)).transpose(1, 2)
+
+
+class IONet(nn.Module):
+    """(B, 6, W) device-frame gyro (rad/s) + acceleration (m/s^2, gravity included) -> (B, 2):
+    the window's displacement length (m) and walking-direction change (rad).
+
+    Two bidirectional LSTM layers; the last layer's final forward and backward states feed a
+    small fully connected head. The inputs are scaled by constants (acc / 9.8, gyro / 2) inside
+    the model, so the exported graph takes raw units.
+    """
+
+    def __init__(self, config: ModelConfig = ModelConfig(arch="ionet", frame="device", dropout=0.25)):
+        super().__init__()
+        units = config.ionet_units
+        self.lstm = nn.LSTM(6, units, config.ionet_layers, batch_first=True, bidirectional=True,
+                            dropout=config.dropout if config.ionet_layers > 1 else 0.0)
+        self.head = nn.Sequential(nn.Linear(2 * units, units), nn.ReLU(inplace=True),
+                                  nn.Dropout(config.dropout), nn.Linear(units, 2))
+        self.register_buffer("input_scale", torch.tensor([0.5, 0.5, 0.5, 1 / GRAVITY_M_S2,
+                                                          1 / GRAVITY_M_S2, 1 / GRAVITY_M_S2]))
+
+    def forward(self, imu):
+        x = imu.transpose(1, 2) * self.input_scale  # (B, W, 6)
+        _, (h_n, _) = self.lstm(x)
+        return self.head(torch.cat([h_n[-2], h_n[-1]], dim=1))  # last layer: forward, backward
 
 
 def build_model(config: ModelConfig) -> nn.Module:

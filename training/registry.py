@@ -15,7 +15,7 @@ from typing import Any, Callable
 @dataclass(frozen=True)
 class Architecture:
     name: str
-    task: str                       # velocity | heading
+    task: str                       # velocity | heading | polar
     output_timing: str              # window_mean: (B, 2) per window; per_frame: (B, T, 2)
     build: Callable[[Any], Any]     # ModelConfig -> torch.nn.Module
     model_defaults: dict = field(default_factory=dict)
@@ -27,6 +27,7 @@ class Architecture:
     validation_batch: int = 64
     speed_augment: bool = False            # supports the window-replay speed augmentation
     target_span_attr: str | None = None    # loss over the model's last N frames (TCN: receptive field)
+    trainer: str = "torch"                 # torch: training.train; sklearn: training.ridi (no torch)
 
     @property
     def sequence(self) -> bool:
@@ -53,6 +54,12 @@ def _lstm(config):
     return RoninLSTM(config)
 
 
+def _ionet(config):
+    from ronin_training.models import IONet
+
+    return IONet(config)
+
+
 def _tcn(config):
     from ronin_training.models import RoninTCN
 
@@ -71,6 +78,14 @@ ARCHITECTURES: dict[str, Architecture] = {a.name: a for a in (
                  random_sequence_stride=True, target_span_attr="receptive_field"),
     # the body-heading network: the LSTM without the integration layer, (sin, cos) per frame;
     # the paper unrolls it over 1,000 steps
+    # the competing method IONet: raw device-frame windows, one polar displacement each
+    Architecture("ionet", "polar", "window_mean", _ionet,
+                 {"window": 200, "dropout": 0.25, "frame": "device"},
+                 {"batch_size": 128, "lr": 1e-3, "plateau_factor": 0.5, "plateau_patience": 4,
+                  "random_hacf": False}, validation_batch=512),
+    # the competing method RIDI: placement classifier + per-placement SVR, scikit-learn
+    Architecture("ridi", "velocity", "window_mean", lambda config: None,
+                 {"window": 200, "frame": "device_heading"}, {}, trainer="sklearn"),
     Architecture("heading", "heading", "per_frame", _lstm,
                  {"window": 1000, "dropout": 0.2}, {"batch_size": 32, "lr": 3e-4, "plateau_factor": 0.75}),
 )}

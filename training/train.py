@@ -118,6 +118,25 @@ def mirror_and_tilt(x: torch.Tensor, y: torch.Tensor, generator: torch.Generator
     return x, y
 
 
+def mirror_device(x: torch.Tensor, y: torch.Tensor, generator: torch.Generator) -> tuple[torch.Tensor, torch.Tensor]:
+    """Reflect half of the device-frame windows across the device's y-z plane: acceleration
+    x -> -x, the angular rate (a pseudovector) y, z -> -y, -z; the walk is mirrored, so its
+    length stays and its turn changes sign (polar targets (B, 2))."""
+    flip = torch.rand(x.shape[0], generator=generator) < 0.5
+    sign = torch.where(flip, -1.0, 1.0)
+    x, y = x.clone(), y.clone()
+    for channel in (1, 2, 3):  # gyro y, gyro z, acc x
+        x[:, channel] = x[:, channel] * sign[:, None]
+    y[:, 1] = y[:, 1] * sign
+    return x, y
+
+
+def polar_loss(out: torch.Tensor, target: torch.Tensor, heading_weight: float) -> torch.Tensor:
+    """IONet's loss: MSE of the displacement length (m) + weight * MSE of the heading change (rad)."""
+    return (nn.functional.mse_loss(out[:, 0], target[:, 0])
+            + heading_weight * nn.functional.mse_loss(out[:, 1], target[:, 1]))
+
+
 MIN_HEADING_SPEED_M_S = 0.1  # paper: update only when the first frame moves faster than this
 
 
@@ -139,6 +158,11 @@ def task_loss(net, bank: WindowBank, starts: np.ndarray, config: TrainConfig, sp
             x, y = random_hacf(x, y, generator, heading=True)
             x, y = mirror_and_tilt(x, y, generator, config.optim.mirror, config.optim.tilt_noise_deg, True)
         return heading_loss(net(x), y, speed)
+    if architecture(config.model.arch).task == Task.POLAR:
+        x, y = (torch.from_numpy(a) for a in bank.polar_batch(starts))
+        if generator is not None and config.optim.mirror:
+            x, y = mirror_device(x, y, generator)
+        return polar_loss(net(x), y, config.optim.polar_heading_weight)
     speed_augment = config.optim.speed_augment if generator is not None else 1.0
     if speed_augment > 1.0 and architecture(config.model.arch).speed_augment:
         log_s = (torch.rand(starts.shape[0], generator=generator).numpy() * 2 - 1) * np.log(speed_augment)
@@ -243,7 +267,8 @@ def train(config: TrainConfig, resume: str | None = None, log=print, init: str |
         dist.barrier()
     window = config.model.window
     frame = config.model.frame
-    train_bank, val_bank = WindowBank(train_seqs, window, frame), WindowBank(val_seqs, window, frame)
+    rate = config.data.rate_hz
+    train_bank, val_bank = WindowBank(train_seqs, window, frame, rate), WindowBank(val_seqs, window, frame, rate)
 
     torch.manual_seed(config.optim.seed)
     model = build_model(config.model)
@@ -278,6 +303,7 @@ def train(config: TrainConfig, resume: str | None = None, log=print, init: str |
     last_checkpoint = time.time()
     generator = torch.Generator().manual_seed(config.optim.seed + 1000 * ddp.rank)
     tty = sys.stderr.isatty()
+    arch_task = architecture(config.model.arch).task
     stride_range = ((config.optim.min_seq_stride, config.optim.max_seq_stride)
                     if architecture(config.model.arch).random_sequence_stride else None)
     for epoch in range(start_epoch, config.optim.epochs):
@@ -292,7 +318,7 @@ def train(config: TrainConfig, resume: str | None = None, log=print, init: str |
         for b in range(start_batch if epoch == start_epoch else 0, n_batches):
             chunk = starts[b * per_rank:(b + 1) * per_rank][ddp.rank::ddp.world]
             loss = task_loss(net, train_bank, chunk, config, span,
-                             generator if config.optim.random_hacf else None)
+                             generator if (config.optim.random_hacf or arch_task == Task.POLAR) else None)
             optimizer.zero_grad(set_to_none=True)
             loss.backward()
             if config.optim.grad_clip > 0:

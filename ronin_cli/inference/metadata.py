@@ -25,12 +25,12 @@ MAX_WINDOW = 100_000
 
 @dataclass(frozen=True)
 class ModelMetadata:
-    task: str                      # velocity | heading
+    task: str                      # velocity | heading | polar
     architecture: str
     sample_rate_hz: float
     window: int                    # frames per input window
     stride: int                    # default frames between window starts
-    frame: str                     # hacf | device_heading
+    frame: str                     # hacf | device_heading | device
     output_timing: str             # window_mean | per_frame
     version: str
     training_data: str
@@ -83,6 +83,10 @@ class ModelMetadata:
                 raise ValueError(f"{key} '{meta[key]}' (supported: {', '.join(allowed)})")
         if meta["frame"] == "device_heading" and meta["task"] != "velocity":
             raise ValueError("frame 'device_heading' is defined for velocity models only")
+        if (meta["task"] == "polar") != (meta["frame"] == "device"):
+            raise ValueError("task 'polar' goes with frame 'device', and only it")
+        if meta["task"] == "polar" and meta["output_timing"] != "window_mean":
+            raise ValueError("a polar model gives one output per window (output_timing 'window_mean')")
         known = {f.name for f in fields(cls)}
         parameters = meta.get("parameters")
         return cls(

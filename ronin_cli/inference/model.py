@@ -3,7 +3,9 @@
 Every key is prefixed ``ronin.`` in the ONNX ``metadata_props``:
 
 =================  ==========================================================================
-task               ``velocity`` (2-D velocity) or ``heading`` (sin, cos of the body heading)
+task               ``velocity`` (2-D velocity), ``heading`` (sin, cos of the body heading) or
+                   ``polar`` (IONet: per window, its displacement length m and change of walking
+                   direction rad; ``ronin_cli.core.polar``)
 architecture       ``resnet`` / ``lstm`` / ``tcn`` / anything descriptive
 sample_rate_hz     the rate the log is resampled to
 window             frames per input window
@@ -13,7 +15,8 @@ channel_units      ``rad/s`` for gyro, ``m/s^2`` for acceleration (gravity inclu
 frame              ``hacf``: gravity-aligned world, z up, yaw of the device orientation;
                    ``device_heading``: the same world turned about z per window so that x
                    points along the window's device heading (``core.frame.window_yaw_rad``);
-                   the runtime rotates inputs in and outputs back
+                   the runtime rotates inputs in and outputs back; ``device``: the raw
+                   device-frame IMU, no orientation (polar models only)
 output_timing      ``window_mean``: output (B, 2) is the window's mean velocity, m/s;
                    ``per_frame``: output (B, window, 2) is one vector per frame
 version            the model's version

@@ -120,3 +120,27 @@ def predict_per_frame(model: LoadedModel, time_s: np.ndarray, features: np.ndarr
     if last_end < n:
         result[last_end:] = out[-1][info.window - (n - last_end):]
     return result
+
+
+def predict_polar(model: LoadedModel, time_s: np.ndarray, features_device: np.ndarray,
+                  start_heading_rad: float = 0.0, stride: int | None = None,
+                  batch_size: int = DEFAULT_BATCH) -> tuple[np.ndarray, np.ndarray]:
+    """(N, 2) velocity (m/s) and (N,) walking direction (rad) from a ``task=polar`` model (IONet).
+
+    ``features_device`` (N, 6) are the raw device-frame gyro (rad/s) and acceleration (m/s^2) on
+    the uniform (N,) clock; each window's (length m, heading change rad) becomes mean rates at
+    its centre (``ronin_cli.core.polar.polar_velocity``), integrated from ``start_heading_rad``.
+    The heading is relative: IONet knows no world frame, so its start is the caller's choice.
+    """
+    from ronin_cli.core.polar import polar_velocity
+
+    info = model.info
+    stride = int(stride or info.stride)
+    if not 1 <= stride <= info.window:
+        raise RoninError(f"stride must be between 1 and the model's window ({info.window} frames), got {stride}",
+                         path=info.path, hint="Use a smaller --stride")
+    starts = window_starts(features_device.shape[0], info.window, stride)
+    out = run_windows(model, features_device, starts, batch_size)
+    centre_s = 0.5 * (time_s[starts] + time_s[starts + info.window - 1])
+    return polar_velocity(time_s, centre_s, out[:, 0], out[:, 1], info.window, info.sample_rate_hz,
+                          start_heading_rad)
