@@ -34,6 +34,15 @@ class ExportReport:
     checks: tuple[str, ...]
 
 
+def _publish(tmp: str, output: str) -> None:
+    """Move the finished file into place with the mode a plain write would give it (the
+    temporary file is created 0600)."""
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)
+    os.replace(tmp, output)
+
+
 def _torch_model(state: dict):
     import torch
 
@@ -143,7 +152,7 @@ def export_checkpoint(checkpoint: str, output: str, training_data: str | None = 
         if not worst <= TOLERANCE:
             raise ExportError(f"onnxruntime disagrees with PyTorch by {worst:.2e} > {TOLERANCE:g}; "
                               f"not writing {output} ({'; '.join(notes)})", path=checkpoint)
-        os.replace(tmp, output)
+        _publish(tmp, output)
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)

@@ -18,6 +18,7 @@ import numpy as np
 from ronin_cli import __version__
 from ronin_cli.errors import ExportError
 from ronin_cli.inference.metadata import ModelMetadata
+from ronin_export.onnx_export import _publish
 
 OPSET = 17
 TOLERANCE = 1e-3   # m/s: float32 features (squared accelerations) against the float64 reference
@@ -160,7 +161,7 @@ def export_ridi(checkpoint: str, output: str, training_data: str | None = None, 
         if not worst <= TOLERANCE:
             raise ExportError(f"onnxruntime disagrees with the numpy reference by {worst:.2e} > "
                               f"{TOLERANCE:g} m/s; not writing {output}", path=checkpoint)
-        os.replace(tmp, output)
+        _publish(tmp, output)
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)

@@ -7,7 +7,7 @@ import os
 
 from ronin_cli.errors import RoninError
 
-SHIPPED_NAMES = ("resnet", "lstm", "tcn", "heading")
+SHIPPED_NAMES = ("resnet", "lstm", "tcn", "ionet", "ridi", "heading")
 DEFAULT_MODEL = "resnet"
 HEADING_MODEL = "heading"
 
@@ -29,7 +29,8 @@ def available_models() -> list[str]:
 
 
 def resolve_model(name_or_path: str) -> str:
-    """A shipped model's name (``resnet``, ``lstm``, ``tcn``, ``heading``) or a path -> an ONNX path."""
+    """A shipped model's name (``resnet``, ``lstm``, ``tcn``, ``ionet``, ``ridi``, ``heading``) or a
+    path -> an ONNX path."""
     if os.path.exists(name_or_path) or name_or_path.endswith(".onnx"):
         return name_or_path
     path = shipped_model_path(name_or_path)

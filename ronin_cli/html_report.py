@@ -1,0 +1,234 @@
+"""The benchmark's one self-contained page (``report.html``) and its SVG figures.
+
+Everything is inline: CSS, the SVG figures and a few lines of script (zoom with the wheel, pan
+by dragging, double-click to reset, click a legend entry to hide a method), so the page opens
+offline and from an e-mail attachment. The figures are also written as ``plots/*.svg``.
+"""
+
+from __future__ import annotations
+
+import html
+import os
+
+import numpy as np
+
+COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#17becf",
+          "#bcbd22", "#7f7f7f")
+GT_COLOR = "#111111"
+MAX_POINTS = 4000   # per polyline: a 10-minute walk at 100 Hz keeps ~7 cm detail
+
+
+def _color(i: int) -> str:
+    return COLORS[i % len(COLORS)]
+
+
+def _points(xy: np.ndarray, scale: float, ox: float, oy: float, height: float) -> str:
+    step = max(1, int(np.ceil(xy.shape[0] / MAX_POINTS)))
+    pts = xy[::step]
+    if pts.shape[0] and not np.array_equal(pts[-1], xy[-1]):
+        pts = np.vstack([pts, xy[-1:]])
+    sx = (pts[:, 0] - ox) * scale
+    sy = height - (pts[:, 1] - oy) * scale    # SVG y grows downwards
+    return " ".join(f"{a:.1f},{b:.1f}" for a, b in zip(sx, sy))
+
+
+def trajectory_svg(title: str, gt_xy: np.ndarray, preds: list[tuple[str, np.ndarray, str]],
+                   size: int = 520) -> str:
+    """An SVG of the ground truth (black) and each (label, (N, 2) aligned xy in m, note) prediction,
+    equal axes, a 1-m-per-unit scale bar; ``class="zoomable"`` for the page's zoom script."""
+    every = [gt_xy] + [p for _, p, _ in preds]
+    allxy = np.vstack(every)
+    lo, hi = allxy.min(axis=0), allxy.max(axis=0)
+    span = float(max(hi[0] - lo[0], hi[1] - lo[1], 1.0))
+    pad = 0.05 * span
+    scale = (size - 20) / (span + 2 * pad)
+    ox, oy = lo[0] - pad, lo[1] - pad
+    height = size - 20
+    bar_m = float(10 ** np.floor(np.log10(span / 4))) if span > 4 else 1.0
+    parts = [f'<svg class="zoomable" xmlns="http://www.w3.org/2000/svg" viewBox="0 0 {size} {size}" '
+             f'width="{size}" height="{size}" role="img" aria-label="{html.escape(title)}">',
+             f'<rect x="0" y="0" width="{size}" height="{size}" fill="#fff"/>',
+             f'<g class="plot"><polyline data-series="ground truth" fill="none" stroke="{GT_COLOR}" '
+             f'stroke-width="2" vector-effect="non-scaling-stroke" points="{_points(gt_xy, scale, ox, oy, height)}"/>']
+    for i, (label, xy, _note) in enumerate(preds):
+        parts.append(f'<polyline data-series="{html.escape(label)}" fill="none" stroke="{_color(i)}" '
+                     f'stroke-width="1.4" vector-effect="non-scaling-stroke" '
+                     f'points="{_points(xy, scale, ox, oy, height)}"/>')
+    parts.append("</g>")
+    parts.append(f'<line x1="10" y1="{size - 8}" x2="{10 + bar_m * scale:.1f}" y2="{size - 8}" stroke="#000" '
+                 f'stroke-width="2"/><text x="{14 + bar_m * scale:.1f}" y="{size - 4}" font-size="11">'
+                 f'{bar_m:g} m</text>')
+    parts.append("</svg>")
+    return "".join(parts)
+
+
+def threshold_svg(title: str, thresholds: np.ndarray, curves: dict[str, np.ndarray], labels: dict[str, str],
+                  width: int = 460, height: int = 300) -> str:
+    """The paper's figure: the fraction of sequences (y) whose error is under each threshold (x, m)."""
+    left, bottom, top, right = 44, 36, 24, 12
+    w, h = width - left - right, height - top - bottom
+    xmax = float(thresholds[-1])
+
+    def sx(v):
+        return left + w * v / xmax
+
+    def sy(v):
+        return top + h * (1 - v)
+
+    parts = [f'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 {width} {height}" width="{width}" '
+             f'height="{height}" role="img" aria-label="{html.escape(title)}">',
+             f'<rect width="{width}" height="{height}" fill="#fff"/>',
+             f'<text x="{width / 2}" y="15" text-anchor="middle" font-size="13">{html.escape(title)}</text>']
+    for frac in (0, 0.25, 0.5, 0.75, 1.0):
+        parts.append(f'<line x1="{left}" x2="{left + w}" y1="{sy(frac):.1f}" y2="{sy(frac):.1f}" stroke="#ddd"/>'
+                     f'<text x="{left - 6}" y="{sy(frac) + 4:.1f}" text-anchor="end" font-size="10">{frac:g}</text>')
+    for tick in np.linspace(0, xmax, 6):
+        parts.append(f'<text x="{sx(tick):.1f}" y="{top + h + 14}" text-anchor="middle" font-size="10">'
+                     f'{tick:.3g}</text>')
+    parts.append(f'<text x="{left + w / 2}" y="{height - 4}" text-anchor="middle" font-size="11">'
+                 f'threshold (m)</text>')
+    for i, (method, fractions) in enumerate(curves.items()):
+        pts = " ".join(f"{sx(t):.1f},{sy(f):.1f}" for t, f in zip(thresholds.tolist(), fractions.tolist()))
+        parts.append(f'<polyline fill="none" stroke="{_color(i)}" stroke-width="1.8" points="{pts}"/>')
+        parts.append(f'<rect x="{left + 8}" y="{top + 6 + 14 * i}" width="12" height="3" fill="{_color(i)}"/>'
+                     f'<text x="{left + 24}" y="{top + 10 + 14 * i}" font-size="10">'
+                     f'{html.escape(labels.get(method, method))}</text>')
+    parts.append(f'<rect x="{left}" y="{top}" width="{w}" height="{h}" fill="none" stroke="#444"/></svg>')
+    return "".join(parts)
+
+
+_CSS = """
+body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;margin:24px;color:#111;max-width:1200px}
+table{border-collapse:collapse;margin:8px 0 20px}th,td{border:1px solid #ccc;padding:3px 8px;font-size:13px}
+td.num{text-align:right;font-variant-numeric:tabular-nums}td.best{font-weight:700;background:#eef6ee}
+.protocol{background:#f6f6f6;padding:8px 12px;border-left:3px solid #888;font-size:13px}
+.seq{display:inline-block;vertical-align:top;margin:0 16px 24px 0}
+.legend span{cursor:pointer;margin-right:10px;font-size:12px;user-select:none}.legend span.off{opacity:.3}
+.figs svg{margin-right:16px}.failed{color:#a00;font-size:13px}
+svg.zoomable{border:1px solid #ccc;cursor:grab;touch-action:none}
+"""
+
+_SCRIPT = """
+(function(){
+  document.querySelectorAll('svg.zoomable').forEach(function(svg){
+    var vb0=svg.getAttribute('viewBox').split(' ').map(Number), vb=vb0.slice(), drag=null;
+    function set(){svg.setAttribute('viewBox',vb.join(' '));}
+    svg.addEventListener('wheel',function(e){e.preventDefault();
+      var r=svg.getBoundingClientRect(), k=e.deltaY<0?0.8:1.25;
+      var px=vb[0]+(e.clientX-r.left)/r.width*vb[2], py=vb[1]+(e.clientY-r.top)/r.height*vb[3];
+      vb=[px-(px-vb[0])*k, py-(py-vb[1])*k, vb[2]*k, vb[3]*k]; set();},{passive:false});
+    svg.addEventListener('pointerdown',function(e){drag=[e.clientX,e.clientY,vb[0],vb[1]];
+      svg.setPointerCapture(e.pointerId);});
+    svg.addEventListener('pointermove',function(e){if(!drag)return;var r=svg.getBoundingClientRect();
+      vb[0]=drag[2]-(e.clientX-drag[0])/r.width*vb[2]; vb[1]=drag[3]-(e.clientY-drag[1])/r.height*vb[3]; set();});
+    svg.addEventListener('pointerup',function(){drag=null;});
+    svg.addEventListener('dblclick',function(){vb=vb0.slice(); set();});
+  });
+  document.querySelectorAll('.legend span').forEach(function(item){
+    item.addEventListener('click',function(){
+      var box=item.closest('.seq'), name=item.getAttribute('data-series'), off=item.classList.toggle('off');
+      box.querySelectorAll('polyline[data-series]').forEach(function(p){
+        if(p.getAttribute('data-series')===name){p.style.display=off?'none':'';}});
+    });
+  });
+})();
+"""
+
+
+def write_report(result, out_dir: str) -> str:
+    """Write ``plots/*.svg`` and ``report.html`` for a ``BenchmarkResult``; returns the page's path."""
+    from ronin_cli.benchmark import LABELS, table3_rows, threshold_curves
+
+    plots = os.path.join(out_dir, "plots")
+    os.makedirs(plots, exist_ok=True)
+    labels = {m: LABELS.get(m, m) for m in result.methods}
+    e = html.escape
+    body = [f"<h1>ronin benchmark</h1><p class=\"protocol\"><b>Alignment:</b> {e(result.protocol['alignment_text'])}."
+            f"<br><b>Metrics:</b> {e(result.protocol['metrics'])}.<br><b>Orientation:</b> "
+            f"{e(str(result.protocol['orientation']))}; ground-truth clock sync: "
+            f"{'on' if result.protocol['sync_gt'] else 'off'}; ran on {e(result.protocol['executor'])}.</p>"]
+    body.append("<h2>Table 2: position error (m)</h2>")
+    body.append(_table2_html(result, labels))
+    heading = table3_rows(result)
+    if heading:
+        body.append("<h2>Table 3: body heading</h2><p>Against the ground truth's body heading; the "
+                    "baseline is the device heading aligned on the first 5 s (the paper's).</p>")
+        rows = "".join(
+            f"<tr><td>{e(g)}</td><td>{e(network)}</td>"
+            + "".join(f'<td class="num">{v}</td>' for v in (
+                _f(entry["mse"], 4), _f(entry["mae"]), _f(entry["baseline_mse"], 4), _f(entry["baseline_mae"])))
+            + "</tr>" for g, network, entry in heading)
+        body.append("<table><tr><th>group</th><th>network</th><th>MSE (sin, cos)</th><th>MAE (deg)</th>"
+                    f"<th>device MSE</th><th>device MAE (deg)</th></tr>{rows}</table>")
+    failures = result.failures()
+    if failures:
+        body.append("<h2>Failed</h2><ul class=\"failed\">" + "".join(
+            f"<li>{e(r['method'])} / {e(r['sequence'])}: {e(str(r['error']))}</li>" for r in failures) + "</ul>")
+    figs = []
+    for key, name in (("ate_m", "ATE"), ("rte_m", "RTE")):
+        values = [r[key] for r in result.rows if not r.get("error")]
+        top = float(np.nanpercentile(values, 95)) * 1.2 if values else 10.0
+        thresholds = np.linspace(0, max(top, 1.0), 101)
+        svg = threshold_svg(f"Fraction of sequences with {name} under a threshold", thresholds,
+                            threshold_curves(result, key, thresholds), labels)
+        with open(os.path.join(plots, f"threshold_{name.lower()}.svg"), "w", encoding="utf-8") as handle:
+            handle.write(svg)
+        figs.append(svg)
+    body.append("<h2>Fraction of sequences under each error</h2><div class=\"figs\">" + "".join(figs) + "</div>")
+    body.append("<h2>Trajectories</h2><p>Aligned predictions and the ground truth (black). Wheel to zoom, "
+                "drag to pan, double-click to reset; click a legend entry to hide a method.</p>")
+    sequences = list(dict.fromkeys(n for names in result.groups.values() for n in names))
+    for seq in sequences:
+        preds, gt, legend = [], None, []
+        for method in result.methods:
+            row = result.row(method, seq)
+            stem = os.path.join(out_dir, "runs", method, seq.replace(os.sep, "_"))
+            if row is None or row.get("error") or not os.path.exists(stem + ".npz"):
+                legend.append(f'<span style="color:#999">{e(labels[method])}: failed</span>')
+                continue
+            with np.load(stem + ".npz") as z:
+                preds.append((labels[method], z["pred_xy_m"], ""))
+                if gt is None or z["gt_xy_m"].shape[0] > gt.shape[0]:
+                    gt = z["gt_xy_m"]
+            legend.append(f'<span data-series="{e(labels[method])}" style="color:{_color(len(preds) - 1)}">'
+                          f'&#9632; {e(labels[method])} {row["ate_m"]:.2f} m</span>')
+        if gt is None:
+            continue
+        svg = trajectory_svg(seq, gt, preds)
+        with open(os.path.join(plots, f"{seq.replace(os.sep, '_')}.svg"), "w", encoding="utf-8") as handle:
+            handle.write(svg)
+        body.append(f'<div class="seq"><h3>{e(seq)}</h3><div class="legend">'
+                    f'<span data-series="ground truth">&#9632; ground truth</span>{"".join(legend)}</div>{svg}</div>')
+    page = ("<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>ronin benchmark</title>"
+            f"<style>{_CSS}</style></head><body>{''.join(body)}<script>{_SCRIPT}</script></body></html>")
+    path = os.path.join(out_dir, "report.html")
+    tmp = path + ".tmp"
+    with open(tmp, "w", encoding="utf-8") as handle:
+        handle.write(page)
+    os.replace(tmp, path)
+    return path
+
+
+def _f(value, digits: int = 2) -> str:
+    return "-" if value is None else f"{value:.{digits}f}"
+
+
+def _table2_html(result, labels: dict[str, str]) -> str:
+    e = html.escape
+    head = "".join(f"<th>{e(labels[m])}</th>" for m in result.methods)
+    rows = []
+    for group, names in result.groups.items():
+        per = result.summary[group]
+        for key, label in (("ate_m_mean", "ATE mean"), ("ate_m_median", "ATE median"),
+                           ("rte_m_mean", "RTE mean"), ("rte_m_median", "RTE median")):
+            values = [per[m][key] for m in result.methods]
+            finite = [v for v in values if v is not None]
+            best = min(finite) if finite else None
+            cells = []
+            for m, v in zip(result.methods, values):
+                partial = v is not None and per[m]["n"] < per[m]["of"]
+                text = _f(v) + (f" ({per[m]['n']}/{per[m]['of']})" if partial else "")
+                cls = "num best" if v is not None and v == best else "num"
+                cells.append(f'<td class="{cls}">{text}</td>')
+            rows.append(f"<tr><td>{e(group)} ({len(names)})</td><td>{label}</td>{''.join(cells)}</tr>")
+    return f"<table><tr><th>group</th><th>metric</th>{head}</tr>{''.join(rows)}</table>"

@@ -1,0 +1,151 @@
+"""``ronin benchmark``: tables, resume, failures, executors (serial, processes, Dask) and the report
+in a real headless browser."""
+
+import json
+import os
+import re
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from ronin_cli.benchmark import method_spec, run_benchmark, threshold_curves
+from ronin_cli.cli import cli
+from ronin_cli.executors import Executor
+from ronin_cli.simulate import SimConfig, simulate_walk, write_sequence
+
+ARTEFACTS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "artefacts")
+
+
+@pytest.fixture(scope="module")
+def dataset(tmp_path_factory):
+    root = tmp_path_factory.mktemp("bench")
+    for i in range(3):
+        seq = simulate_walk(SimConfig(duration_s=40.0, rate_hz=100.0, seed=70 + i))
+        write_sequence(seq, str(root), f"walk{i}", csv=False)
+    (root / "broken").mkdir()
+    (root / "broken" / "data.hdf5").write_bytes(b"not an hdf5 file")
+    (root / "seen.txt").write_text("walk0\nwalk1\n")
+    return root
+
+
+def _specs(*names):
+    return [method_spec(n) for n in names]
+
+
+def test_tables_failures_and_resume(dataset, tmp_path):
+    out = tmp_path / "out"
+    groups = {"seen": ["walk0", "walk1"], "unseen": ["walk2", "broken"]}
+    result = run_benchmark(str(dataset), groups, _specs("pdr", "ndi", "resnet"), str(out))
+    assert {p.name for p in out.iterdir()} >= {"results.json", "table.md", "report.html", "plots", "runs"}
+    payload = json.loads((out / "results.json").read_text())
+    assert payload["summary"]["unseen"]["pdr"]["n"] == 1 and payload["summary"]["unseen"]["pdr"]["failed"] == ["broken"]
+    assert {f["sequence"] for f in payload["failed"]} == {"broken"}
+    rows = {(r["method"], r["sequence"]): r for r in payload["rows"]}
+    ate = [rows[(m, "walk0")]["ate_m"] for m in ("pdr", "ndi", "resnet")]
+    assert np.isfinite(ate).all()
+    table = (out / "table.md").read_text()
+    assert "| group | metric | PDR | NDI | RoNIN ResNet |" in table
+    assert "Alignment: every method's trajectory is rotated" in table
+    seen_ate = [payload["summary"]["seen"][m]["ate_m_mean"] for m in ("pdr", "ndi", "resnet")]
+    best = f"**{min(seen_ate):.2f}**"
+    row = next(ln for ln in table.splitlines() if ln.startswith("| seen (2) | ATE mean |"))
+    assert best in [c.strip() for c in row.split("|")]
+    assert "(1/2)" in table and "broken" in table                         # counted, listed
+    assert (out / "plots" / "walk0.svg").exists() and (out / "plots" / "threshold_ate.svg").exists()
+    # --resume: only the failed tasks are run again, and the outputs are the same
+    seen = []
+    again = run_benchmark(str(dataset), groups, _specs("pdr", "ndi", "resnet"), str(out), resume=True,
+                          on_start=lambda todo, done: seen.append((todo, done)))
+    assert seen == [(3, 9)] and again.skipped == 9
+    assert json.loads((out / "results.json").read_text())["rows"] == payload["rows"]
+
+
+def test_threshold_curve_counts_failures_as_never_under(dataset, tmp_path):
+    result = run_benchmark(str(dataset), {"all": ["walk0", "broken"]}, _specs("pdr"), str(tmp_path / "o"))
+    thresholds = np.array([0.0, 1e9])
+    assert threshold_curves(result, "ate_m", thresholds)["pdr"].tolist() == [0.0, 0.5]
+
+
+def test_executors_give_identical_results(dataset, tmp_path):
+    groups = {"seen": ["walk0", "walk1", "walk2"]}
+    specs = _specs("pdr", "resnet")
+    serial = run_benchmark(str(dataset), groups, specs, str(tmp_path / "serial"))
+    local = run_benchmark(str(dataset), groups, specs, str(tmp_path / "jobs"), executor=Executor(jobs=2))
+    key = ("ate_m", "rte_m", "pred_length_m")
+    assert [[r[k] for k in key] for r in serial.rows] == [[r[k] for k in key] for r in local.rows]
+    pytest.importorskip("dask.distributed")
+    cluster = run_benchmark(str(dataset), groups, specs, str(tmp_path / "dask"),
+                            executor=Executor(scheduler="local:2"))
+    assert [[r[k] for k in key] for r in serial.rows] == [[r[k] for k in key] for r in cluster.rows]
+
+
+def test_cli_benchmark_and_group_parsing(dataset, tmp_path):
+    out = tmp_path / "cli"
+    result = CliRunner().invoke(cli, ["benchmark", "--gt", str(dataset), "--group", f"seen={dataset / 'seen.txt'}",
+                                      "--group", "unseen=walk2", "--method", "pdr", "-o", str(out), "-q"])
+    assert result.exit_code == 0, result.output
+    assert "| seen (2) | ATE mean |" in result.output and "| unseen (1) | RTE median |" in result.output
+    bad = CliRunner().invoke(cli, ["benchmark", "--gt", str(dataset), "--group", "seen", "-o", str(out)])
+    assert bad.exit_code != 0 and "NAME=LIST" in bad.output
+    twice = CliRunner().invoke(cli, ["benchmark", "--gt", str(dataset), "--group", "a=walk0",
+                                     "--method", "pdr", "--method", "pdr", "-o", str(out)])
+    assert twice.exit_code != 0 and "named twice" in twice.output
+
+
+_PROBE = """<script>
+(function(){
+  var errors=[];
+  window.addEventListener('error',function(e){errors.push(String(e.message));});
+  var original=console.error; console.error=function(){errors.push([].join.call(arguments,' '));original.apply(console,arguments);};
+  window.addEventListener('load',function(){
+    var svg=document.querySelector('svg.zoomable'), before=svg.getAttribute('viewBox');
+    svg.dispatchEvent(new WheelEvent('wheel',{deltaY:-100,clientX:50,clientY:50,bubbles:true,cancelable:true}));
+    var item=document.querySelector('.seq .legend span[data-series="PDR"]'); item.click();
+    var hidden=document.querySelector('.seq polyline[data-series="PDR"]').style.display;
+    document.body.setAttribute('data-probe', JSON.stringify({errors:errors, zoomed: svg.getAttribute('viewBox')!==before,
+      hidden: hidden, tables: document.querySelectorAll('table').length,
+      svgs: document.querySelectorAll('svg').length, trajectories: document.querySelectorAll('svg.zoomable').length}));
+  });
+})();
+</script>"""
+
+
+def _chromium() -> str | None:
+    for name in ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable"):
+        path = shutil.which(name)
+        if path:
+            return path
+    return None
+
+
+def test_report_in_a_headless_browser(dataset, tmp_path):
+    browser = _chromium()
+    if browser is None:
+        pytest.skip("no Chromium on this machine (CI installs it: apt-get install chromium)")
+    out = tmp_path / "report"
+    run_benchmark(str(dataset), {"seen": ["walk0", "walk1"], "unseen": ["walk2"]}, _specs("pdr", "ndi"), str(out))
+    page = (out / "report.html").read_text()
+    assert "http://" not in page.replace('xmlns="http://www.w3.org/2000/svg"', "")   # nothing to fetch
+    assert "https://" not in page
+    probed = tmp_path / "probed.html"
+    probed.write_text(page.replace("<head>", "<head>" + _PROBE, 1))
+    flags = ["--headless", "--no-sandbox", "--disable-gpu", "--no-first-run", "--disable-extensions",
+             "--user-data-dir=" + str(tmp_path / "profile")]
+    dom = subprocess.run([browser, *flags, "--virtual-time-budget=5000", "--dump-dom", probed.as_uri()],
+                         capture_output=True, text=True, timeout=120)
+    match = re.search(r'data-probe="([^"]*)"', dom.stdout)
+    assert match, dom.stderr[-2000:]
+    probe = json.loads(match.group(1).replace("&quot;", '"'))
+    assert probe["errors"] == []
+    # Table 2, and Table 3 (the simulated walks have a body heading: the device-heading baseline)
+    assert probe["tables"] == 2 and "Table 3: body heading" in page
+    assert probe["trajectories"] == 3 and probe["svgs"] == 5   # 3 walks + 2 threshold figures
+    assert probe["zoomed"] and probe["hidden"] == "none"
+    os.makedirs(ARTEFACTS, exist_ok=True)
+    shot = os.path.join(ARTEFACTS, "benchmark_report.png")
+    subprocess.run([browser, *flags, "--window-size=1280,2400", f"--screenshot={shot}", (out / "report.html").as_uri()],
+                   capture_output=True, timeout=120, check=True)
+    assert os.path.getsize(shot) > 10_000
