@@ -123,39 +123,71 @@ def _config(model, methods, orientation, stride, threads, start=(0.0, 0.0), head
             for m in chosen]
 
 
+def _executor_options(func):
+    options = [
+        click.option("--jobs", type=click.IntRange(min=1, max=256), default=1, show_default=True,
+                     help="Local worker processes (each runs one sequence at a time, one thread)."),
+        click.option("--scheduler", default=None, metavar="ADDRESS",
+                     help="Run on a Dask distributed cluster instead: its scheduler's address "
+                          "(tcp://host:8786), or local:N for a local cluster of N workers. Workers "
+                          "need ronin-inertial installed and the data at the same paths."),
+    ]
+    for option in reversed(options):
+        func = option(func)
+    return func
+
+
+def _executor(jobs: int, scheduler: str | None):
+    from ronin_cli.executors import Executor
+
+    if scheduler and jobs > 1:
+        raise click.BadParameter("give --jobs or --scheduler, not both", param_hint="--scheduler")
+    return Executor(jobs=jobs, scheduler=scheduler)
+
+
 @cli.command()
-@click.argument("log", type=click.Path())
+@click.argument("logs", nargs=-1, required=True, type=click.Path())
 @click.option("-o", "--output", required=True, type=click.Path(),
-              help="Trajectory file to write; '-' writes to stdout.")
+              help="Trajectory file to write; '-' writes to stdout. With several LOGS: a folder "
+                   "(created), one NAME.csv (or .tum) per log.")
 @click.option("--output-format", type=click.Choice(["csv", "tum"]), default=None,
               help="csv: time_s,x_m,y_m,vx_m_s,vy_m_s; tum: 't x y z qx qy qz qw' for evo. "
                    "Default: tum for a .tum/.txt output, else csv.")
 @click.option("--start", default="0,0", show_default=True, help="First position X,Y in metres.")
 @click.option("--plot", "plot_path", type=click.Path(), default=None, help="Also draw the trajectory (PNG).")
 @click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors.")
+@_executor_options
 @_predict_options
-def predict(log, output, output_format, start, plot_path, quiet, model, methods, fmt, orientation,
-            stride, threads, max_gap_s, heading_flag, heading_model):
-    """Predict the trajectory of the IMU log LOG.
+def predict(logs, output, output_format, start, plot_path, quiet, jobs, scheduler, model, methods, fmt,
+            orientation, stride, threads, max_gap_s, heading_flag, heading_model):
+    """Predict the trajectory of each IMU log in LOGS.
 
-    LOG is a ronin CSV, a RoNIN data.hdf5 (or its folder), or an OxIOD imuN.csv (or its folder).
-    The trajectory has one row per frame at the model's rate (the log's own rate for pdr/ndi).
+    A log is a ronin CSV, a RoNIN data.hdf5 (or its folder), an OxIOD imuN.csv (or its folder),
+    or a phone app's export (Sensor Logger, phyphox, GetSensorData). The trajectory has one row
+    per frame at the model's rate (the log's own rate for pdr/ndi).
 
     \b
     Input units and frames: gyro rad/s, acceleration m/s^2 with gravity, device frame.
     Output: time_s (s, the log's clock), x_m, y_m (m) and vx_m_s, vy_m_s (m/s) in the
     gravity-aligned world frame of the device orientation (z up, yaw arbitrary: only
     relative headings are meaningful), starting at --start.
+    \b
+    Many logs: ronin predict a.csv b.csv c.csv -o out/ --jobs 2
     """
+    if len(methods) > 1:
+        raise click.BadParameter("predict takes one --method", param_hint="--method")
+    _check_max_gap(max_gap_s)
+    executor = _executor(jobs, scheduler)
+    config = _config(model, methods, orientation, stride, threads, _parse_start(start),
+                     _heading_choice(heading_flag, heading_model))[0]
+    if len(logs) > 1:
+        _predict_many(list(logs), output, output_format, plot_path, quiet, config, fmt, max_gap_s, executor)
+        return
+    log = logs[0]
     from ronin_cli.io import read_log
     from ronin_cli.io.writers import check_output_path, write_trajectory_csv, write_tum
     from ronin_cli.predict import predict as run_predict
 
-    if len(methods) > 1:
-        raise click.BadParameter("predict takes one --method", param_hint="--method")
-    _check_max_gap(max_gap_s)
-    config = _config(model, methods, orientation, stride, threads, _parse_start(start),
-                     _heading_choice(heading_flag, heading_model))[0]
     inputs = tuple(p for p in (log, model, heading_model) if p)
     check_output_path(output, inputs)
     if plot_path:
@@ -179,6 +211,33 @@ def predict(log, output, output_format, start, plot_path, quiet, model, methods,
                    f"-> {output}", err=True)
         for note in traj.notes:
             click.echo(f"  {note}", err=True)
+
+
+def _predict_many(logs, out_dir, output_format, plot_path, quiet, config, fmt, max_gap_s, executor) -> None:
+    from ronin_cli.batch_predict import predict_many
+
+    if plot_path:
+        raise click.BadParameter("--plot draws one log; with several, use `ronin benchmark` or "
+                                 "`ronin evaluate --report`", param_hint="--plot")
+    if out_dir == "-" or (os.path.exists(out_dir) and not os.path.isdir(out_dir)):
+        raise RoninError("with several logs, -o must be a folder", path=out_dir)
+    real_out = os.path.realpath(out_dir)
+    for log in logs:
+        if os.path.realpath(log) == real_out:
+            raise RoninError("the output folder is one of the inputs", path=out_dir)
+    with click.progressbar(length=len(logs), label="predicting", file=sys.stderr, show_pos=True,
+                           hidden=quiet) as bar:
+        outcomes = predict_many(logs, out_dir, config, fmt, max_gap_s, output_format or "csv", executor,
+                                on_done=lambda _o: bar.update(1))
+    failed = [o for o in outcomes if o.error]
+    if not quiet:
+        for o in outcomes:
+            if not o.error:
+                click.echo(f"{o.log}: {o.summary} -> {o.output}", err=True)
+    for o in failed:
+        click.echo(f"FAILED {o.log}: {o.error}", err=True)
+    if failed:
+        raise click.ClickException(f"{len(failed)} of {len(logs)} log(s) failed (see above)")
 
 
 def _format_table(results) -> str:
@@ -243,9 +302,10 @@ def _format_means(by_method: dict) -> str:
               show_default=True, help="GPS ground truth (Location.csv): drop fixes whose horizontal "
                                       "accuracy is worse than this many metres.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
+@_executor_options
 @_predict_options
-def evaluate(pred, gt_path, list_path, align, json_path, report_dir, sync_gt, gps_max_accuracy, quiet, model,
-             methods, fmt, orientation, stride, threads, max_gap_s, heading_flag, heading_model):
+def evaluate(pred, gt_path, list_path, align, json_path, report_dir, sync_gt, gps_max_accuracy, quiet, jobs,
+             scheduler, model, methods, fmt, orientation, stride, threads, max_gap_s, heading_flag, heading_model):
     """Score trajectories against ground truth with the paper's metrics.
 
     \b
@@ -278,6 +338,9 @@ def evaluate(pred, gt_path, list_path, align, json_path, report_dir, sync_gt, gp
         _require_matplotlib()
     configs = _config(model, methods, orientation, stride, threads,
                       heading=_heading_choice(heading_flag, heading_model))
+    executor = _executor(jobs, scheduler)
+    if (jobs > 1 or scheduler) and not list_path:
+        raise click.BadParameter("--jobs / --scheduler spread the sequences of --list", param_hint="--jobs")
     by_method: dict[str, list] = {}
     failures: list[tuple[str, str]] = []
     if list_path:
@@ -290,7 +353,7 @@ def evaluate(pred, gt_path, list_path, align, json_path, report_dir, sync_gt, gp
             for config in configs:
                 dataset = ev.evaluate_dataset(gt_path, names, config, align,
                                               on_progress=lambda _name: bar.update(1),
-                                              max_gap_s=max_gap_s, sync_gt=sync_gt)
+                                              max_gap_s=max_gap_s, sync_gt=sync_gt, executor=executor)
                 failures += dataset.failures
                 for r in dataset.results:
                     by_method.setdefault(r.method, []).append(r)
@@ -462,28 +525,6 @@ def train(config_path, arch, overrides, resume, init_path):
     result = run_train(config, resume=resume, log=lambda msg: click.echo(msg, err=True), init=init_path,
                        resume_overrides=tuple(overrides) if resume else ())
     click.echo(result.best_checkpoint)
-
-
-def _executor_options(func):
-    options = [
-        click.option("--jobs", type=click.IntRange(min=1, max=256), default=1, show_default=True,
-                     help="Local worker processes (each runs one sequence at a time, one thread)."),
-        click.option("--scheduler", default=None, metavar="ADDRESS",
-                     help="Run on a Dask distributed cluster instead: its scheduler's address "
-                          "(tcp://host:8786), or local:N for a local cluster of N workers. Workers "
-                          "need ronin-inertial installed and the data at the same paths."),
-    ]
-    for option in reversed(options):
-        func = option(func)
-    return func
-
-
-def _executor(jobs: int, scheduler: str | None):
-    from ronin_cli.executors import Executor
-
-    if scheduler and jobs > 1:
-        raise click.BadParameter("give --jobs or --scheduler, not both", param_hint="--scheduler")
-    return Executor(jobs=jobs, scheduler=scheduler)
 
 
 @cli.command()

@@ -316,21 +316,32 @@ def read_list(list_path: str) -> list[str]:
     return names
 
 
+def _evaluate_named(args: tuple) -> tuple[str, SequenceResult | None, str | None]:
+    """One sequence of ``evaluate_dataset`` (a top-level function: executors pickle it)."""
+    root, name, config, align, max_gap_s, sync_gt = args
+    try:
+        result, _ = evaluate_log_path(os.path.join(root, name), config, align, max_gap_s=max_gap_s, sync_gt=sync_gt)
+        return name, result, None
+    except RoninError as exc:
+        return name, None, str(exc)
+    except Exception as exc:  # noqa: BLE001 - one broken sequence must not end a dataset run
+        first = str(exc).splitlines()[0][:160] if str(exc) else ""
+        return name, None, f"{os.path.join(root, name)}: unexpected {type(exc).__name__}: {first}"
+
+
 def evaluate_dataset(root: str, names: list[str], config: PredictConfig, align: str,
                      on_progress: Callable[[str], None] | None = None,
-                     max_gap_s: float = 1.0, sync_gt: bool = False) -> DatasetResult:
-    """Evaluate every sequence ``root/name``; a failing sequence is recorded and skipped."""
-    results, failures = [], []
-    for name in names:
-        try:
-            result, _ = evaluate_log_path(os.path.join(root, name), config, align,
-                                          max_gap_s=max_gap_s, sync_gt=sync_gt)
-            results.append(result)
-        except RoninError as exc:
-            failures.append((name, str(exc)))
-        except Exception as exc:  # noqa: BLE001 - one broken sequence must not end a dataset run
-            first = str(exc).splitlines()[0][:160] if str(exc) else ""
-            failures.append((name, f"{os.path.join(root, name)}: unexpected {type(exc).__name__}: {first}"))
-        if on_progress is not None:
-            on_progress(name)
+                     max_gap_s: float = 1.0, sync_gt: bool = False, executor=None) -> DatasetResult:
+    """Evaluate every sequence ``root/name``; a failing sequence is recorded and skipped.
+    ``executor`` (``ronin_cli.executors.Executor``): where the sequences run (default: here, one
+    after another); results keep the order of ``names`` whatever it is."""
+    from ronin_cli.executors import SERIAL, run_all
+
+    if executor is not None and (executor.jobs > 1 or executor.scheduler) and config.threads is None:
+        config = replace(config, threads=1)  # side-by-side workers: one onnxruntime thread each
+    args = [(root, name, config, align, max_gap_s, sync_gt) for name in names]
+    outcomes = run_all(_evaluate_named, args, executor or SERIAL,
+                       None if on_progress is None else (lambda _i, out: on_progress(out[0])))
+    results = [r for _, r, _ in outcomes if r is not None]
+    failures = [(name, error) for name, _, error in outcomes if error is not None]
     return DatasetResult(results=results, failures=failures)

@@ -149,3 +149,32 @@ def test_report_in_a_headless_browser(dataset, tmp_path):
     subprocess.run([browser, *flags, "--window-size=1280,2400", f"--screenshot={shot}", (out / "report.html").as_uri()],
                    capture_output=True, timeout=120, check=True)
     assert os.path.getsize(shot) > 10_000
+
+
+def test_predict_many_logs_into_a_folder_with_jobs(dataset, tmp_path):
+    logs = [str(dataset / f"walk{i}" / "data.hdf5") for i in range(3)]
+    serial = CliRunner().invoke(cli, ["predict", *logs, "-o", str(tmp_path / "a"), "--method", "pdr", "-q"])
+    assert serial.exit_code == 0, serial.output
+    parallel = CliRunner().invoke(cli, ["predict", *logs, "-o", str(tmp_path / "b"), "--method", "pdr",
+                                        "--jobs", "2", "-q"])
+    assert parallel.exit_code == 0, parallel.output
+    for i in range(3):   # named by the sequence folder; identical whatever the executor
+        assert (tmp_path / "a" / f"walk{i}.csv").read_bytes() == (tmp_path / "b" / f"walk{i}.csv").read_bytes()
+    broken = CliRunner().invoke(cli, ["predict", logs[0], str(dataset / "broken"), "-o", str(tmp_path / "c"),
+                                      "--method", "pdr", "-q"])
+    assert broken.exit_code != 0 and "FAILED" in broken.output and "1 of 2" in broken.output
+    assert (tmp_path / "c" / "walk0.csv").exists()
+    clash = CliRunner().invoke(cli, ["predict", logs[0], str(dataset / "walk0"), "-o", str(tmp_path / "d")])
+    assert clash.exit_code != 0 and "both write walk0.csv" in clash.output
+
+
+def test_evaluate_list_with_jobs_matches_serial(dataset, tmp_path):
+    from ronin_cli.evaluate import evaluate_dataset
+    from ronin_cli.predict import PredictConfig
+
+    config = PredictConfig(method="pdr", heading="off")
+    names = ["walk0", "broken", "walk1"]
+    serial = evaluate_dataset(str(dataset), names, config, "first5m")
+    jobs = evaluate_dataset(str(dataset), names, config, "first5m", executor=Executor(jobs=2))
+    assert [r.row() for r in serial.results] == [r.row() for r in jobs.results]
+    assert [s for s, _ in jobs.failures] == ["broken"]
