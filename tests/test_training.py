@@ -282,3 +282,16 @@ def test_stretched_batch_replays_the_motion_faster():
     # near a sequence end the span moves inward instead of crossing it
     xe, ye = bank.stretched_batch(np.array([n - w]), np.array([1.25]))
     assert np.all(np.isfinite(xe)) and ye[0, 0] == pytest.approx(1.25, abs=1e-5)
+
+
+def test_progress_and_messages_go_to_the_callbacks_only(tiny_dataset, tmp_path, capsys):
+    from ronin_training.train import Progress
+
+    messages, reports = [], []
+    train(_tiny_config(tiny_dataset, tmp_path / "run"), log=messages.append, progress=reports.append)
+    captured = capsys.readouterr()
+    assert captured.err == "" and captured.out == ""
+    assert any(m.startswith("epoch 1: train") for m in messages)
+    assert reports and all(isinstance(r, Progress) for r in reports)
+    assert reports[-1].batch == reports[-1].batches == 3 and np.isfinite(reports[-1].loss)
+    assert "epoch 1/1 batch 3/3" in reports[-1].line()

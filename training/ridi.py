@@ -161,7 +161,6 @@ def train_ridi(config: TrainConfig, log=print) -> str:
     f_train = window_features(x_train, model.ridi_subsample)
     mean, std = f_train.mean(axis=0), f_train.std(axis=0) + 1e-9
     z_train = (f_train - mean) / std
-    z_val = (window_features(x_val, model.ridi_subsample) - mean) / std
     counts = {c: int((c_train == i).sum()) for i, c in enumerate(classes)}
     log(f"ridi: {z_train.shape[0]:,} train windows, {z_train.shape[1]} features, placements {counts}")
 

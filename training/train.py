@@ -12,6 +12,7 @@ import math
 import os
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -231,30 +232,106 @@ class TrainResult:
     epochs_done: int
 
 
+@dataclass
+class Progress:
+    """One progress report of the batch loop (``train(progress=...)``)."""
+
+    epoch: int          # 1-based
+    epochs: int
+    batch: int          # 1-based
+    batches: int
+    loss: float         # mean of the last 50 batches
+    windows_per_s: float
+
+    def line(self) -> str:
+        return (f"epoch {self.epoch}/{self.epochs} batch {self.batch}/{self.batches} "
+                f"loss {self.loss:.4f} {self.windows_per_s:.0f} windows/s")
+
+
+def print_progress(report: Progress) -> None:
+    """The default progress sink: one updating line on a terminal, one line per report otherwise."""
+    tty = sys.stderr.isatty()
+    end = "\n" if (not tty or report.batch == report.batches) else ""
+    print(("\r" if tty else "") + report.line(), end=end, file=sys.stderr, flush=True)
+
+
+@dataclass
+class TrainingRun:
+    """Everything one run holds between its steps (``_setup``, ``_run_epoch``, ``_end_epoch``)."""
+
+    config: TrainConfig
+    ddp: Distributed
+    model: nn.Module
+    net: nn.Module
+    optimizer: torch.optim.Optimizer
+    scheduler: torch.optim.lr_scheduler.ReduceLROnPlateau
+    train_bank: WindowBank
+    val_bank: WindowBank
+    val_starts: np.ndarray
+    span: int
+    generator: torch.Generator
+    start_epoch: int
+    start_batch: int
+    step: int
+    best_val: float
+    began: float
+    last_checkpoint: float
+
+    @property
+    def latest(self) -> str:
+        return os.path.join(self.config.out_dir, "latest.pt")
+
+    @property
+    def best(self) -> str:
+        return os.path.join(self.config.out_dir, "best.pt")
+
+    @property
+    def log_path(self) -> str:
+        return os.path.join(self.config.out_dir, "log.csv")
+
+
 def train(config: TrainConfig, resume: str | None = None, log=print, init: str | None = None,
-          resume_overrides: tuple[str, ...] = ()) -> TrainResult:
+          resume_overrides: tuple[str, ...] = (),
+          progress: Callable[[Progress], None] | None = print_progress) -> TrainResult:
     """Train per ``config``; returns the best checkpoint's path and the trained model.
 
     ``resume`` continues a run from its checkpoint (its own config, optimiser and epoch);
     ``init`` starts a new run (this config, a fresh optimiser) from another run's weights.
     ``resume_overrides``: ``optim.key=value`` applied to a resumed run's config (e.g. a new
-    ``optim.max_minutes``, counted from this start).
+    ``optim.max_minutes``, counted from this start). ``log`` receives the run's messages (one
+    string each), ``progress`` a :class:`Progress` every 50 batches (None: silent); both only on
+    the main DDP rank.
     """
+    run = _setup(config, resume, init, log, resume_overrides)
+    say = log if run.ddp.main else (lambda *_: None)
+    report = progress if run.ddp.main else None
+    for epoch in range(run.start_epoch, run.config.optim.epochs):
+        outcome = _run_epoch(run, epoch, report)
+        if outcome is None:   # out of time: checkpointed mid-epoch
+            say(f"stopped at the {run.config.optim.max_minutes:g}-minute limit; resume with --resume {run.latest}")
+            _finish(run.ddp)
+            return TrainResult(run.best, run.model, epoch)
+        _end_epoch(run, epoch, *outcome, say)
+    _finish(run.ddp)
+    return TrainResult(run.best, run.model, run.config.optim.epochs)
+
+
+def _setup(config: TrainConfig, resume: str | None, init: str | None, log,
+           resume_overrides: tuple[str, ...] = ()) -> TrainingRun:
+    """Join DDP, load the data, build model and optimiser, restore a checkpoint or initial weights."""
     ddp = setup_distributed()
     if config.optim.threads:
         torch.set_num_threads(config.optim.threads)
     say = log if ddp.main else (lambda *_: None)
+    state = None
     if resume:
         state = load_checkpoint(resume)
         config = apply_optim_overrides(config_from_dict(state["config"]), resume_overrides)
         say(f"resuming {resume} at epoch {state['epoch']} batch {state['batch_index']}")
-    else:
-        state = None
     os.makedirs(config.out_dir, exist_ok=True)
     if ddp.main:
         with open(os.path.join(config.out_dir, "config.toml"), "w", encoding="utf-8") as handle:
             handle.write(to_toml(config))
-
     for key in ("root", "train_list", "val_list"):
         if not getattr(config.data, key):
             raise ConfigError(f"data.{key} is not set", hint="Name the dataset in the config's [data] table")
@@ -265,16 +342,13 @@ def train(config: TrainConfig, resume: str | None = None, log=print, init: str |
     val_seqs = load_sequences(read_names(config.data.val_list), config.data, say)
     if ddp.world > 1 and ddp.main:
         dist.barrier()
-    window = config.model.window
-    frame = config.model.frame
-    rate = config.data.rate_hz
+    window, frame, rate = config.model.window, config.model.frame, config.data.rate_hz
     train_bank, val_bank = WindowBank(train_seqs, window, frame, rate), WindowBank(val_seqs, window, frame, rate)
 
     torch.manual_seed(config.optim.seed)
     model = build_model(config.model)
     span = target_span(config, model)
-    optimizer = torch.optim.Adam(model.parameters(), lr=config.optim.lr,
-                                 weight_decay=config.optim.weight_decay)
+    optimizer = torch.optim.Adam(model.parameters(), lr=config.optim.lr, weight_decay=config.optim.weight_decay)
     scheduler = torch.optim.lr_scheduler.ReduceLROnPlateau(
         optimizer, factor=config.optim.plateau_factor, patience=config.optim.plateau_patience)
     start_epoch, start_batch, step, best_val = 0, 0, 0, float("inf")
@@ -290,82 +364,85 @@ def train(config: TrainConfig, resume: str | None = None, log=print, init: str |
     net = nn.parallel.DistributedDataParallel(model) if ddp.world > 1 else model
     say(f"{config.model.arch}: {parameter_count(model):,} parameters; {len(train_seqs)} train / "
         f"{len(val_seqs)} val sequences; {train_bank.features.shape[0]:,} train frames")
-
-    val_starts = _usable(val_bank, val_bank.starts(config.data.val_stride), config)
-    latest = os.path.join(config.out_dir, "latest.pt")
-    best = os.path.join(config.out_dir, "best.pt")
-    log_path = os.path.join(config.out_dir, "log.csv")
-    if ddp.main and not os.path.exists(log_path):
-        with open(log_path, "w", newline="", encoding="utf-8") as handle:
+    run = TrainingRun(config=config, ddp=ddp, model=model, net=net, optimizer=optimizer, scheduler=scheduler,
+                      train_bank=train_bank, val_bank=val_bank,
+                      val_starts=_usable(val_bank, val_bank.starts(config.data.val_stride), config), span=span,
+                      generator=torch.Generator().manual_seed(config.optim.seed + 1000 * ddp.rank),
+                      start_epoch=start_epoch, start_batch=start_batch, step=step, best_val=best_val,
+                      began=time.time(), last_checkpoint=time.time())
+    if ddp.main and not os.path.exists(run.log_path):
+        with open(run.log_path, "w", newline="", encoding="utf-8") as handle:
             csv.writer(handle).writerow(["epoch", "step", "train_loss", "val_loss", "lr", "seconds",
                                          "windows_per_s"])
-    began = time.time()
-    last_checkpoint = time.time()
-    generator = torch.Generator().manual_seed(config.optim.seed + 1000 * ddp.rank)
-    tty = sys.stderr.isatty()
-    arch_task = architecture(config.model.arch).task
+    return run
+
+
+def _run_epoch(run: TrainingRun, epoch: int, progress) -> tuple[float, float, int] | None:
+    """One epoch of shuffled batches; returns (mean train loss, seconds, windows seen), or None
+    when the time limit stopped it (after a checkpoint)."""
+    config, ddp = run.config, run.ddp
+    rng = np.random.default_rng(config.optim.seed + epoch)  # same on every rank
+    arch = architecture(config.model.arch)
     stride_range = ((config.optim.min_seq_stride, config.optim.max_seq_stride)
-                    if architecture(config.model.arch).random_sequence_stride else None)
-    for epoch in range(start_epoch, config.optim.epochs):
-        rng = np.random.default_rng(config.optim.seed + epoch)  # same on every rank
-        starts = _usable(train_bank, train_bank.starts(config.data.train_stride, rng, stride_range), config)
-        starts = starts[rng.permutation(starts.shape[0])]
-        per_rank = config.optim.batch_size * ddp.world
-        n_batches = starts.shape[0] // per_rank
-        if config.optim.steps_per_epoch:
-            n_batches = min(n_batches, config.optim.steps_per_epoch)
-        epoch_began, losses, seen = time.time(), [], 0
-        for b in range(start_batch if epoch == start_epoch else 0, n_batches):
-            chunk = starts[b * per_rank:(b + 1) * per_rank][ddp.rank::ddp.world]
-            loss = task_loss(net, train_bank, chunk, config, span,
-                             generator if (config.optim.random_hacf or arch_task == Task.POLAR) else None)
-            optimizer.zero_grad(set_to_none=True)
-            loss.backward()
-            if config.optim.grad_clip > 0:
-                torch.nn.utils.clip_grad_norm_(model.parameters(), config.optim.grad_clip)
-            optimizer.step()
-            step += 1
-            losses.append(loss.item())
-            seen += chunk.shape[0] * ddp.world
-            if ddp.main and (b % 50 == 0 or b == n_batches - 1):
-                rate = seen / max(time.time() - epoch_began, 1e-9)
-                line = (f"epoch {epoch + 1}/{config.optim.epochs} batch {b + 1}/{n_batches} "
-                        f"loss {np.mean(losses[-50:]):.4f} {rate:.0f} windows/s")
-                print(("\r" + line) if tty else line, end="" if tty else "\n", file=sys.stderr, flush=True)
-            out_of_time = _agree(ddp, bool(config.optim.max_minutes)
-                                 and (time.time() - began) / 60 > config.optim.max_minutes)
-            if ddp.main and (out_of_time or time.time() - last_checkpoint > 60 * config.optim.checkpoint_minutes):
-                save_checkpoint(latest, model, optimizer, scheduler, config, epoch, b + 1, step, best_val)
-                last_checkpoint = time.time()
-            if out_of_time:
-                say(f"\nstopped at the {config.optim.max_minutes:g}-minute limit; resume with --resume {latest}")
-                _finish(ddp)
-                return TrainResult(best, model, epoch)
-        if tty and ddp.main:
-            print(file=sys.stderr)
-        val_loss = _validate(model, val_bank, val_starts, architecture(config.model.arch).validation_batch,
-                             span, config)
-        scheduler.step(val_loss)
-        seconds = time.time() - epoch_began
-        train_loss = float(np.mean(losses)) if losses else float("nan")
-        if ddp.main:
-            with open(log_path, "a", newline="", encoding="utf-8") as handle:
-                csv.writer(handle).writerow([epoch + 1, step, f"{train_loss:.6f}", f"{val_loss:.6f}",
-                                             optimizer.param_groups[0]["lr"], f"{seconds:.1f}",
-                                             f"{seen / max(seconds, 1e-9):.1f}"])
-            if val_loss < best_val:
-                best_val = val_loss
-                save_checkpoint(best, model, optimizer, scheduler, config, epoch + 1, 0, step, best_val)
-            save_checkpoint(latest, model, optimizer, scheduler, config, epoch + 1, 0, step, best_val)
-            if config.optim.keep_epochs:
-                torch.save({"format": CHECKPOINT_FORMAT, "config": config_to_dict(config),
-                            "model": model.state_dict(), "epoch": epoch + 1, "val_loss": val_loss},
-                           os.path.join(config.out_dir, f"epoch_{epoch + 1:03d}.pt"))
-            last_checkpoint = time.time()
-        say(f"epoch {epoch + 1}: train {train_loss:.4f} val {val_loss:.4f} (best {best_val:.4f}) "
-            f"lr {optimizer.param_groups[0]['lr']:.2e} {seconds:.0f} s")
-    _finish(ddp)
-    return TrainResult(best, model, config.optim.epochs)
+                    if arch.random_sequence_stride else None)
+    starts = _usable(run.train_bank, run.train_bank.starts(config.data.train_stride, rng, stride_range), config)
+    starts = starts[rng.permutation(starts.shape[0])]
+    per_rank = config.optim.batch_size * ddp.world
+    n_batches = starts.shape[0] // per_rank
+    if config.optim.steps_per_epoch:
+        n_batches = min(n_batches, config.optim.steps_per_epoch)
+    augment = run.generator if (config.optim.random_hacf or arch.task == Task.POLAR) else None
+    epoch_began, losses, seen = time.time(), [], 0
+    for b in range(run.start_batch if epoch == run.start_epoch else 0, n_batches):
+        chunk = starts[b * per_rank:(b + 1) * per_rank][ddp.rank::ddp.world]
+        loss = task_loss(run.net, run.train_bank, chunk, config, run.span, augment)
+        run.optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        if config.optim.grad_clip > 0:
+            torch.nn.utils.clip_grad_norm_(run.model.parameters(), config.optim.grad_clip)
+        run.optimizer.step()
+        run.step += 1
+        losses.append(loss.item())
+        seen += chunk.shape[0] * ddp.world
+        if progress is not None and (b % 50 == 0 or b == n_batches - 1):
+            progress(Progress(epoch + 1, config.optim.epochs, b + 1, n_batches, float(np.mean(losses[-50:])),
+                              seen / max(time.time() - epoch_began, 1e-9)))
+        out_of_time = _agree(ddp, bool(config.optim.max_minutes)
+                             and (time.time() - run.began) / 60 > config.optim.max_minutes)
+        if ddp.main and (out_of_time or time.time() - run.last_checkpoint > 60 * config.optim.checkpoint_minutes):
+            save_checkpoint(run.latest, run.model, run.optimizer, run.scheduler, config, epoch, b + 1, run.step,
+                            run.best_val)
+            run.last_checkpoint = time.time()
+        if out_of_time:
+            return None
+    train_loss = float(np.mean(losses)) if losses else float("nan")
+    return train_loss, time.time() - epoch_began, seen
+
+
+def _end_epoch(run: TrainingRun, epoch: int, train_loss: float, seconds: float, seen: int, say) -> None:
+    """Validate, step the plateau scheduler, log the epoch and write the checkpoints."""
+    config = run.config
+    val_loss = _validate(run.model, run.val_bank, run.val_starts,
+                         architecture(config.model.arch).validation_batch, run.span, config)
+    run.scheduler.step(val_loss)
+    lr = run.optimizer.param_groups[0]["lr"]
+    if run.ddp.main:
+        with open(run.log_path, "a", newline="", encoding="utf-8") as handle:
+            csv.writer(handle).writerow([epoch + 1, run.step, f"{train_loss:.6f}", f"{val_loss:.6f}", lr,
+                                         f"{seconds:.1f}", f"{seen / max(seconds, 1e-9):.1f}"])
+        if val_loss < run.best_val:
+            run.best_val = val_loss
+            save_checkpoint(run.best, run.model, run.optimizer, run.scheduler, config, epoch + 1, 0, run.step,
+                            run.best_val)
+        save_checkpoint(run.latest, run.model, run.optimizer, run.scheduler, config, epoch + 1, 0, run.step,
+                        run.best_val)
+        if config.optim.keep_epochs:
+            torch.save({"format": CHECKPOINT_FORMAT, "config": config_to_dict(config),
+                        "model": run.model.state_dict(), "epoch": epoch + 1, "val_loss": val_loss},
+                       os.path.join(config.out_dir, f"epoch_{epoch + 1:03d}.pt"))
+        run.last_checkpoint = time.time()
+    say(f"epoch {epoch + 1}: train {train_loss:.4f} val {val_loss:.4f} (best {run.best_val:.4f}) "
+        f"lr {lr:.2e} {seconds:.0f} s")
 
 
 def _agree(ddp: Distributed, flag: bool) -> bool:
