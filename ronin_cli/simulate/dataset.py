@@ -1,0 +1,112 @@
+"""Writing simulated sequences in the RoNIN dataset layout, and whole split datasets."""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from ronin_cli.simulate.config import SimConfig, SimSequence, Subject
+from ronin_cli.simulate.sequence import simulate_walk
+
+
+def write_sequence(seq: SimSequence, out_dir: str, name: str = "walk", *, csv: bool = True) -> list[str]:
+    """Write ``NAME/data.hdf5`` + ``NAME/info.json`` (RoNIN layout) and, with ``csv``,
+    ``NAME.csv`` (ronin CSV) and ``NAME_gt.csv``. Returns the paths written."""
+    from ronin_cli.io.ronin_csv import write_ground_truth_csv, write_imu_csv
+    from ronin_cli.io.ronin_hdf5 import write_ronin_hdf5
+    from ronin_cli.io.writers import atomic_output
+
+    os.makedirs(out_dir, exist_ok=True)
+    paths = []
+    if csv:  # every file through a temp file renamed into place: Ctrl-C leaves no short walk
+        imu_path = write_imu_csv(os.path.join(out_dir, f"{name}.csv"), seq.time_s, seq.gyro_rad_s, seq.acc_m_s2,
+                                 seq.game_rv_wxyz, fmt=["%.4f"] + ["%.6f"] * 6 + ["%.7f"] * 4)
+        gt_path = write_ground_truth_csv(os.path.join(out_dir, f"{name}_gt.csv"), seq.time_s, seq.body_pos_m)
+        paths += [imu_path, gt_path]
+    folder = os.path.join(out_dir, name)
+    os.makedirs(folder, exist_ok=True)
+    h5_path = os.path.join(folder, "data.hdf5")
+    rng = np.random.default_rng(seq.config.seed + 7919)
+    err = seq.config.calibration_error
+    measured_gyro_bias = seq.gyro_bias_rad_s + rng.normal(0, err * seq.config.gyro_bias_rad_s, 3)
+    measured_acc_bias = seq.acc_bias_m_s2 + rng.normal(0, err * seq.config.acc_bias_m_s2, 3)
+    measured_scale = 1.0 / seq.acc_scale + rng.normal(0, err * seq.config.scale_error, 3)
+    write_ronin_hdf5(h5_path, seq.time_s, seq.gyro_rad_s, seq.acc_m_s2, seq.game_rv_wxyz,
+                     gyro_rad_s=seq.gyro_rad_s - measured_gyro_bias, tango_pos_m=seq.body_pos_m,
+                     tango_ori_wxyz=seq.body_quat_wxyz, body_heading_rad=seq.body_heading_rad)
+    info = {
+        "synthetic": True, "simulator": "ronin_cli.simulate", "subject": asdict(seq.subject),
+        "config": {k: v for k, v in asdict(seq.config).items() if k != "subject"},
+        "imu_init_gyro_bias": measured_gyro_bias.tolist(),
+        "imu_acce_bias": measured_acc_bias.tolist(), "imu_acce_scale": measured_scale.tolist(),
+        "yaw_offset_rad": seq.yaw_offset_rad,
+        "tango_to_body_yaw_rad": -seq.tracker_yaw_rad,
+        "placements": [{"start_s": s, "placement": p} for s, p in seq.placement_schedule],
+    }
+    info_path = os.path.join(folder, "info.json")
+    with atomic_output(info_path) as handle:
+        json.dump(info, handle, indent=2)
+    return paths + [h5_path, info_path]
+
+
+@dataclass(frozen=True)
+class DatasetSplit:
+    train: list[str]
+    val: list[str]
+    test_seen: list[str]
+    test_unseen: list[str]
+
+
+def simulate_dataset(out_dir: str, subjects: int, minutes: float, seed: int = 0, rate_hz: float = 200.0,
+                     sequence_minutes: tuple[float, float] = (3.0, 8.0), unseen_fraction: float = 0.2,
+                     on_progress=None) -> DatasetSplit:
+    """Write a RoNIN-layout dataset: ``minutes`` of walking spread over ``subjects`` people.
+
+    Each sequence is ``out_dir/<subject>_<k>/data.hdf5`` + ``info.json``. Split by subject as the
+    paper does: about ``unseen_fraction`` of the subjects appear only in ``test_unseen.txt``; the
+    sequences of the others go to ``train.txt`` / ``val.txt`` / ``test_seen.txt`` (~70/10/20).
+    """
+    if subjects < 1:
+        raise ValueError("subjects must be >= 1")
+    rng = np.random.default_rng(seed)
+    people = [Subject.draw(rng, f"s{i:02d}") for i in range(subjects)]
+    n_unseen = int(round(subjects * unseen_fraction)) if subjects >= 3 else 0
+    unseen = {p.name for p in people[subjects - n_unseen:]}
+    split = DatasetSplit([], [], [], [])
+    per_subject_s = minutes * 60.0 / subjects
+    pool: list[str] = []
+    for person in people:
+        remaining, k, names = per_subject_s, 0, []
+        while remaining > 30.0:
+            length = min(remaining, float(rng.uniform(*sequence_minutes)) * 60.0)
+            name = f"{person.name}_{k:02d}"
+            config = SimConfig(duration_s=length, rate_hz=rate_hz, seed=int(rng.integers(0, 2**31 - 1)),
+                               subject=person)
+            write_sequence(simulate_walk(config), out_dir, name, csv=False)
+            names.append(name)
+            remaining -= length
+            k += 1
+            if on_progress is not None:
+                on_progress(name, length)
+        if person.name in unseen:
+            split.test_unseen.extend(names)
+            continue
+        first = int(rng.integers(0, len(names)))
+        split.train.append(names[first])  # every seen subject is in the training set
+        pool.extend(n for i, n in enumerate(names) if i != first)
+    order = [pool[i] for i in rng.permutation(len(pool))]
+    seen_total = len(order) + len(split.train)
+    n_test = min(len(order), max(1, round(0.2 * seen_total)))
+    n_val = min(len(order) - n_test, max(1, round(0.1 * seen_total)))
+    split.test_seen.extend(order[:n_test])
+    split.val.extend(order[n_test:n_test + n_val])
+    split.train.extend(order[n_test + n_val:])
+    from ronin_cli.io.writers import atomic_output
+
+    for list_name in ("train", "val", "test_seen", "test_unseen"):
+        with atomic_output(os.path.join(out_dir, f"{list_name}.txt")) as handle:
+            handle.write("\n".join(sorted(getattr(split, list_name))) + "\n")
+    return split
