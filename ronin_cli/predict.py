@@ -7,7 +7,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ronin_cli.choices import METHODS  # noqa: F401 - re-exported
+from ronin_cli.choices import METHODS, Task  # noqa: F401 - re-exported
 from ronin_cli.core.baselines import PdrConfig, ndi_velocity, pdr_positions
 from ronin_cli.core.features import model_inputs
 from ronin_cli.core.frame import device_heading_rad, to_world
@@ -94,7 +94,7 @@ def _predict(log: ImuLog, config: PredictConfig) -> Trajectory:
         from ronin_cli.inference.model import load_model
 
         model = load_model(resolve_model(config.model or DEFAULT_MODEL), threads=config.threads)
-        if model.info.task not in ("velocity", "polar"):
+        if model.info.task not in (Task.VELOCITY, Task.POLAR):
             raise RoninError(f"model task is '{model.info.task}', not velocity (or polar)",
                              path=model.info.path)
         rate = model.info.sample_rate_hz
@@ -114,7 +114,7 @@ def _predict(log: ImuLog, config: PredictConfig) -> Trajectory:
         features = inputs.features
         timings["features"] = time.perf_counter() - tick
         tick = time.perf_counter()
-        if model.info.task == "polar":
+        if model.info.task == Task.POLAR:
             from ronin_cli.inference.runner import predict_polar
 
             # IONet's heading is relative; start it along the device's heading over its first window

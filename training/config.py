@@ -211,20 +211,16 @@ def load_config(path: str | None = None, overrides: tuple[str, ...] = (), arch: 
 
 
 def check_frame(model: ModelConfig) -> None:
-    """The frame must be one the runtime knows, and the one the architecture's task is defined in:
-    a polar (IONet) model reads raw device-frame windows, every other model a world frame."""
-    from ronin_cli.choices import FRAMES, Frame, Task
+    """The frame must be one the runtime knows and one the architecture is defined in (its
+    registry entry's ``frames``: IONet reads raw device-frame windows, RIDI its stabilised frame)."""
+    from ronin_cli.choices import FRAMES
 
     if model.frame not in FRAMES:
         raise ConfigError(f"[model] frame must be one of {', '.join(FRAMES)}, got {model.frame!r}")
-    if model.arch == "ridi" and model.frame != Frame.DEVICE_HEADING:
-        raise ConfigError(f"[model] frame {model.frame!r} does not fit arch 'ridi': it works in "
-                          f"RIDI's stabilised frame, '{Frame.DEVICE_HEADING}'")
-    polar = ARCHITECTURES[model.arch].task == Task.POLAR
-    if polar != (model.frame == Frame.DEVICE):
-        raise ConfigError(f"[model] frame {model.frame!r} does not fit arch {model.arch!r}: "
-                          f"{'a polar model takes frame' if polar else 'only a polar model takes frame'} "
-                          f"'{Frame.DEVICE}'")
+    allowed = ARCHITECTURES[model.arch].frames
+    if model.frame not in allowed:
+        raise ConfigError(f"[model] frame {model.frame!r} does not fit arch {model.arch!r} "
+                          f"(it takes {', '.join(repr(f) for f in allowed)})")
 
 
 def config_to_dict(config: TrainConfig) -> dict:

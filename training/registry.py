@@ -28,6 +28,7 @@ class Architecture:
     speed_augment: bool = False            # supports the window-replay speed augmentation
     target_span_attr: str | None = None    # loss over the model's last N frames (TCN: receptive field)
     trainer: str = "torch"                 # torch: training.train; sklearn: training.ridi (no torch)
+    frames: tuple[str, ...] = ("hacf", "device_heading")   # the input frames it is defined in
 
     @property
     def sequence(self) -> bool:
@@ -82,12 +83,13 @@ ARCHITECTURES: dict[str, Architecture] = {a.name: a for a in (
     Architecture("ionet", "polar", "window_mean", _ionet,
                  {"window": 200, "dropout": 0.25, "frame": "device"},
                  {"batch_size": 128, "lr": 1e-3, "plateau_factor": 0.5, "plateau_patience": 4,
-                  "random_hacf": False}, validation_batch=512),
+                  "random_hacf": False}, validation_batch=512, frames=("device",)),
     # the competing method RIDI: placement classifier + per-placement SVR, scikit-learn
     Architecture("ridi", "velocity", "window_mean", lambda config: None,
-                 {"window": 200, "frame": "device_heading"}, {}, trainer="sklearn"),
+                 {"window": 200, "frame": "device_heading"}, {}, trainer="sklearn", frames=("device_heading",)),
     Architecture("heading", "heading", "per_frame", _lstm,
-                 {"window": 1000, "dropout": 0.2}, {"batch_size": 32, "lr": 3e-4, "plateau_factor": 0.75}),
+                 {"window": 1000, "dropout": 0.2}, {"batch_size": 32, "lr": 3e-4, "plateau_factor": 0.75},
+                 frames=("hacf",)),
 )}
 
 
