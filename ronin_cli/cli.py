@@ -274,7 +274,9 @@ def _format_means(by_method: dict) -> str:
                             for k in ("heading_mae_deg", "baseline_heading_mae_deg"))
         lines.append(f"{'mean (' + str(len(results)) + ' seq)':<32} {method[:14]:<14} "
                      f"{mean['ate_m']:8.2f} {mean['rte_m']:8.2f} {mean['ate_dist_m']:8.2f} "
-                     f"{mean['rte_dist_m']:8.2f} {mean['length_m']:9.1f} {mean['duration_s']:7.1f}{cells}")
+                     f"{mean['rte_dist_m']:8.2f} {mean['length_m']:9.1f} "
+                     f"{mean['pred_length_m'] if 'pred_length_m' in mean else float('nan'):8.1f} "
+                     f"{mean['duration_s']:7.1f}{cells}")
     return "\n".join(lines)
 
 

@@ -105,13 +105,13 @@ class DatasetResult:
     failures: list[tuple[str, str]]   # (sequence, error message)
 
     def mean(self) -> dict:
-        keys = ("ate_m", "rte_m", "ate_dist_m", "rte_dist_m", "duration_s", "length_m", "heading_mse",
+        keys = ("ate_m", "rte_m", "ate_dist_m", "rte_dist_m", "duration_s", "length_m", "pred_length_m", "heading_mse",
                 "heading_mae_deg", "baseline_heading_mse", "baseline_heading_mae_deg")
         rows = [r.row() for r in self.results]
         out = {}
         for k in keys:
             values = [r[k] for r in rows if r.get(k) is not None]
-            if values or k in keys[:6]:
+            if values or k in keys[:6]:   # the position figures always, the others where present
                 out[k] = float(np.mean(values)) if values else float("nan")
         return out
 
