@@ -590,6 +590,37 @@ def benchmark(gt_root, groups, methods, out_dir, align, orientation, sync_gt, re
     click.echo(f"wrote {os.path.join(out_dir, 'report.html')}, results.json, table.md", err=True)
 
 
+@cli.command()
+@click.argument("model", metavar="MODEL")
+@click.option("--vectors", "vectors_path", type=click.Path(dir_okay=False), default=None,
+              help="The golden-vectors JSON (default: models/golden/<model>.json beside the model).")
+@click.option("--write", "write", is_flag=True, help="Write the vectors of MODEL instead of checking them.")
+def verify(model, vectors_path, write):
+    """Check MODEL (a shipped name or .onnx) against its golden vectors, stage by stage.
+
+    \b
+    Stages: features (resampled, world-frame inputs), windows (as fed to the network),
+    outputs, per-frame velocity, positions. The vectors file documents the preprocessing
+    contract a port must follow (see ronin_cli/golden.py); `--write` regenerates it.
+    """
+    from ronin_cli.golden import verify as run_verify
+    from ronin_cli.golden import write_golden
+    from ronin_cli.shipped import resolve_model
+
+    path = resolve_model(model)
+    if write:
+        click.echo(f"wrote {write_golden(path, vectors_path)}")
+        return
+    checks = run_verify(path, vectors_path)
+    for c in checks:
+        click.echo(f"{c.stage:<14} max |diff| {c.max_abs_diff:.2e}  (tolerance {c.tolerance:.0e})  "
+                   f"{'ok' if c.ok else 'MISMATCH'}")
+    failed = [c.stage for c in checks if not c.ok]
+    if failed:
+        raise click.ClickException(f"{path}: does not match its golden vectors at {', '.join(failed)}")
+    click.echo(f"{path}: matches its golden vectors")
+
+
 @cli.command(name="export")
 @click.argument("checkpoint", type=click.Path(exists=True, dir_okay=False))
 @click.option("-o", "--output", required=True, type=click.Path(), help="The .onnx file to write.")
@@ -598,7 +629,21 @@ def benchmark(gt_root, groups, methods, out_dir, align, orientation, sync_gt, re
               help="Default inference stride stored in the model (resnet: 5, sequence models: window/4).")
 @click.option("--verify-on", "verify_log", type=click.Path(exists=True), default=None,
               help="Also compare ONNX and PyTorch on windows of this real IMU log.")
-def export_command(checkpoint, output, training_data, stride, verify_log):
+@click.option("--int8", "int8", is_flag=True,
+              help="Write the int8 model (static QDQ: uint8 activations, int8 per-channel weights, "
+                   "first and last layers fp32) to --output; needs --calibrate-on/--calibrate-list.")
+@click.option("--calibrate-on", "calibrate_root", type=click.Path(exists=True, file_okay=False), default=None,
+              help="Dataset folder of the calibration sequences (training data, never test data).")
+@click.option("--calibrate-list", "calibrate_list", type=click.Path(exists=True, dir_okay=False), default=None,
+              help="List file naming the calibration sequences under --calibrate-on.")
+@click.option("--calibration-windows", type=click.IntRange(min=16), default=2000, show_default=True,
+              help="Windows drawn (evenly over the sequences) for calibration.")
+@click.option("--calibration-method", type=click.Choice(["minmax", "percentile", "entropy"]),
+              default="percentile", show_default=True, help="How activation ranges are chosen.")
+@click.option("--mobile", is_flag=True,
+              help="Also write OUTPUT.ort (onnxruntime-mobile format) and OUTPUT.required_operators.config.")
+def export_command(checkpoint, output, training_data, stride, verify_log, int8, calibrate_root, calibrate_list,
+                   calibration_windows, calibration_method, mobile):
     """Export a training CHECKPOINT to a self-describing ONNX model (opset 17).
 
     A .pt checkpoint of `ronin train` (PyTorch), or a RIDI ridi.npz (scikit-learn, exported
@@ -606,30 +651,58 @@ def export_command(checkpoint, output, training_data, stride, verify_log):
 
     Verifies onnxruntime against PyTorch (random inputs at two batch sizes, two lengths for
     sequence models, and real windows with --verify-on); refuses to write a model that differs
-    by more than 1e-4.
+    by more than 1e-4. With --int8 the fp32 model is exported and checked first, then quantised.
     """
-    if checkpoint.endswith(".npz"):  # a RIDI model (scikit-learn): onnx only, no torch
-        from ronin_export.ridi_onnx import export_ridi
+    import tempfile
 
-        windows = None
-        if verify_log:
-            windows = _device_heading_windows(verify_log)
-        report = export_ridi(checkpoint, output, training_data, stride, windows)
-    else:
-        _require_torch("export")
-        from ronin_export.onnx_export import export_checkpoint
+    if int8 and not (calibrate_root and calibrate_list):
+        raise click.BadParameter("--int8 needs --calibrate-on DATA and --calibrate-list LIST", param_hint="--int8")
+    target = output
+    staging = None
+    if int8:  # the fp32 model first, in a temporary file beside the output
+        staging = tempfile.mkdtemp(dir=os.path.dirname(os.path.abspath(output)) or ".")
+        target = os.path.join(staging, "fp32.onnx")
+    try:
+        if checkpoint.endswith(".npz"):  # a RIDI model (scikit-learn): onnx only, no torch
+            from ronin_export.ridi_onnx import export_ridi
 
-        real = None
-        if verify_log:
-            from ronin_cli.core.features import model_inputs
-            from ronin_cli.io import read_log
+            windows = _device_heading_windows(verify_log) if verify_log else None
+            report = export_ridi(checkpoint, target, training_data, stride, windows)
+        else:
+            _require_torch("export")
+            from ronin_export.onnx_export import export_checkpoint
 
-            real = model_inputs(read_log(verify_log), 100.0).features
-        report = export_checkpoint(checkpoint, output, training_data, stride, real)
-    for line in report.checks:
-        click.echo(f"  {line}", err=True)
-    click.echo(f"{report.path}: {report.architecture}, {report.parameters:,} parameters, "
-               f"max |onnx - reference| {report.max_abs_diff:.2e}")
+            real = None
+            if verify_log:
+                from ronin_cli.core.features import model_inputs
+                from ronin_cli.io import read_log
+
+                real = model_inputs(read_log(verify_log), 100.0).features
+            report = export_checkpoint(checkpoint, target, training_data, stride, real)
+        for line in report.checks:
+            click.echo(f"  {line}", err=True)
+        click.echo(f"{target if not int8 else 'fp32'}: {report.architecture}, {report.parameters:,} parameters, "
+                   f"max |onnx - reference| {report.max_abs_diff:.2e}", err=int8)
+        if int8:
+            from ronin_export.quantize import calibration_windows as windows_of
+            from ronin_export.quantize import quantize_int8
+
+            from ronin_cli.evaluate import read_list
+
+            names = read_list(calibrate_list)
+            data = windows_of(target, calibrate_root, names, calibration_windows)
+            quant = quantize_int8(target, output, data, calibration_method,
+                                  source=f"{os.path.basename(calibrate_list)} ({len(names)} sequences)")
+            click.echo(f"{output}: {quant.size_bytes / 1e6:.2f} MB; {quant.description}")
+    finally:
+        if staging:
+            import shutil
+
+            shutil.rmtree(staging, ignore_errors=True)
+    if mobile:
+        from ronin_export.quantize import convert_to_ort
+
+        click.echo(f"{convert_to_ort(output)}: onnxruntime-mobile (ORT format)")
 
 
 def _device_heading_windows(log_path: str, window: int = 200, count: int = 16):

@@ -1,0 +1,166 @@
+"""int8 and mobile forms of an exported model: static QDQ quantisation calibrated on real training
+windows, and onnxruntime's ``.ort`` format for onnxruntime-mobile.
+
+Quantisation (onnxruntime's own tools): QDQ format, unsigned 8-bit activations with signed 8-bit
+per-channel weights (u8s8: onnxruntime fuses it into QLinearConv / int8 GEMM kernels, the fast
+path on CPUs with int8 dot products; signed activations measured slower than fp32 there), the
+first and the last compute layers left in fp32 (they carry the raw-unit inputs and the m/s
+outputs: quantising them cost most of the velocity error in the probe the issue quotes).
+Calibration windows come from training sequences through the runtime's own feature code
+(``ronin_cli.core.features.model_inputs``, the model's frame rotation), never from test data.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from dataclasses import dataclass
+
+import numpy as np
+
+from ronin_cli.errors import ExportError
+
+COMPUTE_OPS = ("Conv", "Gemm", "MatMul", "LSTM")
+CALIBRATION_METHODS = ("minmax", "percentile", "entropy")
+
+
+@dataclass(frozen=True)
+class QuantReport:
+    path: str
+    size_bytes: int
+    calibration_windows: int
+    excluded_nodes: tuple[str, ...]
+    description: str
+
+
+def calibration_windows(model_path: str, root: str, names: list[str], max_windows: int = 2000,
+                        seed: int = 0) -> np.ndarray:
+    """(K, 6, W) float32 input windows of the model at ``model_path`` from the sequences ``root/name``:
+    read, resampled and rotated exactly as ``ronin predict`` does (the model's own rate, frame and
+    training orientation), an equal share of random windows from each sequence."""
+    from ronin_cli.core.features import model_inputs
+    from ronin_cli.core.frame import phasor_cumsum, rotate_windows_about_z, window_yaw_rad
+    from ronin_cli.inference.model import load_model
+    from ronin_cli.io import read_log
+
+    info = load_model(model_path).info
+    orientation = info.metadata.get("ronin.orientation", "auto") or "auto"
+    rng = np.random.default_rng(seed)
+    per_sequence = max(1, max_windows // max(len(names), 1))
+    out = []
+    for name in names:
+        inputs = model_inputs(read_log(os.path.join(root, name)), info.sample_rate_hz, orientation)
+        if info.frame == "device":
+            features = np.concatenate([inputs.uniform.gyro_rad_s, inputs.uniform.acc_m_s2], axis=1)
+        else:
+            features = inputs.features
+        n = features.shape[0]
+        if n < info.window:
+            continue
+        starts = np.sort(rng.choice(n - info.window + 1, size=min(per_sequence, n - info.window + 1), replace=False))
+        windows = np.ascontiguousarray(
+            np.lib.stride_tricks.sliding_window_view(features, info.window, axis=0)[starts], dtype=np.float32)
+        if info.frame == "device_heading":
+            windows = rotate_windows_about_z(windows, -window_yaw_rad(phasor_cumsum(inputs.quat_wxyz), starts,
+                                                                       info.window))
+        out.append(windows)
+    if not out:
+        raise ExportError("no calibration windows: every calibration sequence is shorter than the model's window")
+    return np.concatenate(out)[:max_windows]
+
+
+def edge_nodes(model_path: str) -> tuple[str, ...]:
+    """Names of the first and the last compute node (Conv / Gemm / MatMul) in graph order."""
+    import onnx
+
+    nodes = [n for n in onnx.load(model_path).graph.node if n.op_type in COMPUTE_OPS]
+    if not nodes:
+        return ()
+    return tuple(dict.fromkeys([nodes[0].name, nodes[-1].name]))
+
+
+def quantize_int8(fp32_path: str, output: str, windows: np.ndarray, method: str = "percentile",
+                  keep_edges_fp32: bool = True, source: str = "") -> QuantReport:
+    """Write the static-QDQ int8 model of ``fp32_path`` (u8 activations, s8 per-channel weights)
+    calibrated on ``windows`` (K, 6, W); the fp32 model's ``ronin.*`` metadata is kept and
+    ``ronin.quantization`` added."""
+    import onnx
+    from onnxruntime.quantization import CalibrationDataReader, CalibrationMethod, QuantFormat, QuantType, \
+        quantize_static
+    from onnxruntime.quantization.shape_inference import quant_pre_process
+
+    if method not in CALIBRATION_METHODS:
+        raise ExportError(f"unknown calibration method {method!r} ({', '.join(CALIBRATION_METHODS)})")
+    fp32 = onnx.load(fp32_path)
+    input_name = fp32.graph.input[0].name
+
+    class Windows(CalibrationDataReader):
+        # equal batches only: the histogram calibrators stack every batch's activations
+        def __init__(self, data: np.ndarray, batch: int = 50):
+            whole = (data.shape[0] // batch) * batch or data.shape[0]
+            self.batches = iter([data[i:i + batch] for i in range(0, whole, batch)])
+
+        def get_next(self):
+            batch = next(self.batches, None)
+            return None if batch is None else {input_name: batch.astype(np.float32)}
+
+    calibrate = {"minmax": CalibrationMethod.MinMax, "percentile": CalibrationMethod.Percentile,
+                 "entropy": CalibrationMethod.Entropy}[method]
+    exclude = list(edge_nodes(fp32_path)) if keep_edges_fp32 else []
+    folder = os.path.dirname(os.path.abspath(output))
+    with tempfile.TemporaryDirectory(dir=folder) as tmp:
+        prepared = os.path.join(tmp, "prepared.onnx")
+        quant_pre_process(fp32_path, prepared, skip_symbolic_shape=True)
+        quantized = os.path.join(tmp, "int8.onnx")
+        extra = {"ActivationSymmetric": False, "WeightSymmetric": True}
+        if method == "percentile":
+            extra["CalibPercentile"] = 99.99
+        quantize_static(prepared, quantized, Windows(windows), quant_format=QuantFormat.QDQ, per_channel=True,
+                        activation_type=QuantType.QUInt8, weight_type=QuantType.QInt8,
+                        nodes_to_exclude=exclude, calibrate_method=calibrate, extra_options=extra)
+        model = onnx.load(quantized)
+        description = (f"int8 static QDQ: uint8 activations, int8 per-channel weights; calibration "
+                       f"{method} on {windows.shape[0]} windows{' of ' + source if source else ''}; "
+                       f"fp32 layers: {', '.join(exclude) or 'none'}")
+        del model.metadata_props[:]
+        for prop in fp32.metadata_props:
+            entry = model.metadata_props.add()
+            entry.key, entry.value = prop.key, prop.value
+        entry = model.metadata_props.add()
+        entry.key, entry.value = "ronin.quantization", description
+        model.producer_name = fp32.producer_name or "ronin-inertial"
+        final = os.path.join(tmp, "final.onnx")
+        onnx.save(model, final)
+        from ronin_export.onnx_export import _publish
+
+        _publish(final, output)
+    return QuantReport(output, os.path.getsize(output), int(windows.shape[0]), tuple(exclude), description)
+
+
+def convert_to_ort(onnx_path: str) -> str:
+    """Write ``<model>.ort`` (onnxruntime-mobile's format) beside ``onnx_path`` with onnxruntime's
+    own converter, and ``<model>.required_operators.config`` (the operator set a reduced mobile
+    build needs). Returns the .ort path."""
+    import shutil
+    import subprocess
+    import sys
+
+    folder = os.path.dirname(os.path.abspath(onnx_path))
+    stem = os.path.splitext(os.path.basename(onnx_path))[0]
+    with tempfile.TemporaryDirectory(dir=folder) as tmp:
+        staged = os.path.join(tmp, stem + ".onnx")
+        shutil.copyfile(onnx_path, staged)
+        done = subprocess.run([sys.executable, "-m", "onnxruntime.tools.convert_onnx_models_to_ort", staged,
+                               "--optimization_style", "Fixed"], capture_output=True, text=True)
+        produced = os.path.join(tmp, stem + ".ort")
+        if done.returncode != 0 or not os.path.exists(produced):
+            raise ExportError(f"the ORT converter failed: {(done.stderr or done.stdout).strip().splitlines()[-1:]}",
+                              path=onnx_path)
+        target = os.path.join(folder, stem + ".ort")
+        from ronin_export.onnx_export import _publish
+
+        _publish(produced, target)
+        config = os.path.join(tmp, stem + ".required_operators.config")
+        if os.path.exists(config):
+            _publish(config, os.path.join(folder, stem + ".required_operators.config"))
+    return target

@@ -1,0 +1,174 @@
+"""Golden vectors: what a port of the runtime (Kotlin, Swift, C++) must reproduce, step by step.
+
+A vectors file (JSON, ``models/golden/<model>.json``) holds, for one short synthetic walk:
+
+1. ``raw``: the log as a phone gives it: ``time_s`` (s), ``gyro_rad_s`` and ``acc_m_s2`` (device
+   frame, gravity included, +g up at rest) and ``quat_wxyz`` (device -> world, the log's own
+   orientation) at the log's own rate, which differs from the model's on purpose;
+2. ``uniform``: the same on the model's clock (``time_s`` from the first sample every
+   1 / rate s; vectors linearly interpolated, the orientation by Slerp) and the network inputs
+   ``features`` (N, 6): gyro then acceleration rotated into the world frame, in the channel order
+   ``gyro_x, gyro_y, gyro_z, acc_x, acc_y, acc_z``, float32 (``device`` frame models: unrotated);
+3. ``windows``: ``starts`` (frames) and the (K, 6, W) inputs as fed to the model (a
+   ``device_heading`` model's windows turned about z by minus the window's heading, the argument
+   of the sum of ``(w + i z)^2`` over its quaternions); ``outputs``: what the model returns;
+4. ``trajectory``: per-frame ``velocity_m_s`` (N, 2) and ``xy_m`` (N, 2) of ``ronin predict``
+   with ``--orientation device``: window-mean outputs placed at window centres and linearly
+   interpolated (held at the ends), per-frame outputs stitched (first window whole, then each
+   window's last ``stride`` frames), polar outputs as rates integrated into a heading; positions
+   by trapezoidal integration from (0, 0). (A body-heading model: ``velocity_m_s`` holds its
+   stitched per-frame (sin, cos), ``xy_m`` zeros.)
+
+``ronin verify MODEL`` recomputes every stage with this runtime and compares, stage by stage.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+from ronin_cli.errors import RoninError
+
+FORMAT = "ronin-golden-1"
+TOLERANCE = {"features": 1e-4, "windows": 1e-4, "outputs": 1e-4, "velocity_m_s": 1e-4, "xy_m": 1e-3}
+QUANTIZED_OUTPUT_TOLERANCE = 1e-3   # an int8 graph's kernels may differ across CPUs in the last step
+
+
+def golden_path(model_path: str) -> str:
+    """``models/golden/<model stem>.json`` beside a model in ``models/``."""
+    folder, name = os.path.split(os.path.abspath(model_path))
+    return os.path.join(folder, "golden", os.path.splitext(name)[0] + ".json")
+
+
+def _walk(seconds: float = 8.0, raw_rate_hz: float = 120.0, seed: int = 5):
+    from ronin_cli.imulog import ImuLog
+    from ronin_cli.simulate import SimConfig, simulate_walk
+
+    seq = simulate_walk(SimConfig(duration_s=seconds, rate_hz=raw_rate_hz, seed=seed, start_standing_s=0.5,
+                                  placements=("reading",)))
+    return ImuLog(source="golden-walk", format="ronin-csv", t0_s=0.0, time_s=seq.time_s,
+                  gyro_rad_s=seq.gyro_rad_s, acc_m_s2=seq.acc_m_s2, quat_wxyz=seq.game_rv_wxyz)
+
+
+def _stages(model_path: str, log, max_windows: int) -> dict:
+    from ronin_cli.core.features import model_inputs
+    from ronin_cli.core.frame import phasor_cumsum, rotate_windows_about_z, window_yaw_rad
+    from ronin_cli.inference.model import load_model
+    from ronin_cli.inference.runner import _run, window_starts
+    from ronin_cli.predict import PredictConfig, predict
+
+    model = load_model(model_path, threads=1)
+    info = model.info
+    inputs = model_inputs(log, info.sample_rate_hz, "device")
+    uniform = inputs.uniform
+    features = inputs.features if info.frame != "device" else np.concatenate(
+        [uniform.gyro_rad_s, uniform.acc_m_s2], axis=1).astype(np.float32)
+    starts = window_starts(features.shape[0], info.window, info.stride)[:max_windows]
+    windows = np.ascontiguousarray(np.lib.stride_tricks.sliding_window_view(features, info.window, axis=0)[starts],
+                                   dtype=np.float32)
+    if info.frame == "device_heading":
+        windows = rotate_windows_about_z(windows, -window_yaw_rad(phasor_cumsum(inputs.quat_wxyz), starts,
+                                                                   info.window))
+    outputs = _run(model, windows)
+    task_config = PredictConfig(method="model", model=model_path, orientation="device", heading="off", threads=1)
+    if info.task == "heading":
+        from ronin_cli.inference.runner import predict_per_frame
+
+        velocity = predict_per_frame(model, uniform.time_s, features)   # per-frame (sin, cos)
+        xy = np.zeros_like(velocity)
+    else:
+        traj = predict(log, task_config)
+        velocity, xy = traj.v_m_s, traj.xy_m
+    return {"model": info, "uniform_time_s": uniform.time_s, "quat_wxyz": inputs.quat_wxyz, "features": features,
+            "starts": starts, "windows": windows, "outputs": outputs, "velocity_m_s": velocity, "xy_m": xy}
+
+
+def _rounded(values, decimals: int = 7) -> list:
+    """Nested lists of ``values`` rounded to ``decimals`` places (the vectors stay readable and
+    small; 1e-7 is far below every tolerance)."""
+    return np.round(np.asarray(values, dtype=np.float64), decimals).tolist()
+
+
+def write_golden(model_path: str, out_path: str | None = None, max_windows: int = 6) -> str:
+    """Write the vectors of ``model_path`` (default: ``golden_path``); returns the path."""
+    from ronin_cli.io.writers import atomic_output
+
+    from ronin_cli.inference.model import load_model
+
+    info = load_model(model_path).info
+    log = _walk(seconds=max(8.0, 1.5 * info.window / info.sample_rate_hz + 2.0))
+    r = _rounded
+    # the raw samples as written are the ones every later stage is computed from
+    log = type(log)(source=log.source, format=log.format, t0_s=0.0, time_s=np.asarray(r(log.time_s, 9)),
+                    gyro_rad_s=np.asarray(r(log.gyro_rad_s)), acc_m_s2=np.asarray(r(log.acc_m_s2)),
+                    quat_wxyz=np.asarray(r(log.quat_wxyz, 9)))
+    stages = _stages(model_path, log, max_windows)
+    info = stages["model"]
+    payload = {
+        "format": FORMAT, "model": os.path.basename(model_path), "contract": __doc__,
+        "metadata": info.metadata, "tolerance": TOLERANCE,
+        "raw": {"time_s": log.time_s.tolist(), "gyro_rad_s": log.gyro_rad_s.tolist(),
+                "acc_m_s2": log.acc_m_s2.tolist(), "quat_wxyz": log.quat_wxyz.tolist()},
+        "uniform": {"time_s": r(stages["uniform_time_s"], 9), "quat_wxyz": r(stages["quat_wxyz"], 9),
+                    "features": r(stages["features"])},
+        "windows": {"starts": stages["starts"].tolist(), "inputs": r(stages["windows"])},
+        "outputs": r(stages["outputs"]),
+        "trajectory": {"velocity_m_s": r(stages["velocity_m_s"]), "xy_m": r(stages["xy_m"])},
+    }
+    path = out_path or golden_path(model_path)
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    with atomic_output(path) as handle:
+        json.dump(payload, handle, separators=(",", ":"))
+    return path
+
+
+@dataclass(frozen=True)
+class StageCheck:
+    stage: str
+    max_abs_diff: float
+    tolerance: float
+
+    @property
+    def ok(self) -> bool:
+        return self.max_abs_diff <= self.tolerance
+
+
+def verify(model_path: str, vectors_path: str | None = None) -> list[StageCheck]:
+    """Recompute each stage of ``model_path`` from its vectors' raw samples and compare."""
+    from ronin_cli.imulog import ImuLog
+
+    path = vectors_path or golden_path(model_path)
+    if not os.path.exists(path):
+        raise RoninError("no golden vectors for this model", path=path,
+                         hint="Write them with `ronin verify MODEL --write`")
+    try:
+        with open(path, encoding="utf-8") as handle:
+            vectors = json.load(handle)
+    except (OSError, ValueError) as exc:
+        raise RoninError(f"cannot read the vectors ({exc})", path=path) from None
+    if vectors.get("format") != FORMAT:
+        raise RoninError(f"not a golden-vectors file (format {vectors.get('format')!r})", path=path)
+    raw = vectors["raw"]
+    log = ImuLog(source=path, format="ronin-csv", t0_s=0.0, time_s=np.asarray(raw["time_s"]),
+                 gyro_rad_s=np.asarray(raw["gyro_rad_s"]), acc_m_s2=np.asarray(raw["acc_m_s2"]),
+                 quat_wxyz=np.asarray(raw["quat_wxyz"]))
+    stages = _stages(model_path, log, len(vectors["windows"]["starts"]))
+    quantized = "ronin.quantization" in stages["model"].metadata
+    checks = []
+    expected = {"features": vectors["uniform"]["features"], "windows": vectors["windows"]["inputs"],
+                "outputs": vectors["outputs"], "velocity_m_s": vectors["trajectory"]["velocity_m_s"],
+                "xy_m": vectors["trajectory"]["xy_m"]}
+    for stage, want in expected.items():
+        got = np.asarray(stages[stage], dtype=np.float64)
+        want_a = np.asarray(want, dtype=np.float64)
+        tol = float(vectors.get("tolerance", TOLERANCE).get(stage, TOLERANCE[stage]))
+        if quantized and stage in ("outputs", "velocity_m_s"):
+            tol = max(tol, QUANTIZED_OUTPUT_TOLERANCE)
+        if quantized and stage == "xy_m":
+            tol = max(tol, 1e-2)
+        diff = float(np.max(np.abs(got - want_a))) if got.shape == want_a.shape else float("inf")
+        checks.append(StageCheck(stage, diff, tol))
+    return checks

@@ -1,0 +1,42 @@
+"""Golden vectors: every shipped model matches its own, and a port that differs is caught."""
+
+import json
+
+import pytest
+from click.testing import CliRunner
+
+from ronin_cli.cli import cli
+from ronin_cli.golden import golden_path, verify
+from ronin_cli.shipped import SHIPPED_NAMES, shipped_model_path
+
+SHIPPED = [n for n in SHIPPED_NAMES if shipped_model_path(n)]
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_every_shipped_model_matches_its_vectors(name):
+    result = CliRunner().invoke(cli, ["verify", name])
+    assert result.exit_code == 0, result.output
+    assert "matches its golden vectors" in result.output
+    assert result.output.count(" ok") == 5
+
+
+def test_a_wrong_stage_is_named(tmp_path):
+    model = shipped_model_path("resnet")
+    vectors = json.loads(open(golden_path(model), encoding="utf-8").read())
+    assert set(vectors) >= {"contract", "raw", "uniform", "windows", "outputs", "trajectory", "metadata"}
+    assert "channel order" in vectors["contract"]
+    vectors["outputs"][0][0] += 0.01            # a port whose network differs by 1 cm/s
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(vectors))
+    failed = {c.stage for c in verify(model, str(bad)) if not c.ok}
+    assert failed == {"outputs"}
+    result = CliRunner().invoke(cli, ["verify", "resnet", "--vectors", str(bad)])
+    assert result.exit_code != 0 and "outputs" in result.output
+
+
+def test_writing_vectors_for_a_new_model(tmp_path):
+    from ronin_cli.golden import write_golden
+
+    path = write_golden(shipped_model_path("tcn"), str(tmp_path / "tcn.json"), max_windows=2)
+    assert all(c.ok for c in verify(shipped_model_path("tcn"), path))
+    assert len(json.loads(open(path).read())["windows"]["starts"]) == 2
