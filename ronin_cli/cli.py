@@ -591,6 +591,34 @@ def benchmark(gt_root, groups, methods, out_dir, align, orientation, sync_gt, re
 
 
 @cli.command()
+@click.argument("source", default="-", type=click.Path(allow_dash=True))
+@click.option("--model", default=None, metavar="NAME|PATH", help="A velocity model (default: the shipped ResNet).")
+@click.option("--orientation", type=click.Choice(["device", "ahrs"]), default=None,
+              help="device: the qw,qx,qy,qz columns; ahrs: estimated as the samples come. Default: "
+                   "device when the header has them, else ahrs.")
+@click.option("--stride", type=click.IntRange(min=1), default=None, help="Frames between windows (the model's).")
+@click.option("--follow", is_flag=True, help="Keep reading SOURCE as it grows (a log being written), "
+                                             "until Ctrl-C or --idle-timeout.")
+@click.option("--idle-timeout", type=click.FloatRange(min=0, min_open=True), default=None,
+              help="With --follow: stop after this many seconds without new lines.")
+@click.option("--every-frame", is_flag=True, help="One output row per frame, not one per window.")
+@click.option("--start", default="0,0", show_default=True, help="First position X,Y in metres.")
+def stream(source, model, orientation, stride, follow, idle_timeout, every_frame, start):
+    """Trajectory of a live IMU stream: ronin CSV lines in, positions out as they are final.
+
+    \b
+    SOURCE: a ronin CSV (header time_s,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z[,qw,qx,qy,qz]),
+    '-' for stdin (default). Units: s, rad/s, m/s^2 with gravity, device frame.
+    Output (stdout, flushed): time_s,x_m,y_m,vx_m_s,vy_m_s in the world frame of the orientation,
+    one row per model window (every --stride frames), or per frame with --every-frame.
+    Fed a whole log, the rows are those of `ronin predict --orientation device` on it.
+    """
+    from ronin_cli.stream_io import run_stream
+
+    run_stream(source, model, orientation, stride, follow, idle_timeout, every_frame, _parse_start(start))
+
+
+@cli.command()
 @click.argument("model", metavar="MODEL")
 @click.option("--vectors", "vectors_path", type=click.Path(dir_okay=False), default=None,
               help="The golden-vectors JSON (default: models/golden/<model>.json beside the model).")

@@ -94,9 +94,8 @@ def _rounded(values, decimals: int = 7) -> list:
 
 def write_golden(model_path: str, out_path: str | None = None, max_windows: int = 6) -> str:
     """Write the vectors of ``model_path`` (default: ``golden_path``); returns the path."""
-    from ronin_cli.io.writers import atomic_output
-
     from ronin_cli.inference.model import load_model
+    from ronin_cli.io.writers import atomic_output
 
     info = load_model(model_path).info
     log = _walk(seconds=max(8.0, 1.5 * info.window / info.sample_rate_hz + 2.0))

@@ -1,0 +1,108 @@
+"""``ronin stream``: ronin CSV lines from stdin or a growing file into ``StreamingPredictor``,
+trajectory rows out on stdout as they become final (flushed), in constant memory."""
+
+from __future__ import annotations
+
+import sys
+import time
+from typing import IO
+
+import numpy as np
+
+from ronin_cli.errors import RoninError
+from ronin_cli.io.ronin_csv import IMU_COLUMNS, QUAT_COLUMNS
+
+BATCH_LINES = 64        # lines parsed per push when they are already there (a file, a pipe burst)
+POLL_S = 0.05
+
+
+def _lines(handle: IO[str], follow: bool, idle_timeout_s: float | None):
+    """Complete lines of ``handle``; with ``follow``, waits for more at the end of the file."""
+    pending = ""
+    idle_since = time.monotonic()
+    while True:
+        chunk = handle.readline()
+        if chunk:
+            idle_since = time.monotonic()
+            pending += chunk
+            if pending.endswith("\n"):
+                yield pending
+                pending = ""
+            continue
+        if not follow:
+            if pending:
+                yield pending
+            return
+        if idle_timeout_s is not None and time.monotonic() - idle_since > idle_timeout_s:
+            return
+        time.sleep(POLL_S)
+
+
+def run_stream(source: str, model: str | None, orientation: str | None, stride: int | None, follow: bool,
+               idle_timeout_s: float | None, every_frame: bool, start_xy_m: tuple[float, float],
+               out: IO[str] | None = None) -> int:
+    """Stream ``source`` (a path, or '-' for stdin); returns the number of rows written."""
+    from ronin_cli.streaming import StreamingPredictor
+
+    out = out or sys.stdout
+    handle = sys.stdin if source == "-" else open(source, encoding="utf-8")
+    try:
+        lines = _lines(handle, follow, idle_timeout_s)
+        header = next(lines, None)
+        if header is None:
+            raise RoninError("the stream is empty", path=source)
+        columns = [c.strip() for c in header.strip().split(",")]
+        missing = [c for c in IMU_COLUMNS if c not in columns]
+        if missing:
+            raise RoninError(f"the stream's header lacks {', '.join(missing)}", path=source,
+                             hint=f"First line: {','.join(IMU_COLUMNS + QUAT_COLUMNS)}")
+        has_quat = all(c in columns for c in QUAT_COLUMNS)
+        mode = orientation or ("device" if has_quat else "ahrs")
+        if mode == "device" and not has_quat:
+            raise RoninError("--orientation device needs qw,qx,qy,qz columns", path=source)
+        index = [columns.index(c) for c in IMU_COLUMNS + (QUAT_COLUMNS if has_quat else [])]
+        predictor = StreamingPredictor(model, orientation=mode, stride=stride, start_xy_m=start_xy_m)
+        out.write("time_s,x_m,y_m,vx_m_s,vy_m_s\n")
+        out.flush()
+        rows = 0
+        batch: list[list[float]] = []
+        number = 1
+
+        def flush_batch() -> int:
+            if not batch:
+                return 0
+            values = np.asarray(batch)
+            batch.clear()
+            q = values[:, 7:11] if has_quat else None
+            return _write(predictor.push(values[:, 0], values[:, 1:4], values[:, 4:7], q), out, every_frame)
+
+        for line in lines:
+            number += 1
+            if not line.strip():
+                continue
+            fields = line.strip().split(",")
+            try:
+                batch.append([float(fields[i]) for i in index])
+            except (ValueError, IndexError):
+                raise RoninError(f"line {number} is not a row of numbers ({line.strip()[:60]!r})",
+                                 path=source) from None
+            # a line arriving alone (a live stream) is pushed at once; a burst, in batches
+            if len(batch) >= BATCH_LINES or (follow or source == "-"):
+                rows += flush_batch()
+        rows += flush_batch()
+        rows += _write(predictor.finish(), out, every_frame)
+        return rows
+    finally:
+        if handle is not sys.stdin:
+            handle.close()
+
+
+def _write(result, out: IO[str], every_frame: bool) -> int:
+    if not len(result):
+        return 0
+    keep = slice(None) if every_frame else result.window_last
+    t, xy, v = result.time_s[keep], result.xy_m[keep], result.v_m_s[keep]
+    out.write("".join(f"{a:.6f},{b:.6f},{c:.6f},{d:.6f},{e:.6f}\n"
+                      for a, b, c, d, e in zip(t, xy[:, 0], xy[:, 1], v[:, 0], v[:, 1])))
+    out.flush()
+    return int(t.shape[0])

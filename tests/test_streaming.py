@@ -1,0 +1,112 @@
+"""StreamingPredictor / ronin stream: the same trajectory as ronin predict, in constant memory."""
+
+import threading
+import time
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from ronin_cli.cli import cli
+from ronin_cli.errors import RoninError
+from ronin_cli.imulog import ImuLog
+from ronin_cli.io.ronin_csv import write_imu_csv
+from ronin_cli.predict import PredictConfig, predict
+from ronin_cli.simulate import SimConfig, simulate_walk
+from ronin_cli.streaming import StreamingPredictor
+
+
+@pytest.fixture(scope="module")
+def walk():
+    seq = simulate_walk(SimConfig(duration_s=30.0, rate_hz=150.0, seed=3))
+    t = seq.time_s + 5000.0   # an absolute clock, as a phone gives
+    log = ImuLog(source="walk", format="ronin-csv", t0_s=5000.0, time_s=seq.time_s, gyro_rad_s=seq.gyro_rad_s,
+                 acc_m_s2=seq.acc_m_s2, quat_wxyz=seq.game_rv_wxyz)
+    return t, seq, log
+
+
+def _stream(predictor, t, seq, quats=True, seed=0):
+    rng = np.random.default_rng(seed)
+    parts, i = [], 0
+    while i < t.shape[0]:
+        k = int(rng.integers(1, 40))
+        s = slice(i, i + k)
+        parts.append(predictor.push(t[s], seq.gyro_rad_s[s], seq.acc_m_s2[s], seq.game_rv_wxyz[s] if quats else None))
+        i += k
+    parts.append(predictor.finish())
+    return (np.concatenate([p.time_s for p in parts]), np.concatenate([p.xy_m for p in parts]),
+            np.concatenate([p.window_last for p in parts]))
+
+
+@pytest.mark.parametrize("model", ["resnet", "tcn"])   # window-mean in the device-heading frame; per-frame
+def test_stream_fed_a_whole_log_matches_predict(walk, model):
+    t, seq, log = walk
+    traj = predict(log, PredictConfig(method="model", model=model, orientation="device", heading="off", threads=1))
+    times, xy, last = _stream(StreamingPredictor(model, orientation="device"), t, seq)
+    assert times.shape == traj.time_s.shape
+    np.testing.assert_allclose(times, traj.time_s, atol=1e-9, rtol=0)
+    assert np.abs(xy - traj.xy_m).max() < 1e-6
+    assert 0 < last.sum() <= traj.time_s.shape[0] // 10 + 2     # about one row per window
+
+
+def test_stream_with_an_incremental_ahrs_matches_predict_with_the_ahrs(walk):
+    t, seq, log = walk
+    traj = predict(log, PredictConfig(method="model", model="resnet", orientation="ahrs", heading="off", threads=1))
+    _, xy, _ = _stream(StreamingPredictor("resnet", orientation="ahrs"), t, seq, quats=False)
+    assert np.abs(xy - traj.xy_m).max() < 1e-6
+
+
+def test_memory_is_constant(walk):
+    t, seq, _ = walk
+    predictor = StreamingPredictor("resnet", orientation="device")
+    buffers = (predictor._features.data, predictor._times.data, predictor._phasors.data)
+    for repeat in range(4):  # the same 30 s walk four times over: 2 minutes of stream
+        shift = repeat * (t[-1] - t[0] + 0.01)
+        for i in range(0, t.shape[0], 97):
+            s = slice(i, i + 97)
+            predictor.push(t[s] + shift, seq.gyro_rad_s[s], seq.acc_m_s2[s], seq.game_rv_wxyz[s])
+    assert all(a is b for a, b in zip(buffers, (predictor._features.data, predictor._times.data,
+                                                predictor._phasors.data)))
+    assert len(predictor._centres) <= 2 and predictor._features.length <= 4 * predictor.window
+
+
+def test_bad_samples_are_refused(walk):
+    t, seq, _ = walk
+    predictor = StreamingPredictor("resnet", orientation="device")
+    predictor.push(t[:10], seq.gyro_rad_s[:10], seq.acc_m_s2[:10], seq.game_rv_wxyz[:10])
+    with pytest.raises(RoninError, match="increase"):
+        predictor.push(t[5:8], seq.gyro_rad_s[5:8], seq.acc_m_s2[5:8], seq.game_rv_wxyz[5:8])
+    with pytest.raises(RoninError, match="quat_wxyz"):
+        predictor.push(t[10:12], seq.gyro_rad_s[10:12], seq.acc_m_s2[10:12])
+    with pytest.raises(RoninError, match="auto"):
+        StreamingPredictor("resnet", orientation="auto")
+
+
+def test_cli_stream_of_a_file_and_of_a_growing_file(walk, tmp_path):
+    t, seq, log = walk
+    path = tmp_path / "log.csv"
+    write_imu_csv(str(path), t, seq.gyro_rad_s, seq.acc_m_s2, seq.game_rv_wxyz)
+    result = CliRunner().invoke(cli, ["stream", str(path)])
+    assert result.exit_code == 0, result.output
+    rows = np.loadtxt(result.output.splitlines()[1:], delimiter=",")
+    traj = predict(log, PredictConfig(method="model", orientation="device", heading="off", threads=1))
+    at = np.searchsorted(traj.time_s, rows[:, 0] - 1e-7)
+    assert np.abs(rows[:, 1:3] - traj.xy_m[at]).max() < 1e-5       # 6 decimals written
+    # a log still being written: lines appended by another thread, --follow reads them as they come
+    growing = tmp_path / "growing.csv"
+    lines = path.read_text().splitlines(keepends=True)
+    growing.write_text("".join(lines[:200]))
+
+    def append():
+        with open(growing, "a") as handle:
+            for k in range(200, len(lines), 500):
+                time.sleep(0.05)
+                handle.write("".join(lines[k:k + 500]))
+                handle.flush()
+
+    writer = threading.Thread(target=append)
+    writer.start()
+    followed = CliRunner().invoke(cli, ["stream", str(growing), "--follow", "--idle-timeout", "1.5"])
+    writer.join()
+    assert followed.exit_code == 0, followed.output
+    assert followed.output == result.output
