@@ -7,7 +7,7 @@ import os
 
 from ronin_cli.errors import RoninError
 
-SHIPPED_NAMES = ("resnet", "lstm", "tcn", "ionet", "ridi", "heading")
+SHIPPED_NAMES = ("resnet", "resnet_int8", "lstm", "tcn", "ionet", "ridi", "heading")
 DEFAULT_MODEL = "resnet"
 HEADING_MODEL = "heading"
 

@@ -40,3 +40,21 @@ def test_writing_vectors_for_a_new_model(tmp_path):
     path = write_golden(shipped_model_path("tcn"), str(tmp_path / "tcn.json"), max_windows=2)
     assert all(c.ok for c in verify(shipped_model_path("tcn"), path))
     assert len(json.loads(open(path).read())["windows"]["starts"]) == 2
+
+
+def test_the_shipped_mobile_model_matches_its_onnx():
+    import os
+
+    import numpy as np
+    import onnxruntime as ort
+
+    path = shipped_model_path("resnet_int8")
+    if path is None:
+        pytest.skip("no int8 ResNet shipped")
+    ort_path = os.path.splitext(path)[0] + ".ort"
+    a = ort.InferenceSession(path, providers=["CPUExecutionProvider"])
+    b = ort.InferenceSession(ort_path, providers=["CPUExecutionProvider"])
+    x = np.random.default_rng(1).normal(0, 1, (4, 6, 200)).astype(np.float32)
+    x[:, 5] += 9.8
+    np.testing.assert_allclose(b.run(None, {"imu": x})[0], a.run(None, {"imu": x})[0], atol=1e-5)
+    assert b.get_modelmeta().custom_metadata_map["ronin.architecture"] == "resnet"

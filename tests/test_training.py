@@ -295,3 +295,34 @@ def test_progress_and_messages_go_to_the_callbacks_only(tiny_dataset, tmp_path, 
     assert reports and all(isinstance(r, Progress) for r in reports)
     assert reports[-1].batch == reports[-1].batches == 3 and np.isfinite(reports[-1].loss)
     assert "epoch 1/1 batch 3/3" in reports[-1].line()
+
+
+def test_export_int8_and_mobile(tiny_dataset, tmp_path):
+    import onnxruntime as ort
+    from click.testing import CliRunner
+
+    from ronin_cli.cli import cli
+
+    out = tmp_path / "run"
+    result = train(_tiny_config(tiny_dataset, out, "resnet"), log=lambda *_: None, progress=None)
+    fp32, int8 = tmp_path / "fp32.onnx", tmp_path / "int8.onnx"
+    assert CliRunner().invoke(cli, ["export", result.best_checkpoint, "-o", str(fp32)]).exit_code == 0
+    done = CliRunner().invoke(cli, ["export", result.best_checkpoint, "-o", str(int8), "--int8", "--calibrate-on",
+                                    str(tiny_dataset), "--calibrate-list", str(tiny_dataset / "train.txt"),
+                                    "--calibration-windows", "64", "--mobile"])
+    assert done.exit_code == 0, done.output
+    a = ort.InferenceSession(str(fp32), providers=["CPUExecutionProvider"])
+    b = ort.InferenceSession(str(int8), providers=["CPUExecutionProvider"])
+    meta = b.get_modelmeta().custom_metadata_map
+    assert "uint8 activations" in meta["ronin.quantization"] and meta["ronin.architecture"] == "resnet"
+    assert any(n.op_type in ("QuantizeLinear", "QLinearConv") for n in __import__("onnx").load(str(int8)).graph.node)
+    rng = np.random.default_rng(0)
+    x = rng.normal(0, 1, (16, 6, 50)).astype(np.float32)
+    x[:, 5] += 9.8
+    ya, yb = a.run(None, {"imu": x})[0], b.run(None, {"imu": x})[0]
+    assert np.abs(ya - yb).max() < 0.1 * (np.abs(ya).max() + 0.1)   # quantised, not broken
+    mobile = ort.InferenceSession(str(tmp_path / "int8.ort"), providers=["CPUExecutionProvider"])
+    np.testing.assert_allclose(mobile.run(None, {"imu": x})[0], yb, atol=1e-5)
+    assert (tmp_path / "int8.required_operators.config").exists()
+    refused = CliRunner().invoke(cli, ["export", result.best_checkpoint, "-o", str(tmp_path / "x.onnx"), "--int8"])
+    assert refused.exit_code != 0 and "--calibrate-on" in refused.output
