@@ -39,7 +39,7 @@ def calibration_windows(model_path: str, root: str, names: list[str], max_window
     read, resampled and rotated exactly as ``ronin predict`` does (the model's own rate, frame and
     training orientation), an equal share of random windows from each sequence."""
     from ronin_cli.core.features import model_inputs
-    from ronin_cli.core.frame import phasor_cumsum, rotate_windows_about_z, window_yaw_rad
+    from ronin_cli.core.frame import HEADING_FRAMES, phasor_cumsum, rotate_windows_about_z, window_yaw_rad
     from ronin_cli.inference.model import load_model
     from ronin_cli.io import read_log
 
@@ -60,9 +60,9 @@ def calibration_windows(model_path: str, root: str, names: list[str], max_window
         starts = np.sort(rng.choice(n - info.window + 1, size=min(per_sequence, n - info.window + 1), replace=False))
         windows = np.ascontiguousarray(
             np.lib.stride_tricks.sliding_window_view(features, info.window, axis=0)[starts], dtype=np.float32)
-        if info.frame == "device_heading":
+        if info.frame in HEADING_FRAMES:
             windows = rotate_windows_about_z(windows, -window_yaw_rad(phasor_cumsum(inputs.quat_wxyz), starts,
-                                                                       info.window))
+                                                                       info.window, info.frame))
         out.append(windows)
     if not out:
         raise ExportError("no calibration windows: every calibration sequence is shorter than the model's window")

@@ -23,7 +23,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from ronin_cli.choices import Frame, OutputTiming, Task
-from ronin_cli.core.frame import rotate_about_z, rotate_windows_about_z, world_frame_features, yaw_phasor
+from ronin_cli.core.frame import (
+    HEADING_FRAMES,
+    heading_terms,
+    rotate_about_z,
+    rotate_windows_about_z,
+    world_frame_features,
+    yaw_of_sums,
+)
 from ronin_cli.errors import RoninError
 from ronin_cli.imulog import GRAVITY_M_S2
 
@@ -131,7 +138,7 @@ class StreamingPredictor:
         self.orientation = orientation
         self._ahrs = _Ahrs(self.rate_hz) if orientation == "ahrs" else None
         self._features = _Ring(2 * self.window, 6, np.float32)
-        self._phasors = _Ring(2 * self.window, 1, np.complex128)
+        self._phasors = _Ring(2 * self.window, 3, np.complex128)
         self._times = _Ring(2 * self.window, 1)
         self._last_raw: tuple | None = None      # (t, gyro, acc, quat) of the newest raw sample
         self._t_first: float | None = None
@@ -208,14 +215,15 @@ class StreamingPredictor:
         else:
             features = world_frame_features(gyro, acc, quat)
         self._features.extend(features)
-        self._phasors.extend(yaw_phasor(quat)[:, None])
+        self._phasors.extend(heading_terms(quat))
         self._times.extend(grid[:, None])
 
     # --- windows ----------------------------------------------------------------------------
     def _window(self, start: int) -> tuple[np.ndarray, float | None]:
         x = self._features.rows(start, self.window).T[None].astype(np.float32)
-        if self.info.frame == Frame.DEVICE_HEADING:
-            yaw = float(np.angle(self._phasors.rows(start, self.window)[:, 0].sum()))
+        if self.info.frame in HEADING_FRAMES:
+            sums = self._phasors.rows(start, self.window).sum(axis=0)[None]
+            yaw = float(yaw_of_sums(sums, np.array([self.window]), self.info.frame)[0])
             x = rotate_windows_about_z(x, np.array([-yaw]))
             return x, yaw
         return x, None

@@ -101,3 +101,31 @@ def test_training_windows_do_not_depend_on_the_world_yaw():
     plain0 = WindowBank([PreparedSequence("s", world_frame_features(gyro, acc, quat), velocity.astype(np.float32),
                                           ("",), np.ones(n, bool))], 100)
     assert not np.allclose(plain0.batch(starts)[1], y1, atol=1e-2)
+
+
+def test_flip_frame_is_well_conditioned_face_down_and_unchanged_face_up():
+    from scipy.spatial.transform import Rotation
+
+    from ronin_cli.core.frame import span_yaw_rad
+
+    rng = np.random.default_rng(4)
+    n = 200
+    # face up, wobbling: both definitions agree
+    wobble = Rotation.from_rotvec(rng.normal(0, 0.05, (n, 3)))
+    up = (Rotation.from_euler("z", 0.7) * wobble).as_quat(scalar_first=True)
+    lo, hi = np.array([0]), np.array([n])
+    cum = phasor_cumsum(up)
+    assert span_yaw_rad(cum, lo, hi, "device_heading_flip")[0] == pytest.approx(span_yaw_rad(cum, lo, hi)[0])
+    # face down (screen to the floor), wobbling by 3 degrees: the plain phasor is noise there, the
+    # flipped one turns exactly with the phone's yaw
+    flips, plains = [], []
+    for yaw in (0.0, 1.0, 2.5):
+        down = (Rotation.from_euler("z", yaw) * Rotation.from_euler("x", np.pi - 0.02)
+                * Rotation.from_rotvec(rng.normal(0, 0.05, (n, 3)))).as_quat(scalar_first=True)
+        cum = phasor_cumsum(down)
+        flips.append(span_yaw_rad(cum, lo, hi, "device_heading_flip")[0])
+        plains.append(span_yaw_rad(cum, lo, hi)[0])
+    steps = np.angle(np.exp(1j * np.diff(flips)))
+    np.testing.assert_allclose(steps, [1.0, 1.5], atol=0.05)
+    plain_steps = np.angle(np.exp(1j * np.diff(plains)))
+    assert np.abs(plain_steps - [1.0, 1.5]).max() > 0.2   # why the flip exists

@@ -17,8 +17,8 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ronin_cli.core.features import model_inputs
-from ronin_cli.core.frame import rotate_about_z, rotate_windows_about_z, to_world, window_yaw_rad, \
-    phasor_cumsum, world_frame_features
+from ronin_cli.core.frame import HEADING_FRAMES, phasor_cumsum, rotate_about_z, rotate_windows_about_z, \
+    span_yaw_rad, to_world, window_yaw_rad, world_frame_features
 from ronin_cli.core.integrate import velocity_from_positions
 from ronin_cli.core.polar import motion_heading_rad
 from ronin_cli.core.resample import resample_ground_truth
@@ -245,7 +245,7 @@ class WindowBank:
         self.frame = frame
         self.rate_hz = rate_hz
         self.phasor_cumsum = None
-        if frame == "device_heading":
+        if frame in HEADING_FRAMES:
             self.phasor_cumsum = phasor_cumsum(np.concatenate([s.quat_wxyz for s in sequences]))
         if frame == "device":  # the raw IMU: the world-frame features turned back into the device
             self.features = np.concatenate([to_device(s.features, s.quat_wxyz) for s in sequences], axis=0)
@@ -329,7 +329,7 @@ class WindowBank:
         x = np.ascontiguousarray(x.transpose(0, 2, 1))
         y = speed[:, None] * (self.cum_velocity[hi] - self.cum_velocity[lo]) / (hi - lo)[:, None]
         if self.phasor_cumsum is not None:
-            yaw = np.angle(self.phasor_cumsum[hi] - self.phasor_cumsum[lo])
+            yaw = span_yaw_rad(self.phasor_cumsum, lo, hi, self.frame)
             x = rotate_windows_about_z(x, -yaw)
             y = rotate_about_z(y, -yaw)
         return x, y.astype(np.float32)
@@ -364,7 +364,7 @@ class WindowBank:
         end = starts + self.window
         y = (self.cum_velocity[end] - self.cum_velocity[end - span]) / span
         if self.phasor_cumsum is not None:
-            yaw = window_yaw_rad(self.phasor_cumsum, starts, self.window)
+            yaw = window_yaw_rad(self.phasor_cumsum, starts, self.window, self.frame)
             x = rotate_windows_about_z(x, -yaw)
             y = rotate_about_z(y, -yaw)
         return x, y.astype(np.float32)

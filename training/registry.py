@@ -28,7 +28,7 @@ class Architecture:
     speed_augment: bool = False            # supports the window-replay speed augmentation
     target_span_attr: str | None = None    # loss over the model's last N frames (TCN: receptive field)
     trainer: str = "torch"                 # torch: training.train; sklearn: training.ridi (no torch)
-    frames: tuple[str, ...] = ("hacf", "device_heading")   # the input frames it is defined in
+    frames: tuple[str, ...] = ("hacf", "device_heading", "device_heading_flip")   # the input frames it takes
 
     @property
     def sequence(self) -> bool:

@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from ronin_cli.choices import FRAMES  # noqa: F401 - re-exported
+from ronin_cli.choices import FRAMES, Frame  # noqa: F401 - re-exported
 
 CHANNELS = ("gyro_x", "gyro_y", "gyro_z", "acc_x", "acc_y", "acc_z")  # the model contract's order
 
@@ -72,18 +72,49 @@ def yaw_phasor(quat_wxyz: np.ndarray) -> np.ndarray:
     return (q[:, 0] + 1j * q[:, 3]) ** 2
 
 
+HEADING_FRAMES = (Frame.DEVICE_HEADING, Frame.DEVICE_HEADING_FLIP)
+
+
+def heading_terms(quat_wxyz: np.ndarray) -> np.ndarray:
+    """(N, 3) complex per frame: ``(w + i z)^2`` (the device's nearest-yaw phasor), ``(x + i y)^2``
+    (the same phasor of the device turned half a turn about its own x axis: q (0, 1, 0, 0) =
+    (-x, w, z, -y)) and ``x^2 + y^2`` (real: sin^2 of half the tilt, over 0.5 when the screen faces
+    down). ``(w + i z)^2`` vanishes for a phone lying face down, where its yaw is noise; the flipped
+    phasor is largest exactly there."""
+    q = np.asarray(quat_wxyz, dtype=np.float64)
+    return np.stack([(q[:, 0] + 1j * q[:, 3]) ** 2, (q[:, 1] + 1j * q[:, 2]) ** 2,
+                     (q[:, 1] ** 2 + q[:, 2] ** 2).astype(np.complex128)], axis=1)
+
+
 def phasor_cumsum(quat_wxyz: np.ndarray) -> np.ndarray:
-    """(N + 1,) complex running sum of the device-heading phasors, 0 first: window sums by
-    difference (``window_yaw_rad``)."""
-    return np.concatenate([[0j], np.cumsum(yaw_phasor(quat_wxyz))])
+    """(N + 1, 3) complex running sums of :func:`heading_terms`, zeros first: any span's heading
+    by difference (``window_yaw_rad`` / ``span_yaw_rad``)."""
+    return np.concatenate([np.zeros((1, 3), dtype=np.complex128), np.cumsum(heading_terms(quat_wxyz), axis=0)])
 
 
-def window_yaw_rad(phasor_cumsum: np.ndarray, starts: np.ndarray, window: int) -> np.ndarray:
-    """(K,) the device heading of each window ``[s, s + window)``: the argument of its phasor sum.
+def span_yaw_rad(cumsum: np.ndarray, lo: np.ndarray, hi: np.ndarray, frame: str = Frame.DEVICE_HEADING) -> np.ndarray:
+    """(K,) device heading of the frame spans ``[lo, hi)`` from :func:`phasor_cumsum` sums.
 
-    ``phasor_cumsum`` is ``concatenate([[0], cumsum(yaw_phasor(q))])``, (N + 1,) complex.
+    ``device_heading``: the argument of the span's summed ``(w + i z)^2``. ``device_heading_flip``:
+    the same where the phone faces up on average over the span (mean ``x^2 + y^2`` at most 0.5),
+    the argument of the summed flipped phasor where it faces down.
     """
-    return np.angle(phasor_cumsum[starts + window] - phasor_cumsum[starts])
+    return yaw_of_sums(cumsum[hi] - cumsum[lo], np.asarray(hi) - np.asarray(lo), frame)
+
+
+def yaw_of_sums(sums: np.ndarray, count: np.ndarray, frame: str = Frame.DEVICE_HEADING) -> np.ndarray:
+    """(K,) heading of (K, 3) summed :func:`heading_terms` over spans of (K,) frames each."""
+    if frame == Frame.DEVICE_HEADING_FLIP:
+        down = sums[:, 2].real > 0.5 * np.asarray(count)
+        return np.where(down, np.angle(sums[:, 1]), np.angle(sums[:, 0]))
+    return np.angle(sums[:, 0])
+
+
+def window_yaw_rad(cumsum: np.ndarray, starts: np.ndarray, window: int,
+                   frame: str = Frame.DEVICE_HEADING) -> np.ndarray:
+    """(K,) the device heading of each window ``[s, s + window)`` (``span_yaw_rad``)."""
+    starts = np.asarray(starts)
+    return span_yaw_rad(cumsum, starts, starts + window, frame)
 
 
 def rotate_windows_about_z(windows: np.ndarray, angle_rad: np.ndarray) -> np.ndarray:

@@ -30,7 +30,7 @@ class ModelMetadata:
     sample_rate_hz: float
     window: int                    # frames per input window
     stride: int                    # default frames between window starts
-    frame: str                     # hacf | device_heading | device
+    frame: str                     # hacf | device_heading | device_heading_flip | device
     output_timing: str             # window_mean | per_frame
     version: str
     training_data: str
@@ -81,8 +81,8 @@ class ModelMetadata:
         for key, allowed in (("task", TASKS), ("output_timing", TIMINGS), ("frame", FRAMES)):
             if meta[key] not in allowed:
                 raise ValueError(f"{key} '{meta[key]}' (supported: {', '.join(allowed)})")
-        if meta["frame"] == "device_heading" and meta["task"] != "velocity":
-            raise ValueError("frame 'device_heading' is defined for velocity models only")
+        if meta["frame"] in ("device_heading", "device_heading_flip") and meta["task"] != "velocity":
+            raise ValueError(f"frame '{meta['frame']}' is defined for velocity models only")
         if (meta["task"] == "polar") != (meta["frame"] == "device"):
             raise ValueError("task 'polar' goes with frame 'device', and only it")
         if meta["task"] == "polar" and meta["output_timing"] != "window_mean":

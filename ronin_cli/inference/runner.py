@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ronin_cli.core.frame import phasor_cumsum, rotate_about_z, rotate_windows_about_z, window_yaw_rad
+from ronin_cli.core.frame import HEADING_FRAMES, phasor_cumsum, rotate_about_z, rotate_windows_about_z, window_yaw_rad
 from ronin_cli.errors import RoninError
 from ronin_cli.inference.model import LoadedModel
 
@@ -33,10 +33,10 @@ def run_windows(model: LoadedModel, features: np.ndarray, starts: np.ndarray,
     """
     info = model.info
     yaw = None
-    if info.frame == "device_heading":
+    if info.frame in HEADING_FRAMES:
         if quat_wxyz is None:
-            raise RoninError("a device_heading model needs the device orientation", path=info.path)
-        yaw = window_yaw_rad(phasor_cumsum(quat_wxyz), starts, info.window)
+            raise RoninError(f"a {info.frame} model needs the device orientation", path=info.path)
+        yaw = window_yaw_rad(phasor_cumsum(quat_wxyz), starts, info.window, info.frame)
     views = np.lib.stride_tricks.sliding_window_view(features, info.window, axis=0)  # (N-W+1, 6, W)
     if info.fixed_batch is not None:
         batch_size = info.fixed_batch
@@ -92,7 +92,7 @@ def predict_per_frame(model: LoadedModel, time_s: np.ndarray, features: np.ndarr
                          path=info.path, hint="Use a smaller --stride")
     n = features.shape[0]
     if info.output_timing == "per_frame" and info.dynamic_length and 0 < n < info.window:
-        if info.frame == "device_heading":
+        if info.frame in HEADING_FRAMES:
             raise RoninError(f"the log has {n} frames, shorter than the model's window ({info.window})",
                              path=info.path)
         whole = np.ascontiguousarray(features.T[None], dtype=np.float32)  # (1, 6, N)
