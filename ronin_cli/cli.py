@@ -11,6 +11,7 @@ import click
 from ronin_cli import __version__
 from ronin_cli.choices import ALIGN_MODES, LOG_FORMATS, METHODS, ORIENTATIONS
 from ronin_cli.errors import RoninError
+from ronin_training.registry import ARCHITECTURES  # a plain table: no torch, no numpy
 
 
 class RoninGroup(click.Group):
@@ -492,7 +493,7 @@ def _require_torch(what: str) -> None:
 @cli.command()
 @click.option("--config", "config_path", type=click.Path(exists=True, dir_okay=False), default=None,
               help="A TOML file with [run], [data], [model], [optim] tables (see configs/).")
-@click.option("--arch", type=click.Choice(["resnet", "lstm", "tcn", "heading"]), default=None,
+@click.option("--arch", type=click.Choice(list(ARCHITECTURES)), default=None,
               help="Architecture (overrides the config's model.arch; sets the paper's defaults).")
 @click.option("--set", "overrides", multiple=True, metavar="SECTION.KEY=VALUE",
               help="Override one config value, e.g. --set optim.lr=3e-4 --set run.out_dir=runs/x.")

@@ -71,6 +71,11 @@ ARCHITECTURES: dict[str, Architecture] = {a.name: a for a in (
     Architecture("resnet", "velocity", "window_mean", _resnet,
                  {"window": 200, "dropout": 0.5}, {"batch_size": 128, "lr": 1e-4, "plateau_factor": 0.1},
                  export_form=_resnet_2d, validation_batch=512, speed_augment=True),
+    # the edge model: the same ResNet, 24 base channels (64 in the paper's) and a 128-unit head
+    Architecture("resnet_light", "velocity", "window_mean", _resnet,
+                 {"window": 200, "dropout": 0.5, "base_channels": 24, "fc_units": 128},
+                 {"batch_size": 128, "lr": 1e-4, "plateau_factor": 0.1},
+                 export_form=_resnet_2d, validation_batch=512, speed_augment=True),
     Architecture("lstm", "velocity", "per_frame", _lstm,
                  {"window": 400, "dropout": 0.2}, {"batch_size": 72, "lr": 3e-4, "plateau_factor": 0.75},
                  random_sequence_stride=True),
