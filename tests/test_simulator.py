@@ -72,3 +72,14 @@ def test_output_for_a_seed_is_pinned():
         values = getattr(seq, key)
         assert float(np.sum(values)) == pytest.approx(total, rel=1e-7), key
         assert float(np.sum(np.abs(values))) == pytest.approx(magnitude, rel=1e-7), key
+
+
+@pytest.mark.parametrize("seed", [1, 3, 13])   # walks that had 94-102 rad/s spikes before the fix
+def test_placement_changes_do_not_jump(seed):
+    """A placement change blends two orientation tracks; choosing the hemisphere per sample made
+    the orientation jump wherever they passed 90 degrees apart (25 of 40 4-minute walks)."""
+    from ronin_cli.simulate import SimConfig, simulate_walk
+
+    seq = simulate_walk(SimConfig(duration_s=240.0, rate_hz=100.0, seed=seed))
+    assert len(seq.placement_schedule) > 1
+    assert np.linalg.norm(seq.true_gyro_rad_s, axis=1).max() < 20.0

@@ -37,10 +37,17 @@ def rotation(quat_wxyz: np.ndarray) -> Rotation:
 
 
 def nlerp(a_wxyz: np.ndarray, b_wxyz: np.ndarray, weight: np.ndarray) -> np.ndarray:
-    """Normalised linear blend of (N, 4) quaternion tracks, ``weight`` (N,) in [0, 1]; ``b`` is
-    first moved to ``a``'s hemisphere. (The placement change: smooth, cheap, exact at 0 and 1.)"""
-    b = np.where((np.sum(a_wxyz * b_wxyz, axis=-1) < 0)[..., None], -b_wxyz, b_wxyz)
-    q = (1 - weight)[..., None] * a_wxyz + weight[..., None] * b
+    """Normalised linear blend of (N, 4) quaternion tracks, ``weight`` (N,) in [0, 1] (the placement
+    change: smooth, cheap, exact at 0 and 1).
+
+    ``b`` is moved to ``a``'s hemisphere by one sign for the whole track, the one that holds where
+    the blend is half done: choosing it per sample would flip ``b`` wherever the two tracks pass
+    90 degrees apart in quaternion space, and a flip in mid-blend is a jump of the orientation (a
+    spike of ~100 rad/s in the angular rate).
+    """
+    middle = int(np.argmin(np.abs(np.asarray(weight) - 0.5)))
+    sign = -1.0 if float(np.sum(a_wxyz[middle] * b_wxyz[middle])) < 0 else 1.0
+    q = (1 - weight)[..., None] * a_wxyz + weight[..., None] * (sign * b_wxyz)
     return q / np.linalg.norm(q, axis=-1, keepdims=True)
 
 
