@@ -60,7 +60,7 @@ def test_train_export_and_evaluate(ridi_run, tmp_path):
     root, path = ridi_run
     params = RidiParameters.load(path)
     assert params.placements == ("handheld", "pocket")
-    assert set(params.report["validation_mse_by_C"]) == {"0.01", "0.1", "1.0"}
+    assert set(params.report["validation_mse_by_C"]) == {"0.01", "0.1", "1.0", "10.0"}
     onnx_path = tmp_path / "ridi.onnx"
     report = export_ridi(path, str(onnx_path))
     assert report.max_abs_diff <= 1e-3

@@ -40,7 +40,7 @@ from ronin_training.data import WindowBank, load_sequences, read_names
 # OxIOD's folders name the placement (README); substrings checked in order, the last is the default.
 PLACEMENT_RULES = (("handbag", "handbag"), ("pocket", "pocket"), ("trolley", "trolley"),
                    ("running", "running"), ("", "handheld"))
-C_GRID = (0.01, 0.1, 1.0)
+C_GRID = (0.01, 0.1, 1.0, 10.0)
 FORMAT = "ridi-1"
 
 
