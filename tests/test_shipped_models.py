@@ -15,8 +15,9 @@ SHIPPED = available_models()
 def test_shipped_model_loads_and_runs(name):
     model = load_model(shipped_model_path(name))
     info = model.info
-    assert info.task == ("heading" if name == "heading" else "velocity")
-    assert info.architecture == ("heading" if name == "heading" else name)
+    assert info.task == {"heading": "heading", "ionet": "polar"}.get(name, "velocity")
+    assert info.architecture == name.removesuffix("_int8")
+    assert ("ronin.quantization" in info.metadata) == name.endswith("_int8")
     assert "train" in info.training_data.lower() and int(info.metadata["ronin.parameters"]) > 0
     n = info.window * 3
     rng = np.random.default_rng(0)
