@@ -7,11 +7,11 @@ import os
 import sys
 
 import click
+from ronin_training.registry import ARCHITECTURES  # a plain table: no torch, no numpy
 
 from ronin_cli import __version__
 from ronin_cli.choices import ALIGN_MODES, LOG_FORMATS, METHODS, ORIENTATIONS
 from ronin_cli.errors import RoninError
-from ronin_training.registry import ARCHITECTURES  # a plain table: no torch, no numpy
 
 
 class RoninGroup(click.Group):
@@ -157,9 +157,12 @@ def _executor(jobs: int, scheduler: str | None):
 @click.option("--start", default="0,0", show_default=True, help="First position X,Y in metres.")
 @click.option("--plot", "plot_path", type=click.Path(), default=None, help="Also draw the trajectory (PNG).")
 @click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors.")
+@click.option("--chunked", is_flag=True,
+              help="Read a ronin CSV log block by block and write the trajectory as it goes: constant "
+                   "memory for logs of any length (a model, orientation device or ahrs; no heading).")
 @_executor_options
 @_predict_options
-def predict(logs, output, output_format, start, plot_path, quiet, jobs, scheduler, model, methods, fmt,
+def predict(logs, output, output_format, start, plot_path, quiet, chunked, jobs, scheduler, model, methods, fmt,
             orientation, stride, threads, max_gap_s, heading_flag, heading_model):
     """Predict the trajectory of each IMU log in LOGS.
 
@@ -185,6 +188,9 @@ def predict(logs, output, output_format, start, plot_path, quiet, jobs, schedule
         _predict_many(list(logs), output, output_format, plot_path, quiet, config, fmt, max_gap_s, executor)
         return
     log = logs[0]
+    if chunked:
+        _predict_chunked(log, output, output_format, plot_path, quiet, config, fmt, heading_flag)
+        return
     from ronin_cli.io import read_log
     from ronin_cli.io.writers import check_output_path, write_trajectory_csv, write_tum
     from ronin_cli.predict import predict as run_predict
@@ -212,6 +218,23 @@ def predict(logs, output, output_format, start, plot_path, quiet, jobs, schedule
                    f"-> {output}", err=True)
         for note in traj.notes:
             click.echo(f"  {note}", err=True)
+
+
+def _predict_chunked(log, output, output_format, plot_path, quiet, config, fmt, heading_flag) -> None:
+    from ronin_cli.chunked import predict_csv_chunked
+    from ronin_cli.io.writers import check_output_path
+
+    if config.method != "model":
+        raise click.BadParameter("--chunked runs a model (it streams windows)", param_hint="--chunked")
+    if plot_path or heading_flag or output == "-" or output_format == "tum" or (fmt and fmt != "ronin-csv"):
+        raise click.BadParameter("--chunked writes a trajectory CSV file from a ronin CSV log (no --plot, "
+                                 "--heading, stdout or TUM)", param_hint="--chunked")
+    check_output_path(output, (log,))
+    done = predict_csv_chunked(log, output, config.model, config.orientation, config.stride,
+                               config.threads, config.start_xy_m)
+    if not quiet:
+        click.echo(f"{log}: {done['rows_in']:,} samples -> {done['rows_out']:,} trajectory rows ({done['model']}, "
+                   f"orientation {done['orientation']}, chunked) -> {output}", err=True)
 
 
 def _predict_many(logs, out_dir, output_format, plot_path, quiet, config, fmt, max_gap_s, executor) -> None:

@@ -110,3 +110,22 @@ def test_cli_stream_of_a_file_and_of_a_growing_file(walk, tmp_path):
     writer.join()
     assert followed.exit_code == 0, followed.output
     assert followed.output == result.output
+
+
+def test_predict_chunked_writes_the_same_trajectory(walk, tmp_path):
+    t, seq, _ = walk
+    path = tmp_path / "log.csv"
+    write_imu_csv(str(path), t, seq.gyro_rad_s, seq.acc_m_s2, seq.game_rv_wxyz)
+    whole, chunked = tmp_path / "whole.csv", tmp_path / "chunked.csv"
+    a = CliRunner().invoke(cli, ["predict", str(path), "-o", str(whole), "--orientation", "device", "--no-heading", "-q"])
+    b = CliRunner().invoke(cli, ["predict", str(path), "-o", str(chunked), "--orientation", "device", "--chunked"])
+    assert a.exit_code == 0 and b.exit_code == 0, a.output + b.output
+    x, y = np.loadtxt(whole, delimiter=",", skiprows=1), np.loadtxt(chunked, delimiter=",", skiprows=1)
+    assert x.shape == y.shape and np.abs(x - y).max() <= 2e-6     # 6 decimals, rounding only
+    import ronin_cli.chunked as chunked_module
+
+    small = tmp_path / "small_blocks.csv"
+    chunked_module.predict_csv_chunked(str(path), str(small), None, "device", chunk_rows=777)
+    assert np.abs(np.loadtxt(small, delimiter=",", skiprows=1) - y).max() <= 2e-6
+    bad = CliRunner().invoke(cli, ["predict", str(path), "-o", str(tmp_path / "p.csv"), "--chunked", "--method", "pdr"])
+    assert bad.exit_code != 0 and "--chunked" in bad.output

@@ -1,0 +1,71 @@
+"""Peak memory and time of `ronin predict` on a 5-minute and a 60-minute 200 Hz log, whole-log
+and --chunked, each in its own process (peak RSS from the kernel: ru_maxrss of the child).
+
+    python benchmarks/bench_memory.py [--minutes 5,60] [--model resnet] [--out runs/bench_memory.json]
+
+The logs are SYNTHETIC (ronin_cli.simulate), ronin CSV with the game rotation vector, written
+once to a temporary folder; orientation device, no heading network.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+from benchmarks.bench_jobs import cpu_description  # noqa: E402
+
+
+def _run(args: list[str]) -> tuple[float, float]:
+    """(seconds, peak RSS MB) of one `ronin` command in a fresh process."""
+    code = ("import resource, sys; from ronin_cli.cli import cli\n"
+            "try:\n    cli.main(args=sys.argv[1:], standalone_mode=False)\n"
+            "finally:\n    print('MAXRSS', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr)")
+    began = time.perf_counter()
+    done = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True)
+    seconds = time.perf_counter() - began
+    if done.returncode != 0:
+        raise SystemExit(done.stderr[-2000:])
+    rss_kb = int([ln for ln in done.stderr.splitlines() if ln.startswith("MAXRSS")][-1].split()[1])
+    return seconds, rss_kb / 1024
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--minutes", default="5,60")
+    ap.add_argument("--model", default="resnet")
+    ap.add_argument("--out", default="runs/bench_memory.json")
+    args = ap.parse_args()
+    from ronin_cli.io.ronin_csv import write_imu_csv
+    from ronin_cli.simulate import SimConfig, simulate_walk
+
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for minutes in (float(m) for m in args.minutes.split(",")):
+            seq = simulate_walk(SimConfig(duration_s=60 * minutes, rate_hz=200.0, seed=11))
+            log = os.path.join(tmp, f"log_{minutes:g}.csv")
+            write_imu_csv(log, seq.time_s, seq.gyro_rad_s, seq.acc_m_s2, seq.game_rv_wxyz)
+            del seq
+            for mode, extra in (("whole", ["--no-heading"]), ("chunked", ["--chunked"])):
+                out = os.path.join(tmp, f"traj_{mode}.csv")
+                seconds, rss = _run(["predict", log, "-o", out, "--model", args.model, "--orientation", "device",
+                                     "-q", *extra])
+                rows.append({"minutes": minutes, "mode": mode, "seconds": seconds, "peak_rss_mb": rss,
+                             "log_mb": os.path.getsize(log) / 1e6})
+                print(f"{minutes:5g} min  {mode:8s} {seconds:7.1f} s  peak RSS {rss:7.0f} MB  "
+                      f"(log {rows[-1]['log_mb']:.0f} MB)", flush=True)
+    print(f"CPU: {cpu_description()}")
+    os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)
+    with open(args.out, "w", encoding="utf-8") as handle:
+        json.dump({"cpu": cpu_description(), "model": args.model, "runs": rows}, handle, indent=1)
+
+
+if __name__ == "__main__":
+    main()

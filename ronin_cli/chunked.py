@@ -1,0 +1,88 @@
+"""``ronin predict --chunked``: a ronin CSV log of any length in constant memory.
+
+The file is read in blocks of rows (pandas' chunked reader), every block pushed through
+``StreamingPredictor`` and the trajectory rows it makes final written at once, so neither the log
+nor the trajectory is ever held whole: memory stays flat and time grows linearly with the log.
+The trajectory is the one ``ronin predict --orientation device`` (or ``ahrs``) writes; the
+whole-log checks of the normal path (``auto`` orientation's consistency score, the plausibility
+scan) need the whole log and are not made, beyond finite values and increasing times.
+"""
+
+from __future__ import annotations
+
+import io
+
+import numpy as np
+
+from ronin_cli.errors import RoninError
+from ronin_cli.io.ronin_csv import IMU_COLUMNS, QUAT_COLUMNS, TRAJECTORY_COLUMNS
+
+CHUNK_ROWS = 50_000
+
+
+def predict_csv_chunked(path: str, output: str, model: str | None, orientation: str, stride: int | None = None,
+                        threads: int | None = None, start_xy_m: tuple[float, float] = (0.0, 0.0),
+                        chunk_rows: int = CHUNK_ROWS) -> dict:
+    """Predict the ronin CSV ``path`` into the trajectory CSV ``output`` block by block; returns
+    {"rows_in", "rows_out", "orientation", "model"}."""
+    import pandas as pd
+
+    from ronin_cli.io.table import require_file
+    from ronin_cli.io.writers import atomic_output
+    from ronin_cli.streaming import StreamingPredictor
+
+    require_file(path)
+    try:
+        reader = pd.read_csv(path, chunksize=chunk_rows, skipinitialspace=True)
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+        raise RoninError(f"cannot parse as CSV ({str(exc).splitlines()[0]})", path=path) from None
+    rows_in = rows_out = 0
+    predictor = None
+    with atomic_output(output) as handle:
+        handle.write(",".join(TRAJECTORY_COLUMNS) + "\n")
+        try:
+            for block in reader:
+                block.columns = [str(c).strip() for c in block.columns]
+                if predictor is None:
+                    missing = [c for c in IMU_COLUMNS if c not in block.columns]
+                    if missing:
+                        raise RoninError(f"--chunked reads ronin CSV logs; missing column(s) {', '.join(missing)}",
+                                         path=path, hint=f"Header: {','.join(IMU_COLUMNS + QUAT_COLUMNS)}")
+                    has_quat = all(c in block.columns for c in QUAT_COLUMNS)
+                    mode = orientation if orientation != "auto" else ("device" if has_quat else "ahrs")
+                    if mode == "device" and not has_quat:
+                        raise RoninError("--orientation device needs qw,qx,qy,qz columns", path=path)
+                    predictor = StreamingPredictor(model, orientation=mode, stride=stride, threads=threads,
+                                                   start_xy_m=start_xy_m)
+                    used = IMU_COLUMNS + (QUAT_COLUMNS if has_quat else [])
+                try:
+                    values = block[used].to_numpy(dtype=np.float64)
+                except ValueError:
+                    raise RoninError(f"a non-numeric value in rows {rows_in + 2}-{rows_in + 1 + len(block)}",
+                                     path=path) from None
+                rows_in += values.shape[0]
+                quat = values[:, 7:11] if has_quat else None
+                try:
+                    rows_out += _write(handle, predictor.push(values[:, 0], values[:, 1:4], values[:, 4:7], quat))
+                except RoninError as exc:
+                    raise RoninError(f"{exc.detail} (rows {rows_in - values.shape[0] + 2}-{rows_in + 1})",
+                                     path=path, hint=exc.hint) from None
+        except pd.errors.ParserError as exc:
+            raise RoninError(f"cannot parse as CSV ({str(exc).splitlines()[0]})", path=path) from None
+        if predictor is None:
+            raise RoninError("file has no data rows", path=path)
+        if predictor._features.total < predictor.window:
+            raise RoninError(f"the log is shorter than one model window ({predictor.window} frames)", path=path)
+        rows_out += _write(handle, predictor.finish())
+    return {"rows_in": rows_in, "rows_out": rows_out, "orientation": predictor.orientation,
+            "model": predictor.info.path}
+
+
+def _write(handle, result) -> int:
+    if not len(result):
+        return 0
+    values = np.concatenate([result.time_s[:, None], result.xy_m, result.v_m_s], axis=1)
+    buffer = io.StringIO()
+    np.savetxt(buffer, values, fmt="%.6f", delimiter=",")
+    handle.write(buffer.getvalue())
+    return int(values.shape[0])
