@@ -53,7 +53,7 @@ def predict_csv_chunked(path: str, output: str, model: str | None, orientation: 
                     if mode == "device" and not has_quat:
                         raise RoninError("--orientation device needs qw,qx,qy,qz columns", path=path)
                     predictor = StreamingPredictor(model, orientation=mode, stride=stride, threads=threads,
-                                                   start_xy_m=start_xy_m)
+                                                   start_xy_m=start_xy_m, block_frames=chunk_rows)
                     used = IMU_COLUMNS + (QUAT_COLUMNS if has_quat else [])
                 try:
                     values = block[used].to_numpy(dtype=np.float64)

@@ -114,11 +114,14 @@ class StreamingPredictor:
 
     ``model``: a shipped name or ONNX path (a velocity model); ``orientation``: ``device`` (the
     samples carry ``quat_wxyz``) or ``ahrs`` (estimated incrementally); ``stride``: frames between
-    windows (the model's default); ``threads``: onnxruntime threads (1: a phone's core).
+    windows (the model's default); ``threads``: onnxruntime threads (1: a phone's core);
+    ``block_frames``: frames taken in at once before the ready windows run as one batch (0: one
+    stride at a time, the lowest latency; a file read in blocks uses its block size: memory is
+    then that many frames, still independent of the stream's length).
     """
 
     def __init__(self, model: str | None = None, orientation: str = "device", stride: int | None = None,
-                 threads: int | None = 1, start_xy_m: tuple[float, float] = (0.0, 0.0)):
+                 threads: int | None = 1, start_xy_m: tuple[float, float] = (0.0, 0.0), block_frames: int = 0):
         from ronin_cli.inference.model import load_model
         from ronin_cli.shipped import DEFAULT_MODEL, resolve_model
 
@@ -137,9 +140,11 @@ class StreamingPredictor:
             raise RoninError(f"stride must be between 1 and the model's window ({self.window})", path=info.path)
         self.orientation = orientation
         self._ahrs = _Ahrs(self.rate_hz) if orientation == "ahrs" else None
-        self._features = _Ring(2 * self.window, 6, np.float32)
-        self._phasors = _Ring(2 * self.window, 3, np.complex128)
-        self._times = _Ring(2 * self.window, 1)
+        self.block = max(self.stride, int(block_frames))
+        capacity = 2 * self.window + self.block
+        self._features = _Ring(capacity, 6, np.float32)
+        self._phasors = _Ring(capacity, 3, np.complex128)
+        self._times = _Ring(capacity, 1)
         self._last_raw: tuple | None = None      # (t, gyro, acc, quat) of the newest raw sample
         self._t_first: float | None = None
         self._next_grid = 0                      # index of the next uniform frame to produce
@@ -175,8 +180,8 @@ class StreamingPredictor:
         if frames is None:
             return _concat([])
         outputs = []
-        for begin in range(0, frames[0].shape[0], self.stride):  # windows run as their frames arrive
-            self._add_frames(*(a[begin:begin + self.stride] for a in frames))
+        for begin in range(0, frames[0].shape[0], self.block):  # windows run as their frames arrive
+            self._add_frames(*(a[begin:begin + self.block] for a in frames))
             outputs.append(self._run_ready_windows())
         return _concat(outputs)
 
@@ -219,37 +224,42 @@ class StreamingPredictor:
         self._times.extend(grid[:, None])
 
     # --- windows ----------------------------------------------------------------------------
-    def _window(self, start: int) -> tuple[np.ndarray, float | None]:
-        x = self._features.rows(start, self.window).T[None].astype(np.float32)
-        if self.info.frame in HEADING_FRAMES:
-            sums = self._phasors.rows(start, self.window).sum(axis=0)[None]
-            yaw = float(yaw_of_sums(sums, np.array([self.window]), self.info.frame)[0])
-            x = rotate_windows_about_z(x, np.array([-yaw]))
-            return x, yaw
-        return x, None
+    def _windows(self, starts: list[int]) -> tuple[np.ndarray, np.ndarray | None]:
+        """(B, 6, W) model inputs of the windows at ``starts`` and their (B,) headings (or None)."""
+        x = np.stack([self._features.rows(s, self.window).T for s in starts]).astype(np.float32)
+        if self.info.frame not in HEADING_FRAMES:
+            return x, None
+        sums = np.stack([self._phasors.rows(s, self.window).sum(axis=0) for s in starts])
+        yaw = yaw_of_sums(sums, np.full(len(starts), self.window), self.info.frame)
+        return rotate_windows_about_z(x, -yaw), yaw
 
-    def _run(self, start: int) -> np.ndarray:
+    def _run(self, starts: list[int]) -> np.ndarray:
+        """Model outputs of the windows at ``starts``, one batched call, in the world frame."""
         import time as clock
 
         from ronin_cli.inference.runner import _run
 
         tick = clock.perf_counter()
-        x, yaw = self._window(start)
-        out = _run(self.model, np.ascontiguousarray(x))[0].astype(np.float64)
+        x, yaw = self._windows(starts)
+        out = _run(self.model, np.ascontiguousarray(x)).astype(np.float64)
         if yaw is not None:
-            out = rotate_about_z(out, yaw)
-        self.window_latency_s.append(clock.perf_counter() - tick)
+            out = rotate_about_z(out, yaw if out.ndim == 2 else yaw[:, None])
+        per_window = (clock.perf_counter() - tick) / len(starts)
+        self.window_latency_s.extend([per_window] * len(starts))
         if not np.isfinite(out).all():
             raise RoninError("the model produced NaN/inf", path=self.info.path)
         return out
 
     def _run_ready_windows(self) -> StreamOutput:
-        outputs = []
+        starts = []
         while self._next_window + self.window <= self._features.total:
-            start = self._next_window
-            out = self._run(start)
+            starts.append(self._next_window)
             self._next_window += self.stride
-            outputs.append(self._place(start, out))
+        outputs = []
+        for begin in range(0, len(starts), 256):
+            batch = starts[begin:begin + 256]
+            for start, out in zip(batch, self._run(batch)):
+                outputs.append(self._place(start, out))
         return _concat(outputs)
 
     def _place(self, start: int, out: np.ndarray) -> StreamOutput:
@@ -310,7 +320,7 @@ class StreamingPredictor:
             return _concat([])
         if self.info.output_timing == OutputTiming.WINDOW_MEAN:
             return self._emit_interp(n)
-        out = self._run(n - self.window)
+        out = self._run([n - self.window])[0]
         index = np.arange(self._emitted, n)
         return self._emit(index, out[self.window - (n - self._emitted):])
 
