@@ -83,21 +83,9 @@ class _Ahrs:
     """The runtime's AHRS (``core.orientation.estimate_orientation``), one frame at a time."""
 
     def __init__(self, rate_hz: float):
-        import imufusion
+        from ronin_cli.core.orientation import ahrs_filter
 
-        from ronin_cli.core.orientation import AhrsConfig
-
-        config = AhrsConfig()
-        settings = imufusion.AhrsSettings()
-        settings.convention = imufusion.CONVENTION_ENU
-        settings.gain = config.gain
-        settings.gyroscope_range = config.gyroscope_range_deg_s
-        settings.acceleration_rejection = config.acceleration_rejection_deg
-        settings.magnetic_rejection = 0.0
-        settings.rejection_timeout = config.rejection_timeout_s
-        settings.sample_rate = rate_hz
-        self.ahrs = imufusion.Ahrs()
-        self.ahrs.set_settings(settings)
+        self.ahrs = ahrs_filter(rate_hz)
 
     def update(self, gyro_rad_s: np.ndarray, acc_m_s2: np.ndarray) -> np.ndarray:
         out = np.empty((gyro_rad_s.shape[0], 4))

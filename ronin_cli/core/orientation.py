@@ -34,6 +34,24 @@ class AhrsConfig:
     gyroscope_range_deg_s: float = 2000.0
 
 
+def ahrs_filter(rate_hz: float, use_magnetometer: bool = False, config: AhrsConfig = AhrsConfig()):
+    """A fresh imufusion AHRS with this project's settings at ``rate_hz`` (ENU world): the one
+    filter of the whole-log path (``estimate_orientation``) and of the stream (``streaming``)."""
+    import imufusion
+
+    settings = imufusion.AhrsSettings()
+    settings.convention = imufusion.CONVENTION_ENU
+    settings.gain = config.gain
+    settings.gyroscope_range = config.gyroscope_range_deg_s
+    settings.acceleration_rejection = config.acceleration_rejection_deg
+    settings.magnetic_rejection = config.magnetic_rejection_deg if use_magnetometer else 0.0
+    settings.rejection_timeout = config.rejection_timeout_s
+    settings.sample_rate = rate_hz
+    ahrs = imufusion.Ahrs()
+    ahrs.set_settings(settings)
+    return ahrs
+
+
 def estimate_orientation(time_s: np.ndarray, gyro_rad_s: np.ndarray, acc_m_s2: np.ndarray,
                          mag_uT: np.ndarray | None = None,
                          config: AhrsConfig = AhrsConfig()) -> np.ndarray:
@@ -42,19 +60,8 @@ def estimate_orientation(time_s: np.ndarray, gyro_rad_s: np.ndarray, acc_m_s2: n
     ``time_s`` must be uniform (resample first). With ``mag_uT`` the yaw follows magnetic north;
     without it the yaw is the gyro's integral, which drifts with the gyro bias.
     """
-    import imufusion
-
     rate_hz = 1.0 / float(np.median(np.diff(time_s)))
-    settings = imufusion.AhrsSettings()
-    settings.convention = imufusion.CONVENTION_ENU
-    settings.gain = config.gain
-    settings.gyroscope_range = config.gyroscope_range_deg_s
-    settings.acceleration_rejection = config.acceleration_rejection_deg
-    settings.magnetic_rejection = config.magnetic_rejection_deg if mag_uT is not None else 0.0
-    settings.rejection_timeout = config.rejection_timeout_s
-    settings.sample_rate = rate_hz
-    ahrs = imufusion.Ahrs()
-    ahrs.set_settings(settings)
+    ahrs = ahrs_filter(rate_hz, mag_uT is not None, config)
     gyro_deg_s = np.ascontiguousarray(np.degrees(gyro_rad_s))
     acc_g = np.ascontiguousarray(acc_m_s2 / GRAVITY_M_S2)
     out = np.empty((time_s.shape[0], 4))
