@@ -1,5 +1,5 @@
 """Peak memory and time of `ronin predict` on a 5-minute and a 60-minute 200 Hz log, whole-log
-and --chunked, each in its own process (peak RSS from the kernel: ru_maxrss of the child).
+and --chunked, each in its own process (peak RSS from the kernel: the child's VmHWM).
 
     python benchmarks/bench_memory.py [--minutes 5,60] [--model resnet] [--out runs/bench_memory.json]
 
@@ -12,7 +12,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import resource
 import subprocess
 import sys
 import tempfile
@@ -25,9 +24,12 @@ from benchmarks.bench_jobs import cpu_description  # noqa: E402
 
 def _run(args: list[str]) -> tuple[float, float]:
     """(seconds, peak RSS MB) of one `ronin` command in a fresh process."""
-    code = ("import resource, sys; from ronin_cli.cli import cli\n"
+    # VmHWM: the peak of this process's own address space (ru_maxrss would carry the parent's peak
+    # over fork + exec on Linux)
+    code = ("import sys; from ronin_cli.cli import cli\n"
             "try:\n    cli.main(args=sys.argv[1:], standalone_mode=False)\n"
-            "finally:\n    print('MAXRSS', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr)")
+            "finally:\n    print('MAXRSS', [l.split()[1] for l in open('/proc/self/status') if l.startswith('VmHWM')][0],"
+            " file=sys.stderr)")
     began = time.perf_counter()
     done = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True)
     seconds = time.perf_counter() - began

@@ -65,14 +65,21 @@ def main() -> None:
     methods = [m for m in by_method if m.startswith("ronin")] + [m for m in ("pdr", "ndi") if m in by_method]
     sequences = list(next(iter(by_method.values())).keys())
 
-    lines = [f"# RoNIN {arch.upper()} (`{os.path.basename(args.onnx)}`)", ""]
-    what = ("per-frame (sin, cos) of the body heading" if meta.get("ronin.task") == "heading"
-            else "2-D velocity (m/s)")
-    frame = ("the gravity-aligned world frame of the device orientation" if meta.get("ronin.frame", "hacf") == "hacf"
-             else "the device-heading frame (each window turned about the vertical so that x is the "
-                  "phone's own mean heading; the runtime turns the output back)")
-    lines += [f"- Task: {meta.get('ronin.task')} - {what} in {frame}, from windows of world-frame "
-              f"gyro + acceleration.",
+    title = {"ionet": "IONet (the paper's competitor)"}.get(arch, f"RoNIN {arch.upper()}")
+    lines = [f"# {title} (`{os.path.basename(args.onnx)}`)", ""]
+    task = meta.get("ronin.task")
+    what = {"heading": "per-frame (sin, cos) of the body heading",
+            "polar": "each window's polar displacement: its length (m) and its change of walking direction (rad)"
+            }.get(task, "2-D velocity (m/s)")
+    frame = {"hacf": "the gravity-aligned world frame of the device orientation",
+             "device": "no world frame at all",
+             "device_heading": "the device-heading frame (each window turned about the vertical so that x is "
+                               "the phone's own mean heading; the runtime turns the output back)",
+             "device_heading_flip": "the device-heading frame, face-down windows by the flipped device"
+             }.get(meta.get("ronin.frame", "hacf"), meta.get("ronin.frame"))
+    inputs = ("raw device-frame gyro + acceleration" if meta.get("ronin.frame") == "device"
+              else "world-frame gyro + acceleration")
+    lines += [f"- Task: {task} - {what} in {frame}, from windows of {inputs}.",
               f"- Architecture: {arch}, {int(meta.get('ronin.parameters', 0)):,} parameters; window "
               f"{meta.get('ronin.window')} frames at {meta.get('ronin.sample_rate_hz')} Hz; default stride "
               f"{meta.get('ronin.stride')}; output timing `{meta.get('ronin.output_timing')}`.",
