@@ -88,7 +88,8 @@ def run_task(task: BenchTask) -> dict:
     for a bad sequence: the row then carries ``error``)."""
     from ronin_cli.evaluate import evaluate_log_path
 
-    row: dict = {"format": RESULT_FORMAT, "sequence": task.sequence, "method": task.method.name}
+    row: dict = {"format": RESULT_FORMAT, "sequence": task.sequence, "method": task.method.name,
+                 "model_id": model_id(task.method)}
     try:
         result, _ = evaluate_log_path(os.path.join(task.root, task.sequence), task.method.config, task.align,
                                       sync_gt=task.sync_gt)
@@ -121,6 +122,18 @@ def _jsonable(value):
     raise TypeError(f"not JSON: {type(value).__name__}")
 
 
+def model_id(method: MethodSpec) -> str | None:
+    """What identifies a method's model file (name, size, modification time), None for PDR / NDI."""
+    path = method.config.model
+    if not path:
+        return None
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    return f"{os.path.basename(path)}:{st.st_size}:{st.st_mtime_ns}"
+
+
 def finished_row(task: BenchTask) -> dict | None:
     """The saved row of a task that finished (``--resume``), or None: a failed task is run again
     (its cause may have been fixed since)."""
@@ -130,6 +143,8 @@ def finished_row(task: BenchTask) -> dict | None:
     except (OSError, ValueError):
         return None
     if row.get("format") != RESULT_FORMAT or row.get("method") != task.method.name:
+        return None
+    if row.get("model_id") != model_id(task.method):   # the model file changed since: run again
         return None
     if row.get("error") is not None or not os.path.exists(task.stem + ".npz"):
         return None

@@ -61,6 +61,20 @@ def test_tables_failures_and_resume(dataset, tmp_path):
                           on_start=lambda todo, done: seen.append((todo, done)))
     assert seen == [(3, 9)] and again.skipped == 9
     assert json.loads((out / "results.json").read_text())["rows"] == payload["rows"]
+    # a method whose model file changed is run again
+    model = tmp_path / "resnet_copy.onnx"
+    import shutil
+
+    from ronin_cli.shipped import shipped_model_path
+
+    shutil.copyfile(shipped_model_path("resnet"), model)
+    specs = [method_spec("pdr"), method_spec(f"mine={model}")]
+    run_benchmark(str(dataset), {"seen": ["walk0"]}, specs, str(out / "changed"))
+    os.utime(model, ns=(1, 1))
+    counts = []
+    run_benchmark(str(dataset), {"seen": ["walk0"]}, specs, str(out / "changed"), resume=True,
+                  on_start=lambda todo, done: counts.append((todo, done)))
+    assert counts == [(1, 1)]
 
 
 def test_threshold_curve_counts_failures_as_never_under(dataset, tmp_path):
