@@ -7,7 +7,8 @@ import os
 
 from ronin_cli.errors import RoninError
 
-SHIPPED_NAMES = ("resnet", "resnet_int8", "lstm", "tcn", "ionet", "ridi", "heading")
+SHIPPED_NAMES = ("resnet", "resnet_int8", "resnet_light", "resnet_light_int8", "lstm", "tcn", "ionet", "ridi",
+                 "heading")
 DEFAULT_MODEL = "resnet"
 HEADING_MODEL = "heading"
 
