@@ -5,8 +5,8 @@
 For each model: file size; throughput (windows/s, batch 512, onnxruntime on all cores); batch-1
 latency (median and p99 over --latency-runs calls, one thread); the same architecture in
 PyTorch eager (random weights: the cost of a network does not depend on its values) at the same
-settings, for the ratio; and a streaming figure: compute per new velocity in
-``StreamingPredictor`` (one thread; feature rotation + window copy + model call). Also this
+settings, for the ratio; and a streaming figure: ``StreamingPredictor`` fed one sample at a time
+(one thread), the time from a window-completing sample's arrival to its position's return. Also this
 CPU's sgemm rate (torch.mm, 2048^3 float32, all cores) and the fraction of it the fp32 ResNet's
 convolutions reach (its multiply-adds x 2 x windows/s). Prints the CPU and its instruction set
 (AVX2 / AVX-512 / VNNI): int8 gains need the int8 dot-product instructions.
@@ -115,8 +115,10 @@ def _sgemm_gflops(threads: int) -> float:
     return best
 
 
-def _streaming_ms(name: str, seconds: float = 60.0) -> float | None:
-    """Median compute per new velocity of StreamingPredictor (one thread), ms."""
+def _streaming_ms(name: str, seconds: float = 60.0) -> tuple[float, float] | None:
+    """StreamingPredictor fed one sample at a time (one thread): the median and p99 time, ms, from
+    the arrival of a sample that completes a window to the return of the position it makes final
+    (resampling, rotation, the window's model call, interpolation and integration)."""
     from ronin_cli.errors import RoninError
     from ronin_cli.simulate import SimConfig, simulate_walk
     from ronin_cli.streaming import StreamingPredictor
@@ -126,9 +128,16 @@ def _streaming_ms(name: str, seconds: float = 60.0) -> float | None:
     except RoninError:
         return None
     seq = simulate_walk(SimConfig(duration_s=seconds, rate_hz=predictor.rate_hz, seed=2))
+    emitting = []
     for i in range(seq.time_s.shape[0]):   # one sample at a time, as a phone delivers them
-        predictor.push(seq.time_s[i], seq.gyro_rad_s[i], seq.acc_m_s2[i], seq.game_rv_wxyz[i])
-    return statistics.median(predictor.window_latency_s) * 1e3
+        tick = time.perf_counter()
+        out = predictor.push(seq.time_s[i], seq.gyro_rad_s[i], seq.acc_m_s2[i], seq.game_rv_wxyz[i])
+        elapsed = time.perf_counter() - tick
+        if len(out) and out.window_last.any():
+            emitting.append(elapsed)
+    if not emitting:
+        return None
+    return statistics.median(emitting) * 1e3, float(np.percentile(emitting, 99)) * 1e3
 
 
 def main() -> None:
@@ -175,11 +184,12 @@ def main() -> None:
             row["macs_per_window"] = macs
             if sgemm:
                 row["fraction_of_sgemm"] = 2 * macs * row["ort_windows_per_s"] / (sgemm * 1e9)
-        row["stream_ms_per_velocity"] = _streaming_ms(name)
+        stream = _streaming_ms(name)
+        row["stream_ms_median"], row["stream_ms_p99"] = stream if stream else (None, None)
         rows.append(row)
         print(json.dumps({k: (round(v, 4) if isinstance(v, float) else v) for k, v in row.items()}), flush=True)
     print("\n| model | size MB | windows/s (batch) | b1 median / p99 ms | torch windows/s | ort/torch | "
-          "of sgemm | stream ms/velocity |")
+          "of sgemm | stream ms/velocity (median / p99) |")
     print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
     for r in rows:
         def f(key, digits=2):
@@ -187,7 +197,8 @@ def main() -> None:
             return "-" if value is None else f"{value:.{digits}f}"
         print(f"| {r['model']} | {r['size_mb']:.2f} | {r['ort_windows_per_s']:.0f} ({r['batch']}) | "
               f"{r['ort_b1_median_ms']:.2f} / {r['ort_b1_p99_ms']:.2f} | {f('torch_windows_per_s', 0)} | "
-              f"{f('ort_over_torch_throughput')} | {f('fraction_of_sgemm')} | {f('stream_ms_per_velocity')} |")
+              f"{f('ort_over_torch_throughput')} | {f('fraction_of_sgemm')} | "
+              f"{f('stream_ms_median')} / {f('stream_ms_p99')} |")
     os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)
     with open(args.out, "w", encoding="utf-8") as handle:
         json.dump({"cpu": cpu, "sgemm_gflops": sgemm, "threads": args.threads, "models": rows}, handle, indent=1)
