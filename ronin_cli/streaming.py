@@ -134,6 +134,11 @@ class StreamingPredictor:
         self._phasors = _Ring(capacity, 3, np.complex128)
         self._times = _Ring(capacity, 1)
         self._last_raw: tuple | None = None      # (t, gyro, acc, quat) of the newest raw sample
+        self._pending: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []   # frames not yet rotated
+        self._buffer: list[tuple] = []           # raw samples not yet resampled
+        self._buffer_last_t = -np.inf
+        self._buffer_first_t: float | None = None
+        self._pending_frames = 0
         self._t_first: float | None = None
         self._next_grid = 0                      # index of the next uniform frame to produce
         self._next_window = 0                    # start frame of the next window to run
@@ -161,12 +166,31 @@ class StreamingPredictor:
             raise RoninError("samples must be (K,) times with (K, 3) gyro and acceleration [and (K, 4) quaternions]")
         if not (np.isfinite(t).all() and np.isfinite(gyro).all() and np.isfinite(acc).all()):
             raise RoninError("a sample is NaN or infinite")
-        last_t = self._last_raw[0] if self._last_raw is not None else -np.inf
-        if np.any(np.diff(np.concatenate([[last_t], t])) <= 0):
+        last_t = self._buffer_last_t
+        if t[0] <= last_t or (t.shape[0] > 1 and np.any(np.diff(t) <= 0)):
             raise RoninError("sample times must increase strictly")
+        self._buffer_last_t = float(t[-1])
+        if self._buffer_first_t is None:
+            self._buffer_first_t = float(t[0])
+        # Samples wait in a buffer until the next window can run: the resampling, rotation and
+        # model call then happen once per window, not once per sample.
+        self._buffer.append((t, gyro, acc, quat))
+        first = self._t_first if self._t_first is not None else self._buffer_first_t
+        due = first + (self._next_window + self.window - 1) / self.rate_hz
+        if t[-1] < due:
+            return _EMPTY
+        return self._drain()
+
+    def _drain(self) -> StreamOutput:
+        """Resample the buffered samples, add their frames and run the windows they complete."""
+        if not self._buffer:
+            return _EMPTY
+        t, gyro, acc = (np.concatenate([b[i] for b in self._buffer]) for i in range(3))
+        quat = None if self._buffer[0][3] is None else np.concatenate([b[3] for b in self._buffer])
+        self._buffer.clear()
         frames = self._resample(t, gyro, acc, quat)
         if frames is None:
-            return _concat([])
+            return _EMPTY
         outputs = []
         for begin in range(0, frames[0].shape[0], self.block):  # windows run as their frames arrive
             self._add_frames(*(a[begin:begin + self.block] for a in frames))
@@ -175,8 +199,6 @@ class StreamingPredictor:
 
     def _resample(self, t, gyro, acc, quat):
         """Uniform frames (times, gyro, acc, quats) between the previous raw sample and these."""
-        from ronin_cli.core.resample import slerp_quats_wxyz
-
         if self._t_first is None:
             self._t_first = float(t[0])
         if self._last_raw is not None:
@@ -199,17 +221,30 @@ class StreamingPredictor:
             q = self._ahrs.update(g, a)
         else:
             assert q_all is not None
-            q = np.repeat(q_all, grid.shape[0], axis=0) if t_all.shape[0] == 1 else slerp_quats_wxyz(grid, t_all, q_all)
+            q = np.repeat(q_all, grid.shape[0], axis=0) if t_all.shape[0] == 1 else slerp_keyframes(grid, t_all, q_all)
         return grid, g, a, q
 
     def _add_frames(self, grid, gyro, acc, quat) -> None:
+        # raw frames are kept until a window needs them: the rotation then runs once per block,
+        # not once per sample (scipy's per-call cost dominates single samples)
+        self._pending.append((gyro, acc, quat))
+        self._pending_frames += grid.shape[0]
+        self._times.extend(grid[:, None])
+        if self._features.total + self._pending_frames >= self._next_window + self.window:
+            self._featurize()
+
+    def _featurize(self) -> None:
+        if not self._pending:
+            return
+        gyro, acc, quat = (np.concatenate(parts) for parts in zip(*self._pending))
+        self._pending.clear()
+        self._pending_frames = 0
         if self.info.frame == Frame.DEVICE:
             features = np.concatenate([gyro, acc], axis=1).astype(np.float32)
         else:
             features = world_frame_features(gyro, acc, quat)
         self._features.extend(features)
         self._phasors.extend(heading_terms(quat))
-        self._times.extend(grid[:, None])
 
     # --- windows ----------------------------------------------------------------------------
     def _windows(self, starts: list[int]) -> tuple[np.ndarray, np.ndarray | None]:
@@ -303,19 +338,48 @@ class StreamingPredictor:
     def finish(self) -> StreamOutput:
         """The stream has ended: emit the frames still waiting (held velocity after the last
         window centre; a per-frame model's tail from a window flush with the end)."""
+        drained = self._drain()
+        self._featurize()
         n = self._features.total
         if n < self.window or self._emitted >= n:
+            return drained
             return _concat([])
         if self.info.output_timing == OutputTiming.WINDOW_MEAN:
-            return self._emit_interp(n)
+            return _concat([drained, self._emit_interp(n)])
         out = self._run([n - self.window])[0]
         index = np.arange(self._emitted, n)
-        return self._emit(index, out[self.window - (n - self._emitted):])
+        return _concat([drained, self._emit(index, out[self.window - (n - self._emitted):])])
+
+
+def slerp_keyframes(t_new: np.ndarray, t: np.ndarray, quat_wxyz: np.ndarray) -> np.ndarray:
+    """(K, 4) spherical linear interpolation of (N, 4) keyframe quaternions at (K,) times inside
+    [t[0], t[-1]]: the interpolation ``core.resample.slerp_quats_wxyz`` (scipy's Slerp) computes,
+    in plain numpy (scipy's per-call cost dominates when samples come one at a time)."""
+    i = np.clip(np.searchsorted(t, t_new, side="right") - 1, 0, t.shape[0] - 2)
+    frac = ((t_new - t[i]) / (t[i + 1] - t[i]))[:, None]
+    a, b = quat_wxyz[i], quat_wxyz[i + 1]
+    # relative rotation a^-1 b, as scipy's Slerp: the geodesic from a to b
+    aw, av, bw, bv = a[:, :1], a[:, 1:], b[:, :1], b[:, 1:]
+    rw = aw * bw + np.sum(av * bv, axis=1, keepdims=True)
+    rv = aw * bv - bw * av - np.cross(av, bv)
+    flip = rw < 0
+    rw, rv = np.where(flip, -rw, rw), np.where(flip, -rv, rv)
+    norm = np.linalg.norm(rv, axis=1, keepdims=True)
+    half = np.arctan2(norm, rw)                       # half the rotation angle
+    axis = np.divide(rv, norm, out=np.zeros_like(rv), where=norm > 0)
+    sw, sv = np.cos(frac * half), np.sin(frac * half) * axis
+    # a * (sw, sv)
+    out = np.concatenate([aw * sw - np.sum(av * sv, axis=1, keepdims=True),
+                          aw * sv + sw * av + np.cross(av, sv)], axis=1)
+    return out / np.linalg.norm(out, axis=1, keepdims=True)
+
+
+_EMPTY = StreamOutput(np.empty(0), np.empty((0, 2)), np.empty((0, 2)), np.empty(0, dtype=bool))
 
 
 def _concat(parts: list[StreamOutput]) -> StreamOutput:
     parts = [p for p in parts if len(p)]
     if not parts:
-        return StreamOutput(np.empty(0), np.empty((0, 2)), np.empty((0, 2)), np.empty(0, dtype=bool))
+        return _EMPTY
     return StreamOutput(np.concatenate([p.time_s for p in parts]), np.concatenate([p.v_m_s for p in parts]),
                         np.concatenate([p.xy_m for p in parts]), np.concatenate([p.window_last for p in parts]))
