@@ -34,6 +34,9 @@ def cli() -> None:
       ronin evaluate --gt sequence_folder            predict + the paper's metrics
       ronin evaluate --gt DIR --list val.txt         a whole dataset, table and report
       ronin info model.onnx                          what a model says about itself
+      ronin benchmark --gt DIR --group val=val.txt -o out/   the paper's Table 2, report.html
+      ronin stream log.csv                           positions as the samples arrive
+      ronin verify resnet                            a model against its golden vectors
     """
 
 
@@ -75,7 +78,8 @@ def _check_max_gap(max_gap_s: float) -> None:
 def _predict_options(func):
     options = [
         click.option("--model", "model", default=None, metavar="NAME|PATH",
-                     help="A shipped model (resnet, lstm, tcn) or an .onnx file. Implies --method model."),
+                     help="A shipped model (resnet, resnet_int8, resnet_light, lstm, tcn, ionet, ridi) or an "
+                          ".onnx file. Implies --method model."),
         click.option("--method", "methods", multiple=True, type=click.Choice(METHODS),
                      help="model (a RoNIN network), pdr (step counting, 0.67 m/step) or ndi (naive "
                           "double integration). Default: the shipped ResNet when present, else pdr."),
