@@ -71,7 +71,7 @@ def _torch_model(info):
         from ronin_training.models import build_model
     except ImportError:
         return None
-    if info.architecture not in ("resnet", "lstm", "tcn", "ionet", "heading"):
+    if info.architecture not in ("resnet", "resnet_light", "lstm", "tcn", "ionet", "heading"):
         return None
     config = load_config(None, (f"model.window={info.window}", f'model.frame="{info.frame}"'), info.architecture)
     model = build_model(config.model)

@@ -361,7 +361,7 @@ def slerp_keyframes(t_new: np.ndarray, t: np.ndarray, quat_wxyz: np.ndarray) -> 
     # relative rotation a^-1 b, as scipy's Slerp: the geodesic from a to b
     aw, av, bw, bv = a[:, :1], a[:, 1:], b[:, :1], b[:, 1:]
     rw = aw * bw + np.sum(av * bv, axis=1, keepdims=True)
-    rv = aw * bv - bw * av - np.cross(av, bv)
+    rv = aw * bv - bw * av - _cross(av, bv)
     flip = rw < 0
     rw, rv = np.where(flip, -rw, rw), np.where(flip, -rv, rv)
     norm = np.linalg.norm(rv, axis=1, keepdims=True)
@@ -370,8 +370,15 @@ def slerp_keyframes(t_new: np.ndarray, t: np.ndarray, quat_wxyz: np.ndarray) -> 
     sw, sv = np.cos(frac * half), np.sin(frac * half) * axis
     # a * (sw, sv)
     out = np.concatenate([aw * sw - np.sum(av * sv, axis=1, keepdims=True),
-                          aw * sv + sw * av + np.cross(av, sv)], axis=1)
+                          aw * sv + sw * av + _cross(av, sv)], axis=1)
     return out / np.linalg.norm(out, axis=1, keepdims=True)
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(K, 3) cross products, written out (np.cross's axis handling dominates a few rows)."""
+    ax, ay, az = a[:, 0], a[:, 1], a[:, 2]
+    bx, by, bz = b[:, 0], b[:, 1], b[:, 2]
+    return np.stack([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx], axis=1)
 
 
 _EMPTY = StreamOutput(np.empty(0), np.empty((0, 2)), np.empty((0, 2)), np.empty(0, dtype=bool))
