@@ -241,6 +241,9 @@ class StreamingPredictor:
         self._pending_frames = 0
         if self.info.frame == Frame.DEVICE:
             features = np.concatenate([gyro, acc], axis=1).astype(np.float32)
+        elif gyro.shape[0] <= SMALL_BLOCK:
+            # the rotation of core.frame.world_frame_features, written out for a few frames
+            features = np.concatenate([_rotate(quat, gyro), _rotate(quat, acc)], axis=1).astype(np.float32)
         else:
             features = world_frame_features(gyro, acc, quat)
         self._features.extend(features)
@@ -372,6 +375,17 @@ def slerp_keyframes(t_new: np.ndarray, t: np.ndarray, quat_wxyz: np.ndarray) -> 
     out = np.concatenate([aw * sw - np.sum(av * sv, axis=1, keepdims=True),
                           aw * sv + sw * av + _cross(av, sv)], axis=1)
     return out / np.linalg.norm(out, axis=1, keepdims=True)
+
+
+SMALL_BLOCK = 64   # up to this many frames, the numpy rotation beats scipy's per-call cost
+
+
+def _rotate(quat_wxyz: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """(K, 3) vectors rotated by (K, 4) unit quaternions (device -> world):
+    v + 2 w (u x v) + 2 u x (u x v), u the vector part."""
+    w, u = quat_wxyz[:, :1], quat_wxyz[:, 1:]
+    t = 2.0 * _cross(u, v)
+    return v + w * t + _cross(u, t)
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
