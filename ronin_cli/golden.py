@@ -138,7 +138,9 @@ class StageCheck:
 def verify(model_path: str, vectors_path: str | None = None) -> list[StageCheck]:
     """Recompute each stage of ``model_path`` from its vectors' raw samples and compare."""
     from ronin_cli.imulog import ImuLog
+    from ronin_cli.inference.model import load_model
 
+    load_model(model_path)   # a file that is no ronin model is said so first
     path = vectors_path or golden_path(model_path)
     if not os.path.exists(path):
         raise RoninError("no golden vectors for this model", path=path,

@@ -58,3 +58,10 @@ def test_the_shipped_mobile_model_matches_its_onnx():
     x[:, 5] += 9.8
     np.testing.assert_allclose(b.run(None, {"imu": x})[0], a.run(None, {"imu": x})[0], atol=1e-5)
     assert b.get_modelmeta().custom_metadata_map["ronin.architecture"] == "resnet"
+
+
+def test_verify_names_a_file_that_is_no_model(tmp_path):
+    bad = tmp_path / "x.onnx"
+    bad.write_text("hello")
+    result = CliRunner().invoke(cli, ["verify", str(bad)])
+    assert result.exit_code != 0 and "not a ronin model" in result.output
