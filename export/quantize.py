@@ -38,8 +38,8 @@ def calibration_windows(model_path: str, root: str, names: list[str], max_window
     """(K, 6, W) float32 input windows of the model at ``model_path`` from the sequences ``root/name``:
     read, resampled and rotated exactly as ``ronin predict`` does (the model's own rate, frame and
     training orientation), an equal share of random windows from each sequence."""
-    from ronin_cli.core.features import model_inputs
-    from ronin_cli.core.frame import HEADING_FRAMES, phasor_cumsum, rotate_windows_about_z, window_yaw_rad
+    from ronin_cli.core.features import features_in_frame, model_inputs
+    from ronin_cli.core.frame import model_windows
     from ronin_cli.inference.model import load_model
     from ronin_cli.io import read_log
 
@@ -50,20 +50,12 @@ def calibration_windows(model_path: str, root: str, names: list[str], max_window
     out = []
     for name in names:
         inputs = model_inputs(read_log(os.path.join(root, name)), info.sample_rate_hz, orientation)
-        if info.frame == "device":
-            features = np.concatenate([inputs.uniform.gyro_rad_s, inputs.uniform.acc_m_s2], axis=1)
-        else:
-            features = inputs.features
+        features = features_in_frame(inputs, info.frame)
         n = features.shape[0]
         if n < info.window:
             continue
         starts = np.sort(rng.choice(n - info.window + 1, size=min(per_sequence, n - info.window + 1), replace=False))
-        windows = np.ascontiguousarray(
-            np.lib.stride_tricks.sliding_window_view(features, info.window, axis=0)[starts], dtype=np.float32)
-        if info.frame in HEADING_FRAMES:
-            windows = rotate_windows_about_z(windows, -window_yaw_rad(phasor_cumsum(inputs.quat_wxyz), starts,
-                                                                       info.window, info.frame))
-        out.append(windows)
+        out.append(model_windows(features, starts, info.window, info.frame, inputs.quat_wxyz))
     if not out:
         raise ExportError("no calibration windows: every calibration sequence is shorter than the model's window")
     return np.concatenate(out)[:max_windows]

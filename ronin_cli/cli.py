@@ -766,7 +766,7 @@ def _device_heading_windows(log_path: str, window: int = 200, count: int = 16):
     import numpy as np
 
     from ronin_cli.core.features import model_inputs
-    from ronin_cli.core.frame import phasor_cumsum, rotate_windows_about_z, window_yaw_rad
+    from ronin_cli.core.frame import model_windows
     from ronin_cli.io import read_log
 
     inputs = model_inputs(read_log(log_path), 100.0)
@@ -774,9 +774,7 @@ def _device_heading_windows(log_path: str, window: int = 200, count: int = 16):
     if n < window:
         return None
     starts = np.linspace(0, n - window, count).astype(np.int64)
-    views = np.lib.stride_tricks.sliding_window_view(inputs.features, window, axis=0)[starts]
-    yaw = window_yaw_rad(phasor_cumsum(inputs.quat_wxyz), starts, window)
-    return rotate_windows_about_z(np.ascontiguousarray(views), -yaw)
+    return model_windows(inputs.features, starts, window, "device_heading", inputs.quat_wxyz)
 
 
 def main() -> None:

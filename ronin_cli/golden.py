@@ -54,8 +54,8 @@ def _walk(seconds: float = 8.0, raw_rate_hz: float = 120.0, seed: int = 5):
 
 
 def _stages(model_path: str, log, max_windows: int) -> dict:
-    from ronin_cli.core.features import model_inputs
-    from ronin_cli.core.frame import HEADING_FRAMES, phasor_cumsum, rotate_windows_about_z, window_yaw_rad
+    from ronin_cli.core.features import features_in_frame, model_inputs
+    from ronin_cli.core.frame import model_windows
     from ronin_cli.inference.model import load_model
     from ronin_cli.inference.runner import _run, window_starts
     from ronin_cli.predict import PredictConfig, predict
@@ -64,14 +64,9 @@ def _stages(model_path: str, log, max_windows: int) -> dict:
     info = model.info
     inputs = model_inputs(log, info.sample_rate_hz, "device")
     uniform = inputs.uniform
-    features = inputs.features if info.frame != "device" else np.concatenate(
-        [uniform.gyro_rad_s, uniform.acc_m_s2], axis=1).astype(np.float32)
+    features = features_in_frame(inputs, info.frame)
     starts = window_starts(features.shape[0], info.window, info.stride)[:max_windows]
-    windows = np.ascontiguousarray(np.lib.stride_tricks.sliding_window_view(features, info.window, axis=0)[starts],
-                                   dtype=np.float32)
-    if info.frame in HEADING_FRAMES:
-        windows = rotate_windows_about_z(windows, -window_yaw_rad(phasor_cumsum(inputs.quat_wxyz), starts,
-                                                                   info.window, info.frame))
+    windows = model_windows(features, starts, info.window, info.frame, inputs.quat_wxyz)
     outputs = _run(model, windows)
     task_config = PredictConfig(method="model", model=model_path, orientation="device", heading="off", threads=1)
     if info.task == "heading":

@@ -9,7 +9,7 @@ import numpy as np
 
 from ronin_cli.choices import METHODS, Task  # noqa: F401 - re-exported
 from ronin_cli.core.baselines import PdrConfig, ndi_velocity, pdr_positions
-from ronin_cli.core.features import model_inputs
+from ronin_cli.core.features import features_in_frame, model_inputs
 from ronin_cli.core.frame import device_heading_rad, to_world
 from ronin_cli.core.integrate import integrate_velocity, velocity_from_positions
 from ronin_cli.core.orientation import ORIENTATIONS, choose_orientation  # noqa: F401 - re-exported
@@ -119,7 +119,7 @@ def _predict(log: ImuLog, config: PredictConfig) -> Trajectory:
 
             # IONet's heading is relative; start it along the device's heading over its first window
             start = _mean_angle(device_heading_rad(quat[: model.info.window]))
-            raw = np.concatenate([uniform.gyro_rad_s, uniform.acc_m_s2], axis=1).astype(np.float32)
+            raw = features_in_frame(inputs, model.info.frame)
             velocity, _ = predict_polar(model, t, raw, start, stride=config.stride,
                                         batch_size=config.batch_size)
             notes.append("polar model (IONet): raw device-frame IMU, walking direction integrated "

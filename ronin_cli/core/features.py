@@ -31,3 +31,11 @@ def model_inputs(log: ImuLog, rate_hz: float, orientation: str = "auto") -> Mode
     uniform = resample_log(log, rate_hz)
     quat, note = choose_orientation(uniform, orientation)
     return ModelInputs(uniform, quat, world_frame_features(uniform.gyro_rad_s, uniform.acc_m_s2, quat), note)
+
+
+def features_in_frame(inputs: ModelInputs, frame: str) -> np.ndarray:
+    """(N, 6) float32 inputs for a model in ``frame``: the world-frame features, or for a
+    ``device`` frame model (IONet) the raw device-frame gyro and acceleration."""
+    if frame == "device":
+        return np.concatenate([inputs.uniform.gyro_rad_s, inputs.uniform.acc_m_s2], axis=1).astype(np.float32)
+    return inputs.features

@@ -117,6 +117,22 @@ def window_yaw_rad(cumsum: np.ndarray, starts: np.ndarray, window: int,
     return span_yaw_rad(cumsum, starts, starts + window, frame)
 
 
+def model_windows(features: np.ndarray, starts: np.ndarray, window: int, frame: str,
+                  quat_wxyz: np.ndarray | None = None) -> np.ndarray:
+    """(K, 6, window) float32: the windows of (N, 6) ``features`` at (K,) ``starts`` as a model in
+    ``frame`` is fed them (a device-heading frame's turned by minus each window's heading, from
+    the (N, 4) ``quat_wxyz`` the features were rotated with). ``inference.runner.run_windows``
+    does the same batch by batch."""
+    starts = np.asarray(starts, dtype=np.int64)
+    windows = np.ascontiguousarray(np.lib.stride_tricks.sliding_window_view(features, window, axis=0)[starts],
+                                   dtype=np.float32)
+    if frame in HEADING_FRAMES:
+        if quat_wxyz is None:
+            raise ValueError(f"frame {frame!r} needs the device orientation")
+        windows = rotate_windows_about_z(windows, -window_yaw_rad(phasor_cumsum(quat_wxyz), starts, window, frame))
+    return windows
+
+
 def rotate_windows_about_z(windows: np.ndarray, angle_rad: np.ndarray) -> np.ndarray:
     """(B, 6, W) windows of gyro + acceleration rotated about z by (B,) angles (counter-clockwise);
     returns a new float32 array."""
