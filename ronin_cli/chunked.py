@@ -15,7 +15,7 @@ import io
 import numpy as np
 
 from ronin_cli.errors import RoninError
-from ronin_cli.io.ronin_csv import IMU_COLUMNS, QUAT_COLUMNS, TRAJECTORY_COLUMNS
+from ronin_cli.io.ronin_csv import TRAJECTORY_COLUMNS, streamed_columns
 
 CHUNK_ROWS = 50_000
 
@@ -44,17 +44,10 @@ def predict_csv_chunked(path: str, output: str, model: str | None, orientation: 
             for block in reader:
                 block.columns = [str(c).strip() for c in block.columns]
                 if predictor is None:
-                    missing = [c for c in IMU_COLUMNS if c not in block.columns]
-                    if missing:
-                        raise RoninError(f"--chunked reads ronin CSV logs; missing column(s) {', '.join(missing)}",
-                                         path=path, hint=f"Header: {','.join(IMU_COLUMNS + QUAT_COLUMNS)}")
-                    has_quat = all(c in block.columns for c in QUAT_COLUMNS)
-                    mode = orientation if orientation != "auto" else ("device" if has_quat else "ahrs")
-                    if mode == "device" and not has_quat:
-                        raise RoninError("--orientation device needs qw,qx,qy,qz columns", path=path)
+                    used, mode = streamed_columns(list(block.columns), orientation, path)
+                    has_quat = "qw" in used
                     predictor = StreamingPredictor(model, orientation=mode, stride=stride, threads=threads,
                                                    start_xy_m=start_xy_m, block_frames=chunk_rows)
-                    used = IMU_COLUMNS + (QUAT_COLUMNS if has_quat else [])
                 try:
                     values = block[used].to_numpy(dtype=np.float64)
                 except ValueError:

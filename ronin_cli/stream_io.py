@@ -10,7 +10,7 @@ from typing import IO
 import numpy as np
 
 from ronin_cli.errors import RoninError
-from ronin_cli.io.ronin_csv import IMU_COLUMNS, QUAT_COLUMNS
+from ronin_cli.io.ronin_csv import streamed_columns
 
 BATCH_LINES = 64        # lines parsed per push when they are already there (a file, a pipe burst)
 POLL_S = 0.05
@@ -52,15 +52,9 @@ def run_stream(source: str, model: str | None, orientation: str | None, stride: 
         if header is None:
             raise RoninError("the stream is empty", path=source)
         columns = [c.strip() for c in header.strip().split(",")]
-        missing = [c for c in IMU_COLUMNS if c not in columns]
-        if missing:
-            raise RoninError(f"the stream's header lacks {', '.join(missing)}", path=source,
-                             hint=f"First line: {','.join(IMU_COLUMNS + QUAT_COLUMNS)}")
-        has_quat = all(c in columns for c in QUAT_COLUMNS)
-        mode = orientation or ("device" if has_quat else "ahrs")
-        if mode == "device" and not has_quat:
-            raise RoninError("--orientation device needs qw,qx,qy,qz columns", path=source)
-        index = [columns.index(c) for c in IMU_COLUMNS + (QUAT_COLUMNS if has_quat else [])]
+        used, mode = streamed_columns(columns, orientation, source)
+        has_quat = "qw" in used
+        index = [columns.index(c) for c in used]
         predictor = StreamingPredictor(model, orientation=mode, stride=stride, start_xy_m=start_xy_m)
         out.write("time_s,x_m,y_m,vx_m_s,vy_m_s\n")
         out.flush()
