@@ -64,9 +64,10 @@ def predict_csv_chunked(path: str, output: str, model: str | None, orientation: 
             raise RoninError(f"cannot parse as CSV ({str(exc).splitlines()[0]})", path=path) from None
         if predictor is None:
             raise RoninError("file has no data rows", path=path)
-        if predictor._features.total < predictor.window:
+        tail = predictor.finish()
+        if predictor.frames < predictor.window:
             raise RoninError(f"the log is shorter than one model window ({predictor.window} frames)", path=path)
-        rows_out += _write(handle, predictor.finish())
+        rows_out += _write(handle, tail)
     return {"rows_in": rows_in, "rows_out": rows_out, "orientation": predictor.orientation,
             "model": predictor.info.path}
 

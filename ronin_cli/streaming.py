@@ -151,6 +151,11 @@ class StreamingPredictor:
         # compute time of the latest windows, s (bounded: constant memory however long the stream)
         self.window_latency_s: deque[float] = deque(maxlen=4096)
 
+    @property
+    def frames(self) -> int:
+        """Frames on the model's clock so far (resampled and rotated)."""
+        return self._features.total
+
     # --- input --------------------------------------------------------------------------------
     def push(self, time_s, gyro_rad_s, acc_m_s2, quat_wxyz=None) -> StreamOutput:
         """Add samples ((K,) s and (K, 3) / (K, 4) arrays, or one sample's scalars / (3,) / (4,));
