@@ -3,9 +3,10 @@
 The file is read in blocks of rows (pandas' chunked reader), every block pushed through
 ``StreamingPredictor`` and the trajectory rows it makes final written at once, so neither the log
 nor the trajectory is ever held whole: memory stays flat and time grows linearly with the log.
-The trajectory is the one ``ronin predict --orientation device`` (or ``ahrs``) writes; the
-whole-log checks of the normal path (``auto`` orientation's consistency score, the plausibility
-scan) need the whole log and are not made, beyond finite values and increasing times.
+The trajectory is the one ``ronin predict --orientation device`` (or ``ahrs``) writes; ``auto``
+judges the device orientation on the log's first minute (``core.orientation.STREAM_EVIDENCE_S``)
+rather than the whole log. The plausibility scan of the normal path needs the whole log and is
+not made, beyond finite values and increasing times.
 """
 
 from __future__ import annotations
@@ -69,7 +70,7 @@ def predict_csv_chunked(path: str, output: str, model: str | None, orientation: 
             raise RoninError(f"the log is shorter than one model window ({predictor.window} frames)", path=path)
         rows_out += _write(handle, tail)
     return {"rows_in": rows_in, "rows_out": rows_out, "orientation": predictor.orientation,
-            "model": predictor.info.path}
+            "orientation_note": predictor.orientation_note, "model": predictor.info.path}
 
 
 def _write(handle, result) -> int:

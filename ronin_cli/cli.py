@@ -163,7 +163,8 @@ def _executor(jobs: int, scheduler: str | None):
 @click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors.")
 @click.option("--chunked", is_flag=True,
               help="Read a ronin CSV log block by block and write the trajectory as it goes: constant "
-                   "memory for logs of any length (a model, orientation device or ahrs; no heading).")
+                   "memory for logs of any length (a model, no heading; orientation auto is judged on "
+                   "the first minute).")
 @_executor_options
 @_predict_options
 def predict(logs, output, output_format, start, plot_path, quiet, chunked, jobs, scheduler, model, methods, fmt,
@@ -238,7 +239,7 @@ def _predict_chunked(log, output, output_format, plot_path, quiet, config, fmt, 
                                config.threads, config.start_xy_m)
     if not quiet:
         click.echo(f"{log}: {done['rows_in']:,} samples -> {done['rows_out']:,} trajectory rows ({done['model']}, "
-                   f"orientation {done['orientation']}, chunked) -> {output}", err=True)
+                   f"orientation {done['orientation']}, chunked) -> {output}\n  {done['orientation_note']}", err=True)
 
 
 def _predict_many(logs, out_dir, output_format, plot_path, quiet, config, fmt, max_gap_s, executor) -> None:
@@ -621,9 +622,11 @@ def benchmark(gt_root, groups, methods, out_dir, align, orientation, sync_gt, re
 @cli.command()
 @click.argument("source", default="-", type=click.Path(allow_dash=True))
 @click.option("--model", default=None, metavar="NAME|PATH", help="A velocity model (default: the shipped ResNet).")
-@click.option("--orientation", type=click.Choice(["device", "ahrs"]), default=None,
-              help="device: the qw,qx,qy,qz columns; ahrs: estimated as the samples come. Default: "
-                   "device when the header has them, else ahrs.")
+@click.option("--orientation", type=click.Choice(["device", "ahrs", "auto"]), default=None,
+              help="device: the qw,qx,qy,qz columns; ahrs: estimated as the samples come; auto: "
+                   "predict's rule (the device's own unless its yaw departs from its gyro), judged "
+                   "on the first minute, which the output waits for. Default: device when the "
+                   "header has them, else ahrs.")
 @click.option("--stride", type=click.IntRange(min=1), default=None, help="Frames between windows (the model's).")
 @click.option("--follow", is_flag=True, help="Keep reading SOURCE as it grows (a log being written), "
                                              "until Ctrl-C or --idle-timeout.")

@@ -62,13 +62,22 @@ def run_stream(source: str, model: str | None, orientation: str | None, stride: 
         batch: list[list[float]] = []
         number = 1
 
+        announced = [False]
+
+        def announce() -> None:
+            if not announced[0] and predictor.orientation_chosen:
+                sys.stderr.write(predictor.orientation_note + "\n")
+                announced[0] = True
+
         def flush_batch() -> int:
             if not batch:
                 return 0
             values = np.asarray(batch)
             batch.clear()
             q = values[:, 7:11] if has_quat else None
-            return _write(predictor.push(values[:, 0], values[:, 1:4], values[:, 4:7], q), out, every_frame)
+            written = _write(predictor.push(values[:, 0], values[:, 1:4], values[:, 4:7], q), out, every_frame)
+            announce()
+            return written
 
         for line in lines:
             number += 1
@@ -85,6 +94,7 @@ def run_stream(source: str, model: str | None, orientation: str | None, stride: 
                 rows += flush_batch()
         rows += flush_batch()
         rows += _write(predictor.finish(), out, every_frame)
+        announce()
         return rows
     finally:
         if handle is not sys.stdin:

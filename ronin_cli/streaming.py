@@ -10,13 +10,22 @@ they are final: a window-mean model's velocity at a frame depends on the two win
 around it, so a frame is emitted once the window centred after it has run (a latency of half
 a window); a per-frame model's frames once the window that ends with them has run.
 
-fed a whole log, the stream gives the trajectory ``ronin predict`` gives on that log (same
+Fed a whole log, the stream gives the trajectory ``ronin predict`` gives on that log (same
 resampling, features, windows, interpolation and trapezoidal integration), up to float
-rounding. Memory: the last 2 windows of frames, whatever the stream's length.
+rounding, and the same bits however the stream is cut into pushes. Memory: the last 2 windows
+of frames and the raw samples of one window, whatever the stream's length.
+
+The per-window work is written for a phone's core: samples wait in a buffer and the whole
+pipeline (Slerp, rotation, heading, model call, interpolation, integration) runs once per window
+on all of them in a few dozen numpy operations; one window's model call uses buffers bound to
+the session. Every quaternion quantity the pipeline needs is quadratic in the quaternion, so one
+matrix product gives them all (``_quadratic_terms``).
 """
 
 from __future__ import annotations
 
+import math
+import time
 from collections import deque
 from dataclasses import dataclass
 
@@ -25,12 +34,10 @@ import numpy as np
 from ronin_cli.choices import Frame, OutputTiming, Task
 from ronin_cli.core.frame import (
     HEADING_FRAMES,
-    heading_terms,
-    rotate_about_z,
     rotate_windows_about_z,
-    world_frame_features,
     yaw_of_sums,
 )
+from ronin_cli.core.orientation import STREAM_EVIDENCE_S
 from ronin_cli.errors import RoninError
 from ronin_cli.imulog import GRAVITY_M_S2
 
@@ -61,15 +68,15 @@ class _Ring:
         self.total = 0           # rows ever appended
 
     def extend(self, rows: np.ndarray) -> None:
-        for begin in range(0, rows.shape[0], self.capacity):
-            part = rows[begin:begin + self.capacity]
-            if self.length + part.shape[0] > self.data.shape[0]:
-                keep = min(self.length, self.capacity)
-                self.data[:keep] = self.data[self.length - keep:self.length]
-                self.length = keep
-            self.data[self.length:self.length + part.shape[0]] = part
-            self.length += part.shape[0]
-            self.total += part.shape[0]
+        """Append (K, C) rows, K at most ``capacity``."""
+        k = rows.shape[0]
+        if self.length + k > self.data.shape[0]:
+            keep = min(self.length, self.capacity)
+            self.data[:keep] = self.data[self.length - keep:self.length]
+            self.length = keep
+        self.data[self.length:self.length + k] = rows
+        self.length += k
+        self.total += k
 
     def rows(self, first: int, count: int) -> np.ndarray:
         """Rows ``first .. first + count`` by absolute index (they must still be held)."""
@@ -77,6 +84,33 @@ class _Ring:
         if offset < 0 or offset + count > self.length:
             raise IndexError("rows no longer held")
         return self.data[offset:offset + count]
+
+
+# columns of a raw sample row: time s, device gyro rad/s, device acceleration m/s^2, quat wxyz
+_RAW_COLUMNS = 11
+
+
+class _RawBuffer:
+    """Raw sample rows (time, gyro, acc, quat) not yet resampled, after the newest resampled one
+    (the left bracket of the next interpolation). Grows only to the most samples pushed between
+    two windows (or in one call)."""
+
+    def __init__(self) -> None:
+        self.data = np.zeros((64, _RAW_COLUMNS))
+        self.n = 0
+        self.normalised = 0     # rows whose quaternion is already made unit
+
+    def slot(self, k: int) -> np.ndarray:
+        """The next ``k`` rows, to be filled, then kept by :meth:`commit`."""
+        if self.n + k > self.data.shape[0]:
+            grown = np.zeros((max(2 * self.data.shape[0], self.n + k), _RAW_COLUMNS))
+            grown[:self.n] = self.data[:self.n]
+            self.data = grown
+        return self.data[self.n:self.n + k]
+
+    def keep_last(self) -> None:
+        self.data[0] = self.data[self.n - 1]
+        self.n = self.normalised = 1
 
 
 class _Ahrs:
@@ -101,11 +135,14 @@ class StreamingPredictor:
     """Velocity and position of a stream of IMU samples (see the module docstring).
 
     ``model``: a shipped name or ONNX path (a velocity model); ``orientation``: ``device`` (the
-    samples carry ``quat_wxyz``) or ``ahrs`` (estimated incrementally); ``stride``: frames between
+    samples carry ``quat_wxyz``), ``ahrs`` (estimated incrementally) or ``auto`` (the rule of
+    ``ronin predict --orientation auto``, judged on the stream's first
+    ``core.orientation.STREAM_EVIDENCE_S`` seconds, which wait for it; ``orientation`` and
+    ``orientation_note`` then say what was chosen and why); ``stride``: frames between
     windows (the model's default); ``threads``: onnxruntime threads (1: a phone's core);
-    ``block_frames``: frames taken in at once before the ready windows run as one batch (0: one
-    stride at a time, the lowest latency; a file read in blocks uses its block size: memory is
-    then that many frames, still independent of the stream's length).
+    ``block_frames``: the most frames resampled and rotated at once before the windows they
+    complete run as one batch (a file read in blocks uses its block size: memory is then that
+    many frames, still independent of the stream's length).
     """
 
     def __init__(self, model: str | None = None, orientation: str = "device", stride: int | None = None,
@@ -113,9 +150,8 @@ class StreamingPredictor:
         from ronin_cli.inference.model import load_model
         from ronin_cli.shipped import DEFAULT_MODEL, resolve_model
 
-        if orientation not in ("device", "ahrs"):
-            raise RoninError(f"a stream's orientation is 'device' or 'ahrs', not {orientation!r}",
-                             hint="'auto' needs the whole log; choose one")
+        if orientation not in ("device", "ahrs", "auto"):
+            raise RoninError(f"a stream's orientation is 'device', 'ahrs' or 'auto', not {orientation!r}")
         self.model = load_model(resolve_model(model or DEFAULT_MODEL), threads=threads)
         info = self.model.info
         if info.task != Task.VELOCITY:
@@ -127,270 +163,446 @@ class StreamingPredictor:
         if not 1 <= self.stride <= self.window:
             raise RoninError(f"stride must be between 1 and the model's window ({self.window})", path=info.path)
         self.orientation = orientation
+        self.orientation_note = {"device": "orientation: the device's own, as asked",
+                                 "ahrs": "orientation: estimated by AHRS (imufusion) without magnetometer, as asked",
+                                 "auto": "orientation: not chosen yet"}[orientation]
+        self._deciding = orientation == "auto"
         self._ahrs = _Ahrs(self.rate_hz) if orientation == "ahrs" else None
+        self._heading = info.frame in HEADING_FRAMES
+        self._window_mean = info.output_timing == OutputTiming.WINDOW_MEAN
+        self._run_args = ([info.output_name], info.input_name)
+        self._one = self._bind_one_window()
         self.block = max(self.stride, int(block_frames))
         capacity = 2 * self.window + self.block
         self._features = _Ring(capacity, 6, np.float32)
-        self._phasors = _Ring(capacity, 3, np.complex128)
-        self._times = _Ring(capacity, 1)
-        self._last_raw: tuple | None = None      # (t, gyro, acc, quat) of the newest raw sample
-        self._pending: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []   # frames not yet rotated
-        self._buffer: list[tuple] = []           # raw samples not yet resampled
-        self._buffer_last_t = -np.inf
-        self._buffer_first_t: float | None = None
-        self._pending_frames = 0
-        self._t_first: float | None = None
+        # heading frames: per-frame phasors (core.frame.heading_terms; only (w + iz)^2 unless flipped)
+        self._phasor_columns = 3 if info.frame == Frame.DEVICE_HEADING_FLIP else 1
+        self._phasors = _Ring(capacity, self._phasor_columns, np.complex128)
+        self._raw = _RawBuffer()
+        self._rows: list[tuple] = []             # single samples not yet in the raw buffer
+        self._last_t = -np.inf                   # the newest raw sample's time
+        self._t_first: float | None = None       # frame k is at t_first + k / rate_hz
+        self._due_t = np.inf                     # the raw time that completes the next window
         self._next_grid = 0                      # index of the next uniform frame to produce
         self._next_window = 0                    # start frame of the next window to run
         # integration state: frames emitted so far, the last emitted frame's time and velocity
         self._emitted = 0
-        self._last_t: float | None = None
-        self._last_v = np.zeros(2)
-        self._xy = np.asarray(start_xy_m, dtype=np.float64)
-        self._centres: list[tuple[float, np.ndarray]] = []   # window-mean: the last window centre
+        self._v_last: complex | None = None            # as vx + i vy
+        self._xy = complex(start_xy_m[0], start_xy_m[1])
+        self._centre: tuple[float, complex] | None = None   # window-mean: the last centre, vx + i vy
         # compute time of the latest windows, s (bounded: constant memory however long the stream)
         self.window_latency_s: deque[float] = deque(maxlen=4096)
+
+    def _bind_one_window(self) -> tuple[np.ndarray, np.ndarray, object] | None:
+        """(input, output, binding): fixed buffers for one window, bound to the session, so that
+        a live stream's model call copies nothing (None where the output's shape is not known)."""
+        import onnxruntime as ort
+
+        shape = (1, 2) if self._window_mean else (1, self.window, 2)
+        try:
+            x = np.zeros((1, 6, self.window), dtype=np.float32)
+            y = np.zeros(shape, dtype=np.float32)
+            binding = self.model.session.io_binding()
+            binding.bind_ortvalue_input(self.info.input_name, ort.OrtValue.ortvalue_from_numpy(x))
+            binding.bind_output(self.info.output_name, "cpu", 0, np.float32, list(shape), y.ctypes.data)
+            self.model.session.run_with_iobinding(binding)    # the shapes hold
+        except Exception:  # onnxruntime raises its own types; the unbound path works for every model
+            return None
+        return x, y, binding
+
+    @property
+    def orientation_chosen(self) -> bool:
+        """False while ``auto`` still waits for its evidence."""
+        return not self._deciding
 
     @property
     def frames(self) -> int:
         """Frames on the model's clock so far (resampled and rotated)."""
         return self._features.total
 
+    def _frame_time(self, index):
+        assert self._t_first is not None
+        return self._t_first + np.asarray(index) / self.rate_hz
+
     # --- input --------------------------------------------------------------------------------
     def push(self, time_s, gyro_rad_s, acc_m_s2, quat_wxyz=None) -> StreamOutput:
         """Add samples ((K,) s and (K, 3) / (K, 4) arrays, or one sample's scalars / (3,) / (4,));
         returns the frames that became final."""
-        t = np.atleast_1d(np.asarray(time_s, dtype=np.float64))
-        gyro = np.atleast_2d(np.asarray(gyro_rad_s, dtype=np.float64))
-        acc = np.atleast_2d(np.asarray(acc_m_s2, dtype=np.float64))
-        quat = None if quat_wxyz is None else np.atleast_2d(np.asarray(quat_wxyz, dtype=np.float64))
-        if self.orientation == "device" and quat is None:
-            raise RoninError("orientation 'device' needs quat_wxyz with every sample",
-                             hint="Use orientation 'ahrs' for a stream without one")
-        if not (gyro.shape == acc.shape == (t.shape[0], 3)) or (quat is not None and quat.shape != (t.shape[0], 4)):
+        if quat_wxyz is None and self._ahrs is None:
+            if self._deciding and self._t_first is None:   # auto, and the stream has no orientation
+                self._decide()
+            else:
+                raise RoninError("orientation 'device' needs quat_wxyz with every sample",
+                                 hint="Use orientation 'ahrs' for a stream without one")
+        if isinstance(time_s, _SCALARS):
+            row = self._one_sample(time_s, gyro_rad_s, acc_m_s2, quat_wxyz)
+            if row is not None:   # one sample given as scalars and flat sequences: the cheap path
+                self._rows.append(row)
+                return self._accepted(row[0], row[0])
+        t = np.asarray(time_s, dtype=np.float64)
+        k = 1 if t.ndim == 0 else t.shape[0]
+        if t.ndim > 1 or not (_shape_ok(gyro_rad_s, k, 3) and _shape_ok(acc_m_s2, k, 3)
+                              and (quat_wxyz is None or _shape_ok(quat_wxyz, k, 4))):
             raise RoninError("samples must be (K,) times with (K, 3) gyro and acceleration [and (K, 4) quaternions]")
-        if not (np.isfinite(t).all() and np.isfinite(gyro).all() and np.isfinite(acc).all()):
+        if k == 0:
+            return _EMPTY
+        self._flush_rows()
+        rows = self._raw.slot(k)
+        rows[:, 0] = t
+        rows[:, 1:4] = gyro_rad_s
+        rows[:, 4:7] = acc_m_s2
+        if quat_wxyz is not None:
+            rows[:, 7:11] = quat_wxyz
+        total = rows.sum()
+        if total - total != 0:   # NaN or infinite somewhere, in one reduction
             raise RoninError("a sample is NaN or infinite")
-        last_t = self._buffer_last_t
-        if t[0] <= last_t or (t.shape[0] > 1 and np.any(np.diff(t) <= 0)):
+        if rows[0, 0] <= self._last_t or (k > 1 and np.any(rows[1:, 0] <= rows[:-1, 0])):
             raise RoninError("sample times must increase strictly")
-        self._buffer_last_t = float(t[-1])
-        if self._buffer_first_t is None:
-            self._buffer_first_t = float(t[0])
-        # Samples wait in a buffer until the next window can run: the resampling, rotation and
-        # model call then happen once per window, not once per sample.
-        self._buffer.append((t, gyro, acc, quat))
-        first = self._t_first if self._t_first is not None else self._buffer_first_t
-        due = first + (self._next_window + self.window - 1) / self.rate_hz
-        if t[-1] < due:
+        if quat_wxyz is not None and ((rows[:, 7:11] * rows[:, 7:11]) @ _ONES4).min() < 1e-12:
+            raise RoninError("a quaternion is zero")
+        self._raw.n += k
+        return self._accepted(float(rows[0, 0]), float(rows[-1, 0]))
+
+    def _one_sample(self, time_s, gyro_rad_s, acc_m_s2, quat_wxyz) -> tuple | None:
+        """The raw row of one sample given as a scalar time and flat (3,) / (4,) sequences,
+        checked; None for any other shape (the general path takes it)."""
+        parts = []
+        for values in (gyro_rad_s, acc_m_s2, _ZERO4 if quat_wxyz is None else quat_wxyz):
+            if isinstance(values, np.ndarray):
+                if values.ndim != 1:
+                    return None
+                values = values.tolist()
+            parts.append(values)
+        try:
+            row = (float(time_s), *parts[0], *parts[1], *parts[2])
+            total = sum(row)
+        except TypeError:
+            raise RoninError("a sample is not numbers") from None
+        if len(row) != _RAW_COLUMNS or len(parts[0]) != 3 or len(parts[1]) != 3:
+            raise RoninError("one sample is a time with (3,) gyro and acceleration [and a (4,) quaternion]")
+        if not math.isfinite(total):
+            raise RoninError("a sample is NaN or infinite")
+        if row[0] <= self._last_t:
+            raise RoninError("sample times must increase strictly")
+        if quat_wxyz is not None and row[7] ** 2 + row[8] ** 2 + row[9] ** 2 + row[10] ** 2 < 1e-12:
+            raise RoninError("a quaternion is zero")
+        return row
+
+    def _flush_rows(self) -> None:
+        """Single samples taken by the cheap path into the raw buffer."""
+        if self._rows:
+            self._raw.slot(len(self._rows))[:] = self._rows
+            self._raw.n += len(self._rows)
+            self._rows.clear()
+
+    def _accepted(self, first_t: float, last_t: float) -> StreamOutput:
+        """Samples up to ``last_t`` are in: run the model if they complete its next window.
+        Samples wait in a buffer until then, so that the resampling, rotation and model call
+        happen once per window, not once per sample."""
+        self._last_t = last_t
+        if self._t_first is None:
+            self._t_first = first_t
+            self._due_t = first_t + (self.window - 1) / self.rate_hz
+        if self._deciding:
+            if last_t - self._t_first < STREAM_EVIDENCE_S:
+                return _EMPTY
+            self._decide()
+        if last_t < self._due_t:
             return _EMPTY
         return self._drain()
 
+    def _decide(self) -> None:
+        """``auto``: choose the orientation source from the samples buffered so far."""
+        from ronin_cli.core.orientation import choose_streamed_orientation
+
+        self._flush_rows()
+        raw = self._raw.data[:self._raw.n]
+        quat = raw[:, 7:11] if self._t_first is not None else None
+        self.orientation, self.orientation_note = choose_streamed_orientation(
+            raw[:, 0], raw[:, 1:4], raw[:, 4:7], quat, self.rate_hz)
+        if self.orientation == "ahrs":
+            self._ahrs = _Ahrs(self.rate_hz)
+        self._deciding = False
+
     def _drain(self) -> StreamOutput:
         """Resample the buffered samples, add their frames and run the windows they complete."""
-        if not self._buffer:
+        self._flush_rows()
+        if self._raw.n == 0 or self._t_first is None:
             return _EMPTY
-        t, gyro, acc = (np.concatenate([b[i] for b in self._buffer]) for i in range(3))
-        quat = None if self._buffer[0][3] is None else np.concatenate([b[3] for b in self._buffer])
-        self._buffer.clear()
-        frames = self._resample(t, gyro, acc, quat)
-        if frames is None:
-            return _EMPTY
-        outputs = []
-        for begin in range(0, frames[0].shape[0], self.block):  # windows run as their frames arrive
-            self._add_frames(*(a[begin:begin + self.block] for a in frames))
-            outputs.append(self._run_ready_windows())
-        return _concat(outputs)
-
-    def _resample(self, t, gyro, acc, quat):
-        """Uniform frames (times, gyro, acc, quats) between the previous raw sample and these."""
-        if self._t_first is None:
-            self._t_first = float(t[0])
-        if self._last_raw is not None:
-            lt, lg, la, lq = self._last_raw
-            t_all = np.concatenate([[lt], t])
-            g_all = np.concatenate([lg[None], gyro])
-            a_all = np.concatenate([la[None], acc])
-            q_all = None if quat is None else np.concatenate([lq[None], quat])
-        else:
-            t_all, g_all, a_all, q_all = t, gyro, acc, quat
-        self._last_raw = (float(t[-1]), gyro[-1].copy(), acc[-1].copy(), None if quat is None else quat[-1].copy())
-        last = int(np.floor((t_all[-1] - self._t_first) * self.rate_hz + 1e-9))
+        raw = self._raw.data[:self._raw.n]
+        if self._ahrs is None:   # unit quaternions, each sample's once (the kept bracket already is)
+            fresh = raw[self._raw.normalised:, 7:11]
+            fresh /= np.sqrt((fresh * fresh) @ _ONES4)
+        last = math.floor((raw[-1, 0] - self._t_first) * self.rate_hz + 1e-9)
         if last < self._next_grid:
-            return None
-        grid = self._t_first + np.arange(self._next_grid, last + 1) / self.rate_hz
+            self._raw.keep_last()
+            return _EMPTY
+        grid = self._frame_time(np.arange(self._next_grid, last + 1))
         self._next_grid = last + 1
-        g = np.stack([np.interp(grid, t_all, g_all[:, c]) for c in range(3)], axis=1)
-        a = np.stack([np.interp(grid, t_all, a_all[:, c]) for c in range(3)], axis=1)
+        vectors, quat = self._resample(raw, grid)
+        self._raw.keep_last()
+        outputs = []
+        for begin in range(0, grid.shape[0], self.block):   # windows run as their frames arrive
+            end = begin + self.block
+            self._add_frames(vectors[begin:end], quat[begin:end])
+            outputs.append(self._run_ready_windows())
+        self._due_t = self._t_first + (self._next_window + self.window - 1) / self.rate_hz
+        return outputs[0] if len(outputs) == 1 else _concat(outputs)
+
+    def _resample(self, raw: np.ndarray, grid: np.ndarray):
+        """(K, 6) gyro + acceleration and (K, 4) quats at the (K,) grid times, from the raw
+        rows around them: linear for vectors and Slerp for the orientation, as np.interp and
+        scipy's Slerp do for ``ronin predict``."""
+        t = raw[:, 0]
+        if t.shape[0] == 1:
+            lo = hi = np.repeat(raw, grid.shape[0], axis=0)
+            vectors, frac = lo[:, 1:7], np.zeros((grid.shape[0], 1))
+        else:
+            # the left sample: at or before each grid time (grid times never precede raw[0])
+            i = np.minimum(np.searchsorted(t, grid, side="right") - 1, t.shape[0] - 2)
+            pairs = raw[i[:, None] + _LEFT_RIGHT]          # (K, 2, 11): the samples either side
+            lo, hi = pairs[:, 0], pairs[:, 1]
+            rise = hi - lo
+            into = grid[:, None] - lo[:, :1]
+            # np.interp's own arithmetic: the slope times the distance from the left sample
+            vectors = rise[:, 1:7] / rise[:, :1] * into + lo[:, 1:7]
+            frac = into / rise[:, :1]
         if self._ahrs is not None:
-            q = self._ahrs.update(g, a)
-        else:
-            assert q_all is not None
-            q = np.repeat(q_all, grid.shape[0], axis=0) if t_all.shape[0] == 1 else slerp_keyframes(grid, t_all, q_all)
-        return grid, g, a, q
+            return vectors, self._ahrs.update(vectors[:, :3], vectors[:, 3:])
+        return vectors, _slerp(lo[:, 7:11], hi[:, 7:11], frac)
 
-    def _add_frames(self, grid, gyro, acc, quat) -> None:
-        # raw frames are kept until a window needs them: the rotation then runs once per block,
-        # not once per sample (scipy's per-call cost dominates single samples)
-        self._pending.append((gyro, acc, quat))
-        self._pending_frames += grid.shape[0]
-        self._times.extend(grid[:, None])
-        if self._features.total + self._pending_frames >= self._next_window + self.window:
-            self._featurize()
-
-    def _featurize(self) -> None:
-        if not self._pending:
-            return
-        gyro, acc, quat = (np.concatenate(parts) for parts in zip(*self._pending))
-        self._pending.clear()
-        self._pending_frames = 0
+    def _add_frames(self, vectors: np.ndarray, quat: np.ndarray) -> None:
+        """Append (K, 6) device-frame gyro + acc frames and their (K, 4) orientation."""
         if self.info.frame == Frame.DEVICE:
-            features = np.concatenate([gyro, acc], axis=1).astype(np.float32)
-        elif gyro.shape[0] <= SMALL_BLOCK:
-            # the rotation of core.frame.world_frame_features, written out for a few frames
-            features = np.concatenate([_rotate(quat, gyro), _rotate(quat, acc)], axis=1).astype(np.float32)
-        else:
-            features = world_frame_features(gyro, acc, quat)
-        self._features.extend(features)
-        self._phasors.extend(heading_terms(quat))
+            self._features.extend(vectors.astype(np.float32))
+            return
+        terms = _quadratic_terms(quat)
+        rotation = terms[:, :9].reshape(-1, 3, 3)
+        # R @ [gyro acc] as (K, 3, 2) columns, back to (K, 6) rows: world_frame_features' rotation
+        world = np.matmul(rotation, vectors.reshape(-1, 2, 3).transpose(0, 2, 1)).transpose(0, 2, 1)
+        self._features.extend(world.reshape(-1, 6).astype(np.float32))
+        if self._heading:
+            if self._phasor_columns == 1:
+                self._phasors.extend(terms[:, 9:11].copy().view(np.complex128))
+            else:
+                self._phasors.extend(np.stack([terms[:, 9] + 1j * terms[:, 10], terms[:, 11] + 1j * terms[:, 12],
+                                               terms[:, 13].astype(np.complex128)], axis=1))
 
     # --- windows ----------------------------------------------------------------------------
-    def _windows(self, starts: list[int]) -> tuple[np.ndarray, np.ndarray | None]:
-        """(B, 6, W) model inputs of the windows at ``starts`` and their (B,) headings (or None)."""
-        x = np.stack([self._features.rows(s, self.window).T for s in starts]).astype(np.float32)
-        if self.info.frame not in HEADING_FRAMES:
-            return x, None
-        sums = np.stack([self._phasors.rows(s, self.window).sum(axis=0) for s in starts])
-        yaw = yaw_of_sums(sums, np.full(len(starts), self.window), self.info.frame)
-        return rotate_windows_about_z(x, -yaw), yaw
+    def _windows(self, starts: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """(B, 6, W) model inputs of the windows at (B,) consecutive ``starts`` and their (B,)
+        headings (or None)."""
+        w = self.window
+        if starts.shape[0] == 1:   # a live stream: one window, without the batch bookkeeping
+            first = int(starts[0])
+            x = self._features.rows(first, w).T[None]
+            if not self._heading:
+                return np.ascontiguousarray(x), None
+            sums = self._phasors.rows(first, w).sum(axis=0)[None]
+        else:
+            # window by window, the expressions above: the same bits however the stream was chunked
+            x = np.stack([self._features.rows(int(s), w).T for s in starts])
+            if not self._heading:
+                return x, None
+            sums = np.stack([self._phasors.rows(int(s), w).sum(axis=0) for s in starts])
+        if self._phasor_columns == 1:
+            yaw = np.arctan2(sums[:, 0].imag, sums[:, 0].real)
+        else:
+            yaw = yaw_of_sums(sums, np.full(starts.shape[0], w), self.info.frame)
+        if starts.shape[0] > 1:
+            return rotate_windows_about_z(x, -yaw), yaw
+        # core.frame.rotate_windows_about_z's arithmetic for one window, without its batch axes
+        c, s = np.float32(np.cos(-yaw[0])), np.float32(np.sin(-yaw[0]))
+        turned = self._one[0] if self._one is not None else np.empty(x.shape, dtype=np.float32)
+        xs, ys = x[0, 0::3], x[0, 1::3]          # (2, W): the x and y rows of gyro and acc
+        turned[0, 0::3] = c * xs - s * ys
+        turned[0, 1::3] = s * xs + c * ys
+        turned[0, 2::3] = x[0, 2::3]
+        return turned, yaw
 
-    def _run(self, starts: list[int]) -> np.ndarray:
+    def _run(self, starts: np.ndarray) -> np.ndarray:
         """Model outputs of the windows at ``starts``, one batched call, in the world frame."""
-        import time as clock
-
-        from ronin_cli.inference.runner import _run
-
-        tick = clock.perf_counter()
+        tick = time.perf_counter()
         x, yaw = self._windows(starts)
-        out = _run(self.model, np.ascontiguousarray(x)).astype(np.float64)
-        if yaw is not None:
-            out = rotate_about_z(out, yaw if out.ndim == 2 else yaw[:, None])
-        per_window = (clock.perf_counter() - tick) / len(starts)
-        self.window_latency_s.extend([per_window] * len(starts))
-        if not np.isfinite(out).all():
+        names, input_name = self._run_args
+        try:
+            if self._one is not None and starts.shape[0] == 1:   # one window: bound buffers, no copies
+                x_one, out, binding = self._one
+                if x is not x_one:
+                    x_one[...] = x
+                self.model.session.run_with_iobinding(binding)
+            else:
+                out = self.model.session.run(names, {input_name: x})[0]
+        except Exception as exc:  # onnxruntime raises its own types for a graph that fails to run
+            raise RoninError(f"the model failed to run ({str(exc).splitlines()[0][:160]})", path=self.info.path,
+                             hint="Re-export it with `ronin export`") from None
+        out = out.astype(np.float64)
+        if yaw is not None:   # back from each window's heading frame to the world: (vx + i vy) e^(i yaw)
+            turn = np.cos(yaw) + 1j * np.sin(yaw)
+            out = (out.view(np.complex128) * (turn[:, None] if out.ndim == 2 else turn[:, None, None])).view(np.float64)
+        total = out.sum()
+        if total - total != 0:
             raise RoninError("the model produced NaN/inf", path=self.info.path)
+        per_window = (time.perf_counter() - tick) / starts.shape[0]
+        self.window_latency_s.extend([per_window] * starts.shape[0])
         return out
 
     def _run_ready_windows(self) -> StreamOutput:
-        starts = []
-        while self._next_window + self.window <= self._features.total:
-            starts.append(self._next_window)
-            self._next_window += self.stride
+        ready = (self._features.total - self.window - self._next_window) // self.stride + 1
+        if ready <= 0:
+            return _EMPTY
         outputs = []
-        for begin in range(0, len(starts), 256):
-            batch = starts[begin:begin + 256]
-            for start, out in zip(batch, self._run(batch)):
-                outputs.append(self._place(start, out))
-        return _concat(outputs)
+        for begin in range(0, ready, 256):
+            starts = self._next_window + self.stride * np.arange(begin, min(ready, begin + 256))
+            out = self._run(starts)
+            outputs.append(self._place_window_mean(starts, out) if self._window_mean
+                           else self._place_per_frame(starts, out))
+        self._next_window += ready * self.stride
+        return outputs[0] if len(outputs) == 1 else _concat(outputs)
 
-    def _place(self, start: int, out: np.ndarray) -> StreamOutput:
-        """The frames a new window's output makes final."""
-        w = self.window
-        if self.info.output_timing == OutputTiming.WINDOW_MEAN:
-            t_first, t_last = self._times.rows(start, 1)[0, 0], self._times.rows(start + w - 1, 1)[0, 0]
-            centre = 0.5 * (t_first + t_last)
-            self._centres = self._centres[-1:] + [(centre, out)]
-            end = self._frames_up_to(centre)
-            return self._emit_interp(end)
-        # per-frame: the first window gives all its frames, every later one its last stride
-        if start == 0:
-            return self._emit(np.arange(0, w), out)
-        first = w + (start // self.stride - 1) * self.stride
-        return self._emit(np.arange(first, first + self.stride), out[w - self.stride:])
-
-    def _frames_up_to(self, t: float) -> int:
-        """One past the last frame whose time is at most ``t``."""
-        assert self._t_first is not None
-        return min(int(np.floor((t - self._t_first) * self.rate_hz + 1e-9)) + 1, self._features.total)
-
-    def _emit_interp(self, end: int) -> StreamOutput:
+    def _place_window_mean(self, starts: np.ndarray, out: np.ndarray) -> StreamOutput:
+        """The frames that (B,) new windows' (B, 2) mean velocities make final: those up to the
+        newest window centre, interpolated between centres (held before the first)."""
+        w, t_first, rate, total = self.window, self._t_first, self.rate_hz, self._features.total
+        assert t_first is not None
+        velocity = out.view(np.complex128)[:, 0]      # vx + i vy: both axes in one interpolation
+        previous = self._centre
+        if starts.shape[0] == 1:    # a live stream: one window, in Python scalars
+            start = int(starts[0])
+            centre = 0.5 * ((t_first + start / rate) + (t_first + (start + (w - 1)) / rate))
+            self._centre = (centre, complex(velocity[0]))
+            end = min(math.floor((centre - t_first) * rate + 1e-9) + 1, total)
+            if end <= self._emitted:
+                return _EMPTY
+            times = t_first + np.arange(self._emitted, end) / rate
+            v: np.ndarray = (np.full(times.shape[0], self._centre[1]) if previous is None
+                             else np.asarray(np.interp(times, (previous[0], centre), (previous[1], self._centre[1]))))
+            last = np.zeros(times.shape[0], dtype=bool)
+            last[-1] = True
+            return self._integrate(times, v, last)
+        centres = 0.5 * ((t_first + starts / rate) + (t_first + (starts + (w - 1)) / rate))
+        ends = np.minimum(np.floor((centres - t_first) * rate + 1e-9).astype(np.int64) + 1, total)
+        if previous is not None:
+            centres = np.concatenate([[previous[0]], centres])
+            velocity = np.concatenate([[previous[1]], velocity])
+        self._centre = (float(centres[-1]), complex(velocity[-1]))
+        end = int(ends[-1])
         if end <= self._emitted:
-            return _concat([])
-        index = np.arange(self._emitted, end)
-        times = self._times.rows(self._emitted, end - self._emitted)[:, 0]
-        centres = np.array([c for c, _ in self._centres])
-        values = np.stack([o for _, o in self._centres])
-        v = np.stack([np.interp(times, centres, values[:, c]) for c in range(2)], axis=1)
-        return self._integrate(index, times, v)
-
-    def _emit(self, index: np.ndarray, v: np.ndarray) -> StreamOutput:
-        times = self._times.rows(int(index[0]), index.shape[0])[:, 0]
-        return self._integrate(index, times, v)
-
-    def _integrate(self, index: np.ndarray, times: np.ndarray, v: np.ndarray) -> StreamOutput:
-        if self._last_t is None:
-            t_prev, v_prev, xy0 = np.concatenate([[times[0]], times[:-1]]), np.vstack([v[:1], v[:-1]]), self._xy
-        else:
-            t_prev = np.concatenate([[self._last_t], times[:-1]])
-            v_prev = np.vstack([self._last_v[None], v[:-1]])
-            xy0 = self._xy
-        steps = 0.5 * (v + v_prev) * (times - t_prev)[:, None]
-        xy = xy0[None, :] + np.cumsum(steps, axis=0)
-        self._xy = xy[-1].copy()
-        self._last_t, self._last_v = float(times[-1]), v[-1].copy()
-        self._emitted = int(index[-1]) + 1
+            return _EMPTY
+        times = t_first + np.arange(self._emitted, end) / rate
+        v = np.interp(times, centres, velocity)
         last = np.zeros(times.shape[0], dtype=bool)
-        last[-1] = True
-        return StreamOutput(times.copy(), v.copy(), xy, last)
+        last[ends[ends > self._emitted] - self._emitted - 1] = True   # the newest frame each window made final
+        return self._integrate(times, v, last)
+
+    def _place_per_frame(self, starts: np.ndarray, out: np.ndarray) -> StreamOutput:
+        """Per-frame models: the first window gives all its frames, every later one its last
+        stride."""
+        w, stride = self.window, self.stride
+        parts, lasts = [], []
+        if starts[0] == 0:
+            parts.append(out[0])
+            lasts.append(w)
+            out = out[1:]
+        if out.shape[0]:
+            parts.append(out[:, w - stride:].reshape(-1, 2))
+            lasts.extend([stride] * out.shape[0])
+        v = parts[0] if len(parts) == 1 else np.concatenate(parts)
+        times = self._frame_time(np.arange(self._emitted, self._emitted + v.shape[0]))
+        last = np.zeros(v.shape[0], dtype=bool)
+        last[np.cumsum(lasts) - 1] = True
+        return self._integrate(times, np.ascontiguousarray(v).view(np.complex128)[:, 0], last)
+
+    def _integrate(self, times: np.ndarray, v: np.ndarray, last: np.ndarray) -> StreamOutput:
+        """Trapezoidal positions of the next frames (``core.integrate.integrate_velocity``) from
+        their (K,) velocities vx + i vy (one operation for both axes), accumulated step by step
+        from the last position (the same sums however the stream was chunked)."""
+        n = times.shape[0]
+        both = np.empty(n + 1, dtype=np.complex128)    # the previous frame's velocity, then these
+        both[1:] = v
+        dt = np.empty(n)
+        if self._v_last is None:                       # the first frame is the start position
+            both[0], dt[0] = both[1], 0.0
+        else:
+            assert self._t_first is not None
+            both[0], dt[0] = self._v_last, times[0] - (self._t_first + (self._emitted - 1) / self.rate_hz)
+        np.subtract(times[1:], times[:-1], out=dt[1:])
+        steps = np.empty(n + 1, dtype=np.complex128)
+        steps[0] = self._xy
+        steps[1:] = 0.5 * (both[1:] + both[:-1]) * dt
+        xy = np.cumsum(steps)[1:]
+        self._xy, self._v_last = xy[-1], both[-1]
+        self._emitted += n
+        return StreamOutput(times, both[1:].view(np.float64).reshape(-1, 2), xy.view(np.float64).reshape(-1, 2), last)
 
     def finish(self) -> StreamOutput:
         """The stream has ended: emit the frames still waiting (held velocity after the last
         window centre; a per-frame model's tail from a window flush with the end)."""
+        if self._deciding and self._t_first is not None:
+            self._decide()
         drained = self._drain()
-        self._featurize()
         n = self._features.total
         if n < self.window or self._emitted >= n:
             return drained
-            return _concat([])
-        if self.info.output_timing == OutputTiming.WINDOW_MEAN:
-            return _concat([drained, self._emit_interp(n)])
-        out = self._run([n - self.window])[0]
-        index = np.arange(self._emitted, n)
-        return _concat([drained, self._emit(index, out[self.window - (n - self._emitted):])])
+        times = self._frame_time(np.arange(self._emitted, n))
+        if self._window_mean:
+            assert self._centre is not None
+            v = np.full(times.shape[0], self._centre[1])
+        else:
+            out = self._run(np.array([n - self.window]))[0]
+            v = np.ascontiguousarray(out[self.window - (n - self._emitted):]).view(np.complex128)[:, 0]
+        last = np.zeros(times.shape[0], dtype=bool)
+        last[-1] = True
+        return _concat([drained, self._integrate(times, v, last)])
 
 
-def slerp_keyframes(t_new: np.ndarray, t: np.ndarray, quat_wxyz: np.ndarray) -> np.ndarray:
-    """(K, 4) spherical linear interpolation of (N, 4) keyframe quaternions at (K,) times inside
-    [t[0], t[-1]]: the interpolation ``core.resample.slerp_quats_wxyz`` (scipy's Slerp) computes,
-    in plain numpy (scipy's per-call cost dominates when samples come one at a time)."""
-    i = np.clip(np.searchsorted(t, t_new, side="right") - 1, 0, t.shape[0] - 2)
-    frac = ((t_new - t[i]) / (t[i + 1] - t[i]))[:, None]
-    a, b = quat_wxyz[i], quat_wxyz[i + 1]
-    # relative rotation a^-1 b, as scipy's Slerp: the geodesic from a to b
-    aw, av, bw, bv = a[:, :1], a[:, 1:], b[:, :1], b[:, 1:]
-    rw = aw * bw + np.sum(av * bv, axis=1, keepdims=True)
-    rv = aw * bv - bw * av - _cross(av, bv)
-    flip = rw < 0
-    rw, rv = np.where(flip, -rw, rw), np.where(flip, -rv, rv)
-    norm = np.linalg.norm(rv, axis=1, keepdims=True)
-    half = np.arctan2(norm, rw)                       # half the rotation angle
-    axis = np.divide(rv, norm, out=np.zeros_like(rv), where=norm > 0)
-    sw, sv = np.cos(frac * half), np.sin(frac * half) * axis
-    # a * (sw, sv)
-    out = np.concatenate([aw * sw - np.sum(av * sv, axis=1, keepdims=True),
-                          aw * sv + sw * av + _cross(av, sv)], axis=1)
-    return out / np.linalg.norm(out, axis=1, keepdims=True)
+def _slerp(a: np.ndarray, b: np.ndarray, frac: np.ndarray) -> np.ndarray:
+    """(K, 4) unit quaternions a fraction (K, 1) of the way along the geodesic from (K, 4) unit
+    ``a`` to ``b``, the short way round: the rotation scipy's Slerp gives (a (a^-1 b)^frac),
+    written as the great-circle arc on the 4-sphere, a cos(f θ) + p sin(f θ), p the unit
+    direction of b away from a."""
+    d = (a * b) @ _ONES4
+    sign = np.copysign(1.0, d)                    # -b is the same rotation, nearer
+    d *= sign
+    perp = b * sign - d * a
+    s = np.sqrt((perp * perp) @ _ONES4)           # sin θ, θ the arc from a to b
+    angle = frac * np.arctan2(s, d)
+    # b = a (s = 0): angle 0, and the arc's second term vanishes
+    return a * np.cos(angle) + perp * (np.sin(angle) / np.maximum(s, 1e-300))
 
 
-SMALL_BLOCK = 64   # up to this many frames, the numpy rotation beats scipy's per-call cost
+_ONES4 = np.ones((4, 1))
+_LEFT_RIGHT = np.array([0, 1])
+_ZERO4 = (0.0, 0.0, 0.0, 0.0)
+_SCALARS = (float, int, np.floating, np.integer)
+
+# Every quantity the stream needs of a unit quaternion q = (w, x, y, z) is quadratic in it, so one
+# outer product q q^T and one matrix product give them all: the device->world rotation matrix R
+# (row-major, 9 columns), the yaw phasor (w + i z)^2 = w^2 - z^2 + 2 w z i, the flipped phasor
+# (x + i y)^2 and the tilt term x^2 + y^2 (core.frame.heading_terms).
+_QUADRATIC_4x4 = np.zeros((4, 4, 14))
+for _m, _terms in enumerate([
+        {(0, 0): 1, (1, 1): 1, (2, 2): -1, (3, 3): -1}, {(1, 2): 2, (0, 3): -2}, {(1, 3): 2, (0, 2): 2},
+        {(1, 2): 2, (0, 3): 2}, {(0, 0): 1, (1, 1): -1, (2, 2): 1, (3, 3): -1}, {(2, 3): 2, (0, 1): -2},
+        {(1, 3): 2, (0, 2): -2}, {(2, 3): 2, (0, 1): 2}, {(0, 0): 1, (1, 1): -1, (2, 2): -1, (3, 3): 1},
+        {(0, 0): 1, (3, 3): -1}, {(0, 3): 2}, {(1, 1): 1, (2, 2): -1}, {(1, 2): 2}, {(1, 1): 1, (2, 2): 1}]):
+    for (_k, _l), _c in _terms.items():   # half on q_k q_l, half on q_l q_k (the same product)
+        _QUADRATIC_4x4[_k, _l, _m] += _c / 2
+        _QUADRATIC_4x4[_l, _k, _m] += _c / 2
+_QUADRATIC = _QUADRATIC_4x4.reshape(16, 14)
 
 
-def _rotate(quat_wxyz: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """(K, 3) vectors rotated by (K, 4) unit quaternions (device -> world):
-    v + 2 w (u x v) + 2 u x (u x v), u the vector part."""
-    w, u = quat_wxyz[:, :1], quat_wxyz[:, 1:]
-    t = 2.0 * _cross(u, v)
-    return v + w * t + _cross(u, t)
+def _quadratic_terms(quat_wxyz: np.ndarray) -> np.ndarray:
+    """(K, 14): the (K, 4) unit quaternions' rotation matrices (9), then the real and imaginary
+    parts of (w + i z)^2 and of (x + i y)^2, then x^2 + y^2."""
+    outer = quat_wxyz[:, :, None] * quat_wxyz[:, None, :]
+    return outer.reshape(-1, 16) @ _QUADRATIC
+
+
+def _shape_ok(values, k: int, columns: int) -> bool:
+    """(K, columns), or (columns,) for a single sample."""
+    shape = np.shape(values)
+    return shape == (k, columns) or (k == 1 and shape == (columns,))
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:

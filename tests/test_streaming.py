@@ -56,18 +56,56 @@ def test_stream_with_an_incremental_ahrs_matches_predict_with_the_ahrs(walk):
     assert np.abs(xy - traj.xy_m).max() < 1e-6
 
 
+def _jumping(quat_wxyz):
+    """The orientation with its yaw jumping 30 deg at three moments (an iPhone attitude at turns)."""
+    from scipy.spatial.transform import Rotation
+
+    n = quat_wxyz.shape[0]
+    yaw = np.radians(30.0) * np.searchsorted([n // 4, n // 2, 3 * n // 4], np.arange(n), side="right")
+    turned = Rotation.from_euler("z", yaw[:, None]) * Rotation.from_quat(quat_wxyz, scalar_first=True)
+    return turned.as_quat(scalar_first=True)
+
+
+@pytest.mark.parametrize("jumps", [False, True])
+def test_auto_orientation_makes_predicts_choice(walk, jumps):
+    t, seq, log = walk
+    quat = _jumping(seq.game_rv_wxyz) if jumps else seq.game_rv_wxyz
+    log = ImuLog(source="walk", format="ronin-csv", t0_s=log.t0_s, time_s=log.time_s, gyro_rad_s=log.gyro_rad_s,
+                 acc_m_s2=log.acc_m_s2, quat_wxyz=quat)
+    traj = predict(log, PredictConfig(method="model", model="resnet", orientation="auto", heading="off", threads=1))
+    predictor = StreamingPredictor("resnet", orientation="auto")
+    first = predictor.push(t[:1000], seq.gyro_rad_s[:1000], seq.acc_m_s2[:1000], quat[:1000])
+    assert len(first) == 0 and not predictor.orientation_chosen     # 6.7 s: still gathering evidence
+    rest = predictor.push(t[1000:], seq.gyro_rad_s[1000:], seq.acc_m_s2[1000:], quat[1000:])
+    tail = predictor.finish()      # a 30 s walk: judged, like predict, on all of it
+    assert predictor.orientation == ("ahrs" if jumps else "device")
+    assert ("departs" in predictor.orientation_note) == jumps
+    xy = np.concatenate([rest.xy_m, tail.xy_m])
+    assert xy.shape == traj.xy_m.shape and np.abs(xy - traj.xy_m).max() < 1e-6
+
+
+def test_auto_without_a_quaternion_is_the_ahrs(walk):
+    t, seq, _ = walk
+    predictor = StreamingPredictor("resnet", orientation="auto")
+    predictor.push(t[:10], seq.gyro_rad_s[:10], seq.acc_m_s2[:10])
+    assert predictor.orientation == "ahrs" and predictor.orientation_chosen
+
+
 def test_memory_is_constant(walk):
     t, seq, _ = walk
     predictor = StreamingPredictor("resnet", orientation="device")
-    buffers = (predictor._features.data, predictor._times.data, predictor._phasors.data)
+    buffers = None
     for repeat in range(4):  # the same 30 s walk four times over: 2 minutes of stream
         shift = repeat * (t[-1] - t[0] + 0.01)
         for i in range(0, t.shape[0], 97):
             s = slice(i, i + 97)
             predictor.push(t[s] + shift, seq.gyro_rad_s[s], seq.acc_m_s2[s], seq.game_rv_wxyz[s])
-    assert all(a is b for a, b in zip(buffers, (predictor._features.data, predictor._times.data,
-                                                predictor._phasors.data)))
-    assert len(predictor._centres) <= 2 and predictor._features.length <= 4 * predictor.window
+        if buffers is None:   # after the first 30 s, no buffer is ever reallocated
+            buffers = (predictor._features.data, predictor._phasors.data, predictor._raw.data)
+    assert all(a is b for a, b in zip(buffers, (predictor._features.data, predictor._phasors.data,
+                                                predictor._raw.data)))
+    # raw samples wait for the first window at most: 2 s at 150 Hz, plus one push, doubled
+    assert predictor._features.length <= 4 * predictor.window and predictor._raw.data.shape[0] <= 2 * (300 + 97)
 
 
 def test_bad_samples_are_refused(walk):
@@ -79,7 +117,7 @@ def test_bad_samples_are_refused(walk):
     with pytest.raises(RoninError, match="quat_wxyz"):
         predictor.push(t[10:12], seq.gyro_rad_s[10:12], seq.acc_m_s2[10:12])
     with pytest.raises(RoninError, match="auto"):
-        StreamingPredictor("resnet", orientation="auto")
+        StreamingPredictor("resnet", orientation="ahrs-mag")
 
 
 def test_cli_stream_of_a_file_and_of_a_growing_file(walk, tmp_path):
@@ -88,7 +126,7 @@ def test_cli_stream_of_a_file_and_of_a_growing_file(walk, tmp_path):
     write_imu_csv(str(path), t, seq.gyro_rad_s, seq.acc_m_s2, seq.game_rv_wxyz)
     result = CliRunner().invoke(cli, ["stream", str(path)])
     assert result.exit_code == 0, result.output
-    rows = np.loadtxt(result.output.splitlines()[1:], delimiter=",")
+    rows = np.loadtxt(result.stdout.splitlines()[1:], delimiter=",")
     traj = predict(log, PredictConfig(method="model", orientation="device", heading="off", threads=1))
     at = np.searchsorted(traj.time_s, rows[:, 0] - 1e-7)
     assert np.abs(rows[:, 1:3] - traj.xy_m[at]).max() < 1e-5       # 6 decimals written
@@ -109,7 +147,7 @@ def test_cli_stream_of_a_file_and_of_a_growing_file(walk, tmp_path):
     followed = CliRunner().invoke(cli, ["stream", str(growing), "--follow", "--idle-timeout", "1.5"])
     writer.join()
     assert followed.exit_code == 0, followed.output
-    assert followed.output == result.output
+    assert followed.stdout == result.stdout and "orientation: the device" in followed.stderr
 
 
 def test_predict_chunked_writes_the_same_trajectory(walk, tmp_path):

@@ -136,11 +136,11 @@ def model_windows(features: np.ndarray, starts: np.ndarray, window: int, frame: 
 def rotate_windows_about_z(windows: np.ndarray, angle_rad: np.ndarray) -> np.ndarray:
     """(B, 6, W) windows of gyro + acceleration rotated about z by (B,) angles (counter-clockwise);
     returns a new float32 array."""
-    c = np.cos(angle_rad).astype(np.float32)[:, None]
-    s = np.sin(angle_rad).astype(np.float32)[:, None]
-    out = np.array(windows, dtype=np.float32, copy=True)
-    for i in (0, 3):
-        x, y = windows[:, i], windows[:, i + 1]
-        out[:, i] = c * x - s * y
-        out[:, i + 1] = s * x + c * y
+    c = np.cos(angle_rad).astype(np.float32)[:, None, None]
+    s = np.sin(angle_rad).astype(np.float32)[:, None, None]
+    x, y = windows[:, 0::3], windows[:, 1::3]     # (B, 2, W): the x and y rows of gyro and acc
+    out = np.empty(windows.shape, dtype=np.float32)
+    out[:, 0::3] = c * x - s * y
+    out[:, 1::3] = s * x + c * y
+    out[:, 2::3] = windows[:, 2::3]
     return out

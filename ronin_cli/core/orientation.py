@@ -13,6 +13,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ronin_cli.choices import ORIENTATIONS  # noqa: F401 - re-exported
+from ronin_cli.core.resample import resample_log
 from ronin_cli.errors import RoninError
 from ronin_cli.imulog import GRAVITY_M_S2, ImuLog
 
@@ -105,6 +106,39 @@ def yaw_inconsistency_deg_s(time_s: np.ndarray, gyro_rad_s: np.ndarray, quat_wxy
     return float(np.degrees(np.sqrt(np.mean((mean - trend) ** 2))))
 
 
+def judge_device_orientation(log: ImuLog) -> tuple[bool, str]:
+    """Whether ``auto`` takes a resampled log's own orientation (its yaw follows its gyro:
+    ``yaw_inconsistency_deg_s`` at most ``MAX_YAW_INCONSISTENCY_DEG_S``), and why."""
+    if log.quat_wxyz is None:
+        return False, "the log has no orientation"
+    score = yaw_inconsistency_deg_s(log.time_s, log.gyro_rad_s, log.quat_wxyz)
+    if score <= MAX_YAW_INCONSISTENCY_DEG_S:
+        return True, f"orientation: the device's own (its yaw follows its gyro: {score:.2f} deg/s RMS apart)"
+    return False, (f"the device orientation's yaw departs from its own gyro by {score:.2f} deg/s RMS, over "
+                   f"{MAX_YAW_INCONSISTENCY_DEG_S:g}: it jumps or drifts on its own")
+
+
+# A stream (or a log read block by block) is judged on its first minute: enough turns and
+# steps to see an attitude that jumps, and a bounded wait and memory.
+STREAM_EVIDENCE_S = 60.0
+
+
+def choose_streamed_orientation(time_s: np.ndarray, gyro_rad_s: np.ndarray, acc_m_s2: np.ndarray,
+                                quat_wxyz: np.ndarray | None, rate_hz: float) -> tuple[str, str]:
+    """``auto`` for a log seen through its first samples only ((N,) s, (N, 3), (N, 3), (N, 4) or
+    None, as logged): ``device`` or ``ahrs`` by :func:`judge_device_orientation` on them
+    resampled to ``rate_hz``, and a note saying why."""
+    if quat_wxyz is None or time_s.shape[0] < 3:
+        return "ahrs", "orientation: estimated by AHRS (imufusion) without magnetometer (the log has no orientation)"
+    log = ImuLog(source="stream", format="stream", t0_s=float(time_s[0]), time_s=time_s - time_s[0],
+                 gyro_rad_s=gyro_rad_s, acc_m_s2=acc_m_s2, quat_wxyz=quat_wxyz)
+    trusted, note = judge_device_orientation(resample_log(log, rate_hz))
+    span = f"judged on its first {time_s[-1] - time_s[0]:.0f} s"
+    if trusted:
+        return "device", f"{note}, {span}"
+    return "ahrs", f"orientation: estimated by AHRS (imufusion) without magnetometer ({note}; {span})"
+
+
 def choose_orientation(log: ImuLog, mode: str) -> tuple[np.ndarray, str]:
     """(N, 4) device->world quaternions for a resampled log, and a note saying which source was
     used and why.
@@ -124,15 +158,11 @@ def choose_orientation(log: ImuLog, mode: str) -> tuple[np.ndarray, str]:
         return log.quat_wxyz, "orientation: the device's own (game rotation vector / attitude), as asked"
     reason = ""
     if mode == "auto":
-        if log.quat_wxyz is None:
-            reason = " (the log has no orientation)"
-        else:
-            score = yaw_inconsistency_deg_s(log.time_s, log.gyro_rad_s, log.quat_wxyz)
-            if score <= MAX_YAW_INCONSISTENCY_DEG_S:
-                return log.quat_wxyz, (f"orientation: the device's own (its yaw follows its gyro: "
-                                       f"{score:.2f} deg/s RMS apart)")
-            reason = (f" (the device orientation's yaw departs from its own gyro by {score:.2f} deg/s "
-                      f"RMS, over {MAX_YAW_INCONSISTENCY_DEG_S:g}: it jumps or drifts on its own)")
+        trusted, note = judge_device_orientation(log)
+        if trusted:
+            assert log.quat_wxyz is not None
+            return log.quat_wxyz, note
+        reason = f" ({note})"
     use_mag = mode == "ahrs-mag"
     if use_mag and log.mag_uT is None:
         raise RoninError("the log has no magnetometer", path=log.source,

@@ -29,13 +29,17 @@ TRAJECTORY_COLUMNS = ["time_s", "x_m", "y_m", "vx_m_s", "vy_m_s"]
 def streamed_columns(columns: list[str], orientation: str | None, path: str) -> tuple[list[str], str]:
     """For a ronin CSV read row by row (``ronin stream``, ``predict --chunked``): the columns to
     take, in order (IMU, then the quaternion when there is one), and the orientation source:
-    ``device`` / ``ahrs`` as asked, or for None / ``auto`` the log's quaternion when it has one."""
+    ``device`` / ``ahrs`` / ``auto`` as asked (``auto`` without a quaternion is ``ahrs``), or for
+    None the log's quaternion when it has one."""
     missing = [c for c in IMU_COLUMNS if c not in columns]
     if missing:
         raise RoninError(f"the header lacks {', '.join(missing)}", path=path,
                          hint=f"First line: {','.join(IMU_COLUMNS + QUAT_COLUMNS)}")
     has_quat = all(c in columns for c in QUAT_COLUMNS)
-    mode = orientation if orientation not in (None, "auto") else ("device" if has_quat else "ahrs")
+    if orientation is None:
+        mode = "device" if has_quat else "ahrs"
+    else:
+        mode = orientation if has_quat or orientation != "auto" else "ahrs"
     if mode == "device" and not has_quat:
         raise RoninError("--orientation device needs qw,qx,qy,qz columns", path=path)
     return IMU_COLUMNS + (QUAT_COLUMNS if has_quat else []), mode
