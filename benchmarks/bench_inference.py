@@ -66,7 +66,6 @@ def _torch_model(info):
     """The architecture of an exported model in PyTorch (random weights), or None (RIDI)."""
     try:
         import torch  # noqa: F401
-
         from ronin_training.config import load_config
         from ronin_training.models import build_model
     except ImportError:
@@ -93,7 +92,8 @@ def _macs(model, window: int) -> int:
         elif isinstance(module, nn.Linear):
             total[0] += output.numel() * module.in_features
 
-    handles = [m.register_forward_hook(hook) for m in model.modules() if isinstance(m, (nn.Conv1d, nn.Conv2d, nn.Linear))]
+    counted = (nn.Conv1d, nn.Conv2d, nn.Linear)
+    handles = [m.register_forward_hook(hook) for m in model.modules() if isinstance(m, counted)]
     with torch.no_grad():
         model(torch.zeros(1, 6, window))
     for h in handles:
@@ -115,10 +115,12 @@ def _sgemm_gflops(threads: int) -> float:
     return best
 
 
-def _streaming_ms(name: str, seconds: float = 60.0) -> tuple[float, float] | None:
+def _streaming_ms(name: str, seconds: float = 60.0) -> tuple[float, float, float] | None:
     """StreamingPredictor fed one sample at a time (one thread): the median and p99 time, ms, from
     the arrival of a sample that completes a window to the return of the position it makes final
-    (resampling, rotation, the window's model call, interpolation and integration)."""
+    (resampling, rotation, the window's model call, interpolation and integration), and the
+    compute per new velocity: the time of every push, those that only buffer a sample included,
+    over the number of velocities."""
     from ronin_cli.errors import RoninError
     from ronin_cli.simulate import SimConfig, simulate_walk
     from ronin_cli.streaming import StreamingPredictor
@@ -128,16 +130,19 @@ def _streaming_ms(name: str, seconds: float = 60.0) -> tuple[float, float] | Non
     except RoninError:
         return None
     seq = simulate_walk(SimConfig(duration_s=seconds, rate_hz=predictor.rate_hz, seed=2))
-    emitting = []
+    emitting, total, velocities = [], 0.0, 0
     for i in range(seq.time_s.shape[0]):   # one sample at a time, as a phone delivers them
         tick = time.perf_counter()
         out = predictor.push(seq.time_s[i], seq.gyro_rad_s[i], seq.acc_m_s2[i], seq.game_rv_wxyz[i])
         elapsed = time.perf_counter() - tick
+        total += elapsed
         if len(out) and out.window_last.any():
             emitting.append(elapsed)
+            velocities += int(out.window_last.sum())
     if not emitting:
         return None
-    return statistics.median(emitting) * 1e3, float(np.percentile(emitting, 99)) * 1e3
+    return (statistics.median(emitting) * 1e3, float(np.percentile(emitting, 99)) * 1e3,
+            total / velocities * 1e3)
 
 
 def main() -> None:
@@ -146,7 +151,22 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=os.cpu_count() or 1, help="threads for throughput")
     ap.add_argument("--latency-runs", type=int, default=300)
     ap.add_argument("--out", default="runs/bench_inference.json")
+    ap.add_argument("--streaming-only", action="store_true",
+                    help="only the streaming figures (single-thread; fair beside a job on another core)")
     args = ap.parse_args()
+    if args.streaming_only:
+        print(f"CPU: {cpu_description()}")
+        print("| model | stream latency ms (median / p99) | stream ms per velocity |\n| --- | ---: | ---: |")
+        found = {}
+        for name in args.models.split(","):
+            stream = _streaming_ms(name)
+            if stream:
+                found[name] = dict(zip(("stream_ms_median", "stream_ms_p99", "stream_ms_per_velocity"), stream))
+                print(f"| {name} | {stream[0]:.2f} / {stream[1]:.2f} | {stream[2]:.2f} |", flush=True)
+        os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)
+        with open(args.out, "w", encoding="utf-8") as handle:
+            json.dump({"cpu": cpu_description(), "streaming": found}, handle, indent=1)
+        return
     cpu = cpu_description()
     print(f"CPU: {cpu}")
     sgemm = None
@@ -185,20 +205,20 @@ def main() -> None:
             if sgemm:
                 row["fraction_of_sgemm"] = 2 * macs * row["ort_windows_per_s"] / (sgemm * 1e9)
         stream = _streaming_ms(name)
-        row["stream_ms_median"], row["stream_ms_p99"] = stream if stream else (None, None)
+        row["stream_ms_median"], row["stream_ms_p99"], row["stream_ms_per_velocity"] = stream or (None, None, None)
         rows.append(row)
         print(json.dumps({k: (round(v, 4) if isinstance(v, float) else v) for k, v in row.items()}), flush=True)
     print("\n| model | size MB | windows/s (batch) | b1 median / p99 ms | torch windows/s | ort/torch | "
-          "of sgemm | stream ms/velocity (median / p99) |")
-    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
+          "of sgemm | stream latency ms (median / p99) | stream ms per velocity |")
+    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
     for r in rows:
-        def f(key, digits=2):
+        def f(key, digits=2, r=r):
             value = r.get(key)
             return "-" if value is None else f"{value:.{digits}f}"
         print(f"| {r['model']} | {r['size_mb']:.2f} | {r['ort_windows_per_s']:.0f} ({r['batch']}) | "
               f"{r['ort_b1_median_ms']:.2f} / {r['ort_b1_p99_ms']:.2f} | {f('torch_windows_per_s', 0)} | "
               f"{f('ort_over_torch_throughput')} | {f('fraction_of_sgemm')} | "
-              f"{f('stream_ms_median')} / {f('stream_ms_p99')} |")
+              f"{f('stream_ms_median')} / {f('stream_ms_p99')} | {f('stream_ms_per_velocity')} |")
     os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)
     with open(args.out, "w", encoding="utf-8") as handle:
         json.dump({"cpu": cpu, "sgemm_gflops": sgemm, "threads": args.threads, "models": rows}, handle, indent=1)
