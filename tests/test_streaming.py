@@ -56,6 +56,27 @@ def test_stream_with_an_incremental_ahrs_matches_predict_with_the_ahrs(walk):
     assert np.abs(xy - traj.xy_m).max() < 1e-6
 
 
+def test_the_same_bits_however_the_stream_is_cut(walk):
+    t, seq, _ = walk
+    n = 1500   # 10 s; quaternions off unit length, as a CSV's 6 decimals leave them
+    quat = np.round(seq.game_rv_wxyz[:n] * 1.0003, 6)
+    outputs = []
+    for sizes in ([1] * n, [n], [37, 1, 1, 500, 2, 959]):
+        predictor = StreamingPredictor("resnet_light", orientation="device")
+        parts, i = [], 0
+        for k in sizes:
+            s = slice(i, i + k)
+            if k == 1:   # one sample as scalars and flat arrays: the cheap path
+                parts.append(predictor.push(float(t[i]), seq.gyro_rad_s[i], seq.acc_m_s2[i], quat[i]))
+            else:
+                parts.append(predictor.push(t[s], seq.gyro_rad_s[s], seq.acc_m_s2[s], quat[s]))
+            i += k
+        parts.append(predictor.finish())
+        outputs.append(np.concatenate([p.xy_m for p in parts] + [p.v_m_s for p in parts]))
+    assert outputs[0].shape == outputs[1].shape == outputs[2].shape
+    assert np.array_equal(outputs[0], outputs[1]) and np.array_equal(outputs[0], outputs[2])
+
+
 def _jumping(quat_wxyz):
     """The orientation with its yaw jumping 30 deg at three moments (an iPhone attitude at turns)."""
     from scipy.spatial.transform import Rotation
