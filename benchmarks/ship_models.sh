@@ -31,6 +31,7 @@ ship_velocity() {  # arch, run folders (first..last stage)
     --command "ronin export $ckpt -o models/ronin_${arch}.onnx --verify-on $OX/handheld_data1_seq2 $stride --training-data \"$DATA\"" \
     --command "ronin evaluate --gt $OX --list $OX/splits/val.txt --model models/ronin_${arch}.onnx --no-heading --json val_${arch}.json" \
     $(for f in ${SECTIONS:-}; do printf -- '--section %s ' "$f"; done) \
+    ${HARDWARE:+--hardware "$HARDWARE"} \
     --notes ${NOTES:-models/notes/oxiod_limitations.md} --out models/ronin_${arch}.md
 }
 
@@ -41,8 +42,9 @@ for what in ${*:-resnet tcn lstm heading}; do
     # device-heading frame, re-synchronised labels (issue 8); the HACF ResNet it replaced was
     # runs/resnet_oxiod runs/resnet_oxiod_ft runs/resnet_oxiod_ft2
     resnet) ship_velocity resnet runs/resnet_oxiod_dh ;;
-    tcn) ship_velocity tcn ${TCN_RUNS:-runs/tcn_oxiod} ;;
-    lstm) ship_velocity lstm runs/lstm_oxiod ;;
+    # the HACF TCN and LSTM they replaced were runs/tcn_oxiod and runs/lstm_oxiod (15 min each)
+    tcn) ship_velocity tcn ${TCN_RUNS:-runs/tcn_oxiod_dh} ;;
+    lstm) ship_velocity lstm ${LSTM_RUNS:-runs/lstm_oxiod_dh} ;;
     heading)
       run=runs/heading_sim
       ronin export $run/best.pt -o models/ronin_heading.onnx \
