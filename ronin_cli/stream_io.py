@@ -75,7 +75,13 @@ def run_stream(source: str, model: str | None, orientation: str | None, stride: 
             values = np.asarray(batch)
             batch.clear()
             q = values[:, 7:11] if has_quat else None
-            written = _write(predictor.push(values[:, 0], values[:, 1:4], values[:, 4:7], q), out, every_frame)
+            try:
+                result = predictor.push(values[:, 0], values[:, 1:4], values[:, 4:7], q)
+            except RoninError as exc:   # say where: the batch ends at the current line
+                first = number - values.shape[0] + 1
+                where = f"line {number}" if first == number else f"lines {first}-{number}"
+                raise RoninError(f"{exc.detail} ({where})", path=source, hint=exc.hint) from None
+            written = _write(result, out, every_frame)
             announce()
             return written
 
