@@ -37,7 +37,7 @@ from ronin_cli.core.frame import (
     rotate_windows_about_z,
     yaw_of_sums,
 )
-from ronin_cli.core.orientation import STREAM_EVIDENCE_S
+from ronin_cli.core.orientation import STREAM_EVIDENCE_S, ahrs_note
 from ronin_cli.errors import RoninError
 from ronin_cli.imulog import GRAVITY_M_S2
 
@@ -164,7 +164,7 @@ class StreamingPredictor:
             raise RoninError(f"stride must be between 1 and the model's window ({self.window})", path=info.path)
         self.orientation = orientation
         self.orientation_note = {"device": "orientation: the device's own, as asked",
-                                 "ahrs": "orientation: estimated by AHRS (imufusion) without magnetometer, as asked",
+                                 "ahrs": ahrs_note(", as asked"),
                                  "auto": "orientation: not chosen yet"}[orientation]
         self._deciding = orientation == "auto"
         self._ahrs = _Ahrs(self.rate_hz) if orientation == "ahrs" else None
@@ -232,7 +232,8 @@ class StreamingPredictor:
             if self._deciding and self._t_first is None:   # auto, and the stream has no orientation
                 self._decide()
             else:
-                raise RoninError("orientation 'device' needs quat_wxyz with every sample",
+                since = " (the stream began with them)" if self._t_first is not None else ""
+                raise RoninError(f"orientation '{self.orientation}' needs quat_wxyz with every sample{since}",
                                  hint="Use orientation 'ahrs' for a stream without one")
         if isinstance(time_s, _SCALARS):
             row = self._one_sample(time_s, gyro_rad_s, acc_m_s2, quat_wxyz)

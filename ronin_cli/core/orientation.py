@@ -118,6 +118,11 @@ def judge_device_orientation(log: ImuLog) -> tuple[bool, str]:
                    f"{MAX_YAW_INCONSISTENCY_DEG_S:g}: it jumps or drifts on its own")
 
 
+def ahrs_note(reason: str = "", magnetometer: bool = False) -> str:
+    """The output note of an AHRS orientation, with its reason ('as asked', why auto chose it)."""
+    return f"orientation: estimated by AHRS (imufusion) {'with' if magnetometer else 'without'} magnetometer{reason}"
+
+
 # A stream (or a log read block by block) is judged on its first minute: enough turns and
 # steps to see an attitude that jumps, and a bounded wait and memory.
 STREAM_EVIDENCE_S = 60.0
@@ -129,14 +134,14 @@ def choose_streamed_orientation(time_s: np.ndarray, gyro_rad_s: np.ndarray, acc_
     None, as logged): ``device`` or ``ahrs`` by :func:`judge_device_orientation` on them
     resampled to ``rate_hz``, and a note saying why."""
     if quat_wxyz is None or time_s.shape[0] < 3:
-        return "ahrs", "orientation: estimated by AHRS (imufusion) without magnetometer (the log has no orientation)"
+        return "ahrs", ahrs_note(" (the log has no orientation)")
     log = ImuLog(source="stream", format="stream", t0_s=float(time_s[0]), time_s=time_s - time_s[0],
                  gyro_rad_s=gyro_rad_s, acc_m_s2=acc_m_s2, quat_wxyz=quat_wxyz)
     trusted, note = judge_device_orientation(resample_log(log, rate_hz))
     span = f"judged on its first {time_s[-1] - time_s[0]:.0f} s"
     if trusted:
         return "device", f"{note}, {span}"
-    return "ahrs", f"orientation: estimated by AHRS (imufusion) without magnetometer ({note}; {span})"
+    return "ahrs", ahrs_note(f" ({note}; {span})")
 
 
 def choose_orientation(log: ImuLog, mode: str) -> tuple[np.ndarray, str]:
@@ -169,5 +174,4 @@ def choose_orientation(log: ImuLog, mode: str) -> tuple[np.ndarray, str]:
                          hint="Use --orientation ahrs")
     quat = estimate_orientation(log.time_s, log.gyro_rad_s, log.acc_m_s2,
                                 log.mag_uT if use_mag else None)
-    source = "with" if use_mag else "without"
-    return quat, f"orientation: estimated by AHRS (imufusion) {source} magnetometer{reason}"
+    return quat, ahrs_note(reason, use_mag)
