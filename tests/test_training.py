@@ -326,3 +326,23 @@ def test_export_int8_and_mobile(tiny_dataset, tmp_path):
     assert (tmp_path / "int8.required_operators.config").exists()
     refused = CliRunner().invoke(cli, ["export", result.best_checkpoint, "-o", str(tmp_path / "x.onnx"), "--int8"])
     assert refused.exit_code != 0 and "--calibrate-on" in refused.output
+
+
+def test_mixed_in_dataset_joins_training_only(tiny_dataset, tmp_path):
+    other = tmp_path / "other"
+    seq = simulate_walk(SimConfig(duration_s=20.0, rate_hz=50.0, seed=99, placements=("pocket",)))
+    write_sequence(seq, str(other), "p0")
+    (other / "train.txt").write_text("p0\n")
+    lines: list[str] = []
+    train(_tiny_config(tiny_dataset, tmp_path / "plain"), log=lines.append)
+    plain = [ln for ln in lines if "train frames" in ln][0]
+    lines.clear()
+    train(_tiny_config(tiny_dataset, tmp_path / "mixed", "resnet", f'data.mix_root="{other}"',
+                       f'data.mix_train_list="{other / "train.txt"}"'), log=lines.append)
+    mixed = [ln for ln in lines if "train frames" in ln][0]
+    assert "2 train / 1 val" in plain and "3 train / 1 val" in mixed
+    frames = [int(s.split()[-3].replace(",", "")) for s in (plain, mixed)]
+    assert frames[1] - frames[0] == seq.time_s.shape[0]  # the mixed-in walk's frames, nothing else
+    with pytest.raises(ConfigError, match="go together"):
+        train(_tiny_config(tiny_dataset, tmp_path / "bad", "resnet", f'data.mix_root="{other}"'),
+              log=lambda *_: None)

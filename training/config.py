@@ -71,6 +71,10 @@ class DataConfig:
     sync_ground_truth: bool = True                      # remove the ground truth's measured clock lag
     max_sync_lag_s: float = 30.0                        # largest lag searched (OxIOD: up to 26 s)
     cache_dir: str = "runs/cache"
+    # A second dataset whose training sequences join the first's (e.g. simulated pocket, bag and
+    # swinging walks beside OxIOD's hand-held ones); validation stays on val_list alone.
+    mix_root: str = ""
+    mix_train_list: str = ""
 
 
 @dataclass(frozen=True)

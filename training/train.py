@@ -8,6 +8,7 @@ validation pass, the plateau scheduler, a CSV log line and checkpoints (latest a
 from __future__ import annotations
 
 import csv
+import dataclasses
 import math
 import os
 import sys
@@ -339,6 +340,15 @@ def _setup(config: TrainConfig, resume: str | None, init: str | None, log,
     if ddp.world > 1 and not ddp.main:
         dist.barrier()   # rank 0 prepares the cache first; the others then only read it
     train_seqs = load_sequences(read_names(config.data.train_list), config.data, say)
+    if bool(config.data.mix_root) != bool(config.data.mix_train_list):
+        raise ConfigError("data.mix_root and data.mix_train_list go together",
+                          hint="Name both the second dataset's folder and its list of training sequences")
+    if config.data.mix_root:
+        say(f"loading mixed-in training sequences from {config.data.mix_root}")
+        mixed = load_sequences(read_names(config.data.mix_train_list),
+                               dataclasses.replace(config.data, root=config.data.mix_root), say)
+        say(f"  {len(mixed)} mixed-in sequences beside {len(train_seqs)}")
+        train_seqs = train_seqs + mixed
     val_seqs = load_sequences(read_names(config.data.val_list), config.data, say)
     if ddp.world > 1 and ddp.main:
         dist.barrier()
