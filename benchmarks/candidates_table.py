@@ -6,16 +6,21 @@ import json
 import os
 import sys
 
-ROWS = [("hacf_device", "HACF ResNet (the previous default), device orientation (the old `auto`)"),
+ROWS = [("hacf_device", "HACF ResNet (the default before issue 8), device orientation (the old `auto`)"),
         ("hacf_auto", "HACF ResNet, orientation `auto` (device's own unless it departs from its gyro, else AHRS)"),
         ("s1_dh_device", "device-heading ResNet stage 1 (epoch 9), device orientation"),
         ("s1_dh_auto", "device-heading ResNet stage 1 (epoch 9), orientation `auto`"),
-        ("dh_device", "device-heading ResNet stage 2 (speed augmentation), device orientation"),
-        ("dh_auto", "**device-heading ResNet stage 2, orientation `auto` (the new default)**"),
+        ("s2_dh_device", "device-heading ResNet stage 2 (speed augmentation), device orientation"),
+        ("s2_dh_auto", "device-heading ResNet stage 2, orientation `auto` (the default of sessions 4-6)"),
+        ("drop2_auto", "stage 3 after its first 2 epochs (session 6), orientation `auto`"),
+        ("mix_auto", "stage 3 alternative: + simulated placements, heading dropout 0.25, 1 epoch, `auto`"),
+        ("dh_device", "device-heading ResNet stage 3 (heading dropout 0.5, epoch 4), device orientation"),
+        ("dh_auto", "**device-heading ResNet stage 3, orientation `auto` (the default)**"),
         ("pdr_device", "PDR, device orientation"),
         ("pdr_auto", "PDR, orientation `auto`"),
         ("s1_dh_auto_sync", "device-heading ResNet stage 1, `auto`, `--sync-gt` (ground truth re-paired)"),
-        ("dh_auto_sync", "device-heading ResNet stage 2, `auto`, `--sync-gt` (ground truth re-paired)"),
+        ("s2_dh_auto_sync", "device-heading ResNet stage 2, `auto`, `--sync-gt` (ground truth re-paired)"),
+        ("dh_auto_sync", "device-heading ResNet stage 3, `auto`, `--sync-gt` (ground truth re-paired)"),
         ("pdr_auto_sync", "PDR, `auto`, `--sync-gt`")]
 
 

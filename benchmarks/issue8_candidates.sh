@@ -2,9 +2,11 @@
 # Every candidate tried for the default model on the OxIOD validation split, through `ronin evaluate`
 # (ONNX models, the runtime's own code), written as runs/ship/candidates.md (a model-card section).
 #   bash benchmarks/issue8_candidates.sh NEW_MODEL.onnx OLD_MODEL.onnx
-# NEW: the device-heading ResNet; OLD: the HACF ResNet it replaced (the previous models/ronin_resnet.onnx).
-# The stage-1 rows (s1_*) were computed the same way on runs/dh_s1.onnx (runs/resnet_oxiod_dh/best.pt,
-# exported with --stride 10) and renamed cand_s1_*.
+# NEW: the device-heading ResNet (stage 3, heading dropout); OLD: the HACF ResNet the device-heading
+# one replaced. Earlier stages' rows were computed the same way and renamed: s1_* on runs/dh_s1.onnx
+# (runs/resnet_oxiod_dh/best.pt), s2_* on the stage-2 default of sessions 4-6
+# (runs/resnet_oxiod_dh_ft/best.pt); drop2_auto on runs/resnet_oxiod_dh_drop/epoch_002.pt, mix_auto on
+# runs/resnet_oxiod_sim_mix/epoch_001.pt (each exported with --stride 10).
 set -euo pipefail
 NEW=${1:-models/ronin_resnet.onnx}
 OLD=${2:-runs/resnet_hacf_v1.onnx}
