@@ -343,6 +343,10 @@ def test_mixed_in_dataset_joins_training_only(tiny_dataset, tmp_path):
     assert "2 train / 1 val" in plain and "3 train / 1 val" in mixed
     frames = [int(s.split()[-3].replace(",", "")) for s in (plain, mixed)]
     assert frames[1] - frames[0] == seq.time_s.shape[0]  # the mixed-in walk's frames, nothing else
+    # a missing list is refused before any data is read, with its path
+    with pytest.raises(ConfigError, match="nope.txt: no such sequence list"):
+        train(_tiny_config(tiny_dataset, tmp_path / "bad", "resnet", f'data.mix_root="{other}"',
+                           f'data.mix_train_list="{other / "nope.txt"}"'), log=lambda *_: None)
     with pytest.raises(ConfigError, match="go together"):
         train(_tiny_config(tiny_dataset, tmp_path / "bad", "resnet", f'data.mix_root="{other}"'),
               log=lambda *_: None)

@@ -24,7 +24,7 @@ from ronin_cli.core.polar import motion_heading_rad
 from ronin_cli.core.resample import resample_ground_truth
 from ronin_cli.core.sync import estimate_clock_offset, yaw_rate_from_quats, yaw_rate_from_travel
 from ronin_cli.imulog import GroundTruth
-from ronin_cli.errors import DataError, RoninError
+from ronin_cli.errors import ConfigError, DataError, RoninError
 from ronin_cli.io import read_log
 from ronin_training.config import DataConfig
 from ronin_training.frames import fit_yaw_offset, refine_lag_by_acceleration, shift_frames, valid_velocity_mask, \
@@ -225,6 +225,10 @@ def to_device(features: np.ndarray, quat_wxyz: np.ndarray) -> np.ndarray:
 
 
 def read_names(list_path: str) -> list[str]:
+    """Sequence names from a list file (one per line; blank lines and ``#`` comments ignored)."""
+    if not os.path.isfile(list_path):
+        raise ConfigError(f"{list_path}: no such sequence list",
+                          hint="A list holds one sequence folder name per line (e.g. ../shared/oxiod/splits/train.txt)")
     with open(list_path, encoding="utf-8") as handle:
         return [ln.split("#", 1)[0].strip() for ln in handle if ln.split("#", 1)[0].strip()]
 

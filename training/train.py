@@ -336,13 +336,16 @@ def _setup(config: TrainConfig, resume: str | None, init: str | None, log,
     for key in ("root", "train_list", "val_list"):
         if not getattr(config.data, key):
             raise ConfigError(f"data.{key} is not set", hint="Name the dataset in the config's [data] table")
+    if bool(config.data.mix_root) != bool(config.data.mix_train_list):
+        raise ConfigError("data.mix_root and data.mix_train_list go together",
+                          hint="Name both the second dataset's folder and its list of training sequences")
+    for list_path in (config.data.train_list, config.data.val_list, config.data.mix_train_list):
+        if list_path:
+            read_names(list_path)   # a missing list fails here, before any data is read
     say(f"loading training sequences from {config.data.root}")
     if ddp.world > 1 and not ddp.main:
         dist.barrier()   # rank 0 prepares the cache first; the others then only read it
     train_seqs = load_sequences(read_names(config.data.train_list), config.data, say)
-    if bool(config.data.mix_root) != bool(config.data.mix_train_list):
-        raise ConfigError("data.mix_root and data.mix_train_list go together",
-                          hint="Name both the second dataset's folder and its list of training sequences")
     if config.data.mix_root:
         say(f"loading mixed-in training sequences from {config.data.mix_root}")
         mixed = load_sequences(read_names(config.data.mix_train_list),
