@@ -29,10 +29,10 @@ from scipy.spatial.transform import Rotation
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from ronin_cli.evaluate import evaluate_trajectory, read_list  # noqa: E402
+from ronin_cli.evaluate import evaluate_log, read_list  # noqa: E402
 from ronin_cli.imulog import ImuLog  # noqa: E402
 from ronin_cli.io import read_log  # noqa: E402
-from ronin_cli.predict import PredictConfig, predict  # noqa: E402
+from ronin_cli.predict import PredictConfig  # noqa: E402
 
 
 def turned(log: ImuLog, angle_deg: float) -> ImuLog:
@@ -68,10 +68,7 @@ def main() -> None:
         for angle in angles:
             rows = []
             for name, log in logs.items():
-                t_log = turned(log, angle)
-                traj = predict(t_log, config)
-                gt = log.ground_truth
-                result = evaluate_trajectory(name, traj.time_s, traj.xy_m, log.t0_s, gt, "first5m", traj.method)
+                result, _ = evaluate_log(turned(log, angle), name, config, "first5m")
                 rows.append((result.metrics.ate_m, result.metrics.rte_m))
             ate, rte = np.mean(rows, axis=0)
             table.setdefault(label, {})[f"{angle:g}"] = {"ate_m": float(ate), "rte_m": float(rte),

@@ -13,7 +13,7 @@ from ronin_cli.core.metrics import PositionMetrics, heading_errors, path_length,
 from ronin_cli.core.resample import interp_angle, slerp_quats_wxyz
 from ronin_cli.core.sync import ClockOffset, estimate_clock_offset, yaw_rate_from_quats, yaw_rate_from_travel
 from ronin_cli.errors import RoninError
-from ronin_cli.imulog import GroundTruth
+from ronin_cli.imulog import GroundTruth, ImuLog
 from ronin_cli.io import read_log
 from ronin_cli.predict import PredictConfig, Trajectory, predict
 
@@ -258,6 +258,15 @@ def evaluate_log_path(path: str, config: PredictConfig, align: str,
     if log.ground_truth is None:
         raise RoninError("holds no ground truth", path=path,
                          hint="Pass the ground truth with --gt, or a log that carries it")
+    return evaluate_log(log, sequence_name(path), config, align, sync_gt)
+
+
+def evaluate_log(log: ImuLog, name: str, config: PredictConfig, align: str,
+                 sync_gt: bool = False) -> tuple[SequenceResult, Trajectory]:
+    """``evaluate_log_path`` on a log already read (``name`` labels the result)."""
+    if log.ground_truth is None:
+        raise RoninError("holds no ground truth", path=name,
+                         hint="Pass the ground truth with --gt, or a log that carries it")
     if log.ground_truth.heading_rad is None and config.heading == "auto":
         config = replace(config, heading="off")  # nothing to score a heading against
     traj = predict(log, config)
@@ -274,7 +283,7 @@ def evaluate_log_path(path: str, config: PredictConfig, align: str,
         else:
             notes += (f"the ground truth appears to lag the IMU by {lag:+.2f} s (turn-rate correlation "
                       f"{offset.correlation:.2f}); --sync-gt removes it",)
-    result = evaluate_trajectory(sequence_name(path), traj.time_s, traj.xy_m, log.t0_s, gt, align,
+    result = evaluate_trajectory(name, traj.time_s, traj.xy_m, log.t0_s, gt, align,
                                  traj.method, notes, traj.heading_rad, traj.device_heading_rad)
     return replace(result, gt_lag_s=lag, gt_lag_removed=removed), traj
 
