@@ -42,7 +42,8 @@ for what in ${*:-resnet tcn lstm heading}; do
     # device-heading frame, re-synchronised labels (issue 8); the HACF ResNet it replaced was
     # runs/resnet_oxiod runs/resnet_oxiod_ft runs/resnet_oxiod_ft2
     # stage 3 (heading dropout) is the default since session 7 (models/notes/turned_phone.md)
-    resnet) ship_velocity resnet runs/resnet_oxiod_dh runs/resnet_oxiod_dh_ft runs/resnet_oxiod_dh_drop ;;
+    # (stride 10 as shipped: without it the export's default stride breaks the golden vectors)
+    resnet) STRIDE=${STRIDE:-10} ship_velocity resnet runs/resnet_oxiod_dh runs/resnet_oxiod_dh_ft runs/resnet_oxiod_dh_drop ;;
     # the HACF TCN and LSTM they replaced were runs/tcn_oxiod and runs/lstm_oxiod (15 min each)
     tcn) ship_velocity tcn ${TCN_RUNS:-runs/tcn_oxiod_dh} ;;
     lstm) ship_velocity lstm ${LSTM_RUNS:-runs/lstm_oxiod_dh} ;;
