@@ -3,10 +3,11 @@
 The file is read in blocks of rows (pandas' chunked reader), every block pushed through
 ``StreamingPredictor`` and the trajectory rows it makes final written at once, so neither the log
 nor the trajectory is ever held whole: memory stays flat and time grows linearly with the log.
-The trajectory is the one ``ronin predict --orientation device`` (or ``ahrs``) writes; ``auto``
-judges the device orientation on the log's first minute (``core.orientation.STREAM_EVIDENCE_S``)
-rather than the whole log. The plausibility scan of the normal path needs the whole log and is
-not made, beyond finite values and increasing times.
+The trajectory is the one ``ronin predict --orientation device --direction-span 0`` (or
+``ahrs``) writes: the network's own direction, since the averaged offset needs the whole log.
+``auto`` judges the device orientation on the log's first minute
+(``core.orientation.STREAM_EVIDENCE_S``) rather than the whole log. The plausibility scan of the
+normal path needs the whole log and is not made, beyond finite values and increasing times.
 """
 
 from __future__ import annotations

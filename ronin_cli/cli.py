@@ -101,10 +101,22 @@ def _predict_options(func):
                           "heading network. Default: when a heading model is shipped."),
         click.option("--heading-model", default=None, metavar="NAME|PATH",
                      help="The body-heading ONNX model (default: the shipped one)."),
+        click.option("--direction-span", "direction_span_s", type=click.FloatRange(min=0.0, max=3600.0),
+                     default=None, metavar="SECONDS",
+                     help="A velocity network's walking direction: the device heading (turns at the "
+                          "gyro's rate) plus the network's offset from it averaged over this many "
+                          "seconds; 0 = the network's own direction. Default: "
+                          f"{_default_direction_span():g} s (models/notes/direction_fusion.md)."),
     ]
     for option in reversed(options):
         func = option(func)
     return func
+
+
+def _default_direction_span() -> float:
+    from ronin_cli.predict import DEFAULT_DIRECTION_SPAN_S
+
+    return DEFAULT_DIRECTION_SPAN_S
 
 
 def _heading_choice(flag: bool | None, heading_model: str | None) -> str:
@@ -119,12 +131,15 @@ def _heading_choice(flag: bool | None, heading_model: str | None) -> str:
     return "auto"
 
 
-def _config(model, methods, orientation, stride, threads, start=(0.0, 0.0), heading="auto"):
+def _config(model, methods, orientation, stride, threads, start=(0.0, 0.0), heading="auto",
+            direction_span_s=None):
     from ronin_cli.predict import PredictConfig, default_method
 
     chosen = list(methods) or (["model"] if model else [default_method()])
+    span = _default_direction_span() if direction_span_s is None else direction_span_s
     return [PredictConfig(method=m, model=model if m == "model" else None, stride=stride,
-                          threads=threads, orientation=orientation, start_xy_m=start, heading=heading)
+                          threads=threads, orientation=orientation, start_xy_m=start, heading=heading,
+                          direction_span_s=span)
             for m in chosen]
 
 
@@ -163,12 +178,12 @@ def _executor(jobs: int, scheduler: str | None):
 @click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors.")
 @click.option("--chunked", is_flag=True,
               help="Read a ronin CSV log block by block and write the trajectory as it goes: constant "
-                   "memory for logs of any length (a model, no heading; orientation auto is judged on "
-                   "the first minute).")
+                   "memory for logs of any length (a model, no heading, the network's own direction: "
+                   "--direction-span 0; orientation auto is judged on the first minute).")
 @_executor_options
 @_predict_options
 def predict(logs, output, output_format, start, plot_path, quiet, chunked, jobs, scheduler, model, methods, fmt,
-            orientation, stride, threads, max_gap_s, heading_flag, heading_model):
+            orientation, stride, threads, max_gap_s, heading_flag, heading_model, direction_span_s):
     """Predict the trajectory of each IMU log in LOGS.
 
     A log is a ronin CSV, a RoNIN data.hdf5 (or its folder), an OxIOD imuN.csv (or its folder),
@@ -188,13 +203,13 @@ def predict(logs, output, output_format, start, plot_path, quiet, chunked, jobs,
     _check_max_gap(max_gap_s)
     executor = _executor(jobs, scheduler)
     config = _config(model, methods, orientation, stride, threads, _parse_start(start),
-                     _heading_choice(heading_flag, heading_model))[0]
+                     _heading_choice(heading_flag, heading_model), direction_span_s)[0]
     if len(logs) > 1:
         _predict_many(list(logs), output, output_format, plot_path, quiet, config, fmt, max_gap_s, executor)
         return
     log = logs[0]
     if chunked:
-        _predict_chunked(log, output, output_format, plot_path, quiet, config, fmt, heading_flag)
+        _predict_chunked(log, output, output_format, plot_path, quiet, config, fmt, heading_flag, direction_span_s)
         return
     from ronin_cli.io import read_log
     from ronin_cli.io.writers import check_output_path, write_trajectory_csv, write_tum
@@ -225,7 +240,8 @@ def predict(logs, output, output_format, start, plot_path, quiet, chunked, jobs,
             click.echo(f"  {note}", err=True)
 
 
-def _predict_chunked(log, output, output_format, plot_path, quiet, config, fmt, heading_flag) -> None:
+def _predict_chunked(log, output, output_format, plot_path, quiet, config, fmt, heading_flag,
+                     direction_span_s) -> None:
     from ronin_cli.chunked import predict_csv_chunked
     from ronin_cli.io.writers import check_output_path
 
@@ -234,12 +250,17 @@ def _predict_chunked(log, output, output_format, plot_path, quiet, config, fmt, 
     if plot_path or heading_flag or output == "-" or output_format == "tum" or (fmt and fmt != "ronin-csv"):
         raise click.BadParameter("--chunked writes a trajectory CSV file from a ronin CSV log (no --plot, "
                                  "--heading, stdout or TUM)", param_hint="--chunked")
+    if direction_span_s:
+        raise click.BadParameter("--chunked writes the network's own direction (the averaged offset "
+                                 "needs the whole log); use --direction-span 0 or no --chunked",
+                                 param_hint="--direction-span")
     check_output_path(output, (log,))
     done = predict_csv_chunked(log, output, config.model, config.orientation, config.stride,
                                config.threads, config.start_xy_m)
     if not quiet:
         click.echo(f"{log}: {done['rows_in']:,} samples -> {done['rows_out']:,} trajectory rows ({done['model']}, "
-                   f"orientation {done['orientation']}, chunked) -> {output}\n  {done['orientation_note']}", err=True)
+                   f"orientation {done['orientation']}, chunked, the network's own direction) -> {output}\n"
+                   f"  {done['orientation_note']}", err=True)
 
 
 def _predict_many(logs, out_dir, output_format, plot_path, quiet, config, fmt, max_gap_s, executor) -> None:
@@ -336,7 +357,8 @@ def _format_means(by_method: dict) -> str:
 @_executor_options
 @_predict_options
 def evaluate(pred, gt_path, list_path, align, json_path, report_dir, sync_gt, gps_max_accuracy, quiet, jobs,
-             scheduler, model, methods, fmt, orientation, stride, threads, max_gap_s, heading_flag, heading_model):
+             scheduler, model, methods, fmt, orientation, stride, threads, max_gap_s, heading_flag, heading_model,
+             direction_span_s):
     """Score trajectories against ground truth with the paper's metrics.
 
     \b
@@ -368,7 +390,7 @@ def evaluate(pred, gt_path, list_path, align, json_path, report_dir, sync_gt, gp
             raise RoninError("the report folder is an input", path=report_dir)
         _require_matplotlib()
     configs = _config(model, methods, orientation, stride, threads,
-                      heading=_heading_choice(heading_flag, heading_model))
+                      heading=_heading_choice(heading_flag, heading_model), direction_span_s=direction_span_s)
     executor = _executor(jobs, scheduler)
     if (jobs > 1 or scheduler) and not list_path:
         raise click.BadParameter("--jobs / --scheduler spread the sequences of --list", param_hint="--jobs")
@@ -642,7 +664,9 @@ def stream(source, model, orientation, stride, follow, idle_timeout, every_frame
     '-' for stdin (default). Units: s, rad/s, m/s^2 with gravity, device frame.
     Output (stdout, flushed): time_s,x_m,y_m,vx_m_s,vy_m_s in the world frame of the orientation,
     one row per model window (every --stride frames), or per frame with --every-frame.
-    Fed a whole log, the rows are those of `ronin predict --orientation device` on it.
+    Fed a whole log, the rows are those of `ronin predict --orientation device
+    --direction-span 0` on it (a stream keeps the network's own direction: the averaged offset
+    would need the seconds still to come).
     """
     from ronin_cli.stream_io import run_stream
 

@@ -13,10 +13,12 @@ A vectors file (JSON, ``models/golden/<model>.json``) holds, for one short synth
    ``device_heading`` model's windows turned about z by minus the window's heading, the argument
    of the sum of ``(w + i z)^2`` over its quaternions); ``outputs``: what the model returns;
 4. ``trajectory``: per-frame ``velocity_m_s`` (N, 2) and ``xy_m`` (N, 2) of ``ronin predict``
-   with ``--orientation device``: window-mean outputs placed at window centres and linearly
-   interpolated (held at the ends), per-frame outputs stitched (first window whole, then each
-   window's last ``stride`` frames), polar outputs as rates integrated into a heading; positions
-   by trapezoidal integration from (0, 0). (A body-heading model: ``velocity_m_s`` holds its
+   with ``--orientation device --direction-span 0`` (the network's own direction; the offset
+   averaging of ``core.direction`` is a post-process over the whole log): window-mean outputs
+   placed at window centres and linearly interpolated (held at the ends), per-frame outputs
+   stitched (first window whole, then each window's last ``stride`` frames), polar outputs as
+   rates integrated into a heading; positions by trapezoidal integration from (0, 0). (A
+   body-heading model: ``velocity_m_s`` holds its
    stitched per-frame (sin, cos), ``xy_m`` zeros.)
 
 ``ronin verify MODEL`` recomputes every stage with this runtime and compares, stage by stage.
@@ -68,7 +70,8 @@ def _stages(model_path: str, log, max_windows: int) -> dict:
     starts = window_starts(features.shape[0], info.window, info.stride)[:max_windows]
     windows = model_windows(features, starts, info.window, info.frame, inputs.quat_wxyz)
     outputs = _run(model, windows)
-    task_config = PredictConfig(method="model", model=model_path, orientation="device", heading="off", threads=1)
+    task_config = PredictConfig(method="model", model=model_path, orientation="device", heading="off", threads=1,
+                                 direction_span_s=0.0)
     if info.task == "heading":
         from ronin_cli.inference.runner import predict_per_frame
 

@@ -9,8 +9,9 @@ import numpy as np
 
 from ronin_cli.choices import METHODS, Task  # noqa: F401 - re-exported
 from ronin_cli.core.baselines import PdrConfig, ndi_velocity, pdr_positions
+from ronin_cli.core.direction import fuse_direction
 from ronin_cli.core.features import features_in_frame, model_inputs
-from ronin_cli.core.frame import device_heading_rad, to_world
+from ronin_cli.core.frame import HEADING_FRAMES, Frame, device_heading_rad, to_world
 from ronin_cli.core.integrate import integrate_velocity, velocity_from_positions
 from ronin_cli.core.orientation import ORIENTATIONS, choose_orientation  # noqa: F401 - re-exported
 from ronin_cli.core.resample import interp_angle
@@ -18,6 +19,9 @@ from ronin_cli.errors import RoninError
 from ronin_cli.imulog import ImuLog
 from ronin_cli.inference.model import ModelInfo
 from ronin_cli.shipped import DEFAULT_MODEL, HEADING_MODEL, resolve_model, shipped_model_path
+
+# Chosen by the rule in models/notes/direction_fusion.md.
+DEFAULT_DIRECTION_SPAN_S = 10.0
 
 
 @dataclass(frozen=True)
@@ -34,6 +38,9 @@ class PredictConfig:
     rate_hz: resampling rate for the baselines (None = the log's own rate, rounded).
     start_xy_m: the trajectory's first position.
     heading: body-heading model: ``auto`` (the shipped one when present), ``off``, or a name/path.
+    direction_span_s: a velocity model's walking direction is the device heading plus the
+        network's offset from it averaged over this many seconds (``core.direction``); 0 = the
+        network's own direction.
     """
 
     method: str = "model"
@@ -46,6 +53,7 @@ class PredictConfig:
     batch_size: int = 512
     pdr: PdrConfig = field(default_factory=PdrConfig)
     heading: str = "auto"
+    direction_span_s: float = DEFAULT_DIRECTION_SPAN_S
 
 
 @dataclass(frozen=True)
@@ -127,6 +135,11 @@ def _predict(log: ImuLog, config: PredictConfig) -> Trajectory:
         else:
             velocity = predict_per_frame(model, t, features, stride=config.stride,
                                          batch_size=config.batch_size, quat_wxyz=quat)
+            if config.direction_span_s > 0:
+                frame = model.info.frame if model.info.frame in HEADING_FRAMES else Frame.DEVICE_HEADING
+                velocity = fuse_direction(velocity, quat, rate, config.direction_span_s, model.info.window, frame)
+                notes.append(f"walking direction: the device heading plus the network's offset from it "
+                             f"averaged over {config.direction_span_s:g} s (--direction-span 0: the network's own)")
         timings["infer"] = time.perf_counter() - tick
         tick = time.perf_counter()
         xy = integrate_velocity(t, velocity, config.start_xy_m)

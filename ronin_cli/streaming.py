@@ -10,8 +10,9 @@ they are final: a window-mean model's velocity at a frame depends on the two win
 around it, so a frame is emitted once the window centred after it has run (a latency of half
 a window); a per-frame model's frames once the window that ends with them has run.
 
-Fed a whole log, the stream gives the trajectory ``ronin predict`` gives on that log (same
-resampling, features, windows, interpolation and trapezoidal integration), up to float
+Fed a whole log, the stream gives the trajectory ``ronin predict --direction-span 0`` gives on
+that log (same resampling, features, windows, interpolation and trapezoidal integration; the
+network's own direction, as the averaged offset of ``core.direction`` needs the future), up to float
 rounding, and the same bits however the stream is cut into pushes. Memory: the last 2 windows
 of frames and the raw samples of one window, whatever the stream's length.
 

@@ -205,15 +205,20 @@ def load_sequences(names: list[str], config: DataConfig, log=print) -> list[Prep
             seq = prepare_sequence(os.path.join(config.root, name), config)
         except RoninError as exc:   # SkippedSequence, or a sequence the readers refuse
             log(f"  skip {name}: {exc}")
-            np.savez(cache, skipped=str(exc))
+            _save_cache(cache, skipped=str(exc))
             continue
         extra = {} if seq.heading is None else {"heading": seq.heading}
-        np.savez(cache + ".tmp.npz", features=seq.features, velocity=seq.velocity,
-                 notes=np.array(seq.notes), valid=seq.valid, quat_wxyz=seq.quat_wxyz,
-                 gt_lag_s=seq.gt_lag_s, **extra)
-        os.replace(cache + ".tmp.npz", cache)
+        _save_cache(cache, features=seq.features, velocity=seq.velocity, notes=np.array(seq.notes),
+                    valid=seq.valid, quat_wxyz=seq.quat_wxyz, gt_lag_s=seq.gt_lag_s, **extra)
         out.append(seq)
     return out
+
+
+def _save_cache(cache: str, **arrays) -> None:
+    # A temporary name of this process's own: two trainings started together fill the same cache.
+    tmp = f"{cache}.{os.getpid()}.tmp.npz"
+    np.savez(tmp, **arrays)
+    os.replace(tmp, cache)
 
 
 def to_device(features: np.ndarray, quat_wxyz: np.ndarray) -> np.ndarray:
