@@ -15,12 +15,16 @@ ROWS = [("hacf_device", "HACF ResNet (the default before issue 8), device orient
         ("drop2_auto", "stage 3 after its first 2 epochs (session 6), orientation `auto`"),
         ("mix_auto", "stage 3 alternative: + simulated placements, heading dropout 0.25, 1 epoch, `auto`"),
         ("dh_device", "device-heading ResNet stage 3 (heading dropout 0.5, epoch 4), device orientation"),
-        ("dh_auto", "**device-heading ResNet stage 3, orientation `auto` (the default)**"),
+        ("dh_auto", "device-heading ResNet stage 3, orientation `auto` (the default of session 7)"),
+        ("fused_device", "stage 3 + direction fusion (10 s), device orientation"),
+        ("fused_auto", "**stage 3 + direction fusion (device heading + the network's offset over 10 s), `auto`: "
+                       "the default**"),
         ("pdr_device", "PDR, device orientation"),
         ("pdr_auto", "PDR, orientation `auto`"),
         ("s1_dh_auto_sync", "device-heading ResNet stage 1, `auto`, `--sync-gt` (ground truth re-paired)"),
         ("s2_dh_auto_sync", "device-heading ResNet stage 2, `auto`, `--sync-gt` (ground truth re-paired)"),
         ("dh_auto_sync", "device-heading ResNet stage 3, `auto`, `--sync-gt` (ground truth re-paired)"),
+        ("fused_auto_sync", "stage 3 + direction fusion, `auto`, `--sync-gt`"),
         ("pdr_auto_sync", "PDR, `auto`, `--sync-gt`")]
 
 

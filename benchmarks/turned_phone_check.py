@@ -13,7 +13,9 @@ re-expressed in the turned device frame (``v' = C^T v``) and the attitude compos
 (gyro, accelerometer and magnetometer are device-frame vectors; the world-frame motion is
 unchanged). A network in the paper's frame (HACF) sees identical inputs at every angle; one in the
 device-heading frame sees its heading off by about the angle (exactly, for a phone lying flat), as
-in a pocket or a bag. Scored as ``ronin evaluate`` scores (first5m alignment, orientation auto).
+in a pocket or a bag. Scored as ``ronin evaluate`` scores (first5m alignment, orientation auto,
+the default ``--direction-span``; ``--direction-span 0`` for the network's own direction, as the
+session-7 tables in ``models/notes/turned_phone.md`` were measured).
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 from ronin_cli.evaluate import evaluate_log, read_list  # noqa: E402
 from ronin_cli.imulog import ImuLog  # noqa: E402
 from ronin_cli.io import read_log  # noqa: E402
-from ronin_cli.predict import PredictConfig  # noqa: E402
+from ronin_cli.predict import DEFAULT_DIRECTION_SPAN_S, PredictConfig  # noqa: E402
 
 
 def turned(log: ImuLog, angle_deg: float) -> ImuLog:
@@ -56,9 +58,12 @@ def main() -> None:
     ap.add_argument("--angles", default="0,90,180", help="degrees, comma-separated")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--out", default="runs/turned_phone.json")
+    ap.add_argument("--direction-span", type=float, default=DEFAULT_DIRECTION_SPAN_S,
+                    help="seconds (core.direction); 0 = the network's own direction (session 7's tables)")
     args = ap.parse_args()
     angles = [float(a) for a in args.angles.split(",")]
-    methods = [(os.path.basename(m), PredictConfig(method="model", model=m, heading="off", threads=args.threads))
+    methods = [(os.path.basename(m), PredictConfig(method="model", model=m, heading="off", threads=args.threads,
+                                                   direction_span_s=args.direction_span))
                for m in args.model]
     if args.pdr:
         methods.insert(0, ("pdr", PredictConfig(method="pdr", heading="off")))
