@@ -34,7 +34,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 from ronin_cli.evaluate import evaluate_log, read_list  # noqa: E402
 from ronin_cli.imulog import ImuLog  # noqa: E402
 from ronin_cli.io import read_log  # noqa: E402
-from ronin_cli.predict import DEFAULT_DIRECTION_SPAN_S, PredictConfig  # noqa: E402
+from ronin_cli.predict import PredictConfig  # noqa: E402
 
 
 def turned(log: ImuLog, angle_deg: float) -> ImuLog:
@@ -58,8 +58,9 @@ def main() -> None:
     ap.add_argument("--angles", default="0,90,180", help="degrees, comma-separated")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--out", default="runs/turned_phone.json")
-    ap.add_argument("--direction-span", type=float, default=DEFAULT_DIRECTION_SPAN_S,
-                    help="seconds (core.direction); 0 = the network's own direction (session 7's tables)")
+    ap.add_argument("--direction-span", type=float, default=None,
+                    help="seconds (core.direction); 0 = the network's own direction (session 7's tables); "
+                         "default: each model's own (its metadata)")
     args = ap.parse_args()
     angles = [float(a) for a in args.angles.split(",")]
     methods = [(os.path.basename(m), PredictConfig(method="model", model=m, heading="off", threads=args.threads,

@@ -105,18 +105,14 @@ def _predict_options(func):
                      default=None, metavar="SECONDS",
                      help="A velocity network's walking direction: the device heading (turns at the "
                           "gyro's rate) plus the network's offset from it averaged over this many "
-                          "seconds; 0 = the network's own direction. Default: "
-                          f"{_default_direction_span():g} s (models/notes/direction_fusion.md)."),
+                          "seconds; 0 = the network's own direction. Default: the model's own "
+                          "(ronin.direction_span_s in its metadata, chosen on validation walks: 10 s "
+                          "for the shipped ResNets and LSTM, 0 for the TCN; 0 where a model has "
+                          "none; models/notes/direction_fusion.md)."),
     ]
     for option in reversed(options):
         func = option(func)
     return func
-
-
-def _default_direction_span() -> float:
-    from ronin_cli.predict import DEFAULT_DIRECTION_SPAN_S
-
-    return DEFAULT_DIRECTION_SPAN_S
 
 
 def _heading_choice(flag: bool | None, heading_model: str | None) -> str:
@@ -136,10 +132,9 @@ def _config(model, methods, orientation, stride, threads, start=(0.0, 0.0), head
     from ronin_cli.predict import PredictConfig, default_method
 
     chosen = list(methods) or (["model"] if model else [default_method()])
-    span = _default_direction_span() if direction_span_s is None else direction_span_s
     return [PredictConfig(method=m, model=model if m == "model" else None, stride=stride,
                           threads=threads, orientation=orientation, start_xy_m=start, heading=heading,
-                          direction_span_s=span)
+                          direction_span_s=direction_span_s)
             for m in chosen]
 
 
@@ -725,8 +720,12 @@ def verify(model, vectors_path, write):
               default="percentile", show_default=True, help="How activation ranges are chosen.")
 @click.option("--mobile", is_flag=True,
               help="Also write OUTPUT.ort (onnxruntime-mobile format) and OUTPUT.required_operators.config.")
+@click.option("--direction-span", "direction_span_s", type=click.FloatRange(min=0.0, max=3600.0), default=None,
+              metavar="SECONDS", help="Record the walking-direction fusion the model should run with "
+                                      "(ronin.direction_span_s; `ronin predict --direction-span`). "
+                                      "Default: none recorded (the network's own direction).")
 def export_command(checkpoint, output, training_data, stride, verify_log, int8, calibrate_root, calibrate_list,
-                   calibration_windows, calibration_method, mobile):
+                   calibration_windows, calibration_method, mobile, direction_span_s):
     """Export a training CHECKPOINT to a self-describing ONNX model (opset 17).
 
     A .pt checkpoint of `ronin train` (PyTorch), or a RIDI ridi.npz (scikit-learn, exported
@@ -782,6 +781,11 @@ def export_command(checkpoint, output, training_data, stride, verify_log, int8, 
             import shutil
 
             shutil.rmtree(staging, ignore_errors=True)
+    if direction_span_s is not None:
+        from ronin_export.direction_span import set_direction_span
+
+        set_direction_span(output, direction_span_s)
+        click.echo(f"{output}: ronin.direction_span_s = {direction_span_s:g}", err=True)
     if mobile:
         from ronin_export.quantize import convert_to_ort
 

@@ -20,9 +20,6 @@ from ronin_cli.imulog import ImuLog
 from ronin_cli.inference.model import ModelInfo
 from ronin_cli.shipped import DEFAULT_MODEL, HEADING_MODEL, resolve_model, shipped_model_path
 
-# Chosen by the rule in models/notes/direction_fusion.md.
-DEFAULT_DIRECTION_SPAN_S = 10.0
-
 
 @dataclass(frozen=True)
 class PredictConfig:
@@ -40,7 +37,8 @@ class PredictConfig:
     heading: body-heading model: ``auto`` (the shipped one when present), ``off``, or a name/path.
     direction_span_s: a velocity model's walking direction is the device heading plus the
         network's offset from it averaged over this many seconds (``core.direction``); 0 = the
-        network's own direction.
+        network's own direction; None = the model's own recommendation (``ronin.direction_span_s``
+        in its metadata, chosen on validation data at export; 0 where it has none).
     """
 
     method: str = "model"
@@ -53,7 +51,7 @@ class PredictConfig:
     batch_size: int = 512
     pdr: PdrConfig = field(default_factory=PdrConfig)
     heading: str = "auto"
-    direction_span_s: float = DEFAULT_DIRECTION_SPAN_S
+    direction_span_s: float | None = None
 
 
 @dataclass(frozen=True)
@@ -135,11 +133,12 @@ def _predict(log: ImuLog, config: PredictConfig) -> Trajectory:
         else:
             velocity = predict_per_frame(model, t, features, stride=config.stride,
                                          batch_size=config.batch_size, quat_wxyz=quat)
-            if config.direction_span_s > 0:
+            span = model.info.direction_span_s if config.direction_span_s is None else config.direction_span_s
+            if span > 0:
                 frame = model.info.frame if model.info.frame in HEADING_FRAMES else Frame.DEVICE_HEADING
-                velocity = fuse_direction(velocity, quat, rate, config.direction_span_s, model.info.window, frame)
+                velocity = fuse_direction(velocity, quat, rate, span, model.info.window, frame)
                 notes.append(f"walking direction: the device heading plus the network's offset from it "
-                             f"averaged over {config.direction_span_s:g} s (--direction-span 0: the network's own)")
+                             f"averaged over {span:g} s (--direction-span 0: the network's own)")
         timings["infer"] = time.perf_counter() - tick
         tick = time.perf_counter()
         xy = integrate_velocity(t, velocity, config.start_xy_m)

@@ -20,6 +20,7 @@ REQUIRED_KEYS = ("task", "architecture", "sample_rate_hz", "window", "stride", "
                  "output_timing", "version", "training_data")
 # Bounds on what a model's metadata may make the runtime allocate or do.
 RATE_RANGE_HZ = (1.0, 2000.0)
+MAX_DIRECTION_SPAN_S = 3600.0
 MAX_WINDOW = 100_000
 
 
@@ -39,6 +40,9 @@ class ModelMetadata:
     output_units: str = ""
     parameters: int | None = None
     orientation: str = ""          # the orientation source the training features used
+    # The walking-direction fusion this model was measured best with (``core.direction``, seconds;
+    # None: not set, the runtime uses the network's own direction).
+    direction_span_s: float | None = None
     extra: tuple[tuple[str, str], ...] = ()   # any other ronin.* key, kept as read
 
     def to_props(self) -> dict[str, str]:
@@ -87,6 +91,16 @@ class ModelMetadata:
             raise ValueError("task 'polar' goes with frame 'device', and only it")
         if meta["task"] == "polar" and meta["output_timing"] != "window_mean":
             raise ValueError("a polar model gives one output per window (output_timing 'window_mean')")
+        span = None
+        if "direction_span_s" in meta:
+            try:
+                span = float(meta["direction_span_s"])
+            except ValueError:
+                raise ValueError("direction_span_s is not a number") from None
+            if not 0.0 <= span <= MAX_DIRECTION_SPAN_S:  # also false for NaN
+                raise ValueError(f"direction_span_s {meta['direction_span_s']} is outside 0-{MAX_DIRECTION_SPAN_S:g} s")
+            if meta["task"] != "velocity":
+                raise ValueError("direction_span_s is defined for velocity models only")
         known = {f.name for f in fields(cls)}
         parameters = meta.get("parameters")
         return cls(
@@ -96,5 +110,5 @@ class ModelMetadata:
             channel_units=tuple(c.strip() for c in meta.get("channel_units", ",".join(CHANNEL_UNITS)).split(",")),
             output_units=meta.get("output_units", ""),
             parameters=int(parameters) if parameters and parameters.isdigit() else None,
-            orientation=meta.get("orientation", ""),
+            orientation=meta.get("orientation", ""), direction_span_s=span,
             extra=tuple(sorted((k, v) for k, v in meta.items() if k not in known)))

@@ -1,0 +1,67 @@
+"""Record in an exported model the walking-direction fusion it was measured best with.
+
+    python -m ronin_export.direction_span models/ronin_resnet.onnx 10 [--mobile]
+
+Writes ``ronin.direction_span_s`` (seconds; 0 = the network's own direction) into the model's
+``metadata_props``, which the runtime uses when ``--direction-span`` is not given
+(``ronin_cli.core.direction``; the choice per model: ``models/notes/direction_fusion.md``). The
+graph is not touched. ``--mobile`` re-writes the ``.ort`` beside it from the updated file.
+``ronin export --direction-span`` sets the same key at export.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import tempfile
+
+from ronin_cli.errors import ExportError
+from ronin_cli.inference.metadata import PREFIX, ModelMetadata
+
+KEY = PREFIX + "direction_span_s"
+
+
+def set_direction_span(path: str, span_s: float) -> None:
+    """Set ``ronin.direction_span_s`` of the ONNX file ``path`` to ``span_s`` (validated with the
+    rest of its metadata; the file is replaced atomically)."""
+    import onnx
+
+    from ronin_export.onnx_export import _publish
+
+    model = onnx.load(path)
+    props = {p.key: p.value for p in model.metadata_props}
+    props[KEY] = f"{span_s:g}"
+    try:
+        ModelMetadata.from_props(props)
+    except ValueError as exc:
+        raise ExportError(f"cannot set {KEY}: {exc}", path=path) from None
+    del model.metadata_props[:]
+    for key, value in props.items():
+        entry = model.metadata_props.add()
+        entry.key, entry.value = key, value
+    handle, tmp = tempfile.mkstemp(suffix=".onnx", dir=os.path.dirname(os.path.abspath(path)))
+    os.close(handle)
+    try:
+        onnx.save(model, tmp)
+        _publish(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("model")
+    parser.add_argument("span_s", type=float)
+    parser.add_argument("--mobile", action="store_true")
+    args = parser.parse_args()
+    set_direction_span(args.model, args.span_s)
+    print(f"{args.model}: {KEY} = {args.span_s:g}")
+    if args.mobile:
+        from ronin_export.quantize import convert_to_ort
+
+        print(f"{convert_to_ort(args.model)}: onnxruntime-mobile (ORT format)")
+
+
+if __name__ == "__main__":
+    main()
