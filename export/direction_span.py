@@ -25,7 +25,6 @@ def set_direction_span(path: str, span_s: float) -> None:
     """Set ``ronin.direction_span_s`` of the ONNX file ``path`` to ``span_s`` (validated with the
     rest of its metadata; the file is replaced atomically)."""
     import onnx
-
     from ronin_export.onnx_export import _publish
 
     model = onnx.load(path)

@@ -3,9 +3,11 @@
 from dataclasses import replace
 
 import numpy as np
+import pytest
 from scipy.spatial.transform import Rotation
 
 from ronin_cli.core.direction import box_mean, centred_device_heading_rad, fuse_direction
+from ronin_cli.errors import RoninError
 
 
 def _turning_phone(n, rate=100.0, seed=0):
@@ -82,3 +84,30 @@ def test_predict_fuses_only_when_asked_and_says_so(tmp_path, sim_files):
     diff = np.angle(np.exp(1j * (np.arctan2(fused.v_m_s[:, 1], fused.v_m_s[:, 0])
                                  - np.arctan2(own.v_m_s[:, 1], own.v_m_s[:, 0]))))
     assert np.median(np.abs(diff)) < np.radians(5)
+
+
+def test_the_model_recommends_its_span_and_the_flag_overrides_it(tmp_path, sim_files):
+    from ronin_export.direction_span import set_direction_span
+
+    from ronin_cli.errors import ModelError
+    from ronin_cli.inference.model import load_model
+    from ronin_cli.io import read_log
+    from ronin_cli.predict import PredictConfig, predict
+    from tests.conftest import make_onnx_model
+
+    path = make_onnx_model(tmp_path / "c.onnx", kind="constant_x", window=50,
+                           meta_overrides={"frame": "device_heading"})
+    assert load_model(path).info.direction_span_s == 0.0        # no key: the network's own direction
+    set_direction_span(path, 7.5)
+    assert load_model(path).info.direction_span_s == 7.5
+    log = read_log(sim_files["csv"])
+    config = PredictConfig(model=path, heading="off", orientation="device")
+    assert any("averaged over 7.5 s" in n for n in predict(log, config).notes)
+    assert not any("walking direction" in n for n in predict(log, replace(config, direction_span_s=0.0)).notes)
+    assert any("averaged over 3 s" in n for n in predict(log, replace(config, direction_span_s=3.0)).notes)
+    # a bad value in a file is a one-line model error naming it
+    bad = make_onnx_model(tmp_path / "b.onnx", meta_overrides={"direction_span_s": "-1"})
+    with pytest.raises(ModelError, match="direction_span_s"):
+        load_model(bad)
+    with pytest.raises(RoninError, match="direction_span_s"):
+        set_direction_span(path, float("nan"))

@@ -309,12 +309,14 @@ def test_export_int8_and_mobile(tiny_dataset, tmp_path):
     assert CliRunner().invoke(cli, ["export", result.best_checkpoint, "-o", str(fp32)]).exit_code == 0
     done = CliRunner().invoke(cli, ["export", result.best_checkpoint, "-o", str(int8), "--int8", "--calibrate-on",
                                     str(tiny_dataset), "--calibrate-list", str(tiny_dataset / "train.txt"),
-                                    "--calibration-windows", "64", "--mobile"])
+                                    "--calibration-windows", "64", "--mobile", "--direction-span", "10"])
     assert done.exit_code == 0, done.output
     a = ort.InferenceSession(str(fp32), providers=["CPUExecutionProvider"])
     b = ort.InferenceSession(str(int8), providers=["CPUExecutionProvider"])
     meta = b.get_modelmeta().custom_metadata_map
     assert "uint8 activations" in meta["ronin.quantization"] and meta["ronin.architecture"] == "resnet"
+    assert meta["ronin.direction_span_s"] == "10" and "ronin.direction_span_s" not in (
+        a.get_modelmeta().custom_metadata_map)     # recorded only when asked
     assert any(n.op_type in ("QuantizeLinear", "QLinearConv") for n in __import__("onnx").load(str(int8)).graph.node)
     rng = np.random.default_rng(0)
     x = rng.normal(0, 1, (16, 6, 50)).astype(np.float32)
@@ -323,6 +325,7 @@ def test_export_int8_and_mobile(tiny_dataset, tmp_path):
     assert np.abs(ya - yb).max() < 0.1 * (np.abs(ya).max() + 0.1)   # quantised, not broken
     mobile = ort.InferenceSession(str(tmp_path / "int8.ort"), providers=["CPUExecutionProvider"])
     np.testing.assert_allclose(mobile.run(None, {"imu": x})[0], yb, atol=1e-5)
+    assert mobile.get_modelmeta().custom_metadata_map["ronin.direction_span_s"] == "10"
     assert (tmp_path / "int8.required_operators.config").exists()
     refused = CliRunner().invoke(cli, ["export", result.best_checkpoint, "-o", str(tmp_path / "x.onnx"), "--int8"])
     assert refused.exit_code != 0 and "--calibrate-on" in refused.output
