@@ -19,7 +19,8 @@ ship_velocity() {  # arch, run folders (first..last stage)
     train_cmds+=(--command "$(cat $run/train_command.txt)")
   done
   local stride=${STRIDE:+--stride $STRIDE}
-  ronin export $ckpt -o models/ronin_${arch}.onnx --verify-on $OX/handheld_data1_seq2 $stride \
+  local span=${SPAN:+--direction-span $SPAN}   # the walking-direction span measured best (models/notes/direction_fusion.md)
+  ronin export $ckpt -o models/ronin_${arch}.onnx --verify-on $OX/handheld_data1_seq2 $stride $span \
     --training-data "$DATA" 2>&1 | tee $OUT/export_${arch}.txt
   ronin evaluate --gt $OX --list $OX/splits/val.txt --model models/ronin_${arch}.onnx --no-heading -q \
     --json $OUT/val_${arch}.json | tee $OUT/val_${arch}.txt
@@ -28,7 +29,7 @@ ship_velocity() {  # arch, run folders (first..last stage)
   python -m ronin_export.model_card "${runs[@]}" --onnx models/ronin_${arch}.onnx --eval $OUT/val_${arch}.json \
     --baselines $OUT/val_baselines.json --export-log $OUT/export_${arch}.txt "${train_cmds[@]}" \
     ${AVERAGE_CMD:+--command "$AVERAGE_CMD"} \
-    --command "ronin export $ckpt -o models/ronin_${arch}.onnx --verify-on $OX/handheld_data1_seq2 $stride --training-data \"$DATA\"" \
+    --command "ronin export $ckpt -o models/ronin_${arch}.onnx --verify-on $OX/handheld_data1_seq2 $stride $span --training-data \"$DATA\"" \
     --command "ronin evaluate --gt $OX --list $OX/splits/val.txt --model models/ronin_${arch}.onnx --no-heading --json val_${arch}.json" \
     $(for f in ${SECTIONS:-}; do printf -- '--section %s ' "$f"; done) \
     ${HARDWARE:+--hardware "$HARDWARE"} \
@@ -43,10 +44,10 @@ for what in ${*:-resnet tcn lstm heading}; do
     # runs/resnet_oxiod runs/resnet_oxiod_ft runs/resnet_oxiod_ft2
     # stage 3 (heading dropout) is the default since session 7 (models/notes/turned_phone.md)
     # (stride 10 as shipped: without it the export's default stride breaks the golden vectors)
-    resnet) STRIDE=${STRIDE:-10} ship_velocity resnet runs/resnet_oxiod_dh runs/resnet_oxiod_dh_ft runs/resnet_oxiod_dh_drop ;;
+    resnet) STRIDE=${STRIDE:-10} SPAN=${SPAN:-10} ship_velocity resnet runs/resnet_oxiod_dh runs/resnet_oxiod_dh_ft runs/resnet_oxiod_dh_drop ;;
     # the HACF TCN and LSTM they replaced were runs/tcn_oxiod and runs/lstm_oxiod (15 min each)
-    tcn) ship_velocity tcn ${TCN_RUNS:-runs/tcn_oxiod_dh} ;;
-    lstm) ship_velocity lstm ${LSTM_RUNS:-runs/lstm_oxiod_dh} ;;
+    tcn) SPAN=${SPAN:-0} ship_velocity tcn ${TCN_RUNS:-runs/tcn_oxiod_dh} ;;
+    lstm) SPAN=${SPAN:-10} ship_velocity lstm ${LSTM_RUNS:-runs/lstm_oxiod_dh} ;;
     heading)
       run=runs/heading_sim
       ronin export $run/best.pt -o models/ronin_heading.onnx \

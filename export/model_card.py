@@ -23,6 +23,13 @@ def _rows(path: str) -> list[dict]:
         return list(csv.DictReader(handle))
 
 
+def _export_summary(lines: list[str]) -> list[str]:
+    """The export log's result lines (the check against the reference, the recorded direction span)."""
+    picked = [line.strip() for line in lines
+              if "max |onnx - reference|" in line or "ronin.direction_span_s" in line]
+    return picked or lines[-1:]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--run", required=True, action="append",
@@ -87,7 +94,7 @@ def main() -> None:
               f"- Training: {epochs} epochs in {len(stages)} stage(s), {seconds / 60:.0f} min of training on "
               f"{args.hardware}; exported: the best validation loss of the last stage, "
               f"{float(best['val_loss']):.4f} at its epoch {best['epoch']}" if best else "",
-              f"- Export: {export_lines[-1]}", ""]
+              f"- Export: {'; '.join(_export_summary(export_lines))}", ""]
     lines += ["## Reproduce", "", "```bash", *args.command, "```", ""]
     if meta.get("ronin.task") == "heading":
         tables = [(args.eval_title, model_eval)] + [
@@ -153,3 +160,4 @@ def _finish(lines: list[str], stages: list, config_text: str, args) -> None:
 
 if __name__ == "__main__":
     main()
+
