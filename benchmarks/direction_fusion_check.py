@@ -6,9 +6,8 @@
 For each span S (seconds; 0 = the network's own direction, ``core.direction.fuse_direction``):
 mean ATE / RTE over the OxIOD validation walks replayed with the phone turned by each angle
 (``turned_phone_check.turned``), and mean ATE over the simulator's placement walks
-(``placement_check``'s, regenerated under ``--sim-root`` when missing). The network runs once per
-log; the spans only change the post-processing. Every score goes through ``ronin evaluate``'s
-library path (first5m alignment).
+(``placement_check``'s, regenerated under ``--sim-root`` when missing). Every span is a full
+``ronin evaluate`` library call (first5m alignment), so the network runs once per log and span.
 """
 
 from __future__ import annotations

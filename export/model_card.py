@@ -160,4 +160,3 @@ def _finish(lines: list[str], stages: list, config_text: str, args) -> None:
 
 if __name__ == "__main__":
     main()
-

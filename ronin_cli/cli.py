@@ -107,8 +107,8 @@ def _predict_options(func):
                           "gyro's rate) plus the network's offset from it averaged over this many "
                           "seconds; 0 = the network's own direction. Default: the model's own "
                           "(ronin.direction_span_s in its metadata, chosen on validation walks: 10 s "
-                          "for the shipped ResNets and LSTM, 0 for the TCN; 0 where a model has "
-                          "none; models/notes/direction_fusion.md)."),
+                          "for the shipped ResNets and LSTM, 0 for the TCN and RIDI; 0 where a "
+                          "model has none; models/notes/direction_fusion.md)."),
     ]
     for option in reversed(options):
         func = option(func)
