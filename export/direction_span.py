@@ -25,9 +25,15 @@ def set_direction_span(path: str, span_s: float) -> None:
     """Set ``ronin.direction_span_s`` of the ONNX file ``path`` to ``span_s`` (validated with the
     rest of its metadata; the file is replaced atomically)."""
     import onnx
+    from google.protobuf.message import DecodeError
     from ronin_export.onnx_export import _publish
 
-    model = onnx.load(path)
+    if not os.path.isfile(path):
+        raise ExportError("file not found", path=path)
+    try:
+        model = onnx.load(path)
+    except DecodeError:
+        raise ExportError("not an ONNX model (it does not parse)", path=path) from None
     props = {p.key: p.value for p in model.metadata_props}
     props[KEY] = f"{span_s:g}"
     try:
@@ -54,7 +60,10 @@ def main() -> None:
     parser.add_argument("span_s", type=float)
     parser.add_argument("--mobile", action="store_true")
     args = parser.parse_args()
-    set_direction_span(args.model, args.span_s)
+    try:
+        set_direction_span(args.model, args.span_s)
+    except ExportError as exc:
+        raise SystemExit(f"error: {exc}") from None
     print(f"{args.model}: {KEY} = {args.span_s:g}")
     if args.mobile:
         from ronin_export.quantize import convert_to_ort
