@@ -3,10 +3,10 @@
 The file is read in blocks of rows (pandas' chunked reader), every block pushed through
 ``StreamingPredictor`` and the trajectory rows it makes final written at once, so neither the log
 nor the trajectory is ever held whole: memory stays flat and time grows linearly with the log.
-The trajectory is the one ``ronin predict --orientation device --direction-span 0`` (or
-``ahrs``) writes: the network's own direction, since the averaged offset needs the whole log.
-``auto`` judges the device orientation on the log's first minute
-(``core.orientation.STREAM_EVIDENCE_S``) rather than the whole log. The plausibility scan of the
+The trajectory is the one ``ronin predict --orientation device`` (or ``ahrs``) writes, the
+walking-direction fusion included (``core.direction.StreamingDirection``); ``auto`` judges the
+device orientation on the log's first minute (``core.orientation.STREAM_EVIDENCE_S``) rather
+than the whole log. The plausibility scan of the
 normal path needs the whole log and is not made, beyond finite values and increasing times.
 """
 
@@ -24,7 +24,7 @@ CHUNK_ROWS = 50_000
 
 def predict_csv_chunked(path: str, output: str, model: str | None, orientation: str, stride: int | None = None,
                         threads: int | None = None, start_xy_m: tuple[float, float] = (0.0, 0.0),
-                        chunk_rows: int = CHUNK_ROWS) -> dict:
+                        chunk_rows: int = CHUNK_ROWS, direction_span_s: float | None = None) -> dict:
     """Predict the ronin CSV ``path`` into the trajectory CSV ``output`` block by block; returns
     {"rows_in", "rows_out", "orientation", "model"}."""
     import pandas as pd
@@ -49,7 +49,8 @@ def predict_csv_chunked(path: str, output: str, model: str | None, orientation: 
                     used, mode = streamed_columns(list(block.columns), orientation, path)
                     has_quat = "qw" in used
                     predictor = StreamingPredictor(model, orientation=mode, stride=stride, threads=threads,
-                                                   start_xy_m=start_xy_m, block_frames=chunk_rows)
+                                                   start_xy_m=start_xy_m, block_frames=chunk_rows,
+                                                   direction_span_s=direction_span_s)
                 try:
                     values = block[used].to_numpy(dtype=np.float64)
                 except ValueError:

@@ -173,8 +173,8 @@ def _executor(jobs: int, scheduler: str | None):
 @click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors.")
 @click.option("--chunked", is_flag=True,
               help="Read a ronin CSV log block by block and write the trajectory as it goes: constant "
-                   "memory for logs of any length (a model, no heading, the network's own direction: "
-                   "--direction-span 0; orientation auto is judged on the first minute).")
+                   "memory for logs of any length (a model, no heading; orientation auto is judged on "
+                   "the first minute).")
 @_executor_options
 @_predict_options
 def predict(logs, output, output_format, start, plot_path, quiet, chunked, jobs, scheduler, model, methods, fmt,
@@ -204,7 +204,7 @@ def predict(logs, output, output_format, start, plot_path, quiet, chunked, jobs,
         return
     log = logs[0]
     if chunked:
-        _predict_chunked(log, output, output_format, plot_path, quiet, config, fmt, heading_flag, direction_span_s)
+        _predict_chunked(log, output, output_format, plot_path, quiet, config, fmt, heading_flag)
         return
     from ronin_cli.io import read_log
     from ronin_cli.io.writers import check_output_path, write_trajectory_csv, write_tum
@@ -235,8 +235,7 @@ def predict(logs, output, output_format, start, plot_path, quiet, chunked, jobs,
             click.echo(f"  {note}", err=True)
 
 
-def _predict_chunked(log, output, output_format, plot_path, quiet, config, fmt, heading_flag,
-                     direction_span_s) -> None:
+def _predict_chunked(log, output, output_format, plot_path, quiet, config, fmt, heading_flag) -> None:
     from ronin_cli.chunked import predict_csv_chunked
     from ronin_cli.io.writers import check_output_path
 
@@ -245,16 +244,12 @@ def _predict_chunked(log, output, output_format, plot_path, quiet, config, fmt, 
     if plot_path or heading_flag or output == "-" or output_format == "tum" or (fmt and fmt != "ronin-csv"):
         raise click.BadParameter("--chunked writes a trajectory CSV file from a ronin CSV log (no --plot, "
                                  "--heading, stdout or TUM)", param_hint="--chunked")
-    if direction_span_s:
-        raise click.BadParameter("--chunked writes the network's own direction (the averaged offset "
-                                 "needs the whole log); use --direction-span 0 or no --chunked",
-                                 param_hint="--direction-span")
     check_output_path(output, (log,))
     done = predict_csv_chunked(log, output, config.model, config.orientation, config.stride,
-                               config.threads, config.start_xy_m)
+                               config.threads, config.start_xy_m, direction_span_s=config.direction_span_s)
     if not quiet:
         click.echo(f"{log}: {done['rows_in']:,} samples -> {done['rows_out']:,} trajectory rows ({done['model']}, "
-                   f"orientation {done['orientation']}, chunked, the network's own direction) -> {output}\n"
+                   f"orientation {done['orientation']}, chunked) -> {output}\n"
                    f"  {done['orientation_note']}", err=True)
 
 
@@ -651,7 +646,10 @@ def benchmark(gt_root, groups, methods, out_dir, align, orientation, sync_gt, re
               help="With --follow: stop after this many seconds without new lines.")
 @click.option("--every-frame", is_flag=True, help="One output row per frame, not one per window.")
 @click.option("--start", default="0,0", show_default=True, help="First position X,Y in metres.")
-def stream(source, model, orientation, stride, follow, idle_timeout, every_frame, start):
+@click.option("--direction-span", "direction_span_s", type=click.FloatRange(min=0.0, max=3600.0), default=None,
+              metavar="SECONDS", help="As `ronin predict --direction-span` (default: the model's own); a "
+                                      "span holds each row back by half of it.")
+def stream(source, model, orientation, stride, follow, idle_timeout, every_frame, start, direction_span_s):
     """Trajectory of a live IMU stream: ronin CSV lines in, positions out as they are final.
 
     \b
@@ -659,13 +657,14 @@ def stream(source, model, orientation, stride, follow, idle_timeout, every_frame
     '-' for stdin (default). Units: s, rad/s, m/s^2 with gravity, device frame.
     Output (stdout, flushed): time_s,x_m,y_m,vx_m_s,vy_m_s in the world frame of the orientation,
     one row per model window (every --stride frames), or per frame with --every-frame.
-    Fed a whole log, the rows are those of `ronin predict --orientation device
-    --direction-span 0` on it (a stream keeps the network's own direction: the averaged offset
-    would need the seconds still to come).
+    Fed a whole log, the rows are those of `ronin predict --orientation device` on it. With a
+    walking-direction span (the shipped ResNet records 10 s) a row comes half the span (5 s)
+    after its sample, since the offset is averaged over the seconds around it.
     """
     from ronin_cli.stream_io import run_stream
 
-    run_stream(source, model, orientation, stride, follow, idle_timeout, every_frame, _parse_start(start))
+    run_stream(source, model, orientation, stride, follow, idle_timeout, every_frame, _parse_start(start),
+               direction_span_s=direction_span_s)
 
 
 @cli.command()

@@ -14,7 +14,7 @@ A vectors file (JSON, ``models/golden/<model>.json``) holds, for one short synth
    of the sum of ``(w + i z)^2`` over its quaternions); ``outputs``: what the model returns;
 4. ``trajectory``: per-frame ``velocity_m_s`` (N, 2) and ``xy_m`` (N, 2) of ``ronin predict``
    with ``--orientation device --direction-span 0`` (the network's own direction; the offset
-   averaging of ``core.direction`` is a post-process over the whole log): window-mean outputs
+   averaging of ``core.direction`` is a post-process on these velocities): window-mean outputs
    placed at window centres and linearly interpolated (held at the ends), per-frame outputs
    stitched (first window whole, then each window's last ``stride`` frames), polar outputs as
    rates integrated into a heading; positions by trapezoidal integration from (0, 0). (A

@@ -40,7 +40,7 @@ def _lines(handle: IO[str], follow: bool, idle_timeout_s: float | None):
 
 def run_stream(source: str, model: str | None, orientation: str | None, stride: int | None, follow: bool,
                idle_timeout_s: float | None, every_frame: bool, start_xy_m: tuple[float, float],
-               out: IO[str] | None = None) -> int:
+               out: IO[str] | None = None, direction_span_s: float | None = None) -> int:
     """Stream ``source`` (a path, or '-' for stdin); returns the number of rows written."""
     from ronin_cli.streaming import StreamingPredictor
 
@@ -55,7 +55,8 @@ def run_stream(source: str, model: str | None, orientation: str | None, stride: 
         used, mode = streamed_columns(columns, orientation, source)
         has_quat = "qw" in used
         index = [columns.index(c) for c in used]
-        predictor = StreamingPredictor(model, orientation=mode, stride=stride, start_xy_m=start_xy_m)
+        predictor = StreamingPredictor(model, orientation=mode, stride=stride, start_xy_m=start_xy_m,
+                                       direction_span_s=direction_span_s)
         out.write("time_s,x_m,y_m,vx_m_s,vy_m_s\n")
         out.flush()
         rows = 0

@@ -10,11 +10,16 @@ they are final: a window-mean model's velocity at a frame depends on the two win
 around it, so a frame is emitted once the window centred after it has run (a latency of half
 a window); a per-frame model's frames once the window that ends with them has run.
 
-Fed a whole log, the stream gives the trajectory ``ronin predict --direction-span 0`` gives on
-that log (same resampling, features, windows, interpolation and trapezoidal integration; the
-network's own direction, as the averaged offset of ``core.direction`` needs the future), up to float
-rounding, and the same bits however the stream is cut into pushes. Memory: the last 2 windows
-of frames and the raw samples of one window, whatever the stream's length.
+With a walking-direction span (``core.direction``; the model's own unless given) each frame's
+velocity is then held back until the second half of its span has come (the shipped ResNet: 5 s
+more latency), since its direction is the device heading plus the network's offset averaged
+around it (``StreamingDirection``).
+
+Fed a whole log, the stream gives the trajectory ``ronin predict`` gives on that log (same
+resampling, features, windows, interpolation, direction fusion and trapezoidal integration), up
+to float rounding, and the same bits however the stream is cut into pushes. Memory: the last 2
+windows of frames, the raw samples of one window and a span of offsets, whatever the stream's
+length.
 
 The per-window work is written for a phone's core: samples wait in a buffer and the whole
 pipeline (Slerp, rotation, heading, model call, interpolation, integration) runs once per window
@@ -33,6 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ronin_cli.choices import Frame, OutputTiming, Task
+from ronin_cli.core.direction import StreamingDirection, span_frames
 from ronin_cli.core.frame import (
     HEADING_FRAMES,
     rotate_windows_about_z,
@@ -147,7 +153,8 @@ class StreamingPredictor:
     """
 
     def __init__(self, model: str | None = None, orientation: str = "device", stride: int | None = None,
-                 threads: int | None = 1, start_xy_m: tuple[float, float] = (0.0, 0.0), block_frames: int = 0):
+                 threads: int | None = 1, start_xy_m: tuple[float, float] = (0.0, 0.0), block_frames: int = 0,
+                 direction_span_s: float | None = None):
         from ronin_cli.inference.model import load_model
         from ronin_cli.shipped import DEFAULT_MODEL, resolve_model
 
@@ -179,6 +186,11 @@ class StreamingPredictor:
         # heading frames: per-frame phasors (core.frame.heading_terms; only (w + iz)^2 unless flipped)
         self._phasor_columns = 3 if info.frame == Frame.DEVICE_HEADING_FLIP else 1
         self._phasors = _Ring(capacity, self._phasor_columns, np.complex128)
+        span = info.direction_span_s if direction_span_s is None else direction_span_s
+        self.direction_span_s = float(span)
+        self._fusion = (StreamingDirection(span_frames(span, self.rate_hz), self.window,
+                                           info.frame if self._heading else Frame.DEVICE_HEADING)
+                        if span > 0 else None)
         self._raw = _RawBuffer()
         self._rows: list[tuple] = []             # single samples not yet in the raw buffer
         self._last_t = -np.inf                   # the newest raw sample's time
@@ -186,7 +198,9 @@ class StreamingPredictor:
         self._due_t = np.inf                     # the raw time that completes the next window
         self._next_grid = 0                      # index of the next uniform frame to produce
         self._next_window = 0                    # start frame of the next window to run
-        # integration state: frames emitted so far, the last emitted frame's time and velocity
+        # integration state: frames whose velocity is made (before the direction fusion's delay),
+        # frames emitted so far, the last emitted frame's velocity
+        self._produced = 0
         self._emitted = 0
         self._v_last: complex | None = None            # as vx + i vy
         self._xy = complex(start_xy_m[0], start_xy_m[1])
@@ -383,12 +397,16 @@ class StreamingPredictor:
         # R @ [gyro acc] as (K, 3, 2) columns, back to (K, 6) rows: world_frame_features' rotation
         world = np.matmul(rotation, vectors.reshape(-1, 2, 3).transpose(0, 2, 1)).transpose(0, 2, 1)
         self._features.extend(world.reshape(-1, 6).astype(np.float32))
-        if self._heading:
+        if self._heading or self._fusion is not None:
             if self._phasor_columns == 1:
-                self._phasors.extend(terms[:, 9:11].copy().view(np.complex128))
+                phasors = terms[:, 9:11].copy().view(np.complex128)
             else:
-                self._phasors.extend(np.stack([terms[:, 9] + 1j * terms[:, 10], terms[:, 11] + 1j * terms[:, 12],
-                                               terms[:, 13].astype(np.complex128)], axis=1))
+                phasors = np.stack([terms[:, 9] + 1j * terms[:, 10], terms[:, 11] + 1j * terms[:, 12],
+                                    terms[:, 13].astype(np.complex128)], axis=1)
+            if self._heading:
+                self._phasors.extend(phasors)
+            if self._fusion is not None:
+                self._fusion.add_phasors(phasors)
 
     # --- windows ----------------------------------------------------------------------------
     def _windows(self, starts: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
@@ -474,14 +492,14 @@ class StreamingPredictor:
             centre = 0.5 * ((t_first + start / rate) + (t_first + (start + (w - 1)) / rate))
             self._centre = (centre, complex(velocity[0]))
             end = min(math.floor((centre - t_first) * rate + 1e-9) + 1, total)
-            if end <= self._emitted:
+            if end <= self._produced:
                 return _EMPTY
-            times = t_first + np.arange(self._emitted, end) / rate
+            times = t_first + np.arange(self._produced, end) / rate
             v: np.ndarray = (np.full(times.shape[0], self._centre[1]) if previous is None
                              else np.asarray(np.interp(times, (previous[0], centre), (previous[1], self._centre[1]))))
             last = np.zeros(times.shape[0], dtype=bool)
             last[-1] = True
-            return self._integrate(times, v, last)
+            return self._deliver(times, v, last)
         centres = 0.5 * ((t_first + starts / rate) + (t_first + (starts + (w - 1)) / rate))
         ends = np.minimum(np.floor((centres - t_first) * rate + 1e-9).astype(np.int64) + 1, total)
         if previous is not None:
@@ -489,13 +507,13 @@ class StreamingPredictor:
             velocity = np.concatenate([[previous[1]], velocity])
         self._centre = (float(centres[-1]), complex(velocity[-1]))
         end = int(ends[-1])
-        if end <= self._emitted:
+        if end <= self._produced:
             return _EMPTY
-        times = t_first + np.arange(self._emitted, end) / rate
+        times = t_first + np.arange(self._produced, end) / rate
         v = np.interp(times, centres, velocity)
         last = np.zeros(times.shape[0], dtype=bool)
-        last[ends[ends > self._emitted] - self._emitted - 1] = True   # the newest frame each window made final
-        return self._integrate(times, v, last)
+        last[ends[ends > self._produced] - self._produced - 1] = True   # the newest frame each window made final
+        return self._deliver(times, v, last)
 
     def _place_per_frame(self, starts: np.ndarray, out: np.ndarray) -> StreamOutput:
         """Per-frame models: the first window gives all its frames, every later one its last
@@ -510,10 +528,20 @@ class StreamingPredictor:
             parts.append(out[:, w - stride:].reshape(-1, 2))
             lasts.extend([stride] * out.shape[0])
         v = parts[0] if len(parts) == 1 else np.concatenate(parts)
-        times = self._frame_time(np.arange(self._emitted, self._emitted + v.shape[0]))
+        times = self._frame_time(np.arange(self._produced, self._produced + v.shape[0]))
         last = np.zeros(v.shape[0], dtype=bool)
         last[np.cumsum(lasts) - 1] = True
-        return self._integrate(times, np.ascontiguousarray(v).view(np.complex128)[:, 0], last)
+        return self._deliver(times, np.ascontiguousarray(v).view(np.complex128)[:, 0], last)
+
+    def _deliver(self, times: np.ndarray, v: np.ndarray, last: np.ndarray) -> StreamOutput:
+        """The next frames' network velocities (vx + i vy): through the direction fusion (which
+        holds each back until the second half of its span has come) to the integration."""
+        self._produced += times.shape[0]
+        if self._fusion is not None:
+            times, v, last = self._fusion.add_velocity(times, v, last)
+            if times.shape[0] == 0:
+                return _EMPTY
+        return self._integrate(times, v, last)
 
     def _integrate(self, times: np.ndarray, v: np.ndarray, last: np.ndarray) -> StreamOutput:
         """Trapezoidal positions of the next frames (``core.integrate.integrate_velocity``) from
@@ -542,20 +570,26 @@ class StreamingPredictor:
         window centre; a per-frame model's tail from a window flush with the end)."""
         if self._deciding and self._t_first is not None:
             self._decide()
-        drained = self._drain()
+        parts = [self._drain()]
         n = self._features.total
-        if n < self.window or self._emitted >= n:
-            return drained
-        times = self._frame_time(np.arange(self._emitted, n))
-        if self._window_mean:
-            assert self._centre is not None
-            v = np.full(times.shape[0], self._centre[1])
-        else:
-            out = self._run(np.array([n - self.window]))[0]
-            v = np.ascontiguousarray(out[self.window - (n - self._emitted):]).view(np.complex128)[:, 0]
-        last = np.zeros(times.shape[0], dtype=bool)
-        last[-1] = True
-        return _concat([drained, self._integrate(times, v, last)])
+        if n < self.window:
+            return parts[0]
+        if self._produced < n:
+            times = self._frame_time(np.arange(self._produced, n))
+            if self._window_mean:
+                assert self._centre is not None
+                v = np.full(times.shape[0], self._centre[1])
+            else:
+                out = self._run(np.array([n - self.window]))[0]
+                v = np.ascontiguousarray(out[self.window - (n - self._produced):]).view(np.complex128)[:, 0]
+            last = np.zeros(times.shape[0], dtype=bool)
+            last[-1] = True
+            parts.append(self._deliver(times, v, last))
+        if self._fusion is not None:
+            times, v, last = self._fusion.finish(n)
+            if times.shape[0]:
+                parts.append(self._integrate(times, v, last))
+        return _concat(parts)
 
 
 def _slerp(a: np.ndarray, b: np.ndarray, frac: np.ndarray) -> np.ndarray:

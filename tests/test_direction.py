@@ -111,3 +111,32 @@ def test_the_model_recommends_its_span_and_the_flag_overrides_it(tmp_path, sim_f
         load_model(bad)
     with pytest.raises(RoninError, match="direction_span_s"):
         set_direction_span(path, float("nan"))
+
+
+@pytest.mark.parametrize("n, frame", [(3000, "device_heading"), (700, "device_heading_flip"), (150, "device_heading")])
+def test_streamed_fusion_is_the_whole_log_fusion(n, frame):
+    from ronin_cli.core.direction import StreamingDirection
+    from ronin_cli.core.frame import heading_terms
+
+    _, _, quat = _turning_phone(n, seed=3)
+    rng = np.random.default_rng(4)
+    net = rng.normal(0, 1, (n, 2)) + np.array([1.0, 0.5])
+    whole = fuse_direction(net, quat, 100.0, 4.0, 200, frame)
+    terms = heading_terms(quat) if frame == "device_heading_flip" else heading_terms(quat)[:, :1]
+    v = net[:, 0] + 1j * net[:, 1]
+    stream = StreamingDirection(400, 200, frame)
+    out, i, j = [], 0, 0
+    while i < n or j < n:      # phasors arrive ahead of the velocities, in uneven pieces
+        k = int(rng.integers(1, 90))
+        stream.add_phasors(terms[i:i + k])
+        i = min(n, i + k)
+        if i > 50 or i == n:
+            m = int(rng.integers(1, 90))
+            top = min(j + m, i)
+            times, fused, _ = stream.add_velocity(np.arange(j, top) / 100.0, v[j:top], np.zeros(top - j, bool))
+            out.append(fused)
+            j = top
+    out.append(stream.finish(n)[1])
+    streamed = np.concatenate(out)
+    assert streamed.shape == (n,)
+    np.testing.assert_allclose(np.column_stack([streamed.real, streamed.imag]), whole, atol=1e-9)

@@ -41,8 +41,7 @@ def _stream(predictor, t, seq, quats=True, seed=0):
 @pytest.mark.parametrize("model", ["resnet", "tcn"])   # window-mean in the device-heading frame; per-frame
 def test_stream_fed_a_whole_log_matches_predict(walk, model):
     t, seq, log = walk
-    traj = predict(log, PredictConfig(method="model", model=model, orientation="device", heading="off", threads=1,
-                                      direction_span_s=0.0))
+    traj = predict(log, PredictConfig(method="model", model=model, orientation="device", heading="off", threads=1))
     times, xy, last = _stream(StreamingPredictor(model, orientation="device"), t, seq)
     assert times.shape == traj.time_s.shape
     np.testing.assert_allclose(times, traj.time_s, atol=1e-9, rtol=0)
@@ -50,10 +49,23 @@ def test_stream_fed_a_whole_log_matches_predict(walk, model):
     assert 0 < last.sum() <= traj.time_s.shape[0] // 10 + 2     # about one row per window
 
 
+@pytest.mark.parametrize("span_s", [0.0, 3.0])
+def test_stream_fuses_the_direction_as_predict_does(walk, span_s):
+    # the offset averaged over the span, frames held back half a span: the same trajectory
+    t, seq, log = walk
+    traj = predict(log, PredictConfig(method="model", model="resnet", orientation="device", heading="off",
+                                      threads=1, direction_span_s=span_s))
+    times, xy, _ = _stream(StreamingPredictor("resnet", orientation="device", direction_span_s=span_s), t, seq)
+    np.testing.assert_allclose(times, traj.time_s, atol=1e-9, rtol=0)
+    assert np.abs(xy - traj.xy_m).max() < 1e-6
+    own = predict(log, PredictConfig(method="model", model="resnet", orientation="device", heading="off",
+                                     threads=1, direction_span_s=0.0 if span_s else 3.0))
+    assert np.abs(own.xy_m - traj.xy_m).max() > 1e-3     # the span changes the path: the check has teeth
+
+
 def test_stream_with_an_incremental_ahrs_matches_predict_with_the_ahrs(walk):
     t, seq, log = walk
-    traj = predict(log, PredictConfig(method="model", model="resnet", orientation="ahrs", heading="off", threads=1,
-                                      direction_span_s=0.0))
+    traj = predict(log, PredictConfig(method="model", model="resnet", orientation="ahrs", heading="off", threads=1))
     _, xy, _ = _stream(StreamingPredictor("resnet", orientation="ahrs"), t, seq, quats=False)
     assert np.abs(xy - traj.xy_m).max() < 1e-6
 
@@ -95,8 +107,7 @@ def test_auto_orientation_makes_predicts_choice(walk, jumps):
     quat = _jumping(seq.game_rv_wxyz) if jumps else seq.game_rv_wxyz
     log = ImuLog(source="walk", format="ronin-csv", t0_s=log.t0_s, time_s=log.time_s, gyro_rad_s=log.gyro_rad_s,
                  acc_m_s2=log.acc_m_s2, quat_wxyz=quat)
-    traj = predict(log, PredictConfig(method="model", model="resnet", orientation="auto", heading="off", threads=1,
-                                      direction_span_s=0.0))
+    traj = predict(log, PredictConfig(method="model", model="resnet", orientation="auto", heading="off", threads=1))
     predictor = StreamingPredictor("resnet", orientation="auto")
     first = predictor.push(t[:1000], seq.gyro_rad_s[:1000], seq.acc_m_s2[:1000], quat[:1000])
     assert len(first) == 0 and not predictor.orientation_chosen     # 6.7 s: still gathering evidence
@@ -151,8 +162,7 @@ def test_cli_stream_of_a_file_and_of_a_growing_file(walk, tmp_path):
     result = CliRunner().invoke(cli, ["stream", str(path)])
     assert result.exit_code == 0, result.output
     rows = np.loadtxt(result.stdout.splitlines()[1:], delimiter=",")
-    traj = predict(log, PredictConfig(method="model", orientation="device", heading="off", threads=1,
-                                      direction_span_s=0.0))
+    traj = predict(log, PredictConfig(method="model", orientation="device", heading="off", threads=1))
     at = np.searchsorted(traj.time_s, rows[:, 0] - 1e-7)
     assert np.abs(rows[:, 1:3] - traj.xy_m[at]).max() < 1e-5       # 6 decimals written
     # a log still being written: lines appended by another thread, --follow reads them as they come
@@ -180,8 +190,7 @@ def test_predict_chunked_writes_the_same_trajectory(walk, tmp_path):
     path = tmp_path / "log.csv"
     write_imu_csv(str(path), t, seq.gyro_rad_s, seq.acc_m_s2, seq.game_rv_wxyz)
     whole, chunked = tmp_path / "whole.csv", tmp_path / "chunked.csv"
-    a = CliRunner().invoke(cli, ["predict", str(path), "-o", str(whole), "--orientation", "device", "--no-heading", "-q",
-                                      "--direction-span", "0"])
+    a = CliRunner().invoke(cli, ["predict", str(path), "-o", str(whole), "--orientation", "device", "--no-heading", "-q"])
     b = CliRunner().invoke(cli, ["predict", str(path), "-o", str(chunked), "--orientation", "device", "--chunked"])
     assert a.exit_code == 0 and b.exit_code == 0, a.output + b.output
     x, y = np.loadtxt(whole, delimiter=",", skiprows=1), np.loadtxt(chunked, delimiter=",", skiprows=1)
@@ -193,6 +202,3 @@ def test_predict_chunked_writes_the_same_trajectory(walk, tmp_path):
     assert np.abs(np.loadtxt(small, delimiter=",", skiprows=1) - y).max() <= 2e-6
     bad = CliRunner().invoke(cli, ["predict", str(path), "-o", str(tmp_path / "p.csv"), "--chunked", "--method", "pdr"])
     assert bad.exit_code != 0 and "--chunked" in bad.output
-    fused = CliRunner().invoke(cli, ["predict", str(path), "-o", str(tmp_path / "f.csv"), "--chunked",
-                                     "--direction-span", "5"])
-    assert fused.exit_code != 0 and "--direction-span" in fused.output and "whole log" in fused.output
