@@ -23,26 +23,19 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
+from placement_check import placement_walks  # noqa: E402
 from turned_phone_check import turned  # noqa: E402
 
 from ronin_cli.evaluate import evaluate_log, read_list  # noqa: E402
 from ronin_cli.io import read_log  # noqa: E402
 from ronin_cli.predict import PredictConfig  # noqa: E402
-from ronin_cli.simulate import PLACEMENTS, SimConfig, simulate_walk, write_sequence  # noqa: E402
+from ronin_cli.simulate import PLACEMENTS  # noqa: E402
 
 
 def sim_logs(root: str, per_placement: int, minutes: float) -> dict[str, dict]:
-    out: dict[str, dict] = {}
-    for p_index, placement in enumerate(PLACEMENTS):
-        for k in range(per_placement):
-            name = f"{placement}_{k}"
-            path = os.path.join(root, name, "data.hdf5")
-            if not os.path.exists(path):  # the same seeds as placement_check.py
-                seq = simulate_walk(SimConfig(duration_s=60 * minutes, rate_hz=100.0,
-                                              seed=1000 + 100 * p_index + k, placements=(placement,)))
-                write_sequence(seq, root, name, csv=False)
-            out.setdefault(placement, {})[name] = read_log(path)
-    return out
+    """{placement: {name: ImuLog}} of ``placement_check``'s simulated walks."""
+    return {placement: {name: read_log(os.path.join(root, name, "data.hdf5")) for name in names}
+            for placement, names in placement_walks(root, per_placement, minutes).items()}
 
 
 def score(logs: dict, config: PredictConfig, spans: list[float]) -> dict[float, list[tuple[float, float]]]:

@@ -26,6 +26,21 @@ from ronin_cli.predict import PredictConfig  # noqa: E402
 from ronin_cli.simulate import PLACEMENTS, SimConfig, simulate_walk, write_sequence  # noqa: E402
 
 
+def placement_walks(root: str, per_placement: int, minutes: float, rate_hz: float = 100.0) -> dict[str, list[str]]:
+    """{placement: [sequence names]} of the simulated walks under ``root``, each simulated (fixed
+    seeds) and written there the first time it is asked for."""
+    names: dict[str, list[str]] = {}
+    for p_index, placement in enumerate(PLACEMENTS):
+        for k in range(per_placement):
+            name = f"{placement}_{k}"
+            if not os.path.exists(os.path.join(root, name, "data.hdf5")):
+                seq = simulate_walk(SimConfig(duration_s=60 * minutes, rate_hz=rate_hz,
+                                              seed=1000 + 100 * p_index + k, placements=(placement,)))
+                write_sequence(seq, root, name, csv=False)
+            names.setdefault(placement, []).append(name)
+    return names
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--model", action="append", default=[], help="ONNX model (repeat)")
@@ -36,15 +51,7 @@ def main() -> None:
     ap.add_argument("--out", default="runs/placements.json")
     ap.add_argument("--threads", type=int, default=1)
     args = ap.parse_args()
-    names: dict[str, list[str]] = {}
-    for p_index, placement in enumerate(PLACEMENTS):
-        for k in range(args.per_placement):
-            name = f"{placement}_{k}"
-            if not os.path.exists(os.path.join(args.root, name, "data.hdf5")):
-                seq = simulate_walk(SimConfig(duration_s=60 * args.minutes, rate_hz=args.rate,
-                                              seed=1000 + 100 * p_index + k, placements=(placement,)))
-                write_sequence(seq, args.root, name, csv=False)
-            names.setdefault(placement, []).append(name)
+    names = placement_walks(args.root, args.per_placement, args.minutes, args.rate)
     methods = [("pdr", PredictConfig(method="pdr", heading="off"))]
     methods += [(os.path.basename(m), PredictConfig(method="model", model=m, heading="off",
                                                     threads=args.threads, stride=10)) for m in args.model]
