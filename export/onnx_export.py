@@ -2,8 +2,9 @@
 
 The ResNet is exported in its 2-D form (height-1 convolutions, DESIGN.md: onnxruntime's fast x86
 kernels serve only 2-D convolutions); batch norm stays as BatchNormalization nodes, which
-onnxruntime folds into the convolutions when it loads the model. Sequence models get a dynamic
-time axis as well as the dynamic batch axis.
+onnxruntime folds into the convolutions when it loads the model. Per-frame sequence models (the
+TCN) get a dynamic time axis as well as the dynamic batch axis; the LSTM is exported through its
+integration layer (one mean velocity per window, like the ResNet) and keeps a fixed window.
 """
 
 from __future__ import annotations
@@ -73,7 +74,7 @@ def metadata_for(config, parameters: int, training_data: str, stride: int) -> di
     return ModelMetadata(
         task=arch.task, architecture=config.model.arch,
         sample_rate_hz=float(config.data.rate_hz), window=config.model.window, stride=stride,
-        frame=config.model.frame, output_timing=arch.output_timing,
+        frame=config.model.frame, output_timing=arch.exported_timing,
         version=__version__, training_data=training_data,
         output_units=units.get(arch.task, "m/s"), parameters=parameters,
         orientation=config.data.orientation).to_props()
@@ -97,7 +98,10 @@ def _verify(session, torch_model, window: int, sequence: bool, real: np.ndarray 
     name = session.get_inputs()[0].name
     with torch.no_grad():
         for label, x in cases:
-            expected = torch_model(torch.from_numpy(x)).numpy()
+            expected = torch_model(torch.from_numpy(x))
+            if expected.ndim == 3 and not sequence:  # exported through its integration layer
+                expected = expected.mean(dim=1)
+            expected = expected.numpy()
             got = session.run(None, {name: x})[0]
             diff = float(np.max(np.abs(expected - got)))
             worst = max(worst, diff)
@@ -119,7 +123,7 @@ def export_checkpoint(checkpoint: str, output: str, training_data: str | None = 
     state = torch.load(checkpoint, map_location="cpu", weights_only=True)
     config, torch_model, export_model = _torch_model(state)
     arch = architecture(config.model.arch)
-    sequence = arch.sequence
+    sequence = arch.exported_timing == "per_frame"   # per-frame outputs: a dynamic time axis
     window = config.model.window
     dummy = torch.zeros(2, 6, window)
     dummy[:, 5] = 9.8
@@ -139,7 +143,7 @@ def export_checkpoint(checkpoint: str, output: str, training_data: str | None = 
             torch.onnx.export(export_model, (dummy,), tmp, input_names=["imu"], output_names=[output_name],
                               dynamic_axes=axes, opset_version=OPSET, do_constant_folding=True, dynamo=False)
         proto = onnx.load(tmp)
-        default_stride = stride or (5 if not sequence else window // 4)
+        default_stride = stride or (window // 4 if sequence else max(1, window // 40))
         data = training_data or f"{config.data.root} ({os.path.basename(config.data.train_list)})"
         for key, value in metadata_for(config, parameter_count(torch_model), data, default_stride).items():
             entry = proto.metadata_props.add()

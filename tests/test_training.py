@@ -166,6 +166,32 @@ def test_resnet_2d_export_form_matches_1d():
     torch.testing.assert_close(m1(x), m2(x), atol=1e-5, rtol=1e-5)
 
 
+def test_lstm_exports_its_integration_layer(tiny_dataset, tmp_path):
+    """The LSTM's ONNX output is the mean of its per-frame vectors over a fixed window (what the
+    latent velocity loss trains), timed as a window mean; the TCN stays per-frame."""
+    import onnxruntime as ort
+
+    from ronin_export.onnx_export import export_checkpoint
+    from ronin_cli.inference.model import load_model
+
+    out = tmp_path / "run"
+    train(_tiny_config(tiny_dataset, out, "lstm"), log=lambda *_: None)
+    path = tmp_path / "lstm.onnx"
+    export_checkpoint(str(out / "best.pt"), str(path), stride=4)
+    info = load_model(str(path)).info
+    assert info.output_timing == "window_mean" and not info.dynamic_length and info.window == 80
+    net = build_model(load_config(None, ("model.window=80",), "lstm").model)
+    net.load_state_dict(load_checkpoint(str(out / "best.pt"))["model"])
+    net.eval()
+    x = torch.randn(3, 6, 80)
+    x[:, 5] += 9.8
+    got = ort.InferenceSession(str(path)).run(None, {"imu": x.numpy()})[0]
+    assert got.shape == (3, 2)
+    with torch.no_grad():
+        per_frame = net(x)
+    np.testing.assert_allclose(got, per_frame.mean(dim=1).numpy(), atol=1e-5)
+    assert np.abs(got - per_frame[:, -20:].mean(dim=1).numpy()).max() > 1e-4  # not the last frames'
+
 DDP_SCRIPT = """
 import hashlib, os, sys, torch
 from ronin_training.config import load_config

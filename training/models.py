@@ -144,6 +144,18 @@ class RoninLSTM(nn.Module):
         return self.head(out)
 
 
+class WindowMeanOutput(nn.Module):
+    """A per-frame sequence model read through its integration layer: (B, 6, T) -> (B, 2), the
+    mean of its (B, T, 2) per-frame vectors, i.e. the window's displacement over its duration."""
+
+    def __init__(self, net: nn.Module):
+        super().__init__()
+        self.net = net
+
+    def forward(self, imu):
+        return self.net(imu).mean(dim=1)
+
+
 class CausalBlock(nn.Module):
     def __init__(self, cin: int, cout: int, kernel: int, dilation: int, dropout: float):
         super().__init__()

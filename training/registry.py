@@ -23,6 +23,9 @@ class Architecture:
     # A callable (state dict of the trained module, ModelConfig) -> module to export, when the
     # exported graph differs from the trained one (the ResNet as height-1 2-D convolutions).
     export_form: Callable[[Any, Any], Any] | None = None
+    # How the exported output is timed when it differs from training's: the LSTM exports its
+    # integration layer (the window's mean velocity, what the latent velocity loss trains).
+    export_timing: str | None = None
     random_sequence_stride: bool = False   # per-frame sequence models: windows every k frames, k random
     validation_batch: int = 64
     speed_augment: bool = False            # supports the window-replay speed augmentation
@@ -33,6 +36,10 @@ class Architecture:
     @property
     def sequence(self) -> bool:
         return self.output_timing == "per_frame"
+
+    @property
+    def exported_timing(self) -> str:
+        return self.export_timing or self.output_timing
 
 
 def _resnet(config):
@@ -53,6 +60,18 @@ def _lstm(config):
     from ronin_training.models import RoninLSTM
 
     return RoninLSTM(config)
+
+
+def _lstm_window_mean(state, config):
+    """The trained LSTM with its integration layer: (B, 6, T) -> (B, 2), the mean of its T per-frame
+    vectors. The latent velocity loss trains exactly that mean (over 400 frames); on OxIOD val the
+    last quarter's per-frame vectors, which a per-frame reading integrates, have 3.4x the mean's
+    squared error (models/notes/lstm_dh.md)."""
+    from ronin_training.models import RoninLSTM, WindowMeanOutput
+
+    net = RoninLSTM(config)
+    net.load_state_dict(state)
+    return WindowMeanOutput(net)
 
 
 def _ionet(config):
@@ -78,7 +97,7 @@ ARCHITECTURES: dict[str, Architecture] = {a.name: a for a in (
                  export_form=_resnet_2d, validation_batch=512, speed_augment=True),
     Architecture("lstm", "velocity", "per_frame", _lstm,
                  {"window": 400, "dropout": 0.2}, {"batch_size": 72, "lr": 3e-4, "plateau_factor": 0.75},
-                 random_sequence_stride=True),
+                 export_form=_lstm_window_mean, export_timing="window_mean", random_sequence_stride=True),
     Architecture("tcn", "velocity", "per_frame", _tcn,
                  {"window": 400, "dropout": 0.2}, {"batch_size": 72, "lr": 3e-4, "plateau_factor": 0.75},
                  random_sequence_stride=True, target_span_attr="receptive_field"),
