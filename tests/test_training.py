@@ -90,6 +90,38 @@ def test_window_bank_targets_and_views():
         np.testing.assert_allclose(y[k], np.concatenate([q.velocity for q in seqs])[s:s + 40].mean(0), atol=1e-5)
     _, y_tail = bank.batch(starts[:1], target_span=10)
     np.testing.assert_allclose(y_tail[0], seqs[0].velocity[30:40].mean(0), atol=1e-5)
+    parts = bank.part_velocities(starts[:1], 4)     # 4 pieces of 10 frames
+    np.testing.assert_allclose(parts[0], seqs[0].velocity[:40].reshape(4, 10, 2).mean(1), atol=1e-5)
+    tail_parts = bank.part_velocities(starts[:1], 2, span=10)
+    np.testing.assert_allclose(tail_parts[0], seqs[0].velocity[30:40].reshape(2, 5, 2).mean(1), atol=1e-5)
+
+
+def test_latent_parts_loss_fits_the_parts_and_validates_on_the_span_alone(tiny_dataset):
+    """With optim.latent_parts the loss adds the parts' mean velocities; a network whose per-frame
+    vectors are all the window's mean scores the whole-span term 0 but not the parts' term, and
+    the validation loss stays the whole-span one (comparable across runs)."""
+    from ronin_training.train import _validate, task_loss
+
+    config = _tiny_config(tiny_dataset, tiny_dataset / "unused", "lstm", "optim.latent_parts=4")
+    rng = np.random.default_rng(1)
+    features = rng.normal(size=(300, 6)).astype(np.float32)
+    bank = WindowBank([PreparedSequence("s", features, rng.normal(size=(300, 2)).astype(np.float32), ())],
+                      window=config.model.window)
+    starts = bank.starts(20)
+    bank.views = bank.views.copy()
+    bank.views[starts, 0, 0] = np.arange(starts.shape[0])   # tag each window (gyro x of its first frame)
+    _, y = bank.batch(starts)
+
+    class Oracle(torch.nn.Module):   # every frame says its window's true mean velocity
+        def forward(self, x):
+            rows = torch.from_numpy(y)[x[:, 0, 0].round().long()]
+            return rows[:, None].expand(-1, x.shape[2], 2)
+
+    parts_term = float(((bank.part_velocities(starts, 4) - y[:, None]) ** 2).mean())
+    assert parts_term > 1e-3
+    loss = float(task_loss(Oracle(), bank, starts, config, config.model.window, None))
+    np.testing.assert_allclose(loss, parts_term, rtol=1e-4)
+    assert _validate(Oracle(), bank, starts, 4, config.model.window, config) < 1e-10
 
 
 def test_random_hacf_rotates_inputs_and_targets_together():
@@ -109,6 +141,8 @@ def test_random_hacf_rotates_inputs_and_targets_together():
                                                     "optim.heading_dropout=0.5")),
                                         ("tcn", ('model.frame="device_heading"',)),
                                         ("lstm", ("model.input_norm=true", "optim.grad_clip=1.0")),
+                                        ("lstm", ('model.frame="device_heading"', "optim.latent_parts=4",
+                                                  "optim.heading_dropout=0.5", "optim.mirror=true")),
                                         ("ionet", ("model.ionet_units=16", "optim.mirror=true"))])
 def test_train_resume_and_export(tiny_dataset, tmp_path, arch, extra):
     from click.testing import CliRunner

@@ -98,6 +98,10 @@ class OptimConfig:
     # device-heading frame only: this fraction of the windows gets the paper's random yaw instead
     # (so the network keeps using the motion where the phone's heading says little). 0 = off.
     heading_dropout: float = 0.0
+    # lstm/tcn: also fit the mean velocity of each of this many equal parts of the loss span
+    # (the latent velocity loss only asks the span's sum to match; the runtime may read less of it).
+    # 0 = the paper's loss alone.
+    latent_parts: int = 0
     min_seq_stride: int = 50                            # lstm/tcn: k random in [50, 150]
     max_seq_stride: int = 150
     # polar (IONet) loss: MSE(delta_l, m) + polar_heading_weight * MSE(delta_psi, rad). A heading

@@ -364,6 +364,19 @@ class WindowBank:
         y = np.stack([np.sin(h), np.cos(h)], axis=-1).astype(np.float32)
         return x, y, self.speed[starts]
 
+    def part_velocities(self, starts: np.ndarray, parts: int, span: int | None = None) -> np.ndarray:
+        """(B, parts, 2) float32: the mean ground-truth velocity over each of ``parts`` equal,
+        consecutive pieces of every window's last ``span`` frames (default: the whole window), in
+        the bank's frame (turned like ``batch``'s target)."""
+        span = span or self.window
+        edges = (starts + self.window - span)[:, None] + (np.arange(parts + 1) * span) // parts  # (B, parts + 1)
+        length = (edges[:, 1:] - edges[:, :-1])[..., None]
+        y = (self.cum_velocity[edges[:, 1:]] - self.cum_velocity[edges[:, :-1]]) / length
+        if self.phasor_cumsum is not None:
+            yaw = window_yaw_rad(self.phasor_cumsum, starts, self.window, self.frame)
+            y = rotate_about_z(y, -yaw[:, None])
+        return y.astype(np.float32)
+
     def batch(self, starts: np.ndarray, target_span: int | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Inputs (B, 6, window) and target velocities (B, 2), both in the bank's frame (a
         ``device_heading`` bank turns each window and its target by minus its device heading,

@@ -62,7 +62,7 @@ def random_hacf(x: torch.Tensor, y: torch.Tensor, generator: torch.Generator,
                 heading: bool = False) -> tuple[torch.Tensor, torch.Tensor]:
     """Rotate each sample's world frame about z by a random angle: gyro, acceleration and target.
 
-    ``y`` is a velocity (B, 2), or with ``heading`` per-frame (sin h, cos h) pairs (B, T, 2),
+    ``y`` is a velocity (B, 2) or (B, K, 2), or with ``heading`` per-frame (sin h, cos h) pairs (B, T, 2),
     which become (sin(h + a), cos(h + a)).
     """
     angle = torch.rand(x.shape[0], generator=generator) * (2 * math.pi)
@@ -76,7 +76,8 @@ def random_hacf(x: torch.Tensor, y: torch.Tensor, generator: torch.Generator,
         sin_h, cos_h = y[..., 0], y[..., 1]
         y = torch.stack([sin_h * c[:, None] + cos_h * s[:, None], cos_h * c[:, None] - sin_h * s[:, None]], -1)
         return x, y
-    y = torch.stack([c * y[:, 0] - s * y[:, 1], s * y[:, 0] + c * y[:, 1]], dim=1)
+    c, s = (v.view(-1, *([1] * (y.ndim - 2))) for v in (c, s))   # y: (B, 2) or (B, K, 2)
+    y = torch.stack([c * y[..., 0] - s * y[..., 1], s * y[..., 0] + c * y[..., 1]], dim=-1)
     return x, y
 
 
@@ -104,7 +105,7 @@ def mirror_and_tilt(x: torch.Tensor, y: torch.Tensor, generator: torch.Generator
         if heading:
             y[..., 0] = y[..., 0] * sign.view(-1, *([1] * (y.ndim - 2)))  # sin(-h) = -sin h
         else:
-            y[:, 1] = y[:, 1] * sign
+            y[..., 1] = y[..., 1] * sign.view(-1, *([1] * (y.ndim - 2)))
     if tilt_deg > 0:
         axis_angle = torch.rand(batch, generator=generator) * (2 * math.pi)
         tilt = torch.randn(batch, generator=generator) * math.radians(tilt_deg)
@@ -171,6 +172,9 @@ def task_loss(net, bank: WindowBank, starts: np.ndarray, config: TrainConfig, sp
         x, y = (torch.from_numpy(a) for a in bank.stretched_batch(starts, np.exp(log_s)))
     else:
         x, y = (torch.from_numpy(a) for a in bank.batch(starts, span))
+    parts = config.optim.latent_parts if architecture(config.model.arch).sequence else 0
+    if parts:  # (B, 1 + parts, 2): the span's mean velocity, then its parts'
+        y = torch.cat([y[:, None], torch.from_numpy(bank.part_velocities(starts, parts, span))], dim=1)
     if generator is not None:
         if config.model.frame == "hacf":  # the device-heading frame does not depend on the world's yaw
             x, y = random_hacf(x, y, generator)
@@ -181,7 +185,12 @@ def task_loss(net, bank: WindowBank, starts: np.ndarray, config: TrainConfig, sp
                 x, y = x.clone(), y.clone()
                 x[drop], y[drop] = x_r, y_r
         x, y = mirror_and_tilt(x, y, generator, config.optim.mirror, config.optim.tilt_noise_deg)
-    return nn.functional.mse_loss(predict_mean_velocity(net, x, span), y)
+    if not parts:
+        return nn.functional.mse_loss(predict_mean_velocity(net, x, span), y)
+    out = net(x)[:, -span:]                                         # (B, span, 2)
+    edges = [(i * span) // parts for i in range(parts + 1)]
+    part_means = torch.stack([out[:, a:b].mean(dim=1) for a, b in zip(edges[:-1], edges[1:])], dim=1)
+    return nn.functional.mse_loss(out.mean(dim=1), y[:, 0]) + nn.functional.mse_loss(part_means, y[:, 1:])
 
 
 def predict_mean_velocity(model: nn.Module, x: torch.Tensor, span: int) -> torch.Tensor:
@@ -210,6 +219,8 @@ def _validate(model, bank: WindowBank, starts: np.ndarray, batch_size: int, span
               config: TrainConfig) -> float:
     model.eval()
     total, count = 0.0, 0
+    # the loss of what the runtime reads (the span's mean), comparable across runs with or without parts
+    config = dataclasses.replace(config, optim=dataclasses.replace(config.optim, latent_parts=0))
     with torch.no_grad():
         for begin in range(0, starts.shape[0], batch_size):
             chunk = starts[begin:begin + batch_size]
