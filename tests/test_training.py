@@ -117,6 +117,9 @@ def test_latent_parts_loss_fits_the_parts_and_validates_on_the_span_alone(tiny_d
             rows = torch.from_numpy(y)[x[:, 0, 0].round().long()]
             return rows[:, None].expand(-1, x.shape[2], 2)
 
+    for bad in (("resnet", "optim.latent_parts=4"), ("lstm", "optim.latent_parts=1"), ("lstm", "optim.latent_parts=-2")):
+        with pytest.raises(ConfigError, match="latent_parts"):
+            load_config(None, bad[1:], bad[0])
     parts_term = float(((bank.part_velocities(starts, 4) - y[:, None]) ** 2).mean())
     assert parts_term > 1e-3
     loss = float(task_loss(Oracle(), bank, starts, config, config.model.window, None))

@@ -215,7 +215,21 @@ def load_config(path: str | None = None, overrides: tuple[str, ...] = (), arch: 
         out_dir=tables["run"].get("out_dir", f"runs/{arch}"),
     )
     check_frame(config.model)
+    check_latent_parts(config)
     return config
+
+
+def check_latent_parts(config: TrainConfig) -> None:
+    """``optim.latent_parts`` applies to per-frame sequence models only, and each part needs frames."""
+    parts = config.optim.latent_parts
+    if parts == 0:
+        return
+    if not ARCHITECTURES[config.model.arch].sequence:
+        raise ConfigError(f"[optim] latent_parts is for the per-frame sequence models (lstm, tcn), "
+                          f"not {config.model.arch!r}")
+    if not 2 <= parts <= config.model.window // 2:
+        raise ConfigError(f"[optim] latent_parts must be 0 (off) or between 2 and half the window "
+                          f"({config.model.window // 2}), got {parts}")
 
 
 def check_frame(model: ModelConfig) -> None:

@@ -173,7 +173,8 @@ def task_loss(net, bank: WindowBank, starts: np.ndarray, config: TrainConfig, sp
     else:
         x, y = (torch.from_numpy(a) for a in bank.batch(starts, span))
     parts = config.optim.latent_parts if architecture(config.model.arch).sequence else 0
-    if parts:  # (B, 1 + parts, 2): the span's mean velocity, then its parts'
+    if parts:  # (B, 1 + parts, 2): the span's mean velocity, then its parts' (no speed replay here:
+        # sequence models take none, so the parts come from the bank's own clock)
         y = torch.cat([y[:, None], torch.from_numpy(bank.part_velocities(starts, parts, span))], dim=1)
     if generator is not None:
         if config.model.frame == "hacf":  # the device-heading frame does not depend on the world's yaw
