@@ -110,9 +110,11 @@ def _verify(session, torch_model, window: int, sequence: bool, real: np.ndarray 
 
 
 def export_checkpoint(checkpoint: str, output: str, training_data: str | None = None,
-                      stride: int | None = None, real_features: np.ndarray | None = None) -> ExportReport:
+                      stride: int | None = None, real_features: np.ndarray | None = None,
+                      mirror_average: bool = False) -> ExportReport:
     """Export ``checkpoint`` to ``output`` (ONNX opset 17); refuses to write a model whose
-    onnxruntime output differs from PyTorch's by more than 1e-4."""
+    onnxruntime output differs from PyTorch's by more than 1e-4. ``mirror_average``: a velocity
+    network is exported as the mean of itself and its mirror image (``MirrorAverage``)."""
     import onnx
     import onnxruntime as ort
     import torch
@@ -123,6 +125,12 @@ def export_checkpoint(checkpoint: str, output: str, training_data: str | None = 
     state = torch.load(checkpoint, map_location="cpu", weights_only=True)
     config, torch_model, export_model = _torch_model(state)
     arch = architecture(config.model.arch)
+    if mirror_average:
+        from ronin_training.models import MirrorAverage
+
+        if arch.task != Task.VELOCITY:
+            raise ExportError(f"--mirror-average is for velocity models, not {arch.task!r} ones", path=checkpoint)
+        torch_model, export_model = MirrorAverage(torch_model).eval(), MirrorAverage(export_model).eval()
     sequence = arch.exported_timing == "per_frame"   # per-frame outputs: a dynamic time axis
     window = config.model.window
     dummy = torch.zeros(2, 6, window)

@@ -723,8 +723,12 @@ def verify(model, vectors_path, write):
               metavar="SECONDS", help="Record the walking-direction fusion the model should run with "
                                       "(ronin.direction_span_s; `ronin predict --direction-span`). "
                                       "Default: none recorded (the network's own direction).")
+@click.option("--mirror-average", is_flag=True,
+              help="Export a velocity network as the mean of itself and its mirror image (the world "
+                   "reflected y -> -y, as optim.mirror trains): less of its own noise, two network "
+                   "runs per window.")
 def export_command(checkpoint, output, training_data, stride, verify_log, int8, calibrate_root, calibrate_list,
-                   calibration_windows, calibration_method, mobile, direction_span_s):
+                   calibration_windows, calibration_method, mobile, direction_span_s, mirror_average):
     """Export a training CHECKPOINT to a self-describing ONNX model (opset 17).
 
     A .pt checkpoint of `ronin train` (PyTorch), or a RIDI ridi.npz (scikit-learn, exported
@@ -745,6 +749,9 @@ def export_command(checkpoint, output, training_data, stride, verify_log, int8, 
         target = os.path.join(staging, "fp32.onnx")
     try:
         if checkpoint.endswith(".npz"):  # a RIDI model (scikit-learn): onnx only, no torch
+            if mirror_average:
+                raise click.BadParameter("is for the PyTorch velocity networks, not RIDI",
+                                         param_hint="--mirror-average")
             from ronin_export.ridi_onnx import export_ridi
 
             windows = _device_heading_windows(verify_log) if verify_log else None
@@ -759,7 +766,7 @@ def export_command(checkpoint, output, training_data, stride, verify_log, int8, 
                 from ronin_cli.io import read_log
 
                 real = model_inputs(read_log(verify_log), 100.0).features
-            report = export_checkpoint(checkpoint, target, training_data, stride, real)
+            report = export_checkpoint(checkpoint, target, training_data, stride, real, mirror_average)
         for line in report.checks:
             click.echo(f"  {line}", err=True)
         click.echo(f"{target if not int8 else 'fp32'}: {report.architecture}, {report.parameters:,} parameters, "

@@ -229,6 +229,39 @@ def test_lstm_exports_its_integration_layer(tiny_dataset, tmp_path):
     np.testing.assert_allclose(got, per_frame.mean(dim=1).numpy(), atol=1e-5)
     assert np.abs(got - per_frame[:, -20:].mean(dim=1).numpy()).max() > 1e-4  # not the last frames'
 
+def test_mirror_average_is_exactly_mirror_symmetric_and_exports(tiny_dataset, tmp_path):
+    """MirrorAverage(f)(M x) = M MirrorAverage(f)(x) for any f; exported, it matches PyTorch; a
+    heading or polar model refuses it."""
+    import onnxruntime as ort
+
+    from ronin_export.onnx_export import export_checkpoint
+    from ronin_training.models import MirrorAverage
+    from ronin_cli.errors import ExportError
+
+    net = MirrorAverage(RoninResNet(ModelConfig(base_channels=8, fc_units=16, window=50))).eval()
+    x = torch.randn(4, 6, 50)
+    flip_in = torch.tensor([-1.0, 1.0, -1.0, 1.0, -1.0, 1.0])[:, None]
+    with torch.no_grad():
+        torch.testing.assert_close(net(x * flip_in), net(x) * torch.tensor([1.0, -1.0]), atol=1e-6, rtol=1e-5)
+        assert (net(x) - net.net(x)).abs().max() > 1e-6   # not the plain network
+    out = tmp_path / "run"
+    train(_tiny_config(tiny_dataset, out, "resnet"), log=lambda *_: None)
+    path = tmp_path / "m.onnx"
+    report = export_checkpoint(str(out / "best.pt"), str(path), mirror_average=True)
+    assert report.max_abs_diff <= 1e-4
+    plain = build_model(load_config(None, ("model.window=50", "model.base_channels=8", "model.fc_units=16"),
+                                    "resnet").model)
+    plain.load_state_dict(load_checkpoint(str(out / "best.pt"))["model"])
+    x = torch.randn(3, 6, 50)
+    with torch.no_grad():
+        expected = MirrorAverage(plain.eval())(x).numpy()
+    np.testing.assert_allclose(ort.InferenceSession(str(path)).run(None, {"imu": x.numpy()})[0], expected, atol=1e-4)
+    ionet = tmp_path / "ionet"
+    train(_tiny_config(tiny_dataset, ionet, "ionet", "model.ionet_units=16"), log=lambda *_: None)
+    with pytest.raises(ExportError, match="velocity models"):
+        export_checkpoint(str(ionet / "best.pt"), str(tmp_path / "i.onnx"), mirror_average=True)
+
+
 DDP_SCRIPT = """
 import hashlib, os, sys, torch
 from ronin_training.config import load_config

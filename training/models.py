@@ -156,6 +156,23 @@ class WindowMeanOutput(nn.Module):
         return self.net(imu).mean(dim=1)
 
 
+class MirrorAverage(nn.Module):
+    """A velocity network averaged with its mirror image: (B, 6, T) -> the mean of f(x) and
+    M f(M x), M the reflection y -> -y of the world (gyro x and z, acceleration y and velocity y
+    change sign, as ``optim.mirror`` trains). Output shape as ``net``'s, (B, 2) or (B, T, 2)."""
+
+    def __init__(self, net: nn.Module):
+        super().__init__()
+        self.net = net
+        self.register_buffer("input_sign", torch.tensor([-1.0, 1.0, -1.0, 1.0, -1.0, 1.0])[:, None])
+        self.register_buffer("output_sign", torch.tensor([1.0, -1.0]))
+
+    def forward(self, imu):
+        both = self.net(torch.cat([imu, imu * self.input_sign], dim=0))
+        plain, mirrored = both[: imu.shape[0]], both[imu.shape[0]:]
+        return 0.5 * (plain + mirrored * self.output_sign)
+
+
 class CausalBlock(nn.Module):
     def __init__(self, cin: int, cout: int, kernel: int, dilation: int, dropout: float):
         super().__init__()
