@@ -280,3 +280,12 @@ def test_magnetometer_columns_enable_ahrs_mag(tmp_path):
     np.testing.assert_allclose(log.mag_uT, mag)
     result, out = _run_predict(path, tmp_path, "--orientation", "ahrs-mag")
     assert result.exit_code == 0, result.output
+
+
+def test_chunked_predict_of_another_apps_log_names_its_header(tmp_path):
+    """Row-by-row reading takes only ronin CSVs; the error quotes the header it found."""
+    path = _text(tmp_path, "loc.csv", "time,seconds_elapsed,latitude,longitude\n1,0,51.7,-1.2\n")
+    out = tmp_path / "traj.csv"
+    result = CliRunner().invoke(cli, ["predict", str(path), "-o", str(out), "--chunked"])
+    _assert_user_error(result, out, "the header lacks time_s",
+                       "it reads 'time,seconds_elapsed,latitude,longitude'", "without --chunked")

@@ -33,8 +33,10 @@ def streamed_columns(columns: list[str], orientation: str | None, path: str) -> 
     None the log's quaternion when it has one."""
     missing = [c for c in IMU_COLUMNS if c not in columns]
     if missing:
-        raise RoninError(f"the header lacks {', '.join(missing)}", path=path,
-                         hint=f"First line: {','.join(IMU_COLUMNS + QUAT_COLUMNS)}")
+        raise RoninError(f"the header lacks {', '.join(missing)} (it reads {','.join(columns)[:80]!r})", path=path,
+                         hint=f"A ronin CSV starts with the line {','.join(IMU_COLUMNS + QUAT_COLUMNS)} "
+                              "(the quaternion optional); other apps' logs go through `ronin predict` "
+                              "without --chunked")
     has_quat = all(c in columns for c in QUAT_COLUMNS)
     if orientation is None:
         mode = "device" if has_quat else "ahrs"
