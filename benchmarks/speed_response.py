@@ -6,7 +6,7 @@
 Each OxIOD validation window (every 50 frames, the training's data pipeline and frame, from the
 dataset named in ``--config``) is replayed s times faster exactly as training's speed augmentation
 does it (``WindowBank.stretched_batch``: angular rate x s, acceleration less gravity x s^2, the
-true velocity x s) and fed to the ONNX model. Printed per replay: the mean true and predicted speed
+true velocity x s) and fed to the ONNX model (window-mean models: the ResNets, the LSTM). Printed per replay: the mean true and predicted speed
 (m/s) over the windows that move (true speed > 0.3 m/s) and their ratio (1 = right; below 1 = the
 model says slower). A replay is not a real faster gait (a faster walker also lengthens the stride),
 so this measures the range a model can express, not its accuracy on brisk walks.
@@ -36,6 +36,9 @@ def speed_response(model_path: str, bank: WindowBank, speeds: list[float], strid
     if model.info.window != bank.window or model.info.frame != bank.frame:
         raise SystemExit(f"{model_path}: window {model.info.window} / frame {model.info.frame} differ from the "
                          f"bank's {bank.window} / {bank.frame} (use a --config of that model)")
+    if model.info.output_timing != "window_mean":
+        raise SystemExit(f"{model_path}: per-frame outputs (the TCN) are read from each window's last frames, "
+                         f"which this replay does not score; window-mean models only")
     starts = bank.starts(stride)
     rows = []
     for s in speeds:
