@@ -145,7 +145,8 @@ def test_random_hacf_rotates_inputs_and_targets_together():
                                         ("tcn", ('model.frame="device_heading"',)),
                                         ("lstm", ("model.input_norm=true", "optim.grad_clip=1.0")),
                                         ("lstm", ('model.frame="device_heading"', "optim.latent_parts=4",
-                                                  "optim.heading_dropout=0.5", "optim.mirror=true")),
+                                                  "optim.heading_dropout=0.5", "optim.mirror=true",
+                                                  "optim.speed_augment=1.8")),
                                         ("ionet", ("model.ionet_units=16", "optim.mirror=true"))])
 def test_train_resume_and_export(tiny_dataset, tmp_path, arch, extra):
     from click.testing import CliRunner
@@ -378,6 +379,17 @@ def test_stretched_batch_replays_the_motion_faster():
     # near a sequence end the span moves inward instead of crossing it
     xe, ye = bank.stretched_batch(np.array([n - w]), np.array([1.25]))
     assert np.all(np.isfinite(xe)) and ye[0, 0] == pytest.approx(1.25, abs=1e-5)
+    # parts: at speed 1 the parts of batch(); replayed, each part's velocity scales with it
+    ramp = np.stack([np.linspace(0.5, 1.5, n), np.zeros(n)], axis=1).astype(np.float32)
+    ramp_bank = WindowBank([PreparedSequence("r", features, ramp, ())], window=w)
+    _, yp = ramp_bank.stretched_batch(starts, np.array([1.0, 1.0]), parts=4)
+    np.testing.assert_allclose(yp[:, 0], ramp_bank.batch(starts)[1], atol=1e-5)
+    np.testing.assert_allclose(yp[:, 1:], ramp_bank.part_velocities(starts, 4), atol=1e-5)
+    _, ys = ramp_bank.stretched_batch(starts, np.array([1.5, 1.5]), parts=4)
+    assert ys.shape == (2, 5, 2)
+    # the parts (frame-rounded: 37 or 38 of the 150 replayed frames) average to the span
+    np.testing.assert_allclose(ys[:, 1:].mean(axis=1), ys[:, 0], atol=1e-3)
+    assert np.all(np.diff(ys[:, 1:, 0], axis=1) > 0)                          # the ramp, faster
 
 
 def test_progress_and_messages_go_to_the_callbacks_only(tiny_dataset, tmp_path, capsys):

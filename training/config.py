@@ -216,6 +216,10 @@ def load_config(path: str | None = None, overrides: tuple[str, ...] = (), arch: 
     )
     check_frame(config.model)
     check_latent_parts(config)
+    if config.optim.speed_augment > 1.0 and not ARCHITECTURES[config.model.arch].speed_augment:
+        raise ConfigError(f"[optim] speed_augment is not implemented for {config.model.arch!r} "
+                          f"(its loss span is not the whole window)",
+                          hint="Set optim.speed_augment = 1 (off)")
     return config
 
 

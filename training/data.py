@@ -298,8 +298,8 @@ class WindowBank:
         clean = (self.cum_invalid[starts + self.window] - self.cum_invalid[starts]) == 0
         return starts[clean]
 
-    def stretched_batch(self, starts: np.ndarray, speed: np.ndarray,
-                        gravity_m_s2: float = 9.80665) -> tuple[np.ndarray, np.ndarray]:
+    def stretched_batch(self, starts: np.ndarray, speed: np.ndarray, gravity_m_s2: float = 9.80665,
+                        parts: int = 0) -> tuple[np.ndarray, np.ndarray]:
         """Windows of the same motion played ``speed`` times faster (B,), with their targets.
 
         Each window is centred where ``starts`` puts it and samples the recording every
@@ -309,7 +309,9 @@ class WindowBank:
         in both frames, stays: ``acc' = s^2 (acc - g e_z) + g e_z``. The target is the mean
         velocity over the span covered, times s. Returns inputs (B, 6, window) and targets (B, 2)
         in the bank's frame, as :meth:`batch` does (a window that would cross masked frames keeps
-        speed 1: callers drop nothing).
+        speed 1: callers drop nothing). With ``parts`` the targets are (B, 1 + parts, 2): the
+        span's mean velocity, then that of each of its ``parts`` equal pieces (as
+        :meth:`part_velocities` for the whole window), all times s.
         """
         w = self.window
         speed = np.asarray(speed, dtype=np.float64)
@@ -337,10 +339,15 @@ class WindowBank:
         x[..., 5] += (1 - s ** 2) * gravity_m_s2
         x = np.ascontiguousarray(x.transpose(0, 2, 1))
         y = speed[:, None] * (self.cum_velocity[hi] - self.cum_velocity[lo]) / (hi - lo)[:, None]
+        if parts:
+            edges = lo[:, None] + ((hi - lo)[:, None] * np.arange(parts + 1)) // parts   # (B, parts + 1)
+            pieces = (self.cum_velocity[edges[:, 1:]] - self.cum_velocity[edges[:, :-1]]) \
+                / np.maximum(edges[:, 1:] - edges[:, :-1], 1)[..., None]
+            y = np.concatenate([y[:, None], speed[:, None, None] * pieces], axis=1)   # (B, 1 + parts, 2)
         if self.phasor_cumsum is not None:
             yaw = span_yaw_rad(self.phasor_cumsum, lo, hi, self.frame)
             x = rotate_windows_about_z(x, -yaw)
-            y = rotate_about_z(y, -yaw)
+            y = rotate_about_z(y, -(yaw[:, None] if parts else yaw))
         return x, y.astype(np.float32)
 
     def polar_batch(self, starts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -97,7 +97,8 @@ ARCHITECTURES: dict[str, Architecture] = {a.name: a for a in (
                  export_form=_resnet_2d, validation_batch=512, speed_augment=True),
     Architecture("lstm", "velocity", "per_frame", _lstm,
                  {"window": 400, "dropout": 0.2}, {"batch_size": 72, "lr": 3e-4, "plateau_factor": 0.75},
-                 export_form=_lstm_window_mean, export_timing="window_mean", random_sequence_stride=True),
+                 export_form=_lstm_window_mean, export_timing="window_mean", random_sequence_stride=True,
+                 speed_augment=True),   # its loss spans the whole window, as the replay's targets do
     Architecture("tcn", "velocity", "per_frame", _tcn,
                  {"window": 400, "dropout": 0.2}, {"batch_size": 72, "lr": 3e-4, "plateau_factor": 0.75},
                  random_sequence_stride=True, target_span_attr="receptive_field"),

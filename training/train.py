@@ -167,15 +167,15 @@ def task_loss(net, bank: WindowBank, starts: np.ndarray, config: TrainConfig, sp
             x, y = mirror_device(x, y, generator)
         return polar_loss(net(x), y, config.optim.polar_heading_weight)
     speed_augment = config.optim.speed_augment if generator is not None else 1.0
+    parts = config.optim.latent_parts if architecture(config.model.arch).sequence else 0
     if speed_augment > 1.0 and architecture(config.model.arch).speed_augment:
         log_s = (torch.rand(starts.shape[0], generator=generator).numpy() * 2 - 1) * np.log(speed_augment)
-        x, y = (torch.from_numpy(a) for a in bank.stretched_batch(starts, np.exp(log_s)))
+        # with parts, y is (B, 1 + parts, 2): the span's mean velocity, then its parts'
+        x, y = (torch.from_numpy(a) for a in bank.stretched_batch(starts, np.exp(log_s), parts=parts))
     else:
         x, y = (torch.from_numpy(a) for a in bank.batch(starts, span))
-    parts = config.optim.latent_parts if architecture(config.model.arch).sequence else 0
-    if parts:  # (B, 1 + parts, 2): the span's mean velocity, then its parts' (no speed replay here:
-        # sequence models take none, so the parts come from the bank's own clock)
-        y = torch.cat([y[:, None], torch.from_numpy(bank.part_velocities(starts, parts, span))], dim=1)
+        if parts:
+            y = torch.cat([y[:, None], torch.from_numpy(bank.part_velocities(starts, parts, span))], dim=1)
     if generator is not None:
         if config.model.frame == "hacf":  # the device-heading frame does not depend on the world's yaw
             x, y = random_hacf(x, y, generator)
