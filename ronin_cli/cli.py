@@ -703,7 +703,8 @@ def verify(model, vectors_path, write):
 @click.option("-o", "--output", required=True, type=click.Path(), help="The .onnx file to write.")
 @click.option("--training-data", default=None, help="Text for ronin.training_data (default: from the config).")
 @click.option("--stride", type=click.IntRange(min=1), default=None,
-              help="Default inference stride stored in the model (resnet: 5, sequence models: window/4).")
+              help="Default inference stride stored in the model (window-mean models such as the "
+                   "ResNet and LSTM: window/40; the per-frame TCN: window/4).")
 @click.option("--verify-on", "verify_log", type=click.Path(exists=True), default=None,
               help="Also compare ONNX and PyTorch on windows of this real IMU log.")
 @click.option("--int8", "int8", is_flag=True,
