@@ -18,7 +18,7 @@ import numpy as np
 import torch
 
 from ronin_training.config import config_from_dict
-from ronin_training.data import WindowBank, load_sequences, read_names
+from ronin_training.data import WindowBank, load_sequences, part_edges, read_names
 from ronin_training.models import build_model
 from ronin_training.train import load_checkpoint
 
@@ -38,7 +38,7 @@ def main() -> None:
     model.load_state_dict(state["model"])
     model.eval()
     starts = bank.starts(args.stride)
-    edges = (np.arange(args.parts + 1) * bank.window) // args.parts
+    edges = part_edges(bank.window, args.parts)
     whole, pieces = 0.0, np.zeros(args.parts)
     with torch.no_grad():
         for begin in range(0, starts.shape[0], 256):

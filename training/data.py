@@ -238,6 +238,13 @@ def read_names(list_path: str) -> list[str]:
         return [ln.split("#", 1)[0].strip() for ln in handle if ln.split("#", 1)[0].strip()]
 
 
+def part_edges(length, parts: int) -> np.ndarray:
+    """Frame offsets (..., parts + 1) that cut a span of ``length`` frames (an int or an array of
+    them) into ``parts`` consecutive, equal-as-can-be pieces: ``(k * length) // parts``. The one
+    rule the parts' targets and the loss on the network's parts share."""
+    return (np.asarray(length)[..., None] * np.arange(parts + 1)) // parts
+
+
 class WindowBank:
     """All sequences concatenated; windows are (start, length) into strided views.
 
@@ -340,7 +347,7 @@ class WindowBank:
         x = np.ascontiguousarray(x.transpose(0, 2, 1))
         y = speed[:, None] * (self.cum_velocity[hi] - self.cum_velocity[lo]) / (hi - lo)[:, None]
         if parts:
-            edges = lo[:, None] + ((hi - lo)[:, None] * np.arange(parts + 1)) // parts   # (B, parts + 1)
+            edges = lo[:, None] + part_edges(hi - lo, parts)   # (B, parts + 1)
             pieces = (self.cum_velocity[edges[:, 1:]] - self.cum_velocity[edges[:, :-1]]) \
                 / np.maximum(edges[:, 1:] - edges[:, :-1], 1)[..., None]
             y = np.concatenate([y[:, None], speed[:, None, None] * pieces], axis=1)   # (B, 1 + parts, 2)
@@ -376,7 +383,7 @@ class WindowBank:
         consecutive pieces of every window's last ``span`` frames (default: the whole window), in
         the bank's frame (turned like ``batch``'s target)."""
         span = span or self.window
-        edges = (starts + self.window - span)[:, None] + (np.arange(parts + 1) * span) // parts  # (B, parts + 1)
+        edges = (starts + self.window - span)[:, None] + part_edges(span, parts)  # (B, parts + 1)
         length = (edges[:, 1:] - edges[:, :-1])[..., None]
         y = (self.cum_velocity[edges[:, 1:]] - self.cum_velocity[edges[:, :-1]]) / length
         if self.phasor_cumsum is not None:

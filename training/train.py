@@ -23,7 +23,7 @@ from torch import nn
 
 from ronin_cli.errors import ConfigError
 from ronin_training.config import TrainConfig, apply_optim_overrides, config_from_dict, config_to_dict, to_toml
-from ronin_training.data import WindowBank, load_sequences, read_names
+from ronin_training.data import WindowBank, load_sequences, part_edges, read_names
 from ronin_training.models import build_model, parameter_count
 from ronin_cli.choices import Task
 from ronin_training.registry import architecture
@@ -189,7 +189,7 @@ def task_loss(net, bank: WindowBank, starts: np.ndarray, config: TrainConfig, sp
     if not parts:
         return nn.functional.mse_loss(predict_mean_velocity(net, x, span), y)
     out = net(x)[:, -span:]                                         # (B, span, 2)
-    edges = [(i * span) // parts for i in range(parts + 1)]
+    edges = part_edges(span, parts).tolist()
     part_means = torch.stack([out[:, a:b].mean(dim=1) for a, b in zip(edges[:-1], edges[1:])], dim=1)
     return nn.functional.mse_loss(out.mean(dim=1), y[:, 0]) + nn.functional.mse_loss(part_means, y[:, 1:])
 
