@@ -344,6 +344,24 @@ def test_average_of_identical_checkpoints_is_the_checkpoint(tiny_dataset, tmp_pa
     assert np.isfinite(averaged["val_loss"])
 
 
+def test_batch_norm_reestimation_draws_the_training_inputs_it_is_told(tiny_dataset, tmp_path):
+    from ronin_training.average import average_checkpoints
+
+    out = tmp_path / "run"
+    train(_tiny_config(tiny_dataset, out, "resnet", "optim.speed_augment=1.8", "optim.heading_dropout=0.5",
+                       'model.frame="device_heading"'), log=lambda *_: None)
+    first = str(out / "epoch_001.pt")
+    stats = {}
+    for inputs in ("plain", "training", "training-no-replay"):
+        state = average_checkpoints([first], bn_batches=2, bn_inputs=inputs, log=lambda *_: None)["model"]
+        stats[inputs] = state["stem.1.running_var"]
+    # each option changes what the first layer sees (augmentations; the replay's up to 1.8^2 acceleration)
+    assert not torch.allclose(stats["plain"], stats["training-no-replay"])
+    assert not torch.allclose(stats["training"], stats["training-no-replay"])
+    with pytest.raises(ValueError, match="bn_inputs"):
+        average_checkpoints([first], bn_batches=1, bn_inputs="replayed")
+
+
 def test_resume_refuses_to_change_data_or_model(tmp_path):
     from click.testing import CliRunner
 

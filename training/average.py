@@ -4,8 +4,10 @@
 
 Weights are averaged element-wise; batch-norm statistics of averaged weights are not the average
 of the statistics, so they are re-estimated with forward passes over training windows (no
-gradients). The result is a checkpoint like any other (config, model, epoch, val loss), which
-`ronin export` takes.
+gradients). ``--bn-inputs`` says which windows: ``plain`` (unaugmented), ``training`` (every
+augmentation of the run's config, as its training batches were drawn) or ``training-no-replay``
+(the same without the speed replay). One checkpoint alone re-estimates its statistics only. The
+result is a checkpoint like any other (config, model, epoch, val loss), which `ronin export` takes.
 """
 
 from __future__ import annotations
@@ -19,10 +21,18 @@ from torch import nn
 from ronin_training.config import config_from_dict
 from ronin_training.data import WindowBank, load_sequences, read_names
 from ronin_training.models import build_model
-from ronin_training.train import CHECKPOINT_FORMAT, _usable, _validate, load_checkpoint, target_span
+from ronin_cli.choices import Task
+from ronin_training.registry import architecture
+from ronin_training.train import (CHECKPOINT_FORMAT, _usable, _validate, load_checkpoint, target_span,
+                                  velocity_inputs)
+
+BN_INPUTS = ("plain", "training", "training-no-replay")
 
 
-def average_checkpoints(paths: list[str], bn_batches: int = 200, log=print) -> dict:
+def average_checkpoints(paths: list[str], bn_batches: int = 200, bn_inputs: str = "plain", log=print) -> dict:
+    """The element-wise mean of ``paths``' weights with re-estimated batch-norm statistics."""
+    if bn_inputs not in BN_INPUTS:
+        raise ValueError(f"bn_inputs must be one of {BN_INPUTS}, not {bn_inputs!r}")
     states = [load_checkpoint(p) for p in paths]
     config = config_from_dict(states[0]["config"])
     model = build_model(config.model)
@@ -38,22 +48,30 @@ def average_checkpoints(paths: list[str], bn_batches: int = 200, log=print) -> d
     val_bank = WindowBank(load_sequences(read_names(config.data.val_list), config.data, lambda *_: None),
                           config.model.window, config.model.frame)
     span = target_span(config, model)
+    if bn_inputs != "plain" and architecture(config.model.arch).task != Task.VELOCITY:
+        raise ValueError(f"--bn-inputs {bn_inputs} is implemented for velocity networks only")
     bn_layers = [m for m in model.modules() if isinstance(m, nn.modules.batchnorm._BatchNorm)]
     if bn_layers:
         for layer in bn_layers:
             layer.reset_running_stats()
             layer.momentum = None  # cumulative average over the passes below
         rng = np.random.default_rng(0)
+        generator = torch.Generator().manual_seed(0)
         starts = _usable(train_bank, train_bank.starts(config.data.train_stride), config)
         model.train()
         with torch.no_grad():
             for _ in range(bn_batches):
                 chunk = starts[rng.integers(0, starts.shape[0], config.optim.batch_size)]
-                x, _ = train_bank.batch(chunk, span)
-                model(torch.from_numpy(x))
+                if bn_inputs == "plain":
+                    x = torch.from_numpy(train_bank.batch(chunk, span)[0])
+                else:
+                    x, _ = velocity_inputs(train_bank, chunk, config, span, generator,
+                                           speed_replay=bn_inputs == "training")
+                model(x)
     val_loss = _validate(model, val_bank, _usable(val_bank, val_bank.starts(config.data.val_stride), config),
                          512, span, config)
-    log(f"averaged {len(paths)} checkpoints (epochs {[s['epoch'] for s in states]}): val loss {val_loss:.4f}")
+    log(f"averaged {len(paths)} checkpoints (epochs {[s['epoch'] for s in states]}), batch-norm statistics "
+        f"from {bn_batches} batches of {bn_inputs} windows: val loss {val_loss:.4f}")
     return {"format": CHECKPOINT_FORMAT, "config": states[0]["config"], "model": model.state_dict(),
             "epoch": max(s["epoch"] for s in states), "val_loss": val_loss, "averaged_from": list(paths)}
 
@@ -63,8 +81,10 @@ def main() -> None:
     parser.add_argument("checkpoints", nargs="+")
     parser.add_argument("-o", "--output", required=True)
     parser.add_argument("--bn-batches", type=int, default=200)
+    parser.add_argument("--bn-inputs", choices=BN_INPUTS, default="plain",
+                        help="training windows the batch-norm statistics are re-estimated on (default: plain)")
     args = parser.parse_args()
-    torch.save(average_checkpoints(args.checkpoints, args.bn_batches), args.output)
+    torch.save(average_checkpoints(args.checkpoints, args.bn_batches, args.bn_inputs), args.output)
     print(args.output)
 
 

@@ -152,21 +152,13 @@ def heading_loss(out: torch.Tensor, target: torch.Tensor, first_speed: torch.Ten
     return (per_window * weight).sum() / weight.sum().clamp(min=1.0)
 
 
-def task_loss(net, bank: WindowBank, starts: np.ndarray, config: TrainConfig, span: int,
-              generator: torch.Generator | None) -> torch.Tensor:
-    """The training loss of one batch (random HACF when ``generator`` is given)."""
-    if architecture(config.model.arch).task == Task.HEADING:
-        x, y, speed = (torch.from_numpy(a) for a in bank.heading_batch(starts))
-        if generator is not None:
-            x, y = random_hacf(x, y, generator, heading=True)
-            x, y = mirror_and_tilt(x, y, generator, config.optim.mirror, config.optim.tilt_noise_deg, True)
-        return heading_loss(net(x), y, speed)
-    if architecture(config.model.arch).task == Task.POLAR:
-        x, y = (torch.from_numpy(a) for a in bank.polar_batch(starts))
-        if generator is not None and config.optim.mirror:
-            x, y = mirror_device(x, y, generator)
-        return polar_loss(net(x), y, config.optim.polar_heading_weight)
-    speed_augment = config.optim.speed_augment if generator is not None else 1.0
+def velocity_inputs(bank: WindowBank, starts: np.ndarray, config: TrainConfig, span: int,
+                    generator: torch.Generator | None, speed_replay: bool = True) -> tuple[torch.Tensor, torch.Tensor]:
+    """A velocity task's batch as training sees it: inputs (B, 6, window) and targets (B, 2), or
+    (B, 1 + parts, 2) with ``optim.latent_parts``. With ``generator`` every augmentation of the
+    config is drawn (speed replay unless ``speed_replay`` is False, random yaw or heading dropout,
+    mirror, tilt noise); without it the plain windows."""
+    speed_augment = config.optim.speed_augment if generator is not None and speed_replay else 1.0
     parts = config.optim.latent_parts if architecture(config.model.arch).sequence else 0
     if speed_augment > 1.0 and architecture(config.model.arch).speed_augment:
         log_s = (torch.rand(starts.shape[0], generator=generator).numpy() * 2 - 1) * np.log(speed_augment)
@@ -186,6 +178,25 @@ def task_loss(net, bank: WindowBank, starts: np.ndarray, config: TrainConfig, sp
                 x, y = x.clone(), y.clone()
                 x[drop], y[drop] = x_r, y_r
         x, y = mirror_and_tilt(x, y, generator, config.optim.mirror, config.optim.tilt_noise_deg)
+    return x, y
+
+
+def task_loss(net, bank: WindowBank, starts: np.ndarray, config: TrainConfig, span: int,
+              generator: torch.Generator | None) -> torch.Tensor:
+    """The training loss of one batch (random HACF when ``generator`` is given)."""
+    if architecture(config.model.arch).task == Task.HEADING:
+        x, y, speed = (torch.from_numpy(a) for a in bank.heading_batch(starts))
+        if generator is not None:
+            x, y = random_hacf(x, y, generator, heading=True)
+            x, y = mirror_and_tilt(x, y, generator, config.optim.mirror, config.optim.tilt_noise_deg, True)
+        return heading_loss(net(x), y, speed)
+    if architecture(config.model.arch).task == Task.POLAR:
+        x, y = (torch.from_numpy(a) for a in bank.polar_batch(starts))
+        if generator is not None and config.optim.mirror:
+            x, y = mirror_device(x, y, generator)
+        return polar_loss(net(x), y, config.optim.polar_heading_weight)
+    x, y = velocity_inputs(bank, starts, config, span, generator)
+    parts = config.optim.latent_parts if architecture(config.model.arch).sequence else 0
     if not parts:
         return nn.functional.mse_loss(predict_mean_velocity(net, x, span), y)
     out = net(x)[:, -span:]                                         # (B, span, 2)
