@@ -66,6 +66,7 @@ def _torch_model(info):
     """The architecture of an exported model in PyTorch (random weights), or None (RIDI)."""
     try:
         import torch  # noqa: F401
+
         from ronin_training.config import load_config
         from ronin_training.models import build_model
     except ImportError:

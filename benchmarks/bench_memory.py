@@ -31,8 +31,8 @@ def _run(args: list[str]) -> tuple[float, float]:
     # over fork + exec on Linux)
     code = ("import sys; from ronin_cli.cli import cli\n"
             "try:\n    cli.main(args=sys.argv[1:], standalone_mode=False)\n"
-            "finally:\n    print('MAXRSS', [l.split()[1] for l in open('/proc/self/status') if l.startswith('VmHWM')][0],"
-            " file=sys.stderr)")
+            "finally:\n    print('MAXRSS', [l.split()[1] for l in open('/proc/self/status')"
+            " if l.startswith('VmHWM')][0], file=sys.stderr)")
     began = time.perf_counter()
     done = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True)
     seconds = time.perf_counter() - began

@@ -43,8 +43,9 @@ def main() -> None:
     for split, path in (("train", config.data.train_list), ("val", config.data.val_list)):
         skipped: dict[str, str] = {}
         names = read_names(path)
-        seqs = {s.name: s for s in load_sequences(names, config.data,
-                                                  log=lambda m: skipped.__setitem__(*m.strip()[5:].split(": ", 1)))}
+        def note_skip(message: str, skipped: dict[str, str] = skipped) -> None:
+            skipped.__setitem__(*message.strip()[5:].split(": ", 1))
+        seqs = {s.name: s for s in load_sequences(names, config.data, log=note_skip)}
         for name in names:
             if name not in seqs:
                 lines.append(f"| {split} | {name} | | | | no: {skipped.get(name, '?')} |")

@@ -6,10 +6,11 @@
 Each OxIOD validation window (every 50 frames, the training's data pipeline and frame, from the
 dataset named in ``--config``) is replayed s times faster exactly as training's speed augmentation
 does it (``WindowBank.stretched_batch``: angular rate x s, acceleration less gravity x s^2, the
-true velocity x s) and fed to the ONNX model (window-mean models: the ResNets, the LSTM). Printed per replay: the mean true and predicted speed
-(m/s) over the windows that move (true speed > 0.3 m/s) and their ratio (1 = right; below 1 = the
-model says slower). A replay is not a real faster gait (a faster walker also lengthens the stride),
-so this measures the range a model can express, not its accuracy on brisk walks.
+true velocity x s) and fed to the ONNX model (window-mean models: the ResNets, the LSTM). Printed
+per replay: the mean true and predicted speed (m/s) over the windows that move (true speed > 0.3
+m/s) and their ratio (1 = right; below 1 = the model says slower). A replay is not a real faster
+gait (a faster walker also lengthens the stride), so this measures the range a model can express,
+not its accuracy on brisk walks.
 """
 
 from __future__ import annotations

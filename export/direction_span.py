@@ -26,6 +26,7 @@ def set_direction_span(path: str, span_s: float) -> None:
     rest of its metadata; the file is replaced atomically)."""
     import onnx
     from google.protobuf.message import DecodeError
+
     from ronin_export.onnx_export import _publish
 
     if not os.path.isfile(path):

@@ -39,9 +39,11 @@ def main() -> None:
     parser.add_argument("--baselines", required=True)
     parser.add_argument("--export-log", required=True)
     parser.add_argument("--command", action="append", default=[])
-    parser.add_argument("--hardware", default=f"{os.cpu_count()} CPU cores ({platform.processor() or platform.machine()}), no GPU")
+    cpu = platform.processor() or platform.machine()
+    parser.add_argument("--hardware", default=f"{os.cpu_count()} CPU cores ({cpu}), no GPU")
     parser.add_argument("--notes", default="")
-    parser.add_argument("--eval-title", default="Validation (`../shared/oxiod/splits/val.txt`, through `ronin evaluate` on the ONNX model)")
+    parser.add_argument("--eval-title", default="Validation (`../shared/oxiod/splits/val.txt`, "
+                                                "through `ronin evaluate` on the ONNX model)")
     parser.add_argument("--extra-eval", action="append", default=[], metavar="TITLE=JSON",
                         help="more evaluation tables (heading models: e.g. test_unseen=val.json)")
     parser.add_argument("--section", action="append", default=[], metavar="MARKDOWN",
@@ -97,8 +99,9 @@ def main() -> None:
               f"- Export: {'; '.join(_export_summary(export_lines))}", ""]
     lines += ["## Reproduce", "", "```bash", *args.command, "```", ""]
     if meta.get("ronin.task") == "heading":
+        extra = [item.split("=", 1) for item in args.extra_eval]
         tables = [(args.eval_title, model_eval)] + [
-            (item.split("=", 1)[0], json.load(open(item.split("=", 1)[1], encoding="utf-8"))) for item in args.extra_eval]
+            (title, json.load(open(path, encoding="utf-8"))) for title, path in extra]
         alignments = {"recorded": "rotated into the tracker's world by the yaw the recording states "
                                   "(info.json `yaw_offset_rad`)",
                       "trajectory": "rotated by the trajectory alignment's rotation"}
@@ -115,9 +118,10 @@ def main() -> None:
             for r in rows:
                 lines.append(f"| {r['sequence']} | {r['heading_mse']:.3f} | {r['heading_mae_deg']:.1f} | "
                              f"{r['baseline_heading_mse']:.3f} | {r['baseline_heading_mae_deg']:.1f} |")
-            mean = lambda k: sum(r[k] for r in rows) / len(rows)  # noqa: E731
-            lines.append(f"| **mean** | **{mean('heading_mse'):.3f}** | **{mean('heading_mae_deg'):.1f}** | "
-                         f"**{mean('baseline_heading_mse'):.3f}** | **{mean('baseline_heading_mae_deg'):.1f}** |")
+            mean = {k: sum(r[k] for r in rows) / len(rows) for k in
+                    ("heading_mse", "heading_mae_deg", "baseline_heading_mse", "baseline_heading_mae_deg")}
+            lines.append(f"| **mean** | **{mean['heading_mse']:.3f}** | **{mean['heading_mae_deg']:.1f}** | "
+                         f"**{mean['baseline_heading_mse']:.3f}** | **{mean['baseline_heading_mae_deg']:.1f}** |")
             lines.append("")
         _finish(lines, stages, config_text, args)
         return
@@ -135,7 +139,7 @@ def main() -> None:
     means = []
     for m in methods:
         rows = list(by_method[m].values())
-        means += [f"**{sum(r['ate_m'] for r in rows) / len(rows):.2f}**", f"**{sum(r['rte_m'] for r in rows) / len(rows):.2f}**"]
+        means += [f"**{sum(r[k] for r in rows) / len(rows):.2f}**" for k in ("ate_m", "rte_m")]
     lines.append("| mean | " + " | ".join(means) + " |")
     lines.append("")
     _finish(lines, stages, config_text, args)

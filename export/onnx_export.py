@@ -16,11 +16,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ronin_cli import __version__
 from ronin_cli.choices import Task
 from ronin_cli.errors import ExportError
 from ronin_cli.inference.metadata import ModelMetadata
-
-from ronin_cli import __version__
 
 OPSET = 17
 TOLERANCE = 1e-4

@@ -77,8 +77,13 @@ def quantize_int8(fp32_path: str, output: str, windows: np.ndarray, method: str 
     calibrated on ``windows`` (K, 6, W); the fp32 model's ``ronin.*`` metadata is kept and
     ``ronin.quantization`` added."""
     import onnx
-    from onnxruntime.quantization import CalibrationDataReader, CalibrationMethod, QuantFormat, QuantType, \
-        quantize_static
+    from onnxruntime.quantization import (
+        CalibrationDataReader,
+        CalibrationMethod,
+        QuantFormat,
+        QuantType,
+        quantize_static,
+    )
     from onnxruntime.quantization.shape_inference import quant_pre_process
 
     if method not in CALIBRATION_METHODS:

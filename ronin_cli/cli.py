@@ -7,11 +7,11 @@ import os
 import sys
 
 import click
-from ronin_training.registry import ARCHITECTURES  # a plain table: no torch, no numpy
 
 from ronin_cli import __version__
 from ronin_cli.choices import ALIGN_MODES, LOG_FORMATS, METHODS, ORIENTATIONS
 from ronin_cli.errors import RoninError
+from ronin_training.registry import ARCHITECTURES  # a plain table: no torch, no numpy
 
 
 class RoninGroup(click.Group):
@@ -773,10 +773,9 @@ def export_command(checkpoint, output, training_data, stride, verify_log, int8, 
         click.echo(f"{target if not int8 else 'fp32'}: {report.architecture}, {report.parameters:,} parameters, "
                    f"max |onnx - reference| {report.max_abs_diff:.2e}", err=int8)
         if int8:
+            from ronin_cli.evaluate import read_list
             from ronin_export.quantize import calibration_windows as windows_of
             from ronin_export.quantize import quantize_int8
-
-            from ronin_cli.evaluate import read_list
 
             names = read_list(calibrate_list)
             data = windows_of(target, calibrate_root, names, calibration_windows)

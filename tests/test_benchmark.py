@@ -38,7 +38,7 @@ def _specs(*names):
 def test_tables_failures_and_resume(dataset, tmp_path):
     out = tmp_path / "out"
     groups = {"seen": ["walk0", "walk1"], "unseen": ["walk2", "broken"]}
-    result = run_benchmark(str(dataset), groups, _specs("pdr", "ndi", "resnet"), str(out))
+    run_benchmark(str(dataset), groups, _specs("pdr", "ndi", "resnet"), str(out))
     assert {p.name for p in out.iterdir()} >= {"results.json", "table.md", "report.html", "plots", "runs"}
     payload = json.loads((out / "results.json").read_text())
     assert payload["summary"]["unseen"]["pdr"]["n"] == 1 and payload["summary"]["unseen"]["pdr"]["failed"] == ["broken"]
@@ -113,13 +113,15 @@ _PROBE = """<script>
 (function(){
   var errors=[];
   window.addEventListener('error',function(e){errors.push(String(e.message));});
-  var original=console.error; console.error=function(){errors.push([].join.call(arguments,' '));original.apply(console,arguments);};
+  var original=console.error;
+  console.error=function(){errors.push([].join.call(arguments,' '));original.apply(console,arguments);};
   window.addEventListener('load',function(){
     var svg=document.querySelector('svg.zoomable'), before=svg.getAttribute('viewBox');
     svg.dispatchEvent(new WheelEvent('wheel',{deltaY:-100,clientX:50,clientY:50,bubbles:true,cancelable:true}));
     var item=document.querySelector('.seq .legend span[data-series="PDR"]'); item.click();
     var hidden=document.querySelector('.seq polyline[data-series="PDR"]').style.display;
-    document.body.setAttribute('data-probe', JSON.stringify({errors:errors, zoomed: svg.getAttribute('viewBox')!==before,
+    document.body.setAttribute('data-probe', JSON.stringify({errors:errors,
+      zoomed: svg.getAttribute('viewBox')!==before,
       hidden: hidden, tables: document.querySelectorAll('table').length,
       svgs: document.querySelectorAll('svg').length, trajectories: document.querySelectorAll('svg.zoomable').length}));
   });

@@ -87,12 +87,11 @@ def test_predict_fuses_only_when_asked_and_says_so(tmp_path, sim_files):
 
 
 def test_the_model_recommends_its_span_and_the_flag_overrides_it(tmp_path, sim_files):
-    from ronin_export.direction_span import set_direction_span
-
     from ronin_cli.errors import ModelError
     from ronin_cli.inference.model import load_model
     from ronin_cli.io import read_log
     from ronin_cli.predict import PredictConfig, predict
+    from ronin_export.direction_span import set_direction_span
     from tests.conftest import make_onnx_model
 
     path = make_onnx_model(tmp_path / "c.onnx", kind="constant_x", window=50,

@@ -3,7 +3,6 @@
 import os
 
 import h5py
-import numpy as np
 import pytest
 
 from ronin_cli.evaluate import evaluate_log_path

@@ -9,7 +9,6 @@ from ronin_training.frames import fit_yaw_offset, valid_velocity_mask, yaw_corre
 
 
 def test_hand_eye_recovers_marker_rotation_and_yaw_offset():
-    rng = np.random.default_rng(0)
     n, rate = 3000, 100.0
     t = np.arange(n) / rate
     # A phone waved about all axes, a marker fixed on it, a drifting yaw between the two worlds.

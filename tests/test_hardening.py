@@ -101,7 +101,8 @@ def test_one_corrupt_cell_is_named(tmp_path, column, value, fragment):
     table = np.column_stack([t, gyro, acc, quat])
     table[700, column] = value
     path = tmp_path / "bad.csv"
-    np.savetxt(path, table, delimiter=",", comments="", header="time_s,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z,qw,qx,qy,qz")
+    np.savetxt(path, table, delimiter=",", comments="",
+               header="time_s,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z,qw,qx,qy,qz")
     _one_line_error(_invoke("predict", path, "-o", tmp_path / "o.csv", "--method", "pdr", "--no-heading"),
                     fragment, "row 701", "bad.csv")
     assert not (tmp_path / "o.csv").exists()
@@ -281,7 +282,8 @@ def test_stride_larger_than_the_window(tmp_path):
 
 @pytest.mark.parametrize("args,fragment", [(("--minutes", "0"), "minutes"), (("--minutes", "nan"), "minutes"),
                                            (("--minutes", "inf"), "minutes"), (("--rate", "0.001"), "Hz"),
-                                           (("--rate", "-100"), "Hz"), (("--subjects", "50", "--minutes", "1"), "30 s")])
+                                           (("--rate", "-100"), "Hz"),
+                                           (("--subjects", "50", "--minutes", "1"), "30 s")])
 def test_simulate_refuses_bad_sizes(tmp_path, args, fragment):
     result = _invoke("simulate", "-o", tmp_path / "s", *args)
     assert result.exit_code != 0 and fragment in result.output and "Traceback" not in result.output

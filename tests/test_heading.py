@@ -74,8 +74,8 @@ def test_heading_network_trains_exports_and_runs(tmp_path):
     pytest.importorskip("onnx")
     from click.testing import CliRunner
 
-    from ronin_export.onnx_export import export_checkpoint
     from ronin_cli.cli import cli
+    from ronin_export.onnx_export import export_checkpoint
     from ronin_training.config import load_config
     from ronin_training.train import train
 
@@ -110,11 +110,11 @@ def test_heading_uses_the_trajectorys_own_orientation_at_another_rate(sim_files,
     the heading must live in the trajectory's world, i.e. come from that same AHRS pass."""
     from dataclasses import replace
 
-    from tests.conftest import make_onnx_model
     from ronin_cli.core.frame import world_frame_features
     from ronin_cli.core.resample import resample_log
     from ronin_cli.io import read_log
     from ronin_cli.predict import PredictConfig, choose_orientation, predict
+    from tests.conftest import make_onnx_model
 
     # A stand-in heading model: its (sin, cos) are the world-frame acceleration x, y.
     model = make_onnx_model(tmp_path / "h.onnx", kind="per_frame_acc", window=100, rate=50.0, stride=25,

@@ -11,8 +11,8 @@ def test_true_acceleration_integrates_to_positions(sim_sequence):
     t = sim_sequence.time_s
     v = np.gradient(sim_sequence.phone_pos_m, t, axis=0)
     dt = np.diff(t)[:, None]
-    v_int = v[0] + np.concatenate([np.zeros((1, 3)), np.cumsum(0.5 * (sim_sequence.true_acc_world_m_s2[1:]
-                                                                      + sim_sequence.true_acc_world_m_s2[:-1]) * dt, 0)])
+    acc = sim_sequence.true_acc_world_m_s2
+    v_int = v[0] + np.concatenate([np.zeros((1, 3)), np.cumsum(0.5 * (acc[1:] + acc[:-1]) * dt, 0)])
     pos = sim_sequence.phone_pos_m[0] + np.concatenate(
         [np.zeros((1, 3)), np.cumsum(0.5 * (v_int[1:] + v_int[:-1]) * dt, 0)])
     assert np.max(np.abs(pos - sim_sequence.phone_pos_m)) < 0.05  # 40 s of double integration

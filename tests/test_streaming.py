@@ -190,7 +190,8 @@ def test_predict_chunked_writes_the_same_trajectory(walk, tmp_path):
     path = tmp_path / "log.csv"
     write_imu_csv(str(path), t, seq.gyro_rad_s, seq.acc_m_s2, seq.game_rv_wxyz)
     whole, chunked = tmp_path / "whole.csv", tmp_path / "chunked.csv"
-    a = CliRunner().invoke(cli, ["predict", str(path), "-o", str(whole), "--orientation", "device", "--no-heading", "-q"])
+    a = CliRunner().invoke(cli, ["predict", str(path), "-o", str(whole), "--orientation", "device",
+                                 "--no-heading", "-q"])
     b = CliRunner().invoke(cli, ["predict", str(path), "-o", str(chunked), "--orientation", "device", "--chunked"])
     assert a.exit_code == 0 and b.exit_code == 0, a.output + b.output
     x, y = np.loadtxt(whole, delimiter=",", skiprows=1), np.loadtxt(chunked, delimiter=",", skiprows=1)

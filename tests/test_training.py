@@ -1,14 +1,13 @@
 """Training and export (need torch and onnx: skipped without them)."""
 
-import hashlib
 import os
 import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 from ronin_cli.errors import ConfigError
-import pytest
 
 torch = pytest.importorskip("torch")
 pytest.importorskip("onnx")
@@ -117,7 +116,8 @@ def test_latent_parts_loss_fits_the_parts_and_validates_on_the_span_alone(tiny_d
             rows = torch.from_numpy(y)[x[:, 0, 0].round().long()]
             return rows[:, None].expand(-1, x.shape[2], 2)
 
-    for bad in (("resnet", "optim.latent_parts=4"), ("lstm", "optim.latent_parts=1"), ("lstm", "optim.latent_parts=-2")):
+    for bad in (("resnet", "optim.latent_parts=4"), ("lstm", "optim.latent_parts=1"),
+                ("lstm", "optim.latent_parts=-2")):
         with pytest.raises(ConfigError, match="latent_parts"):
             load_config(None, bad[1:], bad[0])
     parts_term = float(((bank.part_velocities(starts, 4) - y[:, None]) ** 2).mean())
@@ -151,8 +151,8 @@ def test_random_hacf_rotates_inputs_and_targets_together():
 def test_train_resume_and_export(tiny_dataset, tmp_path, arch, extra):
     from click.testing import CliRunner
 
-    from ronin_export.onnx_export import export_checkpoint
     from ronin_cli.cli import cli
+    from ronin_export.onnx_export import export_checkpoint
 
     out = tmp_path / "run"
     train(_tiny_config(tiny_dataset, out, arch, *extra), log=lambda *_: None)
@@ -209,8 +209,8 @@ def test_lstm_exports_its_integration_layer(tiny_dataset, tmp_path):
     latent velocity loss trains), timed as a window mean; the TCN stays per-frame."""
     import onnxruntime as ort
 
-    from ronin_export.onnx_export import export_checkpoint
     from ronin_cli.inference.model import load_model
+    from ronin_export.onnx_export import export_checkpoint
 
     out = tmp_path / "run"
     train(_tiny_config(tiny_dataset, out, "lstm"), log=lambda *_: None)
@@ -235,9 +235,9 @@ def test_mirror_average_is_exactly_mirror_symmetric_and_exports(tiny_dataset, tm
     heading or polar model refuses it."""
     import onnxruntime as ort
 
+    from ronin_cli.errors import ExportError
     from ronin_export.onnx_export import export_checkpoint
     from ronin_training.models import MirrorAverage
-    from ronin_cli.errors import ExportError
 
     net = MirrorAverage(RoninResNet(ModelConfig(base_channels=8, fc_units=16, window=50))).eval()
     x = torch.randn(4, 6, 50)

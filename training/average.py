@@ -18,13 +18,12 @@ import numpy as np
 import torch
 from torch import nn
 
+from ronin_cli.choices import Task
 from ronin_training.config import config_from_dict
 from ronin_training.data import WindowBank, load_sequences, read_names
 from ronin_training.models import build_model
-from ronin_cli.choices import Task
 from ronin_training.registry import architecture
-from ronin_training.train import (CHECKPOINT_FORMAT, _usable, _validate, load_checkpoint, target_span,
-                                  velocity_inputs)
+from ronin_training.train import CHECKPOINT_FORMAT, _usable, _validate, load_checkpoint, target_span, velocity_inputs
 
 BN_INPUTS = ("plain", "training", "training-no-replay")
 

@@ -17,18 +17,31 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ronin_cli.core.features import model_inputs
-from ronin_cli.core.frame import HEADING_FRAMES, phasor_cumsum, rotate_about_z, rotate_windows_about_z, \
-    span_yaw_rad, to_world, window_yaw_rad, world_frame_features
+from ronin_cli.core.frame import (
+    HEADING_FRAMES,
+    phasor_cumsum,
+    rotate_about_z,
+    rotate_windows_about_z,
+    span_yaw_rad,
+    to_world,
+    window_yaw_rad,
+    world_frame_features,
+)
 from ronin_cli.core.integrate import velocity_from_positions
 from ronin_cli.core.polar import motion_heading_rad
 from ronin_cli.core.resample import resample_ground_truth
 from ronin_cli.core.sync import estimate_clock_offset, yaw_rate_from_quats, yaw_rate_from_travel
-from ronin_cli.imulog import GroundTruth
 from ronin_cli.errors import ConfigError, DataError, RoninError
+from ronin_cli.imulog import GroundTruth
 from ronin_cli.io import read_log
 from ronin_training.config import DataConfig
-from ronin_training.frames import fit_yaw_offset, refine_lag_by_acceleration, shift_frames, valid_velocity_mask, \
-    yaw_correction_from_acceleration
+from ronin_training.frames import (
+    fit_yaw_offset,
+    refine_lag_by_acceleration,
+    shift_frames,
+    valid_velocity_mask,
+    yaw_correction_from_acceleration,
+)
 
 # Coarse lags under this are left to the accelerometer refinement (OxIOD Vicon: 0.2-0.3 s on
 # some devices; a correctly timed simulated walk measures up to 0.05 s off when its tracker is on

@@ -21,7 +21,6 @@ convolutions (DESIGN.md: ~1.8x faster). Its state dict maps from the 1-D one by
 
 from __future__ import annotations
 
-
 import torch
 from torch import nn
 

@@ -21,11 +21,11 @@ import torch
 import torch.distributed as dist
 from torch import nn
 
+from ronin_cli.choices import Task
 from ronin_cli.errors import ConfigError
 from ronin_training.config import TrainConfig, apply_optim_overrides, config_from_dict, config_to_dict, to_toml
 from ronin_training.data import WindowBank, load_sequences, part_edges, read_names
 from ronin_training.models import build_model, parameter_count
-from ronin_cli.choices import Task
 from ronin_training.registry import architecture
 
 CHECKPOINT_FORMAT = 1
