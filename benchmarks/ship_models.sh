@@ -42,9 +42,11 @@ for what in ${*:-resnet tcn lstm heading}; do
   case $what in
     # device-heading frame, re-synchronised labels (issue 8); the HACF ResNet it replaced was
     # runs/resnet_oxiod runs/resnet_oxiod_ft runs/resnet_oxiod_ft2
-    # stage 3 (heading dropout) is the default since session 7 (models/notes/turned_phone.md)
+    # stage 3 (heading dropout) was the default in sessions 7-9 (models/notes/turned_phone.md),
+    # stage 4b (the wider speed replay) since session 10 (models/notes/speed_range.md)
     # (stride 10 as shipped: without it the export's default stride breaks the golden vectors)
-    resnet) STRIDE=${STRIDE:-10} SPAN=${SPAN:-10} ship_velocity resnet runs/resnet_oxiod_dh runs/resnet_oxiod_dh_ft runs/resnet_oxiod_dh_drop ;;
+    resnet) STRIDE=${STRIDE:-10} SPAN=${SPAN:-10} ship_velocity resnet runs/resnet_oxiod_dh runs/resnet_oxiod_dh_ft \
+              runs/resnet_oxiod_dh_drop runs/resnet_oxiod_dh_speed15 ;;
     # the HACF TCN and LSTM they replaced were runs/tcn_oxiod and runs/lstm_oxiod (15 min each)
     tcn) SPAN=${SPAN:-0} ship_velocity tcn ${TCN_RUNS:-runs/tcn_oxiod_dh} ;;
     # exported through its integration layer (one mean velocity per 400-frame window), so its
