@@ -34,6 +34,8 @@ def average_checkpoints(paths: list[str], bn_batches: int = 200, bn_inputs: str 
         raise ValueError(f"bn_inputs must be one of {BN_INPUTS}, not {bn_inputs!r}")
     states = [load_checkpoint(p) for p in paths]
     config = config_from_dict(states[0]["config"])
+    if bn_inputs != "plain" and architecture(config.model.arch).task != Task.VELOCITY:
+        raise ValueError(f"bn_inputs {bn_inputs!r} is implemented for velocity networks only")
     model = build_model(config.model)
     averaged = {}
     for key, value in states[0]["model"].items():
@@ -47,8 +49,6 @@ def average_checkpoints(paths: list[str], bn_batches: int = 200, bn_inputs: str 
     val_bank = WindowBank(load_sequences(read_names(config.data.val_list), config.data, lambda *_: None),
                           config.model.window, config.model.frame)
     span = target_span(config, model)
-    if bn_inputs != "plain" and architecture(config.model.arch).task != Task.VELOCITY:
-        raise ValueError(f"--bn-inputs {bn_inputs} is implemented for velocity networks only")
     bn_layers = [m for m in model.modules() if isinstance(m, nn.modules.batchnorm._BatchNorm)]
     if bn_layers:
         for layer in bn_layers:
