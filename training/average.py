@@ -83,7 +83,11 @@ def main() -> None:
     parser.add_argument("--bn-inputs", choices=BN_INPUTS, default="plain",
                         help="training windows the batch-norm statistics are re-estimated on (default: plain)")
     args = parser.parse_args()
-    torch.save(average_checkpoints(args.checkpoints, args.bn_batches, args.bn_inputs), args.output)
+    try:
+        averaged = average_checkpoints(args.checkpoints, args.bn_batches, args.bn_inputs)
+    except ValueError as error:   # a wrong choice for this network: one line, not a traceback
+        parser.error(str(error))
+    torch.save(averaged, args.output)
     print(args.output)
 
 
