@@ -522,6 +522,22 @@ def simulate(out_dir, subjects, minutes, seed, rate_hz, name, overwrite, quiet):
                f"test_seen, {len(split.test_unseen)} test_unseen sequences")
 
 
+def _train_command(config_path, arch, overrides, resume, init_path) -> str:
+    """The `ronin train` command line of these options (recorded in the run's train_command.txt)."""
+    import shlex
+
+    words = ["ronin", "train"]
+    for flag, value in (("--config", config_path), ("--arch", arch)):
+        if value:
+            words += [flag, value]
+    for item in overrides:
+        words += ["--set", item]
+    for flag, value in (("--resume", resume), ("--init", init_path)):
+        if value:
+            words += [flag, value]
+    return shlex.join(words)
+
+
 def _require_torch(what: str) -> None:
     import importlib.util
 
@@ -566,7 +582,8 @@ def train(config_path, arch, overrides, resume, init_path):
         raise RoninError("a resumed run takes only --set optim.KEY=VALUE (its data and model are "
                          "fixed)", path=resume)
     result = run_train(config, resume=resume, log=lambda msg: click.echo(msg, err=True), init=init_path,
-                       resume_overrides=tuple(overrides) if resume else ())
+                       resume_overrides=tuple(overrides) if resume else (),
+                       command=_train_command(config_path, arch, overrides, resume, init_path))
     click.echo(result.best_checkpoint)
 
 

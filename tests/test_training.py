@@ -362,6 +362,28 @@ def test_batch_norm_reestimation_draws_the_training_inputs_it_is_told(tiny_datas
         average_checkpoints([first], bn_batches=1, bn_inputs="replayed")
 
 
+def test_train_records_each_command_in_its_run_folder(tiny_dataset, tmp_path):
+    from click.testing import CliRunner
+
+    from ronin_cli.cli import cli
+
+    out = tmp_path / "run"
+    overrides = [f'data.root={tiny_dataset}', f'data.train_list={tiny_dataset / "train.txt"}',
+                 f'data.val_list={tiny_dataset / "val.txt"}', "data.rate_hz=50.0",
+                 f'data.cache_dir={tiny_dataset / "cache"}', f"run.out_dir={out}", "optim.epochs=1",
+                 "optim.steps_per_epoch=2", "optim.batch_size=8", "model.window=50", "model.base_channels=8",
+                 "model.fc_units=16", "data.train_stride=25", "data.val_stride=25",
+                 "data.max_tilt_residual_deg=180.0"]
+    first = CliRunner().invoke(cli, ["train", "--arch", "resnet", *[w for o in overrides for w in ("--set", o)]])
+    assert first.exit_code == 0, first.output
+    second = CliRunner().invoke(cli, ["train", "--resume", str(out / "latest.pt"), "--set", "optim.epochs=2"])
+    assert second.exit_code == 0, second.output
+    lines = (out / "train_command.txt").read_text().splitlines()
+    assert len(lines) == 2
+    assert lines[0].startswith("ronin train --arch resnet --set ") and f"run.out_dir={out}" in lines[0]
+    assert lines[1] == f"ronin train --set optim.epochs=2 --resume {out / 'latest.pt'}"
+
+
 def test_resume_refuses_to_change_data_or_model(tmp_path):
     from click.testing import CliRunner
 

@@ -316,7 +316,8 @@ class TrainingRun:
 
 def train(config: TrainConfig, resume: str | None = None, log=print, init: str | None = None,
           resume_overrides: tuple[str, ...] = (),
-          progress: Callable[[Progress], None] | None = print_progress) -> TrainResult:
+          progress: Callable[[Progress], None] | None = print_progress,
+          command: str | None = None) -> TrainResult:
     """Train per ``config``; returns the best checkpoint's path and the trained model.
 
     ``resume`` continues a run from its checkpoint (its own config, optimiser and epoch);
@@ -324,9 +325,10 @@ def train(config: TrainConfig, resume: str | None = None, log=print, init: str |
     ``resume_overrides``: ``optim.key=value`` applied to a resumed run's config (e.g. a new
     ``optim.max_minutes``, counted from this start). ``log`` receives the run's messages (one
     string each), ``progress`` a :class:`Progress` every 50 batches (None: silent); both only on
-    the main DDP rank.
+    the main DDP rank. ``command`` (the command line that started this) is appended to the run
+    folder's ``train_command.txt``, so a run folder says how each of its stages was started.
     """
-    run = _setup(config, resume, init, log, resume_overrides)
+    run = _setup(config, resume, init, log, resume_overrides, command)
     say = log if run.ddp.main else (lambda *_: None)
     report = progress if run.ddp.main else None
     for epoch in range(run.start_epoch, run.config.optim.epochs):
@@ -341,7 +343,7 @@ def train(config: TrainConfig, resume: str | None = None, log=print, init: str |
 
 
 def _setup(config: TrainConfig, resume: str | None, init: str | None, log,
-           resume_overrides: tuple[str, ...] = ()) -> TrainingRun:
+           resume_overrides: tuple[str, ...] = (), command: str | None = None) -> TrainingRun:
     """Join DDP, load the data, build model and optimiser, restore a checkpoint or initial weights."""
     ddp = setup_distributed()
     if config.optim.threads:
@@ -356,6 +358,9 @@ def _setup(config: TrainConfig, resume: str | None, init: str | None, log,
     if ddp.main:
         with open(os.path.join(config.out_dir, "config.toml"), "w", encoding="utf-8") as handle:
             handle.write(to_toml(config))
+        if command:
+            with open(os.path.join(config.out_dir, "train_command.txt"), "a", encoding="utf-8") as handle:
+                handle.write(command + "\n")
     for key in ("root", "train_list", "val_list"):
         if not getattr(config.data, key):
             raise ConfigError(f"data.{key} is not set", hint="Name the dataset in the config's [data] table")
