@@ -374,6 +374,9 @@ def test_train_records_each_command_in_its_run_folder(tiny_dataset, tmp_path):
                  "optim.steps_per_epoch=2", "optim.batch_size=8", "model.window=50", "model.base_channels=8",
                  "model.fc_units=16", "data.train_stride=25", "data.val_stride=25",
                  "data.max_tilt_residual_deg=180.0"]
+    failed = CliRunner().invoke(cli, ["train", "--arch", "resnet", *[w for o in overrides for w in ("--set", o)],
+                                      "--set", f"data.train_list={tmp_path / 'missing.txt'}"])
+    assert failed.exit_code != 0 and not (out / "train_command.txt").exists()   # a failed start is no stage
     first = CliRunner().invoke(cli, ["train", "--arch", "resnet", *[w for o in overrides for w in ("--set", o)]])
     assert first.exit_code == 0, first.output
     second = CliRunner().invoke(cli, ["train", "--resume", str(out / "latest.pt"), "--set", "optim.epochs=2"])

@@ -217,8 +217,9 @@ def load_config(path: str | None = None, overrides: tuple[str, ...] = (), arch: 
     check_frame(config.model)
     check_latent_parts(config)
     if config.optim.speed_augment > 1.0 and not ARCHITECTURES[config.model.arch].speed_augment:
+        supported = ", ".join(a.name for a in ARCHITECTURES.values() if a.speed_augment)
         raise ConfigError(f"[optim] speed_augment is not implemented for {config.model.arch!r} "
-                          f"(its loss span is not the whole window)",
+                          f"(only for {supported}: velocity networks whose loss spans the whole window)",
                           hint="Set optim.speed_augment = 1 (off)")
     return config
 

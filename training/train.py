@@ -328,7 +328,10 @@ def train(config: TrainConfig, resume: str | None = None, log=print, init: str |
     the main DDP rank. ``command`` (the command line that started this) is appended to the run
     folder's ``train_command.txt``, so a run folder says how each of its stages was started.
     """
-    run = _setup(config, resume, init, log, resume_overrides, command)
+    run = _setup(config, resume, init, log, resume_overrides)
+    if command and run.ddp.main:   # only a start that got past the data and model checks is a stage
+        with open(os.path.join(run.config.out_dir, "train_command.txt"), "a", encoding="utf-8") as handle:
+            handle.write(command + "\n")
     say = log if run.ddp.main else (lambda *_: None)
     report = progress if run.ddp.main else None
     for epoch in range(run.start_epoch, run.config.optim.epochs):
@@ -343,7 +346,7 @@ def train(config: TrainConfig, resume: str | None = None, log=print, init: str |
 
 
 def _setup(config: TrainConfig, resume: str | None, init: str | None, log,
-           resume_overrides: tuple[str, ...] = (), command: str | None = None) -> TrainingRun:
+           resume_overrides: tuple[str, ...] = ()) -> TrainingRun:
     """Join DDP, load the data, build model and optimiser, restore a checkpoint or initial weights."""
     ddp = setup_distributed()
     if config.optim.threads:
@@ -358,9 +361,6 @@ def _setup(config: TrainConfig, resume: str | None, init: str | None, log,
     if ddp.main:
         with open(os.path.join(config.out_dir, "config.toml"), "w", encoding="utf-8") as handle:
             handle.write(to_toml(config))
-        if command:
-            with open(os.path.join(config.out_dir, "train_command.txt"), "a", encoding="utf-8") as handle:
-                handle.write(command + "\n")
     for key in ("root", "train_list", "val_list"):
         if not getattr(config.data, key):
             raise ConfigError(f"data.{key} is not set", hint="Name the dataset in the config's [data] table")
