@@ -68,6 +68,15 @@ class LogFormat(Choice):
     GETSENSORDATA = "getsensordata"
 
 
+class Placement(Choice):
+    """Where the simulator carries the phone (``ronin simulate``)."""
+    READING = "reading"  # held in front, screen up, tilted 25-50 deg
+    SWING = "swing"      # hanging in the hand of a swinging arm
+    POCKET = "pocket"    # upright in a trouser pocket, moving with the thigh
+    BAG = "bag"          # loose in a bag at the side
+    BODY = "body"        # upright on the body (armband, clip)
+
+
 METHODS = Method.values()
 ORIENTATIONS = Orientation.values()
 ALIGN_MODES = Alignment.values()
@@ -75,3 +84,4 @@ TASKS = Task.values()
 TIMINGS = OutputTiming.values()
 FRAMES = Frame.values()
 LOG_FORMATS = LogFormat.values()
+PLACEMENTS = Placement.values()

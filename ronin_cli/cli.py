@@ -9,7 +9,7 @@ import sys
 import click
 
 from ronin_cli import __version__
-from ronin_cli.choices import ALIGN_MODES, LOG_FORMATS, METHODS, ORIENTATIONS
+from ronin_cli.choices import ALIGN_MODES, LOG_FORMATS, METHODS, ORIENTATIONS, PLACEMENTS
 from ronin_cli.errors import RoninError
 from ronin_training.registry import ARCHITECTURES  # a plain table: no torch, no numpy
 
@@ -479,9 +479,13 @@ def info(model):
 @click.option("--seed", type=int, default=0, show_default=True, help="Random seed.")
 @click.option("--rate", "rate_hz", type=float, default=200.0, show_default=True, help="IMU rate (Hz).")
 @click.option("--name", default="walk", show_default=True, help="File name stem (single walk).")
+@click.option("--placement", "placements", multiple=True,
+              type=click.Choice(PLACEMENTS),
+              help="Only these phone placements (repeatable; default: all five). The phone is still "
+                   "re-gripped every 20-90 s, within the placements given.")
 @click.option("--overwrite", is_flag=True, help="Write into a folder that already holds files.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
-def simulate(out_dir, subjects, minutes, seed, rate_hz, name, overwrite, quiet):
+def simulate(out_dir, subjects, minutes, seed, rate_hz, name, placements, overwrite, quiet):
     """Write SYNTHETIC pedestrian IMU data with ground truth (RoNIN layout).
 
     A physical model in numpy: walks, turns, stops, sitting, backward/sideways steps, turns on
@@ -508,15 +512,17 @@ def simulate(out_dir, subjects, minutes, seed, rate_hz, name, overwrite, quiet):
             raise RoninError(f"the output folder already holds {', '.join(sorted(taken)[:3])}"
                              f"{' ...' if len(taken) > 3 else ''}", path=out_dir,
                              hint="Choose an empty folder, or pass --overwrite")
+    allowed = tuple(dict.fromkeys(placements)) or SimConfig().placements
     if subjects == 0:
-        sequence = simulate_walk(SimConfig(duration_s=minutes * 60.0, seed=seed, rate_hz=rate_hz))
+        sequence = simulate_walk(SimConfig(duration_s=minutes * 60.0, seed=seed, rate_hz=rate_hz,
+                                           placements=allowed))
         for path in write_sequence(sequence, out_dir, name):
             click.echo(path)
         return
     os.makedirs(out_dir, exist_ok=True)
     with click.progressbar(length=int(minutes * 60), label="simulating", file=sys.stderr,
                            hidden=quiet, show_pos=True) as bar:
-        split = simulate_dataset(out_dir, subjects, minutes, seed, rate_hz,
+        split = simulate_dataset(out_dir, subjects, minutes, seed, rate_hz, placements=allowed,
                                  on_progress=lambda _n, seconds: bar.update(int(seconds)))
     click.echo(f"{out_dir}: {len(split.train)} train, {len(split.val)} val, {len(split.test_seen)} "
                f"test_seen, {len(split.test_unseen)} test_unseen sequences")

@@ -1,5 +1,6 @@
 """The body-heading path: dataset simulation, heading metrics, the heading network end to end."""
 
+import json
 import os
 
 import numpy as np
@@ -128,3 +129,22 @@ def test_heading_uses_the_trajectorys_own_orientation_at_another_rate(sim_files,
     expected = np.arctan2(features[:, 3], features[:, 4])
     error = np.angle(np.exp(1j * (traj.heading_rad[::2] - expected[::2])))
     assert np.max(np.abs(error)) < 1e-4
+
+
+def test_simulate_keeps_to_the_placements_asked_for(tmp_path):
+    from click.testing import CliRunner
+
+    from ronin_cli.cli import cli
+
+    out = tmp_path / "sim"
+    result = CliRunner().invoke(cli, ["simulate", "-o", str(out), "--subjects", "2", "--minutes", "6", "--rate",
+                                      "50", "--seed", "3", "--placement", "swing", "--placement", "pocket", "-q"])
+    assert result.exit_code == 0, result.output
+    used = set()
+    for name in os.listdir(out):
+        if (out / name / "info.json").exists():
+            info = json.loads((out / name / "info.json").read_text())
+            used |= {p["placement"] for p in info["placements"]}
+    assert used == {"swing", "pocket"}  # 6 minutes re-grip often enough to use both, and nothing else
+    bad = CliRunner().invoke(cli, ["simulate", "-o", str(tmp_path / "x"), "--placement", "handbag"])
+    assert bad.exit_code == 2 and "handbag" in bad.output

@@ -6,7 +6,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-PLACEMENTS = ("reading", "swing", "pocket", "bag", "body")
+from ronin_cli.choices import PLACEMENTS
+
 MOTIONS = ("straight", "turn", "stand", "sit", "backward", "sideways", "spin", "run")
 
 

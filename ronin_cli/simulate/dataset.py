@@ -8,7 +8,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from ronin_cli.simulate.config import SimConfig, SimSequence, Subject
+from ronin_cli.simulate.config import PLACEMENTS, SimConfig, SimSequence, Subject
 from ronin_cli.simulate.sequence import simulate_walk
 
 
@@ -62,12 +62,13 @@ class DatasetSplit:
 
 def simulate_dataset(out_dir: str, subjects: int, minutes: float, seed: int = 0, rate_hz: float = 200.0,
                      sequence_minutes: tuple[float, float] = (3.0, 8.0), unseen_fraction: float = 0.2,
-                     on_progress=None) -> DatasetSplit:
+                     on_progress=None, placements: tuple[str, ...] = PLACEMENTS) -> DatasetSplit:
     """Write a RoNIN-layout dataset: ``minutes`` of walking spread over ``subjects`` people.
 
     Each sequence is ``out_dir/<subject>_<k>/data.hdf5`` + ``info.json``. Split by subject as the
     paper does: about ``unseen_fraction`` of the subjects appear only in ``test_unseen.txt``; the
     sequences of the others go to ``train.txt`` / ``val.txt`` / ``test_seen.txt`` (~70/10/20).
+    ``placements``: the phone placements the sequences choose among (``config.PLACEMENTS``).
     """
     if subjects < 1:
         raise ValueError("subjects must be >= 1")
@@ -84,7 +85,7 @@ def simulate_dataset(out_dir: str, subjects: int, minutes: float, seed: int = 0,
             length = min(remaining, float(rng.uniform(*sequence_minutes)) * 60.0)
             name = f"{person.name}_{k:02d}"
             config = SimConfig(duration_s=length, rate_hz=rate_hz, seed=int(rng.integers(0, 2**31 - 1)),
-                               subject=person)
+                               subject=person, placements=placements)
             write_sequence(simulate_walk(config), out_dir, name, csv=False)
             names.append(name)
             remaining -= length
