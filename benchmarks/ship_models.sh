@@ -7,7 +7,7 @@ OX=../shared/oxiod
 SIM=runs/simdata
 OUT=runs/ship
 mkdir -p $OUT
-DATA="OxIOD train split (../shared/oxiod/splits/train.txt), selected on val.txt"
+DATA=${DATA:-"OxIOD train split (../shared/oxiod/splits/train.txt), selected on val.txt"}
 
 ship_velocity() {  # arch, run folders (first..last stage)
   local arch=$1; shift
