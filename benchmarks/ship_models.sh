@@ -2,6 +2,7 @@
 # Export the trained checkpoints to models/, evaluate them through the runtime (`ronin evaluate`
 # on the ONNX files) and write their model cards. Run from the repo root after the training runs
 # (see each card's "Reproduce" section):   bash benchmarks/ship_models.sh [resnet] [tcn] [lstm] [heading]
+# CARD_ONLY=1 rewrites the velocity models' cards (new notes sections) without exporting again.
 set -euo pipefail
 OX=../shared/oxiod
 SIM=runs/simdata
@@ -20,10 +21,12 @@ ship_velocity() {  # arch, run folders (first..last stage)
   done
   local stride=${STRIDE:+--stride $STRIDE}
   local span=${SPAN:+--direction-span $SPAN}   # the walking-direction span measured best (models/notes/direction_fusion.md)
-  ronin export $ckpt -o models/ronin_${arch}.onnx --verify-on $OX/handheld_data1_seq2 $stride $span \
-    --training-data "$DATA" 2>&1 | tee $OUT/export_${arch}.txt
-  ronin evaluate --gt $OX --list $OX/splits/val.txt --model models/ronin_${arch}.onnx --no-heading -q \
-    --json $OUT/val_${arch}.json | tee $OUT/val_${arch}.txt
+  if [[ -z ${CARD_ONLY:-} ]]; then  # CARD_ONLY=1: rewrite the card from the last export's log and evaluation
+    ronin export $ckpt -o models/ronin_${arch}.onnx --verify-on $OX/handheld_data1_seq2 $stride $span \
+      --training-data "$DATA" 2>&1 | tee $OUT/export_${arch}.txt
+    ronin evaluate --gt $OX --list $OX/splits/val.txt --model models/ronin_${arch}.onnx --no-heading -q \
+      --json $OUT/val_${arch}.json | tee $OUT/val_${arch}.txt
+  fi
   local runs=()
   for run in "$@"; do runs+=(--run $run); done
   python -m ronin_export.model_card "${runs[@]}" --onnx models/ronin_${arch}.onnx --eval $OUT/val_${arch}.json \
@@ -36,7 +39,7 @@ ship_velocity() {  # arch, run folders (first..last stage)
     --notes ${NOTES:-models/notes/oxiod_limitations.md} --out models/ronin_${arch}.md
 }
 
-ronin evaluate --gt $OX --list $OX/splits/val.txt --method pdr --method ndi --no-heading -q \
+[[ -n ${CARD_ONLY:-} ]] || ronin evaluate --gt $OX --list $OX/splits/val.txt --method pdr --method ndi --no-heading -q \
   --json $OUT/val_baselines.json > $OUT/val_baselines.txt
 for what in ${*:-resnet tcn lstm heading}; do
   case $what in
