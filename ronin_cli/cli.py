@@ -512,7 +512,7 @@ def simulate(out_dir, subjects, minutes, seed, rate_hz, name, placements, overwr
             raise RoninError(f"the output folder already holds {', '.join(sorted(taken)[:3])}"
                              f"{' ...' if len(taken) > 3 else ''}", path=out_dir,
                              hint="Choose an empty folder, or pass --overwrite")
-    allowed = tuple(dict.fromkeys(placements)) or SimConfig().placements
+    allowed = tuple(dict.fromkeys(placements)) or PLACEMENTS
     if subjects == 0:
         sequence = simulate_walk(SimConfig(duration_s=minutes * 60.0, seed=seed, rate_hz=rate_hz,
                                            placements=allowed))
