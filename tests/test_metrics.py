@@ -87,3 +87,32 @@ def test_heading_errors():
     assert mse == pytest.approx(expected)
     # wrap-around: 359 deg vs 1 deg is 2 deg apart
     assert heading_errors(np.radians([359.0]), np.radians([1.0]))[1] == pytest.approx(2.0)
+
+
+def test_error_decomposition_tells_speed_from_direction():
+    import importlib.util
+    import os
+
+    from ronin_cli.imulog import GroundTruth
+
+    path = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "benchmarks",
+                        "error_decomposition.py")
+    spec = importlib.util.spec_from_file_location("error_decomposition", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    t = np.arange(0.0, 120.0, 0.1)
+    truth = np.stack([np.cumsum(np.cos(0.05 * t)) * 0.1, np.cumsum(np.sin(0.05 * t)) * 0.1], axis=1)  # 1 m/s arc
+    gt = GroundTruth(time_s=t, pos_m=np.concatenate([truth, np.zeros((t.size, 1))], axis=1))
+    half_speed = module.decompose(t, truth * 0.5, 0.0, gt, "first5m", "slow")
+    assert half_speed["path_ratio"] == pytest.approx(0.5, abs=1e-6)
+    assert half_speed["ate_m"] > 5 and half_speed["model_speed_true_direction_ate_m"] > 5
+    assert half_speed["true_speed_model_direction_ate_m"] < 0.05
+    steps = np.diff(truth, axis=0)  # the right speed along a direction that drifts by up to 0.8 rad
+    drift = np.linspace(0.0, 0.8, steps.shape[0])
+    steps = np.stack([steps[:, 0] * np.cos(drift) - steps[:, 1] * np.sin(drift),
+                      steps[:, 0] * np.sin(drift) + steps[:, 1] * np.cos(drift)], axis=1)
+    wobbly = np.concatenate([truth[:1], truth[:1] + np.cumsum(steps, axis=0)])
+    drifting = module.decompose(t, wobbly, 0.0, gt, "first5m", "drift")
+    assert drifting["path_ratio"] == pytest.approx(1.0, abs=1e-6)
+    assert drifting["ate_m"] > 5 and drifting["true_speed_model_direction_ate_m"] > 5
+    assert drifting["model_speed_true_direction_ate_m"] < 0.05
