@@ -25,10 +25,13 @@ import sys
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from ronin_cli.evaluate import evaluate_trajectory  # noqa: E402
 from ronin_cli.io import read_ground_truth, read_log  # noqa: E402
 from ronin_cli.predict import PredictConfig, predict  # noqa: E402
+
+SIM_ROOT = "runs/sim_placements"   # placement_check's simulated walks, written there when missing
 
 
 def decompose(time_s: np.ndarray, pred_xy_m: np.ndarray, gt_t0_s: float, gt, align: str, name: str) -> dict:
@@ -56,7 +59,8 @@ def decompose(time_s: np.ndarray, pred_xy_m: np.ndarray, gt_t0_s: float, gt, ali
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--model", default="resnet", help="shipped name, .onnx, or pdr")
-    ap.add_argument("--root", default="runs/sim_placements")
+    ap.add_argument("--root", default=SIM_ROOT, help=f"dataset folder (default: {SIM_ROOT}, the "
+                    "simulator's placement walks <placement>_<k>, simulated on first use)")
     ap.add_argument("--list", default=None, help="file of sequence names (default: --sequences)")
     ap.add_argument("--sequences", default="swing_0,swing_1,swing_2,swing_3")
     ap.add_argument("--align", default="first5m")
@@ -68,6 +72,10 @@ def main() -> None:
             names = [line.strip() for line in handle if line.strip()]
     else:
         names = [n for n in args.sequences.split(",") if n]
+    if os.path.abspath(args.root) == os.path.abspath(SIM_ROOT):
+        from placement_check import placement_walks
+
+        placement_walks(SIM_ROOT, per_placement=4, minutes=3.0)  # the fixed-seed walks, if missing
     config = (PredictConfig(method="pdr", heading="off") if args.model == "pdr"
               else PredictConfig(model=args.model, heading="off", threads=args.threads))
     rows: dict[str, dict] = {}
