@@ -27,7 +27,7 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-from ronin_cli.evaluate import evaluate_trajectory  # noqa: E402
+from ronin_cli.evaluate import evaluate_trajectory, read_list  # noqa: E402
 from ronin_cli.io import read_ground_truth, read_log  # noqa: E402
 from ronin_cli.predict import PredictConfig, predict  # noqa: E402
 
@@ -68,8 +68,7 @@ def main() -> None:
     ap.add_argument("--out", default=None, help="also write the rows as JSON")
     args = ap.parse_args()
     if args.list:
-        with open(args.list, encoding="utf-8") as handle:
-            names = [line.strip() for line in handle if line.strip()]
+        names = read_list(args.list)   # the runtime's reader: comments, BOM, clear errors
     else:
         names = [n for n in args.sequences.split(",") if n]
     if os.path.abspath(args.root) == os.path.abspath(SIM_ROOT):

@@ -25,6 +25,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
+from ronin_cli.evaluate import read_list  # noqa: E402
 from ronin_cli.io import read_ground_truth, read_log  # noqa: E402
 from ronin_cli.predict import PredictConfig, predict  # noqa: E402
 
@@ -49,8 +50,7 @@ def main() -> None:
     args = ap.parse_args()
     models = args.model or ["resnet"]
     if args.list:
-        with open(args.list, encoding="utf-8") as handle:
-            names = [line.strip() for line in handle if line.strip()]
+        names = read_list(args.list)   # the runtime's reader: comments, BOM, clear errors
     else:
         names = [n for n in args.sequences.split(",") if n]
     table: dict[str, dict[str, dict]] = {}
