@@ -362,6 +362,22 @@ def test_batch_norm_reestimation_draws_the_training_inputs_it_is_told(tiny_datas
         average_checkpoints([first], bn_batches=1, bn_inputs="replayed")
 
 
+def test_averaged_statistics_are_the_mean_of_the_checkpoints_and_need_no_passes(tiny_dataset, tmp_path):
+    from ronin_training.average import average_checkpoints
+
+    out = tmp_path / "run"
+    train(_tiny_config(tiny_dataset, out, "resnet", "optim.epochs=2"), log=lambda *_: None)
+    first, second = str(out / "epoch_001.pt"), str(out / "epoch_002.pt")
+    states = [torch.load(p, map_location="cpu", weights_only=False)["model"] for p in (first, second)]
+    key = "stem.1.running_var"
+    assert not torch.allclose(states[0][key], states[1][key])   # the second epoch moved them
+    state = average_checkpoints([first, second], bn_inputs="averaged", log=lambda *_: None)["model"]
+    torch.testing.assert_close(state[key], (states[0][key] + states[1][key]) / 2)
+    # re-estimated statistics come from new passes, not from either checkpoint
+    reestimated = average_checkpoints([first, second], bn_batches=2, log=lambda *_: None)["model"]
+    assert not torch.allclose(reestimated[key], state[key])
+
+
 def test_train_records_each_command_in_its_run_folder(tiny_dataset, tmp_path):
     from click.testing import CliRunner
 
