@@ -1,4 +1,5 @@
-"""Average the weights of several checkpoints of one run (stochastic weight averaging).
+"""Average the weights of several checkpoints of one run (stochastic weight averaging) or of one
+fine-tuning path (a network and the one it was fine-tuned from).
 
     python -m ronin_training.average runs/resnet_oxiod_ft/epoch_00{4,5,6,7,8,9}.pt -o runs/resnet_oxiod_ft/swa.pt
 
