@@ -17,6 +17,7 @@ checkpoint like any other (config, model, epoch, val loss), which `ronin export`
 from __future__ import annotations
 
 import argparse
+import os
 
 import numpy as np
 import torch
@@ -91,6 +92,9 @@ def main() -> None:
                         help="training windows the batch-norm statistics are re-estimated on, or averaged: the "
                              "checkpoints' running statistics averaged, no passes (default: plain)")
     args = parser.parse_args()
+    missing = [p for p in args.checkpoints if not os.path.isfile(p)]
+    if missing:
+        parser.error(f"checkpoint not found: {', '.join(missing)}")
     try:
         averaged = average_checkpoints(args.checkpoints, args.bn_batches, args.bn_inputs)
     except ValueError as error:   # a wrong choice for this network: one line, not a traceback
