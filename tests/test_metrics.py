@@ -116,3 +116,40 @@ def test_error_decomposition_tells_speed_from_direction():
     assert drifting["path_ratio"] == pytest.approx(1.0, abs=1e-6)
     assert drifting["ate_m"] > 5 and drifting["true_speed_model_direction_ate_m"] > 5
     assert drifting["model_speed_true_direction_ate_m"] < 0.05
+
+
+def test_placement_rule_judges_each_clause_against_the_shipped_numbers():
+    import importlib.util
+    import os
+    import sys
+
+    path = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "benchmarks",
+                        "placement_rule.py")
+    spec = importlib.util.spec_from_file_location("placement_rule", path)
+    rule = importlib.util.module_from_spec(spec)
+    sys.modules["placement_rule"] = rule     # its dataclasses look their module up there
+    spec.loader.exec_module(rule)
+    pdr = {"sequences": [{"sequence": f"w{i}", "method": "pdr", "ate_m": 2.0, "rte_m": 2.0} for i in range(4)]
+           + [{"sequence": "w0", "method": "ndi", "ate_m": 0.1, "rte_m": 0.1}]}
+
+    def scores(ates, turned, sim, replay):
+        val = {"sequences": [{"sequence": f"w{i}", "ate_m": a, "rte_m": a} for i, a in enumerate(ates)]}
+        fusion = {"oxiod": {"10": {a: {"ate_m": turned} for a in ("0", "45", "90", "180")}},
+                  "sim": {"10": dict(zip(("reading", "swing", "pocket", "bag", "body"), sim))}}
+        speed = {"m.onnx": [{"replay": r, "ratio": q} for r, q in zip((1.0, 1.5, 1.75), replay)]}
+        return rule.scores_from(val, fusion, speed, pdr)
+
+    shipped = scores([1.0, 1.0, 1.0, 1.0], 1.5, [6, 30, 30, 30, 7], [1.0, 0.95, 0.85])
+    assert shipped.below_pdr_ate == 4 and shipped.sim_mean_m == pytest.approx(20.6)   # NDI's row is not PDR's
+    good = scores([1.0, 1.0, 1.0, 1.04], 1.5, [6.5, 5, 10, 25, 7.5], [1.0, 0.93, 0.83])
+    assert all(holds for holds, _ in rule.judge(shipped, good).values())
+    lost_one = scores([1.0, 1.0, 1.0, 2.1], 1.5, [6.5, 5, 10, 25, 7.5], [1.0, 0.93, 0.83])
+    assert not rule.judge(shipped, lost_one)["a"][0]                       # mean in limits, one walk above PDR
+    bag_worse = scores([1.0] * 4, 1.5, [6, 5, 5, 31, 7], [1.0, 0.95, 0.85])
+    verdict = rule.judge(shipped, bag_worse)
+    assert not verdict["c"][0] and "bag" in verdict["c"][1] and verdict["e"][0]
+    slow_reading = scores([1.0] * 4, 1.6, [6.7, 5, 5, 25, 7], [1.0, 0.91, 0.85])
+    verdict = rule.judge(shipped, slow_reading)
+    assert not verdict["b"][0] and not verdict["d"][0] and not verdict["e"][0]
+    with pytest.raises(ValueError, match="no PDR result"):
+        rule.scores_from({"sequences": [{"sequence": "other", "ate_m": 1, "rte_m": 1}]}, {}, {}, pdr)
