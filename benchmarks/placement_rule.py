@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+RONIN = [sys.executable, "-m", "ronin_cli.entry"]   # the CLI of this interpreter, activated venv or not
 TURNED_DEG = ("0", "45", "90", "180")
 WORSE_PLACEMENTS = ("swing", "pocket", "bag")
 
@@ -112,7 +113,7 @@ def measure(model: str, name: str, out: str, speed_config: str) -> tuple[dict, d
     """The three measurements of ``model`` as JSON, written to ``out`` under ``name`` (reused if there)."""
     paths = {k: os.path.join(out, f"{k}_{name}.json") for k in ("val", "fusion", "speed")}
     commands = {
-        "val": ["ronin", "evaluate", "--gt", "../shared/oxiod", "--list", "../shared/oxiod/splits/val.txt",
+        "val": [*RONIN, "evaluate", "--gt", "../shared/oxiod", "--list", "../shared/oxiod/splits/val.txt",
                 "--model", model, "--no-heading", "--jobs", "1", "-q", "--json", paths["val"]],
         "fusion": [sys.executable, "benchmarks/direction_fusion_check.py", "--model", model, "--spans", "10",
                    "--out", paths["fusion"]],
@@ -149,7 +150,7 @@ def main() -> None:
             parser.error(f"model not found: {model}")
     os.makedirs(os.path.join(REPO, args.out), exist_ok=True)
     if not os.path.isfile(os.path.join(REPO, args.pdr)):
-        _run(["ronin", "evaluate", "--gt", "../shared/oxiod", "--list", "../shared/oxiod/splits/val.txt",
+        _run([*RONIN, "evaluate", "--gt", "../shared/oxiod", "--list", "../shared/oxiod/splits/val.txt",
               "--method", "pdr", "--no-heading", "-q", "--json", args.pdr], os.path.join(args.out, "pdr.log"))
     with open(os.path.join(REPO, args.pdr)) as f:
         pdr = json.load(f)
