@@ -268,6 +268,42 @@ def test_trailing_empty_row_is_dropped_with_a_note(tmp_path):
     assert any("empty row" in n for n in log.notes)
 
 
+def test_last_row_cut_short_is_dropped_with_a_note(tmp_path):
+    """A logger stopped mid-write leaves a last line with fewer cells: dropped, not a NaN error."""
+    from ronin_cli.io import read_log
+
+    t, gyro, acc, quat = _walk_rows()
+    path = write_ronin_csv(tmp_path / "cut.csv", t, gyro, acc, quat)
+    with open(path, "a") as handle:
+        handle.write("20.00,0.01,-0.0")           # no newline: the write stopped here
+    log = read_log(path)
+    assert log.n_frames == t.shape[0]
+    assert any("cut short (3 of 11 cells)" in n for n in log.notes)
+    # A row with every cell present but one empty is a dropout, still an error naming the cell.
+    full = write_ronin_csv(tmp_path / "hole.csv", t, gyro, acc, quat)
+    with open(full, "a") as handle:
+        handle.write("20.00,0.01,,0.0,0.1,0.2,9.8,1,0,0,0\n")
+    _assert_user_error(*_run_predict(full, tmp_path), "NaN/inf", "gyro_y")
+
+
+@pytest.mark.parametrize("kind", ["gzip", "semicolons", "tabs"])
+def test_compressed_or_other_separator_says_what_to_do(tmp_path, kind):
+    import gzip
+
+    t, gyro, acc, quat = _walk_rows(n=300)
+    plain = write_ronin_csv(tmp_path / "plain.csv", t, gyro, acc, quat)
+    text = open(plain).read()
+    path = tmp_path / f"log_{kind}.csv"
+    if kind == "gzip":
+        with gzip.open(path, "wt") as handle:
+            handle.write(text)
+        expected = ("gzip-compressed", "gunzip")
+    else:
+        path.write_text(text.replace(",", ";" if kind == "semicolons" else "\t"))
+        expected = (f"separated by {kind}", "commas")
+    _assert_user_error(*_run_predict(path, tmp_path), *expected)
+
+
 def test_magnetometer_columns_enable_ahrs_mag(tmp_path):
     from ronin_cli.io import read_log
 

@@ -55,6 +55,9 @@ def detect_format(path: str) -> str:
         return "ronin-hdf5"
     if looks_like_getsensordata(path):
         return "getsensordata"
+    if magic[:2] == b"\x1f\x8b":
+        raise RoninError("is gzip-compressed", path=path,
+                         hint="Decompress it first (gunzip -k FILE) and pass the file inside")
     if magic[:4] == b"PK\x03\x04":
         if looks_like_sensor_logger(path) and not looks_like_phyphox(path):
             return "sensor-logger"
@@ -71,6 +74,10 @@ def detect_format(path: str) -> str:
     if "x_m" in cells and "y_m" in cells:
         raise RoninError("is a ground-truth or trajectory file (time_s,x_m,y_m), not an IMU log",
                          path=path, hint="Pass it to `ronin evaluate` with --gt, or as its PRED argument")
+    for sep, name in ((";", "semicolons"), ("\t", "tabs")):
+        if sep in line and {"gyro_x", "acc_x"} & {c.strip() for c in line.split(sep)}:
+            raise RoninError(f"a ronin CSV separated by {name}, not commas", path=path,
+                             hint="Save it with commas between the cells (and points as decimal marks)")
     if line and not all(_is_number(c) for c in cells):
         # A header row, but not ours: tell the user which columns are expected.
         raise RoninError(

@@ -26,8 +26,8 @@ def read_numeric_csv(path: str, *, header: bool, min_rows: int = 2,
 
     Returns the column names (from the header row, or ``col0..`` without one) and a (N, C)
     float64 array. Raises on an unreadable, empty, header-only or non-numeric table, naming the
-    first bad cell. Empty rows at the very end (an export's trailing separator line) are dropped,
-    with a line in ``notes``.
+    first bad cell. Empty rows at the very end (an export's trailing separator line) and a last row
+    cut short (a logger stopped mid-write) are dropped, with a line in ``notes``.
     """
     require_file(path)
     try:
@@ -49,6 +49,14 @@ def read_numeric_csv(path: str, *, header: bool, min_rows: int = 2,
         frame = frame.iloc[:last]
         if notes is not None:
             notes.append(f"dropped {dropped} empty row(s) at the end of the file")
+    if frame.shape[0] > 1 and frame.iloc[-1].isna().any():
+        fields = len(_last_line(path).split(","))
+        if fields < frame.shape[1]:
+            # A logger stopped mid-write: the last line is cut short. Drop it rather than refuse the log.
+            frame = frame.iloc[:-1]
+            if notes is not None:
+                notes.append(f"dropped the last row: cut short ({fields} of {frame.shape[1]} cells), "
+                             "as when a logger stops mid-write")
     if header:
         names = list(frame.columns)
         # pandas renames a repeated header cell "x" to "x.1"
@@ -74,6 +82,16 @@ def read_numeric_csv(path: str, *, header: bool, min_rows: int = 2,
                     f"{row + 1}", path=path, hint="Every cell must be a number")
             frame[column] = numeric
     return list(frame.columns), frame.to_numpy(dtype=np.float64)
+
+
+def _last_line(path: str) -> str:
+    """The last non-empty line of a text file (read from its end)."""
+    with open(path, "rb") as handle:
+        handle.seek(0, os.SEEK_END)
+        handle.seek(max(0, handle.tell() - 65536))
+        tail = handle.read().decode("utf-8", errors="replace")
+    lines = [line for line in tail.splitlines() if line.strip(", \t")]
+    return lines[-1] if lines else ""
 
 
 def first_line(path: str) -> str:
