@@ -286,6 +286,17 @@ def test_last_row_cut_short_is_dropped_with_a_note(tmp_path):
     _assert_user_error(*_run_predict(full, tmp_path), "NaN/inf", "gyro_y")
 
 
+def test_damaged_zip_says_so(tmp_path):
+    import zipfile
+
+    whole = tmp_path / "whole.zip"
+    with zipfile.ZipFile(whole, "w") as archive:
+        archive.writestr("Gyroscope.csv", "time,seconds_elapsed,z,y,x\n" + "1,0,0,0,0\n" * 2000)
+    damaged = tmp_path / "damaged.zip"
+    damaged.write_bytes(whole.read_bytes()[:1000])
+    _assert_user_error(*_run_predict(damaged, tmp_path), "damaged zip", "again")
+
+
 @pytest.mark.parametrize("kind", ["gzip", "semicolons", "tabs"])
 def test_compressed_or_other_separator_says_what_to_do(tmp_path, kind):
     import gzip

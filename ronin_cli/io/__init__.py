@@ -6,6 +6,7 @@
 from __future__ import annotations
 
 import os
+import zipfile
 
 import numpy as np
 
@@ -59,6 +60,9 @@ def detect_format(path: str) -> str:
         raise RoninError("is gzip-compressed", path=path,
                          hint="Decompress it first (gunzip -k FILE) and pass the file inside")
     if magic[:4] == b"PK\x03\x04":
+        if not zipfile.is_zipfile(path):
+            raise RoninError("is a damaged zip file (cut short or corrupted: no central directory)", path=path,
+                             hint="Export or copy the recording again")
         if looks_like_sensor_logger(path) and not looks_like_phyphox(path):
             return "sensor-logger"
         if looks_like_phyphox(path):
