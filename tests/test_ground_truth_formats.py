@@ -59,6 +59,18 @@ def test_getsensordata_reads_as_the_same_walk_and_scores_at_waypoints(walk, tmp_
     assert "sparse ground truth" in scored.output
 
 
+def test_getsensordata_malformed_lines_are_skipped_and_counted(walk, tmp_path):
+    path = tmp_path / "logfile.txt"
+    write_getsensordata(walk, str(path), waypoints_s=np.array([2.0, 9.0]))
+    lines = path.read_text().splitlines()
+    first_gyro = next(i for i, line in enumerate(lines) if line.startswith("GYRO"))
+    lines[first_gyro + 5:first_gyro + 5] = ["GYRO;abc;1;2", "GYRO;1.0;x;0;0;0;3"]
+    path.write_text("\n".join(lines) + "\n")
+    log = read_log(str(path))
+    np.testing.assert_allclose(log.time_s, walk.time_s, atol=1e-5)
+    assert any("skipped 2 malformed GYRO line(s)" in n for n in log.notes)
+
+
 def test_gps_location_csv_as_ground_truth(walk, tmp_path):
     lat0, lon0 = 51.7520, -1.2577
     gt = walk.ground_truth

@@ -62,9 +62,9 @@ def _lines(path: str) -> dict[str, list[str]]:
     return out
 
 
-def _table(lines: list[str], columns: int, path: str, tag: str) -> np.ndarray:
+def _table(lines: list[str], columns: int, path: str, tag: str, notes: list[str] | None = None) -> np.ndarray:
     """(N, columns) float64 of the lines' fields after the tag (extra fields ignored); lines too
-    short or not numeric are skipped."""
+    short or not numeric are skipped, counted in ``notes``."""
     rows = [parts[1:1 + columns] for parts in (line.split(";") for line in lines) if len(parts) > columns]
     try:
         values = np.array(rows, dtype=np.float64).reshape(-1, columns)
@@ -79,6 +79,9 @@ def _table(lines: list[str], columns: int, path: str, tag: str) -> np.ndarray:
     values = values[np.isfinite(values).all(axis=1)]
     if values.shape[0] < 2:
         raise RoninError(f"has {values.shape[0]} readable {tag} line(s)", path=path)
+    skipped = len(lines) - values.shape[0]
+    if skipped and notes is not None:
+        notes.append(f"skipped {skipped} malformed {tag} line(s) of {len(lines)} (too short or not numbers)")
     return values
 
 
@@ -99,15 +102,15 @@ def read_getsensordata(path: str) -> ImuLog:
         if tag not in groups:
             raise RoninError(f"has no {tag} lines", path=path,
                              hint="Enable the accelerometer and gyroscope in GetSensorData")
-    gyro = _table(groups["GYRO"], 5, path, "GYRO")
-    acc = _table(groups["ACCE"], 5, path, "ACCE")
+    notes = ["GetSensorData logfile", "sensor timestamps mapped onto the app clock (median offset)"]
+    gyro = _table(groups["GYRO"], 5, path, "GYRO", notes)
+    acc = _table(groups["ACCE"], 5, path, "ACCE", notes)
     t_gyro, gyro = _on_app_clock(gyro)
     t_acc, acc = _on_app_clock(acc)
-    notes = ["GetSensorData logfile", "sensor timestamps mapped onto the app clock (median offset)"]
     series = [(t_acc, acc)]
     quat_src = None
     if "AHRS" in groups:
-        ahrs = _table(groups["AHRS"], 8, path, "AHRS")
+        ahrs = _table(groups["AHRS"], 8, path, "AHRS", notes)
         t_ahrs, ahrs = _on_app_clock(ahrs)
         vec = ahrs[:, 5:8]
         w = np.sqrt(np.clip(1.0 - np.sum(vec ** 2, axis=1), 0.0, None))
@@ -125,7 +128,7 @@ def read_getsensordata(path: str) -> ImuLog:
         quat = slerp_quats_wxyz(t, quat_src[0], quat_src[1])
     mag = None
     if "MAGN" in groups:
-        magn = _table(groups["MAGN"], 5, path, "MAGN")
+        magn = _table(groups["MAGN"], 5, path, "MAGN", notes)
         t_mag, magn = _on_app_clock(magn)
         mag = interp_vectors(t, t_mag, magn[:, 2:5])
     ground_truth = None
