@@ -151,6 +151,7 @@ def evaluate_trajectory(name: str, traj_time_s: np.ndarray, pred_xy_m: np.ndarra
         if keep.sum() < 2 or np.ptp(gt_time[keep]) < MIN_OVERLAP_S:
             raise _no_overlap(traj_time_s, gt_time, name)
         t = gt_time[keep]
+        notes += _partial_overlap_note(float(np.ptp(t)), traj_span, gt_span)
         gt_xy = gt.pos_m[keep, :2]
         pred_at = np.stack([np.interp(t, traj_time_s, pred_xy_m[:, c]) for c in range(2)], axis=1)
         notes += (f"sparse ground truth: scored at its {t.shape[0]} own times (median "
@@ -165,6 +166,7 @@ def evaluate_trajectory(name: str, traj_time_s: np.ndarray, pred_xy_m: np.ndarra
     if inside.sum() < 2 or np.ptp(traj_time_s[inside]) < MIN_OVERLAP_S:
         raise _no_overlap(traj_time_s, gt_time, name)
     t = traj_time_s[inside]
+    notes += _partial_overlap_note(float(np.ptp(t)), traj_span, gt_span)
     gt_xy = np.stack([np.interp(t, gt_time, gt.pos_m[:, c]) for c in range(2)], axis=1)
     aligned, alignment = align_trajectory(t, pred_xy_m[inside], gt_xy, align)
     metrics = position_metrics(t, aligned, gt_xy)
@@ -182,6 +184,18 @@ def evaluate_trajectory(name: str, traj_time_s: np.ndarray, pred_xy_m: np.ndarra
     return SequenceResult(sequence=name, method=method, metrics=metrics, alignment=alignment,
                           time_s=t, pred_xy_m=aligned, gt_xy_m=gt_xy, notes=notes, heading=heading,
                           pred_length_m=path_length(aligned))
+
+
+PARTIAL_OVERLAP = 0.9   # scored span under this fraction of either input's span: say so
+
+
+def _partial_overlap_note(scored_s: float, traj_span_s: float, gt_span_s: float) -> tuple[str, ...]:
+    """A note when the span both cover is much shorter than the trajectory's or the ground truth's
+    (a trajectory cut short, a ground truth that starts late): the figures describe that span only."""
+    if scored_s >= PARTIAL_OVERLAP * max(traj_span_s, gt_span_s):
+        return ()
+    return (f"warning: scored on the {scored_s:.1f} s both cover only: the trajectory spans {traj_span_s:.1f} s, "
+            f"the ground truth {gt_span_s:.1f} s",)
 
 
 SPARSE_GT_STEP_S = 0.25   # a ground truth sampled more coarsely than this is scored at its own times

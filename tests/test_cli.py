@@ -99,6 +99,19 @@ def test_evaluate_ground_truth_itself_scores_zero(sim_files, tmp_path):
     assert float(fields[2]) == 0.0 and float(fields[3]) == 0.0
 
 
+def test_evaluate_warns_when_the_trajectory_covers_part_of_the_ground_truth(sim_files, tmp_path):
+    gt = pd.read_csv(sim_files["gt"])
+    whole, part = tmp_path / "whole.csv", tmp_path / "part.csv"
+    frame = pd.DataFrame({"time_s": gt.time_s, "x_m": gt.x_m, "y_m": gt.y_m})
+    frame.to_csv(whole, index=False)
+    frame[frame.time_s <= gt.time_s.iloc[-1] / 3].to_csv(part, index=False)   # cut short: a third
+    full = _invoke("evaluate", whole, "--gt", sim_files["gt"])
+    cut = _invoke("evaluate", part, "--gt", sim_files["gt"])
+    assert full.exit_code == 0 and cut.exit_code == 0, cut.output
+    assert "both cover only" not in full.output
+    assert "warning: scored on the" in cut.output and "both cover only" in cut.output
+
+
 def test_dataset_mode_skips_bad_sequences_and_fails(sim_files, tmp_path):
     pytest.importorskip("matplotlib")
     root = sim_files["dir"]
