@@ -103,6 +103,37 @@ def test_mistakes_real_exports_contain(walk, tmp_path):
     np.testing.assert_allclose(log.acc_m_s2, walk.acc_m_s2, atol=1e-5)
 
 
+@pytest.mark.parametrize("platform", ["ios", "android"])
+def test_without_metadata_the_orientation_gives_the_sign(walk, tmp_path, platform):
+    out = tmp_path / "rec"
+    write_sensor_logger(walk, str(out), platform, total_acceleration=False)
+    os.remove(out / "Metadata.csv")
+    log = read_log(str(out))
+    np.testing.assert_allclose(log.acc_m_s2, walk.acc_m_s2, atol=1e-5)
+    expected = "iOS's (negated)" if platform == "ios" else "Android's"
+    assert any(n.startswith(f"acceleration sign: {expected}") for n in log.notes), log.notes
+    # without the orientation nothing says which sign it is: still an error
+    os.remove(out / "Orientation.csv")
+    with pytest.raises(RoninError, match="cannot tell iOS from Android"):
+        read_log(str(out))
+
+
+def test_sign_from_orientation_refuses_an_ambiguous_recording():
+    """A phone held upright (pitched 90 deg) and never turned: Android's reading with the
+    quaternion as given and iOS's with it inverted both point up, so neither is guessed."""
+    from ronin_cli.io.sensor_logger import sign_from_orientation
+
+    upright = Rotation.from_euler("x", np.full((500, 1), 90.0), degrees=True)
+    specific_force = upright.inv().apply([0.0, 0.0, 9.81])
+    with pytest.raises(RoninError, match="cannot tell the acceleration's sign"):
+        sign_from_orientation(upright.as_quat(scalar_first=True), specific_force, "rec")
+    turning = Rotation.from_euler("zx", np.column_stack([np.linspace(0, 720, 500), np.full(500, 90.0)]),
+                                  degrees=True)
+    sign, _ = sign_from_orientation(turning.as_quat(scalar_first=True),
+                                    -turning.inv().apply([0.0, 0.0, 9.81]), "rec")
+    assert sign == -1.0
+
+
 def test_trailing_empty_row_is_dropped_with_a_note(walk, tmp_path):
     out = tmp_path / "rec.zip"
     write_sensor_logger(walk, str(out), "android")

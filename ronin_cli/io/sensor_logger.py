@@ -10,7 +10,8 @@ columns are named (exports write them ``z,y,x``: they are selected by name, neve
   ``Accelerometer.csv`` (user acceleration, gravity removed) + ``Gravity.csv``, all m/s^2. On iOS
   both carry the inertial-force sign (a phone flat on a table has gravity -z), so the
   Android-style specific force is ``-(user + gravity)``; on Android it is ``user + gravity``.
-  The platform comes from ``Metadata.csv`` (``platform``), else from the files present.
+  The platform comes from ``Metadata.csv`` (``platform``), else from the files present, else
+  (Accelerometer + Gravity + Orientation, no Metadata) from the sign the orientation turns up.
 - ``Orientation.csv``: ``qw,qx,qy,qz`` (and roll, pitch, yaw, unused). Whether the quaternion
   rotates device -> world or world -> device is taken from the data: the one of the two that turns
   the measured specific force to +9.8 m/s^2 up is used, and the notes say which.
@@ -38,6 +39,7 @@ ORIENTATION, MAGNET, METADATA = "Orientation.csv", "Magnetometer.csv", "Metadata
 QUAT_COLUMNS = ("qw", "qx", "qy", "qz")
 # The rotated specific force must point within this of up for an orientation to be usable.
 MAX_UP_ERROR_DEG = 25.0
+SIGN_MARGIN_DEG = 30.0   # without Metadata.csv: the other sign's best reading must be this much worse
 
 
 def looks_like_sensor_logger(path: str) -> bool:
@@ -108,6 +110,8 @@ def _platform(rec: Recording) -> tuple[str, str]:
                 return value, f"platform {value} (Metadata.csv)"
     if rec.has(TOTAL):
         return "android", "platform android (TotalAcceleration.csv is Android's)"
+    if rec.has(ORIENTATION) and rec.has(USER) and rec.has(GRAVITY):
+        return "unknown", "platform unknown (no Metadata.csv)"
     raise RoninError("cannot tell iOS from Android: no Metadata.csv with a platform and no "
                      "TotalAcceleration.csv", path=rec.path,
                      hint="Export the recording with its Metadata.csv (the acceleration sign depends on it)")
@@ -136,6 +140,32 @@ def orientation_convention(quat_wxyz: np.ndarray, acc_m_s2: np.ndarray, where: s
     return rot.inv().as_quat(scalar_first=True), (
         f"orientation: the file's quaternion rotates world -> device; inverted (gravity {inverted:.1f} "
         f"deg from up, {as_given:.0f} deg as given)")
+
+
+def sign_from_orientation(quat_wxyz: np.ndarray, acc_m_s2: np.ndarray, where: str) -> tuple[float, str]:
+    """For a recording of unknown platform: +1 when ``acc_m_s2`` (read with Android's sign) is the
+    specific force, -1 when it is iOS's negation, judged by which of the four readings (either sign,
+    the quaternion as given or inverted) the orientation turns up, sample by sample (median angle:
+    a mean vector can point up by chance for a phone held upright while the walker turns). Raises
+    unless exactly one reading fits clearly."""
+    rot = Rotation.from_quat(quat_wxyz, scalar_first=True)
+    angles = {}
+    for sign in (1.0, -1.0):
+        for inverse in (False, True):
+            world = (rot.inv() if inverse else rot).apply(sign * acc_m_s2)
+            up = world[:, 2] / np.maximum(np.linalg.norm(world, axis=1), 1e-9)
+            angles[(sign, inverse)] = float(np.degrees(np.median(np.arccos(np.clip(up, -1.0, 1.0)))))
+    ranked = sorted(angles, key=lambda k: angles[k])
+    best, runner_up = ranked[0], next(k for k in ranked if k[0] != ranked[0][0])
+    if angles[best] > MAX_UP_ERROR_DEG or angles[runner_up] - angles[best] < SIGN_MARGIN_DEG:
+        raise RoninError(
+            "no Metadata.csv, and the orientation cannot tell the acceleration's sign (Android's "
+            f"reading {min(angles[(1.0, False)], angles[(1.0, True)]):.0f} deg from up, iOS's "
+            f"{min(angles[(-1.0, False)], angles[(-1.0, True)]):.0f} deg)", path=where,
+            hint="Export the recording with its Metadata.csv (the acceleration sign depends on it)")
+    name = "Android's" if best[0] > 0 else "iOS's (negated)"
+    return best[0], (f"acceleration sign: {name}, the one the orientation turns up (median "
+                     f"{angles[best]:.1f} deg from up; the other sign {angles[runner_up]:.0f} deg)")
 
 
 def read_sensor_logger(path: str) -> ImuLog:
@@ -190,6 +220,11 @@ def read_sensor_logger(path: str) -> ImuLog:
     if orientation is not None:
         q = orientation.values / np.linalg.norm(orientation.values, axis=1, keepdims=True)
         quat = slerp_quats_wxyz(t, (orientation.time_ns - t0_ns) * 1e-9, q)
+        if platform == "unknown":
+            sign, sign_note = sign_from_orientation(quat, acc, path)
+            acc = sign * acc
+            platform = "android" if sign > 0 else "ios"
+            notes.append(sign_note)
         try:
             quat, convention = orientation_convention(quat, acc, rec.where(ORIENTATION))
         except RoninError:
