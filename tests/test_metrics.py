@@ -153,3 +153,26 @@ def test_placement_rule_judges_each_clause_against_the_shipped_numbers():
     assert not verdict["b"][0] and not verdict["d"][0] and not verdict["e"][0]
     with pytest.raises(ValueError, match="no PDR result"):
         rule.scores_from({"sequences": [{"sequence": "other", "ate_m": 1, "rte_m": 1}]}, {}, {}, pdr)
+
+
+def test_placement_mix_plot_draws_the_entries_and_refuses_a_malformed_one(tmp_path):
+    import json
+    import os
+    import subprocess
+    import sys
+
+    pytest.importorskip("matplotlib")
+    script = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "benchmarks",
+                          "placement_mix_plot.py")
+    val, fusion = tmp_path / "val.json", tmp_path / "fusion.json"
+    val.write_text(json.dumps({"sequences": [{"sequence": "w", "method": "pdr", "ate_m": 1.5, "rte_m": 1.7}]}))
+    fusion.write_text(json.dumps({"sim": {"10": dict(zip(("reading", "swing", "pocket", "bag", "body"),
+                                                         (6, 30, 29, 31, 7)))}}))
+    png = tmp_path / "mix.png"
+    done = subprocess.run([sys.executable, script, "--entry", f"a={val},{fusion}", "--entry", f"b={val},{fusion}",
+                           "--pdr", str(val), "-o", str(png)], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    bad = subprocess.run([sys.executable, script, "--entry", f"a={val}", "-o", str(png)],
+                         capture_output=True, text=True)
+    assert bad.returncode == 2 and "LABEL=VAL_JSON,FUSION_JSON" in bad.stderr
