@@ -10,7 +10,7 @@ and the simulator's five placements) and ``benchmarks/speed_response.py`` (repla
 The clauses, against the shipped model's numbers of the same run:
 (a) val mean ATE and RTE at most ``--margin`` m above the shipped, and below PDR on at least as many
 walks by ATE and by RTE; (b) the turned mean ATE at most ``--margin`` above; (c) the simulator's
-mean at most ``--sim-ratio`` x the shipped's and lower in swing, pocket and bag; (d) the 1.5x and
+mean at most ``--sim-ratio`` x the shipped's and lower in swing, pocket and bag (``--lower-in``); (d) the 1.5x and
 1.75x replay ratios at most ``--speed-drop`` below; (e) the simulator's reading and body walks at
 most ``--reading-body-ratio`` x the shipped's. Prints both models' numbers, each clause and the
 verdict; exits 0 when every clause holds, 1 otherwise. Export the candidate as the default is
@@ -40,6 +40,7 @@ class Limits:
     sim_ratio: float = 0.85
     speed_drop: float = 0.03
     reading_body_ratio: float = 1.10
+    lower_in: tuple[str, ...] = WORSE_PLACEMENTS   # clause (c): placements the candidate must be lower in
 
 
 @dataclass(frozen=True)
@@ -88,7 +89,7 @@ def judge(shipped: Scores, candidate: Scores, limits: Limits = Limits()) -> dict
                     f"(need {s.below_pdr_ate} / {s.below_pdr_rte})")
     clauses["b"] = (c.turned_ate_m <= s.turned_ate_m + lim.margin_m,
                     f"turned mean {c.turned_ate_m:.2f} m (limit {s.turned_ate_m + lim.margin_m:.2f})")
-    worse = [p for p in WORSE_PLACEMENTS if not c.sim_ate_m[p] < s.sim_ate_m[p]]
+    worse = [p for p in lim.lower_in if not c.sim_ate_m[p] < s.sim_ate_m[p]]
     clauses["c"] = (c.sim_mean_m <= lim.sim_ratio * s.sim_mean_m and not worse,
                     f"sim mean {c.sim_mean_m:.2f} m (limit {lim.sim_ratio * s.sim_mean_m:.2f}); "
                     f"not lower in: {', '.join(worse) or 'none'}")
@@ -144,7 +145,12 @@ def main() -> None:
     parser.add_argument("--sim-ratio", type=float, default=Limits.sim_ratio, help="clause (c)")
     parser.add_argument("--speed-drop", type=float, default=Limits.speed_drop, help="clause (d)")
     parser.add_argument("--reading-body-ratio", type=float, default=Limits.reading_body_ratio, help="clause (e)")
+    parser.add_argument("--lower-in", default=",".join(WORSE_PLACEMENTS),
+                        help="clause (c): the simulated placements the candidate must be lower in (comma-separated)")
     args = parser.parse_args()
+    unknown = [p for p in args.lower_in.split(",") if p and p not in ("reading", "swing", "pocket", "bag", "body")]
+    if unknown:
+        parser.error(f"--lower-in: unknown placement(s) {', '.join(unknown)}")
     for model in (args.candidate, args.shipped):
         if not os.path.isfile(os.path.join(REPO, model)):
             parser.error(f"model not found: {model}")
@@ -163,7 +169,8 @@ def main() -> None:
               + " / ".join(f"{v:.2f}" for v in sc.sim_ate_m.values()) + f" ({sc.sim_mean_m:.2f}), replay "
               + " / ".join(f"{sc.replay_ratio[r]:.3f}" for r in (1.5, 1.75)))
     clauses = judge(scores["shipped"], scores["candidate"],
-                    Limits(args.margin, args.sim_ratio, args.speed_drop, args.reading_body_ratio))
+                    Limits(args.margin, args.sim_ratio, args.speed_drop, args.reading_body_ratio,
+                           tuple(p for p in args.lower_in.split(",") if p)))
     for key, (holds, text) in clauses.items():
         print(f"({key}) {'holds' if holds else 'FAILS'}: {text}")
     passed = all(holds for holds, _ in clauses.values())

@@ -148,6 +148,7 @@ def test_placement_rule_judges_each_clause_against_the_shipped_numbers():
     bag_worse = scores([1.0] * 4, 1.5, [6, 5, 5, 31, 7], [1.0, 0.95, 0.85])
     verdict = rule.judge(shipped, bag_worse)
     assert not verdict["c"][0] and "bag" in verdict["c"][1] and verdict["e"][0]
+    assert rule.judge(shipped, bag_worse, rule.Limits(lower_in=("swing", "pocket")))["c"][0]   # --lower-in
     slow_reading = scores([1.0] * 4, 1.6, [6.7, 5, 5, 25, 7], [1.0, 0.91, 0.85])
     verdict = rule.judge(shipped, slow_reading)
     assert not verdict["b"][0] and not verdict["d"][0] and not verdict["e"][0]
