@@ -16,6 +16,7 @@ import csv
 import json
 import os
 import platform
+import re
 
 
 def _rows(path: str) -> list[dict]:
@@ -145,9 +146,29 @@ def main() -> None:
     _finish(lines, stages, config_text, args)
 
 
+_IMAGE = re.compile(r"(!\[[^\]]*\]\()([^)\s]+)(\))")
+
+
+def inline_section(path: str, card_path: str) -> str:
+    """A markdown file's text for inlining into the card at ``card_path``: its relative image
+    links re-pointed from the file's folder to the card's (``placement_mix.png`` in
+    ``models/notes/`` becomes ``notes/placement_mix.png`` in ``models/``)."""
+    text = open(path, encoding="utf-8").read().strip()
+
+    def repoint(match: re.Match) -> str:
+        target = match.group(2)
+        if "://" in target or target.startswith(("/", "#")):
+            return match.group(0)
+        moved = os.path.relpath(os.path.join(os.path.dirname(os.path.abspath(path)), target),
+                                os.path.dirname(os.path.abspath(card_path)))
+        return match.group(1) + moved.replace(os.sep, "/") + match.group(3)
+
+    return _IMAGE.sub(repoint, text)
+
+
 def _finish(lines: list[str], stages: list, config_text: str, args) -> None:
     for section in args.section:
-        lines += [open(section, encoding="utf-8").read().strip(), ""]
+        lines += [inline_section(section, args.out), ""]
     lines += ["## Training log", "", "| stage | epoch | train loss | val loss | lr | s |",
               "| --- | ---: | ---: | ---: | ---: | ---: |"]
     for run, rows in stages:

@@ -177,3 +177,18 @@ def test_placement_mix_plot_draws_the_entries_and_refuses_a_malformed_one(tmp_pa
     bad = subprocess.run([sys.executable, script, "--entry", f"a={val}", "-o", str(png)],
                          capture_output=True, text=True)
     assert bad.returncode == 2 and "LABEL=VAL_JSON,FUSION_JSON" in bad.stderr
+
+
+def test_model_card_sections_keep_their_images(tmp_path):
+    """A notes file inlined into a card in another folder: its relative image links still resolve."""
+    from ronin_export.model_card import inline_section
+
+    notes = tmp_path / "models" / "notes"
+    notes.mkdir(parents=True)
+    (notes / "fig.png").write_bytes(b"png")
+    section = notes / "x.md"
+    section.write_text("# X\n\n![a figure](fig.png) and ![web](https://example.org/a.png)\n")
+    card = tmp_path / "models" / "card.md"
+    text = inline_section(str(section), str(card))
+    assert "![a figure](notes/fig.png)" in text and "(https://example.org/a.png)" in text
+    assert (card.parent / "notes/fig.png").exists()
