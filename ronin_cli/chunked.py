@@ -18,6 +18,7 @@ import numpy as np
 
 from ronin_cli.errors import RoninError
 from ronin_cli.io.ronin_csv import TRAJECTORY_COLUMNS, streamed_columns
+from ronin_cli.io.table import header_name
 
 CHUNK_ROWS = 50_000
 
@@ -44,7 +45,7 @@ def predict_csv_chunked(path: str, output: str, model: str | None, orientation: 
         handle.write(",".join(TRAJECTORY_COLUMNS) + "\n")
         try:
             for block in reader:
-                block.columns = [str(c).strip() for c in block.columns]
+                block.columns = [header_name(c) for c in block.columns]
                 if predictor is None:
                     used, mode = streamed_columns(list(block.columns), orientation, path)
                     has_quat = "qw" in used

@@ -11,6 +11,7 @@ import numpy as np
 
 from ronin_cli.errors import RoninError
 from ronin_cli.io.ronin_csv import streamed_columns
+from ronin_cli.io.table import header_name
 
 BATCH_LINES = 64        # lines parsed per push when they are already there (a file, a pipe burst)
 POLL_S = 0.05
@@ -51,7 +52,7 @@ def run_stream(source: str, model: str | None, orientation: str | None, stride: 
         header = next(lines, None)
         if header is None:
             raise RoninError("the stream is empty", path=source)
-        columns = [c.strip() for c in header.strip().split(",")]
+        columns = [header_name(c) for c in header.strip().split(",")]
         used, mode = streamed_columns(columns, orientation, source)
         has_quat = "qw" in used
         index = [columns.index(c) for c in used]

@@ -21,6 +21,36 @@ def test_ronin_csv_roundtrip(sim_files, sim_sequence):
     assert log.quat_wxyz.shape == (sim_sequence.time_s.shape[0], 4)
 
 
+def test_ronin_csv_header_quoted_or_upper_case_reads_the_same(sim_files, tmp_path):
+    """Spreadsheets quote header cells and some loggers write them in capitals: the same columns."""
+    import pandas as pd
+
+    from ronin_cli.io import read_trajectory
+
+    lines = open(sim_files["csv"]).read().splitlines()
+    header = lines[0].split(",")
+    quoted = tmp_path / "quoted.csv"
+    quoted.write_text("\n".join([",".join(f'"{c}"' for c in header)]
+                                + [",".join(f'"{v}"' for v in row.split(",")) for row in lines[1:]]) + "\n")
+    upper = tmp_path / "upper.csv"
+    upper.write_text("\n".join([" , ".join(c.upper() for c in header)] + lines[1:]) + "\n")
+    plain = read_log(sim_files["csv"])
+    for path in (quoted, upper):
+        assert detect_format(str(path)) == "ronin-csv"
+        log = read_log(str(path))
+        np.testing.assert_array_equal(log.gyro_rad_s, plain.gyro_rad_s)
+        np.testing.assert_array_equal(log.quat_wxyz, plain.quat_wxyz)
+    gt = pd.read_csv(sim_files["gt"])
+    gt.columns = [f"{c.upper()}" for c in gt.columns]
+    gt_upper = tmp_path / "gt.csv"
+    gt.to_csv(gt_upper, index=False, quoting=1)       # every cell quoted, header in capitals
+    t0, truth = read_ground_truth(str(gt_upper))
+    assert truth.pos_m.shape[0] == gt.shape[0]
+    traj = tmp_path / "traj.csv"
+    pd.DataFrame({"TIME_S": gt.TIME_S, "X_M": gt.X_M, "Y_M": gt.Y_M}).to_csv(traj, index=False)
+    assert read_trajectory(str(traj)) is not None
+
+
 def test_ronin_csv_without_orientation(tmp_path):
     t, gyro, acc, _ = still_log()
     log = read_log(write_ronin_csv(tmp_path / "a.csv", t + 1000.0, gyro, acc))

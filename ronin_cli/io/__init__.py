@@ -20,7 +20,7 @@ from ronin_cli.io.phyphox import looks_like_phyphox, read_phyphox
 from ronin_cli.io.ronin_csv import GT_COLUMNS, IMU_COLUMNS, read_ground_truth_csv, read_ronin_csv, read_trajectory_csv
 from ronin_cli.io.ronin_hdf5 import HDF5_MAGIC, read_ronin_hdf5
 from ronin_cli.io.sensor_logger import looks_like_sensor_logger, read_sensor_logger
-from ronin_cli.io.table import first_line, require_file
+from ronin_cli.io.table import first_line, header_name, require_file
 from ronin_cli.io.trajectory_formats import looks_like_euroc, looks_like_tum, read_euroc, read_tum
 from ronin_cli.io.validate import validate_log
 
@@ -70,7 +70,7 @@ def detect_format(path: str) -> str:
         raise RoninError("is a zip file without Gyroscope.csv and an accelerometer file", path=path,
                          hint="Supported zips: Sensor Logger and phyphox exports")
     line = first_line(path).strip()
-    cells = [c.strip() for c in line.split(",")]
+    cells = [header_name(c) for c in line.split(",")]
     if "gyro_x" in cells or "acc_x" in cells:
         return "ronin-csv"
     if line and all(_is_number(c) for c in cells) and len(cells) in (10, 16):
@@ -79,7 +79,7 @@ def detect_format(path: str) -> str:
         raise RoninError("is a ground-truth or trajectory file (time_s,x_m,y_m), not an IMU log",
                          path=path, hint="Pass it to `ronin evaluate` with --gt, or as its PRED argument")
     for sep, name in ((";", "semicolons"), ("\t", "tabs")):
-        if sep in line and {"gyro_x", "acc_x"} & {c.strip() for c in line.split(sep)}:
+        if sep in line and {"gyro_x", "acc_x"} & {header_name(c) for c in line.split(sep)}:
             raise RoninError(f"a ronin CSV separated by {name}, not commas", path=path,
                              hint="Save it with commas between the cells (and points as decimal marks)")
     if line and not all(_is_number(c) for c in cells):
@@ -142,7 +142,7 @@ def read_ground_truth(path: str, gps_max_accuracy_m: float = DEFAULT_MAX_ACCURAC
             lowered = [c.lower() for c in cells]
             if any(c.startswith("latitude") for c in lowered):
                 return read_location_csv(path, max_accuracy_m=gps_max_accuracy_m)
-            if "x_m" in cells or "time_s" in cells:
+            if "x_m" in lowered or "time_s" in lowered:
                 return read_ground_truth_csv(path)
             if len(cells) == 9 and all(_is_number(c) for c in cells):
                 return _oxiod_ground_truth_alone(path)
@@ -179,7 +179,7 @@ def read_trajectory(path: str) -> tuple[np.ndarray, np.ndarray, str] | None:
     if looks_like_tum(path):
         t0, tum = read_tum(path)
         return t0 + tum.time_s, tum.pos_m[:, :2], "trajectory read as TUM"
-    cells = [c.strip() for c in first_line(path).split(",")]
+    cells = [header_name(c) for c in first_line(path).split(",")]
     if "x_m" in cells and "gyro_x" not in cells:
         time_s, xy = read_trajectory_csv(path)
         return time_s, xy, "trajectory read as ronin CSV"

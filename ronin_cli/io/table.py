@@ -10,6 +10,12 @@ import pandas as pd
 from ronin_cli.errors import RoninError
 
 
+def header_name(cell: str) -> str:
+    """A header cell as the readers match it: without surrounding spaces, quotes or a byte-order
+    mark, lower case (``"TIME_S"`` and ``time_s`` name the same column)."""
+    return str(cell).strip().lstrip("\ufeff").strip().strip('"').strip("'").strip().lower()
+
+
 def require_file(path: str) -> None:
     """Raise unless ``path`` is an existing, non-empty file."""
     if not os.path.exists(path):
@@ -24,7 +30,7 @@ def read_numeric_csv(path: str, *, header: bool, min_rows: int = 2,
                      notes: list[str] | None = None) -> tuple[list[str], np.ndarray]:
     """Read a comma-separated table of numbers.
 
-    Returns the column names (from the header row, or ``col0..`` without one) and a (N, C)
+    Returns the column names (from the header row through :func:`header_name`, or ``col0..`` without one) and a (N, C)
     float64 array. Raises on an unreadable, empty, header-only or non-numeric table, naming the
     first bad cell. Empty rows at the very end (an export's trailing separator line) and a last row
     cut short (a logger stopped mid-write) are dropped, with a line in ``notes``.
@@ -39,7 +45,7 @@ def read_numeric_csv(path: str, *, header: bool, min_rows: int = 2,
         raise RoninError(f"cannot parse as CSV ({str(exc).splitlines()[0]})", path=path,
                          hint="Expected comma-separated numbers") from None
     if header:
-        frame.columns = [str(c).strip() for c in frame.columns]
+        frame.columns = [header_name(c) for c in frame.columns]
     else:
         frame.columns = [f"col{i}" for i in range(frame.shape[1])]
     empty = frame.isna().all(axis=1).to_numpy()
