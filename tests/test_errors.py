@@ -297,6 +297,14 @@ def test_damaged_zip_says_so(tmp_path):
     _assert_user_error(*_run_predict(damaged, tmp_path), "damaged zip", "again")
 
 
+def test_comment_above_the_header_says_so(tmp_path):
+    t, gyro, acc, quat = _walk_rows(n=300)
+    plain = write_ronin_csv(tmp_path / "plain.csv", t, gyro, acc, quat)
+    path = tmp_path / "commented.csv"
+    path.write_text("# exported by my logger v2\n" + open(plain).read())
+    _assert_user_error(*_run_predict(path, tmp_path), "is a comment", "Remove the comment lines")
+
+
 @pytest.mark.parametrize("kind", ["gzip", "semicolons", "tabs"])
 def test_compressed_or_other_separator_says_what_to_do(tmp_path, kind):
     import gzip
