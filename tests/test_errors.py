@@ -303,6 +303,10 @@ def test_comment_above_the_header_says_so(tmp_path):
     path = tmp_path / "commented.csv"
     path.write_text("# exported by my logger v2\n" + open(plain).read())
     _assert_user_error(*_run_predict(path, tmp_path), "is a comment", "Remove the comment lines")
+    tum = tmp_path / "traj.tum"     # a TUM trajectory also starts with a comment: named for what it is
+    tum.write_text("# timestamp tx ty tz qx qy qz qw\n" + "".join(f"{i * 0.1:.1f} {i * 0.1:.1f} 0 0 0 0 0 1\n"
+                                                                   for i in range(50)))
+    _assert_user_error(*_run_predict(tum, tmp_path), "TUM or EuRoC", "ronin evaluate")
 
 
 @pytest.mark.parametrize("kind", ["gzip", "semicolons", "tabs"])

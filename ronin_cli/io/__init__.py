@@ -82,6 +82,9 @@ def detect_format(path: str) -> str:
         if sep in line and {"gyro_x", "acc_x"} & {header_name(c) for c in line.split(sep)}:
             raise RoninError(f"a ronin CSV separated by {name}, not commas", path=path,
                              hint="Save it with commas between the cells (and points as decimal marks)")
+    if looks_like_tum(path) or looks_like_euroc(path):
+        raise RoninError("is a trajectory or ground truth (TUM or EuRoC), not an IMU log", path=path,
+                         hint="Pass it to `ronin evaluate` with --gt, or as its PRED argument")
     if line.startswith("#"):
         raise RoninError(f"the first line is a comment ({line[:60]!r}), not a header", path=path,
                          hint=f"Remove the comment lines above the header row ({','.join(IMU_COLUMNS)}...)")
