@@ -144,11 +144,10 @@ def read_ground_truth(path: str, gps_max_accuracy_m: float = DEFAULT_MAX_ACCURAC
             if looks_like_tum(path):
                 return read_tum(path)
             line = first_line(path)
-            cells = [c.strip().strip('"') for c in line.replace(";", ",").replace("\t", ",").split(",")]
-            lowered = [c.lower() for c in cells]
-            if any(c.startswith("latitude") for c in lowered):
+            cells = [header_name(c) for c in line.replace(";", ",").replace("\t", ",").split(",")]
+            if any(c.startswith("latitude") for c in cells):
                 return read_location_csv(path, max_accuracy_m=gps_max_accuracy_m)
-            if "x_m" in lowered or "time_s" in lowered:
+            if "x_m" in cells or "time_s" in cells:
                 return read_ground_truth_csv(path)
             if len(cells) == 9 and all(_is_number(c) for c in cells):
                 return _oxiod_ground_truth_alone(path)
