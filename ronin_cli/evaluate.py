@@ -220,7 +220,8 @@ def _no_overlap(traj_time_s: np.ndarray, gt_time: np.ndarray, name: str) -> Roni
 def _alignment_warnings(alignment: Alignment, aligned: np.ndarray, gt_xy: np.ndarray,
                         time_s: np.ndarray) -> tuple[str, ...]:
     """A note when the start segment the alignment was fitted on moved in the ground truth but not
-    in the prediction (GPS wandering while the walker stood): its rotation is then noise."""
+    in the prediction (GPS wandering while the walker stood, or a method that saw no walking): its
+    rotation is then noise."""
     if alignment.mode not in ("first5", "first5m"):
         return ()
     end = int(np.searchsorted(time_s, time_s[0] + alignment.segment_s, side="right"))
@@ -229,7 +230,8 @@ def _alignment_warnings(alignment: Alignment, aligned: np.ndarray, gt_xy: np.nda
     gt_travel = path_length(gt_xy[:end])
     if gt_travel >= 3.0 and pred_travel < 0.3 * gt_travel:
         return (f"warning: the {alignment.mode} alignment was fitted on {gt_travel:.1f} m of ground-truth "
-                f"travel while the prediction moved {pred_travel:.1f} m (GPS wander at the start?): "
+                f"travel while the prediction moved {pred_travel:.1f} m (GPS wandering at the start, or a "
+                f"method that saw no walking, e.g. PDR counting no steps on a trolley): "
                 f"its rotation is unreliable; try --align full",)
     return ()
 
