@@ -160,3 +160,18 @@ def test_runtime_never_imports_torch(sim_files, tmp_path):
 def test_help_explains_units():
     result = _invoke("predict", "--help")
     assert "rad/s" in result.output and "m/s^2" in result.output and "gravity-aligned" in result.output
+
+
+def test_evaluate_warns_when_the_alignment_start_saw_no_motion(sim_files, tmp_path):
+    """The ground truth walks off while the prediction stands still (PDR with no steps, GPS wander):
+    the start alignment's rotation is noise, and the output says so."""
+    gt = pd.read_csv(sim_files["gt"])
+    moving = np.hypot(np.diff(gt.x_m), np.diff(gt.y_m)).cumsum()
+    still_until = int(np.searchsorted(moving, 8.0))                # the prediction misses the first 8 m
+    x, y = gt.x_m.to_numpy().copy(), gt.y_m.to_numpy().copy()
+    x[:still_until], y[:still_until] = x[0], y[0]
+    traj = tmp_path / "late.csv"
+    pd.DataFrame({"time_s": gt.time_s, "x_m": x, "y_m": y}).to_csv(traj, index=False)
+    result = _invoke("evaluate", traj, "--gt", sim_files["gt"])
+    assert result.exit_code == 0, result.output
+    assert "alignment was fitted on" in result.output and "try --align full" in result.output
