@@ -27,22 +27,38 @@ def predict_csv_chunked(path: str, output: str, model: str | None, orientation: 
                         threads: int | None = None, start_xy_m: tuple[float, float] = (0.0, 0.0),
                         chunk_rows: int = CHUNK_ROWS, direction_span_s: float | None = None) -> dict:
     """Predict the ronin CSV ``path`` into the trajectory CSV ``output`` block by block; returns
-    {"rows_in", "rows_out", "orientation", "model"}."""
+    {"rows_in", "rows_out", "orientation", "orientation_note", "model", "notes"}."""
     import pandas as pd
 
-    from ronin_cli.io.table import require_file
+    from ronin_cli.io.table import last_line_cut_short, require_file
     from ronin_cli.io.writers import atomic_output
     from ronin_cli.streaming import StreamingPredictor
 
     require_file(path)
+    # A logger stopped mid-write leaves a last line with fewer cells than the header: dropped, as
+    # the whole-log reader drops it (each block's last row waits for the next block to know).
+    cut_short = last_line_cut_short(path)
+    notes: list[str] = []
     try:
         reader = pd.read_csv(path, chunksize=chunk_rows, skipinitialspace=True)
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
         raise RoninError(f"cannot parse as CSV ({str(exc).splitlines()[0]})", path=path) from None
     rows_in = rows_out = 0
     predictor = None
+    held = None     # the last row read, pushed with the next block (or dropped: cut short)
     with atomic_output(output) as handle:
         handle.write(",".join(TRAJECTORY_COLUMNS) + "\n")
+
+        def push(values: np.ndarray) -> int:
+            nonlocal rows_in
+            rows_in += values.shape[0]
+            quat = values[:, 7:11] if has_quat else None
+            try:
+                return _write(handle, predictor.push(values[:, 0], values[:, 1:4], values[:, 4:7], quat))
+            except RoninError as exc:
+                raise RoninError(f"{exc.detail} (rows {rows_in - values.shape[0] + 2}-{rows_in + 1})",
+                                 path=path, hint=exc.hint) from None
+
         try:
             for block in reader:
                 block.columns = [header_name(c) for c in block.columns]
@@ -55,25 +71,28 @@ def predict_csv_chunked(path: str, output: str, model: str | None, orientation: 
                 try:
                     values = block[used].to_numpy(dtype=np.float64)
                 except ValueError:
-                    raise RoninError(f"a non-numeric value in rows {rows_in + 2}-{rows_in + 1 + len(block)}",
+                    first = rows_in + (2 if held is None else 3)
+                    raise RoninError(f"a non-numeric value in rows {first}-{first + len(block) - 1}",
                                      path=path) from None
-                rows_in += values.shape[0]
-                quat = values[:, 7:11] if has_quat else None
-                try:
-                    rows_out += _write(handle, predictor.push(values[:, 0], values[:, 1:4], values[:, 4:7], quat))
-                except RoninError as exc:
-                    raise RoninError(f"{exc.detail} (rows {rows_in - values.shape[0] + 2}-{rows_in + 1})",
-                                     path=path, hint=exc.hint) from None
+                if held is not None:
+                    values = np.concatenate([held, values])
+                held = values[-1:]
+                if values.shape[0] > 1:
+                    rows_out += push(values[:-1])
         except pd.errors.ParserError as exc:
             raise RoninError(f"cannot parse as CSV ({str(exc).splitlines()[0]})", path=path) from None
-        if predictor is None:
+        if predictor is None or held is None:
             raise RoninError("file has no data rows", path=path)
+        if cut_short and rows_in > 0 and not np.isfinite(held).all():
+            notes.append("dropped the last row: cut short, as when a logger stops mid-write")
+        else:
+            rows_out += push(held)
         tail = predictor.finish()
         if predictor.frames < predictor.window:
             raise RoninError(f"the log is shorter than one model window ({predictor.window} frames)", path=path)
         rows_out += _write(handle, tail)
     return {"rows_in": rows_in, "rows_out": rows_out, "orientation": predictor.orientation,
-            "orientation_note": predictor.orientation_note, "model": predictor.info.path}
+            "orientation_note": predictor.orientation_note, "model": predictor.info.path, "notes": notes}
 
 
 def _write(handle, result) -> int:

@@ -251,6 +251,8 @@ def _predict_chunked(log, output, output_format, plot_path, quiet, config, fmt, 
         click.echo(f"{log}: {done['rows_in']:,} samples -> {done['rows_out']:,} trajectory rows ({done['model']}, "
                    f"orientation {done['orientation']}, chunked) -> {output}\n"
                    f"  {done['orientation_note']}", err=True)
+        for note in done["notes"]:
+            click.echo(f"  {note}", err=True)
 
 
 def _predict_many(logs, out_dir, output_format, plot_path, quiet, config, fmt, max_gap_s, executor) -> None:

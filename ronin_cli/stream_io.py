@@ -87,20 +87,31 @@ def run_stream(source: str, model: str | None, orientation: str | None, stride: 
             announce()
             return written
 
+        def not_a_row(number: int, line: str) -> RoninError:
+            return RoninError(f"line {number} is not a row of numbers ({line.strip()[:60]!r})", path=source)
+
+        short = None    # (number, line) of a line with fewer cells than the header: fine only as the last
         for line in lines:
             number += 1
             if not line.strip():
                 continue
+            if short is not None:
+                raise not_a_row(*short)
             fields = line.strip().split(",")
             try:
                 batch.append([float(fields[i]) for i in index])
             except (ValueError, IndexError):
-                raise RoninError(f"line {number} is not a row of numbers ({line.strip()[:60]!r})",
-                                 path=source) from None
+                if len(fields) >= len(columns):
+                    raise not_a_row(number, line) from None
+                short = (number, line)
+                continue
             # a line arriving alone (a live stream) is pushed at once; a burst, in batches
             if len(batch) >= BATCH_LINES or (follow or source == "-"):
                 rows += flush_batch()
         rows += flush_batch()
+        if short is not None:    # a logger stopped mid-write: dropped, as the whole-log reader does
+            sys.stderr.write(f"dropped line {short[0]}: cut short ({len(short[1].strip().split(','))} of "
+                             f"{len(columns)} cells), as when a logger stops mid-write\n")
         rows += _write(predictor.finish(), out, every_frame)
         announce()
         return rows

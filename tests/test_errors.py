@@ -286,6 +286,50 @@ def test_last_row_cut_short_is_dropped_with_a_note(tmp_path):
     _assert_user_error(*_run_predict(full, tmp_path), "NaN/inf", "gyro_y")
 
 
+def test_chunked_and_stream_drop_a_cut_short_last_row_as_predict_does(tmp_path):
+    """``--chunked`` and ``ronin stream`` read a log a block or a line at a time; a last line cut
+    short is dropped by both (with a note), a short line with rows after it is still an error."""
+    model = make_onnx_model(tmp_path / "m.onnx")
+    t, gyro, acc, quat = _walk_rows()
+    whole = write_ronin_csv(tmp_path / "whole.csv", t, gyro, acc, quat)
+    cut = tmp_path / "cut.csv"
+    cut.write_text(open(whole).read() + "20.00,0.01,-0.0")
+    runner = CliRunner()
+    common = ["--model", str(model), "--orientation", "device"]
+    outputs = {}
+    for name, path in (("whole", whole), ("cut", cut)):
+        for chunk in (None, "halves"):
+            out = tmp_path / f"{name}_{chunk}.csv"
+            if chunk is None:
+                result = runner.invoke(cli, ["predict", str(path), "-o", str(out), "--chunked", *common])
+            else:   # blocks that end one row before the cut row: the held-back row crosses blocks
+                import ronin_cli.chunked as chunked_module
+                done = chunked_module.predict_csv_chunked(str(path), str(out), str(model), "device",
+                                                          chunk_rows=len(t) // 2 + 1)
+                assert done["rows_in"] == len(t) and bool(done["notes"]) == (name == "cut")
+                result = None
+            if result is not None:
+                assert result.exit_code == 0, result.output
+                assert ("cut short" in result.output) == (name == "cut"), result.output
+            outputs[(name, chunk)] = np.loadtxt(out, delimiter=",", skiprows=1)
+        streamed = runner.invoke(cli, ["stream", str(path), *common])
+        assert streamed.exit_code == 0, streamed.output
+        assert ("dropped line 2002: cut short (3 of 11 cells)" in streamed.stderr) == (name == "cut")
+        outputs[(name, "stream")] = streamed.stdout
+    assert np.array_equal(outputs[("whole", None)], outputs[("cut", None)])
+    assert np.array_equal(outputs[("whole", "halves")], outputs[("cut", "halves")])
+    assert np.array_equal(outputs[("whole", None)], outputs[("whole", "halves")])
+    assert outputs[("whole", "stream")] == outputs[("cut", "stream")]
+    # a short line in the middle is not a logger stopping: still refused, by line
+    middle = tmp_path / "middle.csv"
+    lines = open(whole).read().splitlines(keepends=True)
+    middle.write_text("".join(lines[:500] + ["5.0,0.01\n"] + lines[500:]))
+    streamed = runner.invoke(cli, ["stream", str(middle), *common])
+    assert streamed.exit_code != 0 and "line 501 is not a row of numbers" in streamed.output
+    chunked = runner.invoke(cli, ["predict", str(middle), "-o", str(tmp_path / "m.csv"), "--chunked", *common])
+    assert chunked.exit_code != 0 and "NaN" in chunked.output and "Traceback" not in chunked.output
+
+
 def test_damaged_zip_says_so(tmp_path):
     import zipfile
 

@@ -90,6 +90,12 @@ def read_numeric_csv(path: str, *, header: bool, min_rows: int = 2,
     return list(frame.columns), frame.to_numpy(dtype=np.float64)
 
 
+def last_line_cut_short(path: str) -> bool:
+    """Whether the last non-empty line of a comma-separated file has fewer cells than its first
+    (a logger stopped mid-write)."""
+    return len(_last_line(path).split(",")) < len(first_line(path).split(","))
+
+
 def _last_line(path: str) -> str:
     """The last non-empty line of a text file (read from its end)."""
     with open(path, "rb") as handle:
