@@ -51,6 +51,7 @@ def predict_csv_chunked(path: str, output: str, model: str | None, orientation: 
 
         def push(values: np.ndarray) -> int:
             nonlocal rows_in
+            assert predictor is not None
             rows_in += values.shape[0]
             quat = values[:, 7:11] if has_quat else None
             try:
