@@ -123,8 +123,10 @@ class DatasetResult:
 def evaluate_trajectory(name: str, traj_time_s: np.ndarray, pred_xy_m: np.ndarray,
                         gt_t0_s: float, gt: GroundTruth, align: str, method: str,
                         notes: tuple[str, ...] = (), heading_rad: np.ndarray | None = None,
-                        device_heading_rad: np.ndarray | None = None) -> SequenceResult:
+                        device_heading_rad: np.ndarray | None = None,
+                        gt_path: str | None = None) -> SequenceResult:
     """Align and score a trajectory (absolute times) against ground truth (times from ``gt_t0_s``).
+    ``gt_path`` names the ground-truth file in errors about it (else ``name``).
 
     The ground truth is interpolated at the trajectory's times inside the span both cover; a
     sparse one (waypoints, 1 Hz GPS: ``is_sparse``) is scored at its own times instead.
@@ -138,7 +140,7 @@ def evaluate_trajectory(name: str, traj_time_s: np.ndarray, pred_xy_m: np.ndarra
     for ratio, unit in ((1e3, "milliseconds"), (1e6, "microseconds"), (1e9, "nanoseconds")):
         if traj_span > 0 and 0.5 * ratio < gt_span / traj_span < 2 * ratio:
             raise RoninError(f"the ground truth spans {gt_span:g} time units against the trajectory's "
-                             f"{traj_span:.1f} s: its time looks like {unit}", path=name,
+                             f"{traj_span:.1f} s: its time looks like {unit}", path=gt_path or name,
                              hint=f"Divide its time by {ratio:g}")
         if gt_span > 0 and 0.5 * ratio < traj_span / gt_span < 2 * ratio:
             raise RoninError(f"the trajectory spans {traj_span:g} time units against the ground truth's "
@@ -314,10 +316,11 @@ def evaluate_pred_path(pred: str, gt_path: str, config: PredictConfig, align: st
     trajectory = read_trajectory(pred)
     if trajectory is not None:
         time_s, xy, note = trajectory
-        return evaluate_trajectory(sequence_name(pred), time_s, xy, gt_t0, gt, align, "trajectory", (note,))
+        return evaluate_trajectory(sequence_name(pred), time_s, xy, gt_t0, gt, align, "trajectory", (note,),
+                                   gt_path=gt_path)
     traj = predict(read_log(pred, fmt, max_gap_s=max_gap_s), config)
     return evaluate_trajectory(sequence_name(pred), traj.time_s, traj.xy_m, gt_t0, gt, align, traj.method,
-                               traj.notes, traj.heading_rad, traj.device_heading_rad)
+                               traj.notes, traj.heading_rad, traj.device_heading_rad, gt_path=gt_path)
 
 
 def read_list(list_path: str) -> list[str]:

@@ -135,7 +135,7 @@ def test_evaluate_checks_the_ground_truth_clock(tmp_path, sim_files):
     in_ms = tmp_path / "ms.csv"
     gt.assign(time_s=gt.time_s * 1000).to_csv(in_ms, index=False)
     _one_line_error(_invoke("evaluate", sim_files["csv"], "--gt", in_ms, "--method", "pdr", "--no-heading"),
-                    "milliseconds")
+                    "milliseconds", "ms.csv")      # names the ground-truth file, the one to fix
 
 
 @pytest.mark.parametrize("args,fragment", [(("--start", "nan,inf"), "finite"), (("--max-gap", "nan"), "positive"),
