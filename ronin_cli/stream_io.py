@@ -99,7 +99,7 @@ def run_stream(source: str, model: str | None, orientation: str | None, stride: 
                 raise not_a_row(*short)
             fields = line.strip().split(",")
             try:
-                batch.append([float(fields[i]) for i in index])
+                batch.append([float(fields[i].strip().strip("\"")) for i in index])
             except (ValueError, IndexError):
                 if len(fields) >= len(columns):
                     raise not_a_row(number, line) from None

@@ -49,6 +49,17 @@ def test_ronin_csv_header_quoted_or_upper_case_reads_the_same(sim_files, tmp_pat
     traj = tmp_path / "traj.csv"
     pd.DataFrame({"TIME_S": gt.TIME_S, "X_M": gt.X_M, "Y_M": gt.Y_M}).to_csv(traj, index=False)
     assert read_trajectory(str(traj)) is not None
+    # ronin stream parses lines itself: quoted values too
+    from click.testing import CliRunner
+
+    from ronin_cli.cli import cli
+    from tests.conftest import make_onnx_model
+
+    model = make_onnx_model(tmp_path / "m.onnx")
+    streamed = [CliRunner().invoke(cli, ["stream", str(path), "--model", str(model), "--orientation", "device"])
+                for path in (sim_files["csv"], quoted)]
+    assert all(r.exit_code == 0 for r in streamed), streamed[1].output
+    assert streamed[0].stdout == streamed[1].stdout and streamed[0].stdout.count("\n") > 10
 
 
 def test_ronin_csv_without_orientation(tmp_path):
