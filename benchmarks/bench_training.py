@@ -1,6 +1,7 @@
 """Training throughput: a step with data loading vs the same step on a batch already in memory.
 
     python benchmarks/bench_training.py [--arch resnet] [--steps 30] [--config configs/resnet_oxiod.toml]
+        [--precision fp32|bf16|both]
 
 "with data" = draw window starts, gather the windows from the strided view, build targets,
 random HACF rotation, forward, backward, Adam step. "bare" = forward, backward, Adam step on one
@@ -22,7 +23,7 @@ from torch import nn
 from ronin_training.config import load_config
 from ronin_training.data import WindowBank, load_sequences, read_names
 from ronin_training.models import build_model
-from ronin_training.train import predict_mean_velocity, random_hacf, target_span
+from ronin_training.train import predict_mean_velocity, random_hacf, target_span, training_precision
 
 
 def main() -> None:
@@ -32,6 +33,8 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=30)
     parser.add_argument("--synthetic", action="store_true")
     parser.add_argument("--threads", type=int, default=0)
+    parser.add_argument("--precision", default="fp32", choices=["fp32", "bf16", "both"],
+                        help="the step's autocast (optim.precision); both: fp32 and bf16 bare steps interleaved")
     args = parser.parse_args()
     if args.threads:
         torch.set_num_threads(args.threads)
@@ -60,8 +63,11 @@ def main() -> None:
     batch = config.optim.batch_size
     fixed_x, fixed_y = (torch.from_numpy(a) for a in bank.batch(starts[:batch], span))
 
-    def step(x, y):
-        loss = nn.functional.mse_loss(predict_mean_velocity(model, x, span), y)
+    precision = "fp32" if args.precision == "both" else args.precision
+
+    def step(x, y, precision=precision):
+        with training_precision(precision):
+            loss = nn.functional.mse_loss(predict_mean_velocity(model, x, span), y)
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
         optimizer.step()
@@ -75,13 +81,19 @@ def main() -> None:
     def bare():
         step(fixed_x, fixed_y)
 
+    def bare_bf16():
+        step(fixed_x, fixed_y, "bf16")
+
+    steps = [("with data", with_data), ("bare", bare)]
+    if args.precision == "both":
+        steps.append(("bare bf16", bare_bf16))
     for _ in range(3):
-        with_data()
-        bare()
-    timings = {"with data": [], "bare": []}
+        for _, fn in steps:
+            fn()
+    timings: dict[str, list[float]] = {name: [] for name, _ in steps}
     block = 5
     for _ in range(max(1, args.steps // block)):
-        for name, fn in (("with data", with_data), ("bare", bare)):
+        for name, fn in steps:
             tick = time.perf_counter()
             for _ in range(block):
                 fn()
@@ -100,6 +112,8 @@ def main() -> None:
         print(f"  {name:<10} {seconds * 1000:8.1f} ms/step  {batch / seconds:8.0f} windows/s")
     print(f"  loading alone {np.median(loading) * 1000:6.2f} ms/batch")
     print(f"  ratio with-data / bare throughput: {per_step['bare'] / per_step['with data']:.3f}")
+    if "bare bf16" in per_step:
+        print(f"  bf16 autocast / fp32 throughput (bare steps): {per_step['bare'] / per_step['bare bf16']:.3f}")
 
 
 if __name__ == "__main__":

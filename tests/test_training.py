@@ -70,7 +70,8 @@ def test_config_defaults_overrides_and_roundtrip(tmp_path):
     # every key and type checked at load, before any data is read; no torch needed for that
     for bad, fragment in (("optim.lr=1e-4x", "lr must be a number"), ("run.outdir='x'", r"\[run\]"),
                           ("model.blocks=[1,'a']", "list of integers"), ("optim.mirror=1", "true or false"),
-                          ("model.arch='gru'", "unknown architecture")):
+                          ("model.arch='gru'", "unknown architecture"),
+                          ("optim.precision='fp16'", "precision must be one of fp32, bf16")):
         with pytest.raises(ConfigError, match=fragment):
             load_config(None, (bad,))
 
@@ -147,7 +148,8 @@ def test_random_hacf_rotates_inputs_and_targets_together():
                                         ("lstm", ('model.frame="device_heading"', "optim.latent_parts=4",
                                                   "optim.heading_dropout=0.5", "optim.mirror=true",
                                                   "optim.speed_augment=1.8")),
-                                        ("ionet", ("model.ionet_units=16", "optim.mirror=true"))])
+                                        ("ionet", ("model.ionet_units=16", "optim.mirror=true")),
+                                        ("resnet", ('optim.precision="bf16"',))])
 def test_train_resume_and_export(tiny_dataset, tmp_path, arch, extra):
     from click.testing import CliRunner
 
@@ -520,3 +522,20 @@ def test_mixed_in_dataset_joins_training_only(tiny_dataset, tmp_path):
     with pytest.raises(ConfigError, match="go together"):
         train(_tiny_config(tiny_dataset, tmp_path / "bad", "resnet", f'data.mix_root="{other}"'),
               log=lambda *_: None)
+
+
+def test_bf16_precision_runs_the_forward_in_bfloat16_and_keeps_fp32_weights():
+    from ronin_training.train import training_precision
+
+    torch.manual_seed(0)
+    model = RoninResNet(ModelConfig(base_channels=8, fc_units=16, window=50))
+    model.eval()
+    x = torch.randn(4, 6, 50)
+    with training_precision("bf16"):
+        low = model(x)
+    with training_precision("fp32"):
+        full = model(x)
+    assert low.dtype == torch.bfloat16 and full.dtype == torch.float32
+    assert all(p.dtype == torch.float32 for p in model.parameters())
+    # bfloat16 keeps 8 bits of mantissa: the same outputs to about 1 %
+    torch.testing.assert_close(low.float(), full, rtol=0.05, atol=0.02)

@@ -108,6 +108,10 @@ class OptimConfig:
     # error bends every later metre of the path, a length error only its own window.
     polar_heading_weight: float = 10.0
     threads: int = 0                                    # torch threads; 0 = torch's default
+    # "bf16": forward and loss under CPU autocast to bfloat16 (weights, gradients and the Adam step
+    # stay fp32; validation stays fp32). Faster where the CPU has bf16 instructions (AVX-512 BF16,
+    # AMX), slower where it has not. "fp32": off.
+    precision: str = "fp32"
     checkpoint_minutes: float = 10.0                    # also checkpoint mid-epoch this often
     keep_epochs: bool = True                            # keep every epoch's weights (for averaging)
 
@@ -124,6 +128,7 @@ ARCH_DEFAULTS = {name: {"model": a.model_defaults, "optim": a.optim_defaults}
                  for name, a in ARCHITECTURES.items()}
 
 RUN_KEYS = ("out_dir",)
+PRECISIONS = ("fp32", "bf16")
 
 
 def _typed(value, default, key: str, where: str):
@@ -216,6 +221,8 @@ def load_config(path: str | None = None, overrides: tuple[str, ...] = (), arch: 
     )
     check_frame(config.model)
     check_latent_parts(config)
+    if config.optim.precision not in PRECISIONS:
+        raise ConfigError(f"[optim] precision must be one of {', '.join(PRECISIONS)}, got {config.optim.precision!r}")
     if config.optim.speed_augment > 1.0 and not ARCHITECTURES[config.model.arch].speed_augment:
         supported = ", ".join(a.name for a in ARCHITECTURES.values() if a.speed_augment)
         raise ConfigError(f"[optim] speed_augment is not implemented for {config.model.arch!r} "

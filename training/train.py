@@ -7,6 +7,7 @@ validation pass, the plateau scheduler, a CSV log line and checkpoints (latest a
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import dataclasses
 import math
@@ -203,6 +204,14 @@ def task_loss(net, bank: WindowBank, starts: np.ndarray, config: TrainConfig, sp
     edges = part_edges(span, parts).tolist()
     part_means = torch.stack([out[:, a:b].mean(dim=1) for a, b in zip(edges[:-1], edges[1:])], dim=1)
     return nn.functional.mse_loss(out.mean(dim=1), y[:, 0]) + nn.functional.mse_loss(part_means, y[:, 1:])
+
+
+def training_precision(precision: str):
+    """The context a training step's forward and loss run in: CPU autocast to bfloat16 for
+    ``"bf16"`` (the backward pass follows the forward's dtypes; parameters stay fp32), else none."""
+    if precision == "bf16":
+        return torch.autocast("cpu", dtype=torch.bfloat16)
+    return contextlib.nullcontext()
 
 
 def predict_mean_velocity(model: nn.Module, x: torch.Tensor, span: int) -> torch.Tensor:
@@ -404,7 +413,8 @@ def _setup(config: TrainConfig, resume: str | None, init: str | None, log,
         step, best_val = state["step"], state["best_val"]
     net = nn.parallel.DistributedDataParallel(model) if ddp.world > 1 else model
     say(f"{config.model.arch}: {parameter_count(model):,} parameters; {len(train_seqs)} train / "
-        f"{len(val_seqs)} val sequences; {train_bank.features.shape[0]:,} train frames")
+        f"{len(val_seqs)} val sequences; {train_bank.features.shape[0]:,} train frames"
+        + ("; bf16 autocast" if config.optim.precision == "bf16" else ""))
     run = TrainingRun(config=config, ddp=ddp, model=model, net=net, optimizer=optimizer, scheduler=scheduler,
                       train_bank=train_bank, val_bank=val_bank,
                       val_starts=_usable(val_bank, val_bank.starts(config.data.val_stride), config), span=span,
@@ -436,7 +446,8 @@ def _run_epoch(run: TrainingRun, epoch: int, progress) -> tuple[float, float, in
     epoch_began, losses, seen = time.time(), [], 0
     for b in range(run.start_batch if epoch == run.start_epoch else 0, n_batches):
         chunk = starts[b * per_rank:(b + 1) * per_rank][ddp.rank::ddp.world]
-        loss = task_loss(run.net, run.train_bank, chunk, config, run.span, augment)
+        with training_precision(config.optim.precision):
+            loss = task_loss(run.net, run.train_bank, chunk, config, run.span, augment)
         run.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         if config.optim.grad_clip > 0:
