@@ -4,7 +4,9 @@
 
 Writes examples/sensor_logger_android.zip, examples/sensor_logger_ios.zip, examples/phyphox.zip,
 examples/getsensordata_logfile.txt (with POSI waypoints every 10 s) and
-examples/sensor_logger_Location.csv (1 Hz GPS fixes of the walk's ground truth): the first 60 s,
+examples/sensor_logger_Location.csv (1 Hz GPS fixes of the walk's ground truth) and
+examples/sensorlog_ios.csv (the iOS app SensorLog's CSV, device motion and the same GPS fixes in
+its location columns): the first 60 s,
 stamped from a 2023 UNIX time. SYNTHETIC, never real people's recordings.
 """
 
@@ -25,6 +27,7 @@ from ronin_cli.io.getsensordata import write_getsensordata  # noqa: E402
 from ronin_cli.io.gps import latlon_to_east_north_m  # noqa: E402
 from ronin_cli.io.phyphox import write_phyphox  # noqa: E402
 from ronin_cli.io.sensor_logger import write_sensor_logger  # noqa: E402
+from ronin_cli.io.sensorlog import write_sensorlog  # noqa: E402
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 
@@ -54,6 +57,8 @@ def main() -> None:
     path = os.path.join(HERE, "sensor_logger_Location.csv")
     location.to_csv(path, index=False, float_format="%.9f")
     print(path)
+    fixes = (walk.t0_s + t, location["latitude"].to_numpy(), location["longitude"].to_numpy())
+    print(write_sensorlog(walk, os.path.join(HERE, "sensorlog_ios.csv"), gps=fixes))
 
 
 if __name__ == "__main__":

@@ -66,6 +66,7 @@ class LogFormat(Choice):
     SENSOR_LOGGER = "sensor-logger"
     PHYPHOX = "phyphox"
     GETSENSORDATA = "getsensordata"
+    SENSORLOG = "sensorlog"
 
 
 class Placement(Choice):

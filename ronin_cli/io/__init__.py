@@ -20,18 +20,19 @@ from ronin_cli.io.phyphox import looks_like_phyphox, read_phyphox
 from ronin_cli.io.ronin_csv import GT_COLUMNS, IMU_COLUMNS, read_ground_truth_csv, read_ronin_csv, read_trajectory_csv
 from ronin_cli.io.ronin_hdf5 import HDF5_MAGIC, read_ronin_hdf5
 from ronin_cli.io.sensor_logger import looks_like_sensor_logger, read_sensor_logger
+from ronin_cli.io.sensorlog import looks_like_sensorlog, read_gps, read_sensorlog
 from ronin_cli.io.table import first_line, header_name, require_file
 from ronin_cli.io.trajectory_formats import looks_like_euroc, looks_like_tum, read_euroc, read_tum
 from ronin_cli.io.validate import validate_log
 
 READERS = {"ronin-csv": read_ronin_csv, "ronin-hdf5": read_ronin_hdf5, "oxiod": read_oxiod,
            "sensor-logger": read_sensor_logger, "phyphox": read_phyphox,
-           "getsensordata": read_getsensordata}
+           "getsensordata": read_getsensordata, "sensorlog": read_sensorlog}
 LOG_FORMATS = tuple(READERS)
 assert LOG_FORMATS == _CHOICES, "ronin_cli.choices.LogFormat must list every reader"
 SUPPORTED = ("ronin CSV (header time_s,gyro_x,...,acc_z[,qw,qx,qy,qz]), RoNIN HDF5 (data.hdf5), "
              "OxIOD (imuN.csv or its folder), Sensor Logger or phyphox (export folder or .zip), "
-             "GetSensorData (logfile .txt)")
+             "GetSensorData (logfile .txt), SensorLog (iOS app, its CSV export)")
 
 
 def detect_format(path: str) -> str:
@@ -69,6 +70,8 @@ def detect_format(path: str) -> str:
             return "phyphox"
         raise RoninError("is a zip file without Gyroscope.csv and an accelerometer file", path=path,
                          hint="Supported zips: Sensor Logger and phyphox exports")
+    if looks_like_sensorlog(path):
+        return "sensorlog"
     line = first_line(path).strip()
     cells = [header_name(c) for c in line.split(",")]
     if "gyro_x" in cells or "acc_x" in cells:
@@ -126,7 +129,8 @@ def read_ground_truth(path: str, gps_max_accuracy_m: float = DEFAULT_MAX_ACCURAC
 
     Accepts a ground-truth CSV (``time_s,x_m,y_m[,z_m]``), a TUM or EuRoC trajectory, an app's GPS
     ``Location.csv`` (Sensor Logger, phyphox: local east-north metres, fixes worse than
-    ``gps_max_accuracy_m`` dropped), a GetSensorData logfile (its POSI waypoints), a RoNIN HDF5
+    ``gps_max_accuracy_m`` dropped), a SensorLog export (its location columns, the same rule), a
+    GetSensorData logfile (its POSI waypoints), a RoNIN HDF5
     file or folder with ``pose/``, an OxIOD sequence folder, or an OxIOD ``viN/tangoN/handN.csv``
     (on the clock of the ``imuN.csv`` beside it, when there is one).
     """
@@ -143,6 +147,8 @@ def read_ground_truth(path: str, gps_max_accuracy_m: float = DEFAULT_MAX_ACCURAC
                 return read_euroc(path)
             if looks_like_tum(path):
                 return read_tum(path)
+            if looks_like_sensorlog(path):
+                return read_gps(path, gps_max_accuracy_m)
             line = first_line(path)
             cells = [header_name(c) for c in line.replace(";", ",").replace("\t", ",").split(",")]
             if any(c.startswith("latitude") for c in cells):
@@ -153,7 +159,7 @@ def read_ground_truth(path: str, gps_max_accuracy_m: float = DEFAULT_MAX_ACCURAC
                 return _oxiod_ground_truth_alone(path)
             raise RoninError("unknown ground-truth format", path=path,
                              hint=f"Expected a CSV with header {','.join(GT_COLUMNS)}[,z_m], TUM, EuRoC, a "
-                             "Location.csv (GPS), a GetSensorData logfile, a RoNIN data.hdf5 with "
+                             "Location.csv (GPS), a GetSensorData logfile or SensorLog export, a RoNIN data.hdf5 with "
                              "pose/tango_pos, or an OxIOD sequence")
     log = read_log(path)
     if log.ground_truth is None:

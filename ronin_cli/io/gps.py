@@ -71,10 +71,20 @@ def read_location_csv(path: str, text: str | None = None,
         t = values[time_ns].to_numpy(dtype=np.float64) * 1e-9     # Sensor Logger: UNIX ns
     else:
         t = values[time_s or time_ns].to_numpy(dtype=np.float64)
-    keep = np.isfinite(t) & np.isfinite(values[lat].to_numpy()) & np.isfinite(values[lon].to_numpy())
+    acc = values[accuracy].to_numpy(dtype=np.float64) if accuracy is not None else None
+    return fixes_to_ground_truth(path, t, values[lat].to_numpy(dtype=np.float64),
+                                 values[lon].to_numpy(dtype=np.float64), acc, max_accuracy_m)
+
+
+def fixes_to_ground_truth(path: str, t: np.ndarray, lat_deg: np.ndarray, lon_deg: np.ndarray,
+                          accuracy_m: np.ndarray | None, max_accuracy_m: float) -> tuple[float, GroundTruth]:
+    """(t0 s, ground truth in east-north metres around the first fix) from (N,) fix times (s),
+    latitudes and longitudes (deg) and horizontal accuracies (m, or None): fixes with a missing
+    value or an accuracy worse than ``max_accuracy_m`` are dropped, repeated times kept once."""
+    keep = np.isfinite(t) & np.isfinite(lat_deg) & np.isfinite(lon_deg)
     notes = []
-    if accuracy is not None:
-        acc = values[accuracy].to_numpy(dtype=np.float64)
+    if accuracy_m is not None:
+        acc = accuracy_m
         good = keep & (acc >= 0) & (acc <= max_accuracy_m)
         dropped = int(keep.sum() - good.sum())
         if dropped:
@@ -87,7 +97,7 @@ def read_location_csv(path: str, text: str | None = None,
         raise RoninError(f"has {int(keep.sum())} usable GPS fix(es)", path=path,
                          hint="Record outdoors for longer, or raise --gps-max-accuracy")
     order = np.argsort(t[keep], kind="stable")
-    t, la, lo = t[keep][order], values[lat].to_numpy()[keep][order], values[lon].to_numpy()[keep][order]
+    t, la, lo = t[keep][order], lat_deg[keep][order], lon_deg[keep][order]
     unique = np.concatenate([[True], np.diff(t) > 0])
     t, la, lo = t[unique], la[unique], lo[unique]
     en = latlon_to_east_north_m(la, lo)

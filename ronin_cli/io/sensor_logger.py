@@ -123,18 +123,19 @@ def _up_error_deg(rot: Rotation, acc_m_s2: np.ndarray) -> float:
     return float(np.degrees(np.arccos(np.clip(mean[2] / max(np.linalg.norm(mean), 1e-9), -1, 1))))
 
 
-def orientation_convention(quat_wxyz: np.ndarray, acc_m_s2: np.ndarray, where: str) -> tuple[np.ndarray, str]:
+def orientation_convention(quat_wxyz: np.ndarray, acc_m_s2: np.ndarray, where: str,
+                           hint: str | None = None) -> tuple[np.ndarray, str]:
     """(device -> world quaternions, note): the given rotation or its inverse, whichever turns the
     (N, 3) specific force to up. Raises when neither does (a wrong component order, a world
-    that is not gravity-aligned)."""
+    that is not gravity-aligned), with ``hint`` (default: Sensor Logger's)."""
     rot = Rotation.from_quat(quat_wxyz, scalar_first=True)
     as_given, inverted = _up_error_deg(rot, acc_m_s2), _up_error_deg(rot.inv(), acc_m_s2)
     if min(as_given, inverted) > MAX_UP_ERROR_DEG:
         raise RoninError(
             f"the orientation's world is not gravity-aligned: the specific force rotated by it points "
             f"{as_given:.0f} deg from up (and {inverted:.0f} deg with the inverse rotation)", path=where,
-            hint="Check the quaternion columns (qw,qx,qy,qz) and the platform in Metadata.csv (iOS "
-                 "negates the acceleration), or use --orientation ahrs")
+            hint=hint or "Check the quaternion columns (qw,qx,qy,qz) and the platform in Metadata.csv (iOS "
+                         "negates the acceleration), or use --orientation ahrs")
     if as_given <= inverted:
         return quat_wxyz, f"orientation: device -> world as given (gravity {as_given:.1f} deg from up)"
     return rot.inv().as_quat(scalar_first=True), (
