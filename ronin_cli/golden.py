@@ -36,7 +36,13 @@ from ronin_cli.errors import RoninError
 
 FORMAT = "ronin-golden-1"
 TOLERANCE = {"features": 1e-4, "windows": 1e-4, "outputs": 1e-4, "velocity_m_s": 1e-4, "xy_m": 1e-3}
-QUANTIZED_OUTPUT_TOLERANCE = 1e-3   # an int8 graph's kernels may differ across CPUs in the last step
+# An int8 graph's integer kernels differ across CPUs: AVX2 multiplies u8 x s8 pairs into saturating
+# 16-bit sums (vpmaddubsw), AVX-512 VNNI accumulates them exactly in 32 bits. Measured (session 14)
+# against vectors written on AVX2, run on a VNNI CPU: outputs up to 5.6e-3 m/s and velocities up to
+# 7.6e-3 m/s apart (light ResNet int8; 1.6e-3 for the ResNet int8), where int8 itself is 1.1e-2 /
+# 2.7e-2 m/s from fp32. So int8 stages get 1e-2 m/s: above both x86 behaviours, below the int8
+# graph's own distance from fp32 (the fp32 models' vectors keep their 1e-4).
+QUANTIZED_OUTPUT_TOLERANCE = 1e-2
 
 
 def golden_path(model_path: str) -> str:

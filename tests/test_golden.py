@@ -65,3 +65,16 @@ def test_verify_names_a_file_that_is_no_model(tmp_path):
     bad.write_text("hello")
     result = CliRunner().invoke(cli, ["verify", str(bad)])
     assert result.exit_code != 0 and "not a ronin model" in result.output
+
+
+def test_an_int8_model_is_held_to_its_cross_cpu_tolerance(tmp_path):
+    """int8 kernels differ across CPUs (AVX2 vs VNNI) by under 1e-2 m/s; 2 cm/s is still caught."""
+    model = shipped_model_path("resnet_int8")
+    if model is None:
+        pytest.skip("no int8 model shipped")
+    vectors = json.loads(open(golden_path(model), encoding="utf-8").read())
+    vectors["trajectory"]["velocity_m_s"][3][0] += 0.02
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(vectors))
+    failed = {c.stage for c in verify(model, str(bad)) if not c.ok}
+    assert failed == {"velocity_m_s"}
