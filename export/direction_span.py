@@ -24,6 +24,12 @@ KEY = PREFIX + "direction_span_s"
 def set_direction_span(path: str, span_s: float) -> None:
     """Set ``ronin.direction_span_s`` of the ONNX file ``path`` to ``span_s`` (validated with the
     rest of its metadata; the file is replaced atomically)."""
+    set_prop(path, KEY, f"{span_s:g}")
+
+
+def set_prop(path: str, key: str, value: str) -> None:
+    """Set the metadata prop ``key`` of the ONNX file ``path`` to ``value``, validated with the rest
+    of its ``ronin.*`` metadata; the graph is untouched and the file replaced atomically."""
     import onnx
     from google.protobuf.message import DecodeError
 
@@ -36,11 +42,11 @@ def set_direction_span(path: str, span_s: float) -> None:
     except DecodeError:
         raise ExportError("not an ONNX model (it does not parse)", path=path) from None
     props = {p.key: p.value for p in model.metadata_props}
-    props[KEY] = f"{span_s:g}"
+    props[key] = value
     try:
         ModelMetadata.from_props(props)
     except ValueError as exc:
-        raise ExportError(f"cannot set {KEY}: {exc}", path=path) from None
+        raise ExportError(f"cannot set {key}: {exc}", path=path) from None
     del model.metadata_props[:]
     for key, value in props.items():
         entry = model.metadata_props.add()

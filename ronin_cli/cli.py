@@ -109,6 +109,12 @@ def _predict_options(func):
                           "(ronin.direction_span_s in its metadata, chosen on validation walks: 10 s "
                           "for the shipped ResNets and LSTM, 0 for the TCN and RIDI; 0 where a "
                           "model has none; models/notes/direction_fusion.md)."),
+        click.option("--speed-floor", "speed_floor", type=click.FloatRange(min=0.0, max=1.5), default=None,
+                     metavar="RATIO",
+                     help="Where steps are steady (4 or more in 4 s, 0.3-1.2 s apart), raise a velocity "
+                          "network's speed to at least RATIO x the step speed (0.67 m x cadence), its "
+                          "direction kept; 0 = off. Default: the model's own (ronin.speed_floor; off "
+                          "where it has none; models/notes/speed_floor.md)."),
     ]
     for option in reversed(options):
         func = option(func)
@@ -128,13 +134,13 @@ def _heading_choice(flag: bool | None, heading_model: str | None) -> str:
 
 
 def _config(model, methods, orientation, stride, threads, start=(0.0, 0.0), heading="auto",
-            direction_span_s=None):
+            direction_span_s=None, speed_floor=None):
     from ronin_cli.predict import PredictConfig, default_method
 
     chosen = list(methods) or (["model"] if model else [default_method()])
     return [PredictConfig(method=m, model=model if m == "model" else None, stride=stride,
                           threads=threads, orientation=orientation, start_xy_m=start, heading=heading,
-                          direction_span_s=direction_span_s)
+                          direction_span_s=direction_span_s, speed_floor=speed_floor)
             for m in chosen]
 
 
@@ -178,7 +184,7 @@ def _executor(jobs: int, scheduler: str | None):
 @_executor_options
 @_predict_options
 def predict(logs, output, output_format, start, plot_path, quiet, chunked, jobs, scheduler, model, methods, fmt,
-            orientation, stride, threads, max_gap_s, heading_flag, heading_model, direction_span_s):
+            orientation, stride, threads, max_gap_s, heading_flag, heading_model, direction_span_s, speed_floor):
     """Predict the trajectory of each IMU log in LOGS.
 
     A log is a ronin CSV, a RoNIN data.hdf5 (or its folder), an OxIOD imuN.csv (or its folder),
@@ -198,7 +204,7 @@ def predict(logs, output, output_format, start, plot_path, quiet, chunked, jobs,
     _check_max_gap(max_gap_s)
     executor = _executor(jobs, scheduler)
     config = _config(model, methods, orientation, stride, threads, _parse_start(start),
-                     _heading_choice(heading_flag, heading_model), direction_span_s)[0]
+                     _heading_choice(heading_flag, heading_model), direction_span_s, speed_floor)[0]
     if len(logs) > 1:
         _predict_many(list(logs), output, output_format, plot_path, quiet, config, fmt, max_gap_s, executor)
         return
@@ -244,6 +250,9 @@ def _predict_chunked(log, output, output_format, plot_path, quiet, config, fmt, 
     if plot_path or heading_flag or output == "-" or output_format == "tum" or (fmt and fmt != "ronin-csv"):
         raise click.BadParameter("--chunked writes a trajectory CSV file from a ronin CSV log (no --plot, "
                                  "--heading, stdout or TUM)", param_hint="--chunked")
+    if config.speed_floor:
+        raise click.BadParameter("--chunked does not apply the speed floor (it needs the steps around "
+                                 "each frame); leave --speed-floor out", param_hint="--speed-floor")
     check_output_path(output, (log,))
     done = predict_csv_chunked(log, output, config.model, config.orientation, config.stride,
                                config.threads, config.start_xy_m, direction_span_s=config.direction_span_s)
@@ -350,7 +359,7 @@ def _format_means(by_method: dict) -> str:
 @_predict_options
 def evaluate(pred, gt_path, list_path, align, json_path, report_dir, sync_gt, gps_max_accuracy, quiet, jobs,
              scheduler, model, methods, fmt, orientation, stride, threads, max_gap_s, heading_flag, heading_model,
-             direction_span_s):
+             direction_span_s, speed_floor):
     """Score trajectories against ground truth with the paper's metrics.
 
     \b
@@ -382,7 +391,8 @@ def evaluate(pred, gt_path, list_path, align, json_path, report_dir, sync_gt, gp
             raise RoninError("the report folder is an input", path=report_dir)
         _require_matplotlib()
     configs = _config(model, methods, orientation, stride, threads,
-                      heading=_heading_choice(heading_flag, heading_model), direction_span_s=direction_span_s)
+                      heading=_heading_choice(heading_flag, heading_model), direction_span_s=direction_span_s,
+                      speed_floor=speed_floor)
     executor = _executor(jobs, scheduler)
     if (jobs > 1 or scheduler) and not list_path:
         raise click.BadParameter("--jobs / --scheduler spread the sequences of --list", param_hint="--jobs")

@@ -15,6 +15,7 @@ from ronin_cli.core.frame import HEADING_FRAMES, Frame, device_heading_rad, to_w
 from ronin_cli.core.integrate import integrate_velocity, velocity_from_positions
 from ronin_cli.core.orientation import ORIENTATIONS, choose_orientation  # noqa: F401 - re-exported
 from ronin_cli.core.resample import interp_angle
+from ronin_cli.core.speed_floor import SpeedFloorConfig, apply_speed_floor, step_speed_floor
 from ronin_cli.errors import RoninError
 from ronin_cli.imulog import ImuLog
 from ronin_cli.inference.model import ModelInfo
@@ -39,6 +40,9 @@ class PredictConfig:
         network's offset from it averaged over this many seconds (``core.direction``); 0 = the
         network's own direction; None = the model's own recommendation (``ronin.direction_span_s``
         in its metadata, chosen on validation data at export; 0 where it has none).
+    speed_floor: a velocity model's speed is raised to this fraction of the step speed where
+        steps are steady (``core.speed_floor``); 0 = off; None = the model's own
+        (``ronin.speed_floor``; off where it has none).
     """
 
     method: str = "model"
@@ -52,6 +56,7 @@ class PredictConfig:
     pdr: PdrConfig = field(default_factory=PdrConfig)
     heading: str = "auto"
     direction_span_s: float | None = None
+    speed_floor: float | None = None
 
 
 @dataclass(frozen=True)
@@ -139,6 +144,13 @@ def _predict(log: ImuLog, config: PredictConfig) -> Trajectory:
                 velocity = fuse_direction(velocity, quat, rate, span, model.info.window, frame)
                 notes.append(f"walking direction: the device heading plus the network's offset from it "
                              f"averaged over {span:g} s (--direction-span 0: the network's own)")
+            ratio = model.info.speed_floor if config.speed_floor is None else config.speed_floor
+            if ratio > 0:
+                floor_config = SpeedFloorConfig(ratio=ratio)
+                floor = step_speed_floor(t, uniform.acc_m_s2, floor_config)
+                velocity, raised = apply_speed_floor(t, velocity, floor, floor_config)
+                notes.append(f"speed floor: {ratio:g} x the step speed where steps are steady; raised the "
+                             f"speed on {100 * raised:.1f} % of the frames (--speed-floor 0: off)")
         timings["infer"] = time.perf_counter() - tick
         tick = time.perf_counter()
         xy = integrate_velocity(t, velocity, config.start_xy_m)

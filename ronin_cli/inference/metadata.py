@@ -21,6 +21,7 @@ REQUIRED_KEYS = ("task", "architecture", "sample_rate_hz", "window", "stride", "
 # Bounds on what a model's metadata may make the runtime allocate or do.
 RATE_RANGE_HZ = (1.0, 2000.0)
 MAX_DIRECTION_SPAN_S = 3600.0
+MAX_SPEED_FLOOR = 1.5           # of the step speed
 MAX_WINDOW = 100_000
 
 
@@ -43,6 +44,8 @@ class ModelMetadata:
     # The walking-direction fusion this model was measured best with (``core.direction``, seconds;
     # None: not set, the runtime uses the network's own direction).
     direction_span_s: float | None = None
+    # The step-counting speed floor (``core.speed_floor``: a fraction of the step speed; None or 0: off).
+    speed_floor: float | None = None
     extra: tuple[tuple[str, str], ...] = ()   # any other ronin.* key, kept as read
 
     def to_props(self) -> dict[str, str]:
@@ -101,6 +104,16 @@ class ModelMetadata:
                 raise ValueError(f"direction_span_s {meta['direction_span_s']} is outside 0-{MAX_DIRECTION_SPAN_S:g} s")
             if meta["task"] != "velocity":
                 raise ValueError("direction_span_s is defined for velocity models only")
+        floor = None
+        if "speed_floor" in meta:
+            try:
+                floor = float(meta["speed_floor"])
+            except ValueError:
+                raise ValueError("speed_floor is not a number") from None
+            if not 0.0 <= floor <= MAX_SPEED_FLOOR:  # also false for NaN
+                raise ValueError(f"speed_floor {meta['speed_floor']} is outside 0-{MAX_SPEED_FLOOR:g}")
+            if meta["task"] != "velocity":
+                raise ValueError("speed_floor is defined for velocity models only")
         known = {f.name for f in fields(cls)}
         parameters = meta.get("parameters")
         return cls(
@@ -110,5 +123,5 @@ class ModelMetadata:
             channel_units=tuple(c.strip() for c in meta.get("channel_units", ",".join(CHANNEL_UNITS)).split(",")),
             output_units=meta.get("output_units", ""),
             parameters=int(parameters) if parameters and parameters.isdigit() else None,
-            orientation=meta.get("orientation", ""), direction_span_s=span,
+            orientation=meta.get("orientation", ""), direction_span_s=span, speed_floor=floor,
             extra=tuple(sorted((k, v) for k, v in meta.items() if k not in known)))

@@ -55,6 +55,7 @@ class ModelInfo:
     dynamic_length: bool = False   # the input's time axis is symbolic: any length runs
     fixed_batch: int | None = None  # the graph's batch size when it is not symbolic
     direction_span_s: float = 0.0  # the walking-direction fusion the model recommends (0: its own)
+    speed_floor: float = 0.0       # the step-counting speed floor it records (0: off)
 
 
 @dataclass
@@ -114,5 +115,5 @@ def _parse_info(path: str, props: dict[str, str], session) -> ModelInfo:
         input_name=inputs[0].name, output_name=outputs[0].name,
         metadata={k: v for k, v in props.items() if k.startswith(PREFIX)},
         dynamic_length=not isinstance(shape[2], int), fixed_batch=fixed_batch,
-        direction_span_s=meta.direction_span_s or 0.0,
+        direction_span_s=meta.direction_span_s or 0.0, speed_floor=meta.speed_floor or 0.0,
     )
