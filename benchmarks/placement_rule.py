@@ -156,6 +156,7 @@ def main() -> None:
             parser.error(f"model not found: {model}")
     os.makedirs(os.path.join(REPO, args.out), exist_ok=True)
     if not os.path.isfile(os.path.join(REPO, args.pdr)):
+        os.makedirs(os.path.dirname(os.path.join(REPO, args.pdr)), exist_ok=True)   # a fresh runs/
         _run([*RONIN, "evaluate", "--gt", "../shared/oxiod", "--list", "../shared/oxiod/splits/val.txt",
               "--method", "pdr", "--no-heading", "-q", "--json", args.pdr], os.path.join(args.out, "pdr.log"))
     with open(os.path.join(REPO, args.pdr)) as f:
