@@ -31,17 +31,20 @@ def main() -> None:
     ap.add_argument("--limit", type=float, default=15.0, help="percent of frames, clause (f)")
     args = ap.parse_args()
     config = PredictConfig(method="model", model=args.model, heading="off", threads=1)
-    fractions = []
+    fractions: list[float] = []
+    frames: list[int] = []
     for name in read_list(args.list):
         traj = predict(read_log(os.path.join(args.root, name)), config)
         found = [float(m.group(1)) for n in traj.notes for m in [RAISED.search(n)] if m]
         if not found:
             sys.exit(f"{args.model} applies no speed floor (no note on {name})")
         fractions.append(found[0])
+        frames.append(traj.time_s.shape[0])
         print(f"{name:32s} raised on {found[0]:5.1f} % of the frames", flush=True)
     mean = sum(fractions) / len(fractions)
-    print(f"mean {mean:.1f} % of the frames; clause (f) (at most {args.limit:g} %): "
-          f"{'holds' if mean <= args.limit else 'fails'}")
+    pooled = sum(f * n for f, n in zip(fractions, frames)) / sum(frames)
+    print(f"mean over the walks {mean:.1f} % of the frames (pooled over all frames {pooled:.1f} %); clause (f) "
+          f"(at most {args.limit:g} %): {'holds' if max(mean, pooled) <= args.limit else 'fails'}")
 
 
 if __name__ == "__main__":
