@@ -35,6 +35,18 @@ def test_device_motion_reads_as_the_same_walk(walk, tmp_path, sep, rows_per_samp
     assert np.mean(to_world(log.acc_m_s2, log.quat_wxyz)[:, 2]) == pytest.approx(9.8, abs=0.3)
     assert abs(log.t0_s - UNIX_T0) < 2e-3          # loggingTime is written to the millisecond
     assert any("repeated sample" in n for n in log.notes) == (rows_per_sample > 1)
+    assert not any("no UTC offset" in n for n in log.notes)
+
+
+def test_logging_time_without_a_utc_offset_is_read_as_utc_and_said(walk, tmp_path):
+    path = tmp_path / "log.csv"
+    write_sensorlog(walk, str(path))
+    frame = pd.read_csv(path, dtype=str)
+    frame["loggingTime(txt)"] = frame["loggingTime(txt)"].str[:-6]           # drop "+01:00"
+    frame.to_csv(tmp_path / "naive.csv", index=False)
+    log = read_log(str(tmp_path / "naive.csv"))
+    assert abs(log.t0_s - (UNIX_T0 + 3600.0)) < 2e-3                        # local time taken as UTC
+    assert any("no UTC offset" in n for n in log.notes)
 
 
 def test_attitude_from_euler_angles_or_inverted_quaternion(walk, tmp_path):

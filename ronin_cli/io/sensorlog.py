@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import io
 import os
+import re
 
 import numpy as np
 import pandas as pd
@@ -173,15 +174,19 @@ def _unix_offset_s(table: _Table, time_name: str) -> tuple[float, str]:
     """(UNIX seconds minus sensor-clock seconds, note), from ``loggingTime(txt)``; 0 without it."""
     if LOGGING_TIME not in table.columns:
         return 0.0, "clock: seconds since the phone's reboot (no loggingTime column: GPS cannot be paired)"
-    stamps = pd.to_datetime(table.frame[table.columns[LOGGING_TIME]].str.strip(), utc=True, errors="coerce",
-                            format="ISO8601")
+    text = table.frame[table.columns[LOGGING_TIME]].str.strip()
+    stamps = pd.to_datetime(text, utc=True, errors="coerce", format="ISO8601")
     sensor = table.numbers((time_name,))[:, 0]
     unix = (stamps - pd.Timestamp(0, tz="UTC")).dt.total_seconds().to_numpy(dtype=np.float64)
     ok = np.isfinite(unix) & np.isfinite(sensor)
     if ok.sum() < 2:
         return 0.0, "clock: seconds since the phone's reboot (loggingTime does not parse: GPS cannot be paired)"
     offset = float(np.median(unix[ok] - sensor[ok]))
-    return offset, "clock: UNIX time from loggingTime (median offset to the sensor clock)"
+    note = "clock: UNIX time from loggingTime (median offset to the sensor clock)"
+    first = text.iloc[int(np.argmax(ok))]
+    if not first.endswith("Z") and not re.search(r"[+-]\d\d:?\d\d$", first):
+        note += "; its times carry no UTC offset and are read as UTC (GPS pairing is off by the time zone if not)"
+    return offset, note
 
 
 def read_sensorlog(path: str) -> ImuLog:
