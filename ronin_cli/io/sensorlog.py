@@ -285,7 +285,7 @@ def write_sensorlog(log: ImuLog, path: str, *, device_motion: bool = True, rows_
     since_boot = np.char.mod("%.6f", unix - (log.t0_s - 5000.0 if boot_unix_s is None else boot_unix_s))
     table: dict[str, np.ndarray] = {}
     local = pd.to_datetime(unix + 3600.0, unit="s")        # the app writes local time with its offset
-    table["loggingTime(txt)"] = np.array([f"{s[:-3]}+01:00" for s in local.strftime("%Y-%m-%dT%H:%M:%S.%f")])
+    table["loggingTime(txt)"] = (local.strftime("%Y-%m-%dT%H:%M:%S.%f").str[:-3] + "+01:00").to_numpy()
     table["loggingSample(N)"] = np.arange(unix.shape[0])
     table["identifierForVendor(txt)"] = np.full(unix.shape[0], "SIMULATED-0000")
     if gps is not None:
