@@ -69,6 +69,9 @@ def predict_csv_chunked(path: str, output: str, model: str | None, orientation: 
                     predictor = StreamingPredictor(model, orientation=mode, stride=stride, threads=threads,
                                                    start_xy_m=start_xy_m, block_frames=chunk_rows,
                                                    direction_span_s=direction_span_s)
+                    if predictor.info.speed_floor > 0:
+                        notes.append(f"the model records a speed floor ({predictor.info.speed_floor:g}); "
+                                     "--chunked does not apply it")
                 try:
                     values = block[used].to_numpy(dtype=np.float64)
                 except ValueError:

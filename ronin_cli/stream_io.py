@@ -58,6 +58,9 @@ def run_stream(source: str, model: str | None, orientation: str | None, stride: 
         index = [columns.index(c) for c in used]
         predictor = StreamingPredictor(model, orientation=mode, stride=stride, start_xy_m=start_xy_m,
                                        direction_span_s=direction_span_s)
+        if predictor.info.speed_floor > 0:
+            sys.stderr.write(f"note: the model records a speed floor ({predictor.info.speed_floor:g}); a stream "
+                             "does not apply it (it needs the steps around each frame)\n")
         out.write("time_s,x_m,y_m,vx_m_s,vy_m_s\n")
         out.flush()
         rows = 0

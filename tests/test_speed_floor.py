@@ -87,3 +87,6 @@ def test_a_model_records_its_floor_and_the_flag_overrides_it(tmp_path):
     chunked = runner.invoke(cli, ["predict", log, "-o", str(tmp_path / "c.csv"), "--model", model, "--chunked",
                                   "--speed-floor", "0.5"])
     assert chunked.exit_code != 0 and "speed floor" in chunked.output
+    for command in (["predict", log, "-o", str(tmp_path / "c.csv"), "--chunked"], ["stream", log]):
+        result = runner.invoke(cli, [*command, "--model", model, "--orientation", "device"])
+        assert result.exit_code == 0 and "does not apply it" in result.output, result.output
