@@ -177,6 +177,12 @@ def test_placement_mix_plot_draws_the_entries_and_refuses_a_malformed_one(tmp_pa
     bad = subprocess.run([sys.executable, script, "--entry", f"a={val}", "-o", str(png)],
                          capture_output=True, text=True)
     assert bad.returncode == 2 and "LABEL=VAL_JSON,FUSION_JSON" in bad.stderr
+    numbers = subprocess.run([sys.executable, script, "--numbers", "c=1.5,1.7,6,30,29,31,7", "--pdr-numbers",
+                              "2.3,2.47", "-o", str(png)], capture_output=True, text=True)
+    assert numbers.returncode == 0, numbers.stderr
+    short = subprocess.run([sys.executable, script, "--numbers", "c=1.5,1.7,6", "-o", str(png)],
+                           capture_output=True, text=True)
+    assert short.returncode == 2 and "LABEL=ATE,RTE,READING" in short.stderr
 
 
 def test_model_card_sections_keep_their_images(tmp_path):
