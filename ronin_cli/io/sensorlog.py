@@ -32,7 +32,6 @@ the log's clock: the same file is its own ground truth for ``ronin evaluate --gt
 
 from __future__ import annotations
 
-import io
 import os
 import re
 
@@ -85,34 +84,51 @@ def looks_like_sensorlog(path: str) -> bool:
     return _separator(line) is not None
 
 
+NUMERIC = (MOTION_TIME, *MOTION_GYRO, *MOTION_USER, *MOTION_GRAVITY, *MOTION_QUAT, *MOTION_EULER, *MOTION_MAG,
+           ACC_TIME, *RAW_ACC, GYRO_TIME, *RAW_GYRO, GPS_TIME, GPS_LAT, GPS_LON, GPS_ACCURACY)
+
+
 class _Table:
-    """The export's columns by base name (the unit kept for the ones that need it)."""
+    """The export's columns this reader knows, by base name: numbers as float64 (NaN where a row
+    has no sample), ``loggingTime`` as text. The dozens of other columns are never parsed."""
 
     def __init__(self, path: str):
+        from ronin_cli.io.table import first_line, last_line_cut_short
+
         require_file(path)
-        with open(path, encoding="utf-8-sig", errors="replace") as handle:
-            text = handle.read()
-        header = text.splitlines()[0] if text else ""
+        header = first_line(path).lstrip("\ufeff")
         sep = _separator(header)
         if sep is None:
             raise RoninError("is not a SensorLog export (no sensor timestamp and IMU columns in the header)",
                              path=path)
+        self.path, self.notes = path, []
+        self.columns: dict[str, str] = {}
+        for cell in header.split(sep):
+            self.columns.setdefault(_base(cell), cell)
+        numeric = [self.columns[n] for n in NUMERIC if n in self.columns]
+        options = {"sep": sep, "skipinitialspace": True, "encoding": "utf-8-sig", "encoding_errors": "replace"}
+        rows = None
+        if last_line_cut_short(path, sep):
+            # a logger stopped mid-write: the last line's cells may be cut mid-number
+            with open(path, "rb") as handle:
+                rows = sum(1 for line in handle if line.strip()) - 2
+            self.notes.append("dropped the last row: cut short, as when a logger stops mid-write")
         try:
-            frame = pd.read_csv(io.StringIO(text), sep=sep, dtype=str, keep_default_na=False,
-                                skipinitialspace=True)
+            frame = pd.read_csv(path, usecols=numeric, dtype=np.float64, nrows=rows, **options)
+        except ValueError:       # a cell that is not a number: find it to name it
+            frame = pd.read_csv(path, usecols=numeric, dtype=str, keep_default_na=False, nrows=rows, **options)
+            values = frame.apply(lambda column: pd.to_numeric(column.str.strip(), errors="coerce"))
+            text = values.isna().to_numpy() & (frame.apply(lambda column: column.str.strip()) != "").to_numpy()
+            row, col = (int(v[0]) for v in np.nonzero(text)) if text.any() else (0, 0)
+            raise RoninError(f"non-numeric value {frame.iat[row, col].strip()!r} in column '{frame.columns[col]}' "
+                             f"at data row {row + 1}", path=path, hint="Every sensor cell must be a number") from None
         except pd.errors.ParserError as exc:
             raise RoninError(f"cannot parse as CSV ({str(exc).splitlines()[0]})", path=path) from None
-        self.path = path
-        self.notes: list[str] = []
-        lines = [line for line in text.splitlines() if line.strip()]
-        if len(lines) > 2 and len(lines[-1].split(sep)) < len(header.split(sep)):
-            frame = frame.iloc[:-1]      # a logger stopped mid-write: its cells may be cut mid-number
-            self.notes.append(f"dropped the last row: cut short ({len(lines[-1].split(sep))} of "
-                              f"{len(header.split(sep))} cells), as when a logger stops mid-write")
         self.frame = frame
-        self.columns: dict[str, str] = {}
-        for cell in frame.columns:
-            self.columns.setdefault(_base(cell), cell)
+        self.logging_time = None
+        if LOGGING_TIME in self.columns:
+            self.logging_time = pd.read_csv(path, usecols=[self.columns[LOGGING_TIME]], dtype=str,
+                                            keep_default_na=False, nrows=rows, **options).iloc[:, 0].str.strip()
 
     def has(self, *names: str) -> bool:
         return all(n in self.columns for n in names)
@@ -122,15 +138,8 @@ class _Table:
         return cell.split("(", 1)[1].rstrip(")").strip() if "(" in cell else ""
 
     def numbers(self, names: tuple[str, ...]) -> np.ndarray:
-        """(rows, len(names)) float64; empty cells (no sample on that row) are NaN, text is an error."""
-        block = self.frame[[self.columns[n] for n in names]].apply(lambda s: s.str.strip())
-        values = block.apply(lambda s: pd.to_numeric(s, errors="coerce"))
-        text = values.isna().to_numpy() & (block != "").to_numpy()
-        if text.any():
-            row, col = (int(v[0]) for v in np.nonzero(text))
-            raise RoninError(f"non-numeric value {block.iat[row, col]!r} in column '{block.columns[col]}' at "
-                             f"data row {row + 1}", path=self.path, hint="Every sensor cell must be a number")
-        return values.to_numpy(dtype=np.float64)
+        """(rows, len(names)) float64; NaN where a row has no sample."""
+        return self.frame[[self.columns[n] for n in names]].to_numpy(dtype=np.float64)
 
 
 def _samples(table: _Table, time_name: str, names: tuple[str, ...],
@@ -172,9 +181,9 @@ def _acc_scale(table: _Table, name: str, values: np.ndarray, what: str) -> tuple
 
 def _unix_offset_s(table: _Table, time_name: str) -> tuple[float, str]:
     """(UNIX seconds minus sensor-clock seconds, note), from ``loggingTime(txt)``; 0 without it."""
-    if LOGGING_TIME not in table.columns:
+    if table.logging_time is None:
         return 0.0, "clock: seconds since the phone's reboot (no loggingTime column: GPS cannot be paired)"
-    text = table.frame[table.columns[LOGGING_TIME]].str.strip()
+    text = table.logging_time
     stamps = pd.to_datetime(text, utc=True, errors="coerce", format="ISO8601")
     sensor = table.numbers((time_name,))[:, 0]
     unix = (stamps - pd.Timestamp(0, tz="UTC")).dt.total_seconds().to_numpy(dtype=np.float64)

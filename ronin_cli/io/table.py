@@ -90,10 +90,10 @@ def read_numeric_csv(path: str, *, header: bool, min_rows: int = 2,
     return list(frame.columns), frame.to_numpy(dtype=np.float64)
 
 
-def last_line_cut_short(path: str) -> bool:
-    """Whether the last non-empty line of a comma-separated file has fewer cells than its first
+def last_line_cut_short(path: str, sep: str = ",") -> bool:
+    """Whether the last non-empty line of a ``sep``-separated file has fewer cells than its first
     (a logger stopped mid-write)."""
-    return len(_last_line(path).split(",")) < len(first_line(path).split(","))
+    return len(_last_line(path).split(sep)) < len(first_line(path).split(sep))
 
 
 def _last_line(path: str) -> str:
