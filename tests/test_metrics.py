@@ -198,3 +198,23 @@ def test_model_card_sections_keep_their_images(tmp_path):
     text = inline_section(str(section), str(card))
     assert "![a figure](notes/fig.png)" in text and "(https://example.org/a.png)" in text
     assert (card.parent / "notes/fig.png").exists()
+
+
+def test_card_sections_are_replaced_in_place_or_added_before_the_training_log(tmp_path):
+    from ronin_export.card_sections import update_sections
+
+    notes = tmp_path / "models" / "notes"
+    notes.mkdir(parents=True)
+    a, b, c = notes / "a.md", notes / "b.md", notes / "c.md"
+    a.write_text("# A\n\nold a\n\n## A's part\n")
+    b.write_text("# B\n\nb\n")
+    card = tmp_path / "models" / "card.md"
+    card.write_text("# Card\n\nheader\n\n# A\n\nold a\n\n## A's part\n\n# B\n\nb\n\n## Training log\n\n| x |\n")
+    a.write_text("# A\n\nnew a ![f](f.png)\n")
+    c.write_text("# C\n\nc\n")
+    done = update_sections(str(card), [str(a), str(c)])
+    assert done == [f"{a}: replaced", f"{c}: added before '## Training log'"]
+    text = card.read_text()
+    assert "old a" not in text and "A's part" not in text and "new a ![f](notes/f.png)" in text
+    assert text.index("# A") < text.index("# B") < text.index("# C") < text.index("## Training log")
+    assert text.startswith("# Card\n\nheader\n") and text.rstrip().endswith("| x |")
