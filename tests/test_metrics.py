@@ -216,5 +216,5 @@ def test_card_sections_are_replaced_in_place_or_added_before_the_training_log(tm
     assert done == [f"{a}: replaced", f"{c}: added before '## Training log'"]
     text = card.read_text()
     assert "old a" not in text and "A's part" not in text and "new a ![f](notes/f.png)" in text
-    assert text.index("# A") < text.index("# B") < text.index("# C") < text.index("## Training log")
+    assert text.index("\n# A\n") < text.index("\n# B\n") < text.index("\n# C\n") < text.index("## Training log")
     assert text.startswith("# Card\n\nheader\n") and text.rstrip().endswith("| x |")
