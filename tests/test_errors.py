@@ -330,6 +330,15 @@ def test_chunked_and_stream_drop_a_cut_short_last_row_as_predict_does(tmp_path):
     assert chunked.exit_code != 0 and "NaN" in chunked.output and "Traceback" not in chunked.output
 
 
+@pytest.mark.parametrize("content,fragment", [(b'[{"sensor": "Gyroscope", "time": 1, "x": 0}]', "JSON"),
+                                              (b'  {"gyro": []}', "JSON"),
+                                              (b"SQLite format 3\x00" + bytes(100), "SQLite")])
+def test_json_and_sqlite_exports_say_what_they_are(tmp_path, content, fragment):
+    path = tmp_path / "export.json"
+    path.write_bytes(content)
+    _assert_user_error(*_run_predict(path, tmp_path), fragment, "Zipped CSV")
+
+
 def test_damaged_zip_says_so(tmp_path):
     import zipfile
 

@@ -57,6 +57,13 @@ def detect_format(path: str) -> str:
         return "ronin-hdf5"
     if looks_like_getsensordata(path):
         return "getsensordata"
+    if magic[:6] == b"SQLite":
+        raise RoninError("is an SQLite database, not an IMU log", path=path,
+                         hint="Export the recording as CSV (Sensor Logger: Export -> Zipped CSV)")
+    if magic.lstrip()[:1] in (b"[", b"{"):
+        raise RoninError("is a JSON file, not an IMU log the runtime reads", path=path,
+                         hint="Export the recording as CSV (Sensor Logger: Export -> Zipped CSV; "
+                              f"supported: {SUPPORTED})")
     if magic[:2] == b"\x1f\x8b":
         raise RoninError("is gzip-compressed", path=path,
                          hint="Decompress it first (gunzip -k FILE) and pass the file inside")
