@@ -101,6 +101,14 @@ def test_gps_columns_are_the_ground_truth_on_the_log_clock(walk, sim_files, tmp_
     t0, truth = read_ground_truth(path)
     assert t0 == pytest.approx(UNIX_T0, abs=1e-3) and truth.time_s.shape[0] == fixes[0].shape[0]
     np.testing.assert_allclose(truth.pos_m[:, :2], gt.pos_m[step, :2] - gt.pos_m[0, :2], atol=1e-3)
+    # before the first fix the app writes zeros: not a fix at 1970 on the equator
+    frame = pd.read_csv(path, dtype=str)
+    location = [c for c in frame.columns if c.startswith("location")]
+    frame.loc[:299, location] = "0"
+    frame.to_csv(tmp_path / "late_fix.csv", index=False)
+    late_t0, late = read_ground_truth(str(tmp_path / "late_fix.csv"))
+    # rows 0-299 are the first 1.5 s (2 rows a sample): the fix of 0 s is gone, the one of 1 s stays
+    assert late_t0 == pytest.approx(UNIX_T0 + 1.0, abs=1e-3) and late.time_s.shape[0] == fixes[0].shape[0] - 1
     traj = tmp_path / "t.csv"
     runner = CliRunner()
     predicted = runner.invoke(cli, ["predict", path, "-o", str(traj), "--method", "pdr", "--no-heading", "-q"])

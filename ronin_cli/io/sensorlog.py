@@ -275,6 +275,8 @@ def read_gps(path: str, max_accuracy_m: float) -> tuple[float, GroundTruth]:
                          path=path, hint="Enable Location in SensorLog, or pass another ground truth")
     names = (GPS_TIME, GPS_LAT, GPS_LON) + ((GPS_ACCURACY,) if table.has(GPS_ACCURACY) else ())
     data = table.numbers(names)
+    # rows before the first fix carry zeros (or nothing) in the location columns
+    data = data[(data[:, 0] > 0) & ~((data[:, 1] == 0) & (data[:, 2] == 0))]
     accuracy = data[:, 3] if data.shape[1] > 3 else None
     return fixes_to_ground_truth(path, data[:, 0], data[:, 1], data[:, 2], accuracy, max_accuracy_m)
 
