@@ -330,6 +330,28 @@ def test_chunked_and_stream_drop_a_cut_short_last_row_as_predict_does(tmp_path):
     assert chunked.exit_code != 0 and "NaN" in chunked.output and "Traceback" not in chunked.output
 
 
+@pytest.mark.parametrize("damage", ["crc", "header"])
+def test_damaged_entry_inside_a_zip_is_one_line(tmp_path, damage):
+    import zipfile
+
+    whole = tmp_path / "whole.zip"
+    with zipfile.ZipFile(whole, "w", zipfile.ZIP_DEFLATED) as archive:
+        archive.writestr("Gyroscope.csv", "time,seconds_elapsed,z,y,x\n" + "".join(
+            f"{1_700_000_000_000_000_000 + 10_000_000 * i},{i / 100},0.01,0.02,{i % 7 / 100}\n" for i in range(3000)))
+        archive.writestr("TotalAcceleration.csv", "time,seconds_elapsed,z,y,x\n1,0,9.8,0,0\n2,0.01,9.8,0,0\n")
+    data = bytearray(whole.read_bytes())
+    info = zipfile.ZipFile(whole).getinfo("Gyroscope.csv")
+    start = info.header_offset + 30 + len(info.filename)       # the entry's compressed bytes
+    if damage == "crc":
+        for i in range(start + 200, start + 210):
+            data[i] ^= 0xFF
+    else:                                                       # its local header's size fields
+        data[info.header_offset + 26:info.header_offset + 28] = b"\xff\xff"
+    damaged = tmp_path / "damaged.zip"
+    damaged.write_bytes(bytes(data))
+    _assert_user_error(*_run_predict(damaged, tmp_path), "Gyroscope.csv is damaged", "again")
+
+
 @pytest.mark.parametrize("content,fragment", [(b'[{"sensor": "Gyroscope", "time": 1, "x": 0}]', "JSON"),
                                               (b'  {"gyro": []}', "JSON"),
                                               (b"SQLite format 3\x00" + bytes(100), "SQLite")])

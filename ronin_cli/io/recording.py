@@ -5,6 +5,7 @@ from __future__ import annotations
 import io
 import os
 import zipfile
+import zlib
 
 import pandas as pd
 
@@ -24,7 +25,11 @@ class Recording:
                 for n in names:
                     self._members[n.lower()] = os.path.join(root, n)
         elif zipfile.is_zipfile(path):
-            self._zip = zipfile.ZipFile(path)
+            try:
+                self._zip = zipfile.ZipFile(path)
+            except (zipfile.BadZipFile, OSError, EOFError) as exc:
+                raise RoninError(f"is a damaged zip file ({str(exc).splitlines()[0][:80]})", path=path,
+                                 hint="Export or copy the recording again") from None
             self._members = {os.path.basename(n).lower(): n for n in self._zip.namelist()
                              if not n.endswith("/") and not os.path.basename(n).startswith("._")}
         else:
@@ -43,7 +48,12 @@ class Recording:
             with open(member, "rb") as handle:
                 raw = handle.read()
         else:
-            raw = self._zip.read(member)
+            try:
+                raw = self._zip.read(member)
+            except (zipfile.BadZipFile, zlib.error, EOFError, OSError, NotImplementedError, RuntimeError) as exc:
+                # a damaged entry (bad CRC, broken header, corrupt deflate stream) or one it cannot open
+                raise RoninError(f"its {member} is damaged ({str(exc).splitlines()[0][:80]})", path=self.path,
+                                 hint="Export or copy the recording again") from None
         return raw.decode("utf-8-sig", errors="replace")
 
     def table(self, name: str, sep: str = ",", decimal: str = ".") -> pd.DataFrame:
