@@ -274,8 +274,7 @@ def evaluate_log_path(path: str, config: PredictConfig, align: str,
     """
     log = read_log(path, fmt, max_gap_s=max_gap_s)
     if log.ground_truth is None:
-        raise RoninError("holds no ground truth", path=path,
-                         hint="Pass the ground truth with --gt, or a log that carries it")
+        raise _no_ground_truth(log, path)
     return evaluate_log(log, sequence_name(path), config, align, sync_gt)
 
 
@@ -283,8 +282,7 @@ def evaluate_log(log: ImuLog, name: str, config: PredictConfig, align: str,
                  sync_gt: bool = False) -> tuple[SequenceResult, Trajectory]:
     """``evaluate_log_path`` on a log already read (``name`` labels the result)."""
     if log.ground_truth is None:
-        raise RoninError("holds no ground truth", path=name,
-                         hint="Pass the ground truth with --gt, or a log that carries it")
+        raise _no_ground_truth(log, name)
     if log.ground_truth.heading_rad is None and config.heading == "auto":
         config = replace(config, heading="off")  # nothing to score a heading against
     traj = predict(log, config)
@@ -304,6 +302,14 @@ def evaluate_log(log: ImuLog, name: str, config: PredictConfig, align: str,
     result = evaluate_trajectory(name, traj.time_s, traj.xy_m, log.t0_s, gt, align,
                                  traj.method, notes, traj.heading_rad, traj.device_heading_rad)
     return replace(result, gt_lag_s=lag, gt_lag_removed=removed), traj
+
+
+def _no_ground_truth(log, where: str) -> RoninError:
+    problem = log.ground_truth_problem()
+    if problem:
+        return RoninError(f"its ground truth is unusable: {problem}", path=where)
+    return RoninError("holds no ground truth", path=where,
+                      hint="Pass the ground truth with --gt, or a log that carries it")
 
 
 def evaluate_pred_path(pred: str, gt_path: str, config: PredictConfig, align: str, fmt: str | None = None,

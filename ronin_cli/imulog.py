@@ -32,6 +32,11 @@ class GroundTruth:
     notes: tuple[str, ...] = ()      # how it was read (GPS accuracy, waypoints...), for reports
 
 
+# A reader that finds the ground truth beside a log unusable keeps the log (``predict`` needs only
+# the IMU) and says why in a note starting with this; ``evaluate`` repeats it when it needs one.
+GT_UNUSABLE = "ground truth unusable: "
+
+
 @dataclass(frozen=True)
 class ImuLog:
     """A phone IMU recording in SI units.
@@ -76,6 +81,10 @@ class ImuLog:
         if self.n_frames < 2:
             return 0.0
         return float(1.0 / np.median(np.diff(self.time_s)))
+
+    def ground_truth_problem(self) -> str | None:
+        """Why the ground truth beside this log could not be used, when a reader said so."""
+        return next((n[len(GT_UNUSABLE):] for n in self.notes if n.startswith(GT_UNUSABLE)), None)
 
     def with_notes(self, *notes: str) -> ImuLog:
         return replace(self, notes=self.notes + tuple(notes))

@@ -330,6 +330,31 @@ def test_chunked_and_stream_drop_a_cut_short_last_row_as_predict_does(tmp_path):
     assert chunked.exit_code != 0 and "NaN" in chunked.output and "Traceback" not in chunked.output
 
 
+def test_a_broken_oxiod_ground_truth_leaves_the_imu_to_predict(tmp_path):
+    """A viN.csv cut short blocks evaluate (saying why) but not predict, which needs only the IMU."""
+    folder = tmp_path / "seq"
+    folder.mkdir()
+    n = 3000
+    t = np.arange(n) / 100.0
+    rng = np.random.default_rng(0)
+    imu = np.zeros((n, 16))
+    imu[:, 0] = t
+    imu[:, 4:7] = rng.normal(0, 0.01, (n, 3))
+    imu[:, 9] = -1.0                                   # gravity -z (g), the iOS sign
+    imu[:, 10:13] = rng.normal(0, 0.05, (n, 3))
+    np.savetxt(folder / "imu1.csv", imu, delimiter=",")
+    gt = np.zeros((n // 2, 9))
+    gt[:, 8] = 1.0
+    np.savetxt(folder / "vi1.csv", gt, delimiter=",")
+    out = tmp_path / "t.csv"
+    predicted = CliRunner().invoke(cli, ["predict", str(folder), "-o", str(out), "--method", "pdr", "--no-heading"])
+    assert predicted.exit_code == 0, predicted.output
+    assert "ground truth unusable: vi1.csv has 1500 rows but the IMU file has 3000" in predicted.output
+    evaluated = CliRunner().invoke(cli, ["evaluate", "--gt", str(folder), "--method", "pdr", "--no-heading"])
+    assert evaluated.exit_code != 0 and "its ground truth is unusable: vi1.csv has 1500 rows" in evaluated.output
+    assert "Traceback" not in evaluated.output
+
+
 @pytest.mark.parametrize("damage", ["crc", "header"])
 def test_damaged_entry_inside_a_zip_is_one_line(tmp_path, damage):
     import zipfile

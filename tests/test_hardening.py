@@ -238,6 +238,15 @@ def test_broken_hdf5_and_info(tmp_path, case, fragment):
         (folder / "info.json").write_text(json.dumps({"imu_acce_bias": ["a", "b", "c"]}))
     if case == "info_bytes":
         (folder / "info.json").write_bytes(b"\xff\xfe{not utf8")
+    if case == "zero_quat":
+        # a broken pose/ leaves the IMU usable (predict), and is the error where it is needed
+        from ronin_cli.io import read_ground_truth
+
+        log = read_log(str(folder))
+        assert log.ground_truth is None and fragment in (log.ground_truth_problem() or "")
+        with pytest.raises(RoninError, match=f"ground truth is unusable: .*{fragment}"):
+            read_ground_truth(str(folder))
+        return
     with pytest.raises(RoninError, match=fragment):
         read_log(str(folder))
 

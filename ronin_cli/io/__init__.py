@@ -170,6 +170,9 @@ def read_ground_truth(path: str, gps_max_accuracy_m: float = DEFAULT_MAX_ACCURAC
                              "pose/tango_pos, or an OxIOD sequence")
     log = read_log(path)
     if log.ground_truth is None:
+        problem = log.ground_truth_problem()
+        if problem:
+            raise RoninError(f"its ground truth is unusable: {problem}", path=path)
         raise RoninError("holds no ground truth", path=path,
                          hint="RoNIN HDF5 needs pose/tango_pos; OxIOD needs viN/tangoN/handN.csv")
     return log.t0_s, log.ground_truth

@@ -25,7 +25,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ronin_cli.errors import RoninError
-from ronin_cli.imulog import GRAVITY_M_S2, GroundTruth, ImuLog
+from ronin_cli.imulog import GRAVITY_M_S2, GT_UNUSABLE, GroundTruth, ImuLog
 from ronin_cli.io.table import read_numeric_csv
 from ronin_cli.io.validate import check_finite
 
@@ -113,11 +113,16 @@ def read_oxiod(path: str) -> ImuLog:
 
     ground_truth = None
     if gt_path is not None:
-        ground_truth = read_oxiod_ground_truth(gt_path, n_rows=data.shape[0], time_s=time_s)
-        gt_quat = ground_truth.quat_wxyz
-        ground_truth = GroundTruth(time_s=ground_truth.time_s[keep], pos_m=ground_truth.pos_m[keep],
-                                   quat_wxyz=None if gt_quat is None else gt_quat[keep])
-        notes.append(f"ground truth from {os.path.basename(gt_path)}")
+        try:
+            ground_truth = read_oxiod_ground_truth(gt_path, n_rows=data.shape[0], time_s=time_s)
+        except RoninError as exc:      # the IMU is still a log to predict
+            notes.append(f"{GT_UNUSABLE}{os.path.basename(gt_path)} {exc.detail.rstrip('.')}"
+                         + (f" ({exc.hint.rstrip('.')})" if exc.hint else ""))
+        if ground_truth is not None:
+            gt_quat = ground_truth.quat_wxyz
+            ground_truth = GroundTruth(time_s=ground_truth.time_s[keep], pos_m=ground_truth.pos_m[keep],
+                                       quat_wxyz=None if gt_quat is None else gt_quat[keep])
+            notes.append(f"ground truth from {os.path.basename(gt_path)}")
     time_kept = time_s[keep]
     first = time_kept[0]
     if ground_truth is not None:

@@ -17,7 +17,7 @@ import os
 import numpy as np
 
 from ronin_cli.errors import RoninError
-from ronin_cli.imulog import GroundTruth, ImuLog
+from ronin_cli.imulog import GT_UNUSABLE, GroundTruth, ImuLog
 from ronin_cli.io.table import require_file
 from ronin_cli.io.validate import check_finite
 
@@ -128,12 +128,16 @@ def _read(h5py, data_path: str, info: dict, info_path: str | None) -> ImuLog:
         quat = _dataset(synced, "game_rv", data_path, 4) if "game_rv" in synced else None
         mag = _dataset(synced, "magnet", data_path, 3) if "magnet" in synced else None
         gt = None
+        gt_problem = None     # the IMU is still a log to predict when its pose/ is unusable
         if "pose" in f and isinstance(f["pose"], h5py.Group) and "tango_pos" in f["pose"]:
             pose = f["pose"]
-            gt_pos = _dataset(pose, "tango_pos", data_path, 3)
-            gt_ori = _dataset(pose, "tango_ori", data_path, 4) if "tango_ori" in pose else None
-            heading = _dataset(pose, "body_heading", data_path, None) if "body_heading" in pose else None
-            gt = (gt_pos, gt_ori, heading)
+            try:
+                gt_pos = _dataset(pose, "tango_pos", data_path, 3)
+                gt_ori = _dataset(pose, "tango_ori", data_path, 4) if "tango_ori" in pose else None
+                heading = _dataset(pose, "body_heading", data_path, None) if "body_heading" in pose else None
+                gt = (gt_pos, gt_ori, heading)
+            except RoninError as exc:
+                gt_problem = exc.detail
     n = time_abs.shape[0]
     for name, arr, width in (("synced/" + gyro_key, gyro, 3), ("synced/acce", acc, 3),
                              ("synced/game_rv", quat, 4), ("synced/magnet", mag, 3)):
@@ -159,33 +163,44 @@ def _read(h5py, data_path: str, info: dict, info_path: str | None) -> ImuLog:
 
     ground_truth = None
     if gt is not None:
-        gt_pos, gt_ori, heading = gt
-        if gt_pos.shape != (n, 3):
-            raise RoninError(f"pose/tango_pos has shape {gt_pos.shape}, expected ({n}, 3)",
-                             path=data_path)
-        check_finite("pose/tango_pos", gt_pos, ["x", "y", "z"], data_path)
-        if gt_ori is not None:
-            if gt_ori.shape[0] != n:
-                raise RoninError(f"pose/tango_ori has {gt_ori.shape[0]} rows, expected {n}", path=data_path)
-            check_finite("pose/tango_ori", gt_ori, ["w", "x", "y", "z"], data_path)
-            norm = np.linalg.norm(gt_ori, axis=1, keepdims=True)
-            zero = np.nonzero(norm[:, 0] < 1e-6)[0]
-            if zero.size:
-                raise RoninError(f"pose/tango_ori has a zero quaternion at row {int(zero[0]) + 1}", path=data_path)
-            gt_ori = gt_ori / norm
-        if heading is not None and heading.shape[0] != n:
-            raise RoninError(f"pose/body_heading has {heading.shape[0]} rows, expected {n}", path=data_path)
-        yaw = info.get("yaw_offset_rad")
-        if yaw is not None and (not isinstance(yaw, (int, float)) or not np.isfinite(yaw)):
-            raise RoninError(f"'yaw_offset_rad' must be a number, got {str(yaw)[:40]}", path=info_path)
-        ground_truth = GroundTruth(time_s=time_abs - time_abs[0], pos_m=gt_pos, quat_wxyz=gt_ori,
-                                   heading_rad=heading,
-                                   phone_world_yaw_rad=None if yaw is None else float(yaw))
+        try:
+            ground_truth = _ground_truth(gt, time_abs, info, info_path, data_path)
+        except RoninError as exc:
+            gt_problem = exc.detail
+    if gt_problem:
+        notes.append(f"{GT_UNUSABLE}{gt_problem.rstrip('.')}")
     return ImuLog(
         source=data_path, format="ronin-hdf5", t0_s=float(time_abs[0]),
         time_s=time_abs - time_abs[0], gyro_rad_s=gyro, acc_m_s2=acc, quat_wxyz=quat, mag_uT=mag,
         ground_truth=ground_truth, notes=tuple(notes),
     )
+
+
+def _ground_truth(gt: tuple, time_abs: np.ndarray, info: dict, info_path: str | None,
+                  data_path: str) -> GroundTruth:
+    """The pose/ datasets as ground truth on the log's clock; raises on a shape or value error."""
+    gt_pos, gt_ori, heading = gt
+    n = time_abs.shape[0]
+    if gt_pos.shape != (n, 3):
+        raise RoninError(f"pose/tango_pos has shape {gt_pos.shape}, expected ({n}, 3)",
+                         path=data_path)
+    check_finite("pose/tango_pos", gt_pos, ["x", "y", "z"], data_path)
+    if gt_ori is not None:
+        if gt_ori.shape[0] != n:
+            raise RoninError(f"pose/tango_ori has {gt_ori.shape[0]} rows, expected {n}", path=data_path)
+        check_finite("pose/tango_ori", gt_ori, ["w", "x", "y", "z"], data_path)
+        norm = np.linalg.norm(gt_ori, axis=1, keepdims=True)
+        zero = np.nonzero(norm[:, 0] < 1e-6)[0]
+        if zero.size:
+            raise RoninError(f"pose/tango_ori has a zero quaternion at row {int(zero[0]) + 1}", path=data_path)
+        gt_ori = gt_ori / norm
+    if heading is not None and heading.shape[0] != n:
+        raise RoninError(f"pose/body_heading has {heading.shape[0]} rows, expected {n}", path=data_path)
+    yaw = info.get("yaw_offset_rad")
+    if yaw is not None and (not isinstance(yaw, (int, float)) or not np.isfinite(yaw)):
+        raise RoninError(f"'yaw_offset_rad' must be a number, got {str(yaw)[:40]}", path=info_path)
+    return GroundTruth(time_s=time_abs - time_abs[0], pos_m=gt_pos, quat_wxyz=gt_ori,
+                       heading_rad=heading, phone_world_yaw_rad=None if yaw is None else float(yaw))
 
 
 def write_ronin_hdf5(path: str, time_s: np.ndarray, gyro_uncalib_rad_s: np.ndarray, acce_m_s2: np.ndarray,
