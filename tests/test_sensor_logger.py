@@ -145,3 +145,20 @@ def test_trailing_empty_row_is_dropped_with_a_note(walk, tmp_path):
             z.writestr(n, text)
     log = read_log(str(out))
     assert any("empty trailing row" in n for n in log.notes)
+
+
+@pytest.mark.parametrize("app", ["sensor-logger", "phyphox"])
+def test_a_sensor_file_cut_short_mid_write_loses_its_last_row_only(walk, tmp_path, app):
+    from ronin_cli.io.phyphox import write_phyphox
+
+    out = tmp_path / "rec"
+    if app == "sensor-logger":
+        write_sensor_logger(walk, str(out), "android")
+    else:
+        write_phyphox(walk, str(out))
+    gyro = out / "Gyroscope.csv"
+    whole = read_log(str(out))
+    gyro.write_text(gyro.read_text() + gyro.read_text().splitlines()[-1][:12])   # stopped mid-number
+    cut = read_log(str(out))
+    assert any("Gyroscope.csv: dropped the last row: cut short" in n for n in cut.notes)
+    np.testing.assert_array_equal(cut.gyro_rad_s, whole.gyro_rad_s)

@@ -154,7 +154,9 @@ def read_phyphox(path: str) -> ImuLog:
     if rec.has(MAGNETOMETER):
         m = _table(rec, MAGNETOMETER)
         mag = interp_vectors(t, m.time_s, m.xyz * _scale(m.unit, "mag", rec.where(MAGNETOMETER)))
-    return ImuLog(source=path, format="phyphox", t0_s=_start_unix_s(rec) + float(t[0]), time_s=t - t[0],
+    t0_unix = _start_unix_s(rec)
+    notes += rec.notes
+    return ImuLog(source=path, format="phyphox", t0_s=t0_unix + float(t[0]), time_s=t - t[0],
                   gyro_rad_s=gyro_xyz[keep].copy(), acc_m_s2=interp_vectors(t, acc.time_s, acc_xyz),
                   mag_uT=mag, notes=tuple(notes))
 

@@ -17,6 +17,7 @@ class Recording:
 
     def __init__(self, path: str):
         self.path = path
+        self.notes: list[str] = []    # what reading its tables dropped, for the log's notes
         self._zip = None
         if os.path.isdir(path):
             # files in subfolders too (phyphox keeps meta/time.csv), top level first
@@ -59,11 +60,18 @@ class Recording:
     def table(self, name: str, sep: str = ",", decimal: str = ".") -> pd.DataFrame:
         """The CSV as a frame with stripped, lower-case column names."""
         where = self.where(name)
+        text = self.read_text(name)
         try:
-            frame = pd.read_csv(io.StringIO(self.read_text(name)), sep=sep, decimal=decimal,
-                                skipinitialspace=True)
+            frame = pd.read_csv(io.StringIO(text), sep=sep, decimal=decimal, skipinitialspace=True)
         except (pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
             raise RoninError(f"cannot parse as CSV ({str(exc).splitlines()[0]})", path=where) from None
+        lines = [line for line in text[-65536:].splitlines() if line.strip()]
+        header_cells = len(text.split("\n", 1)[0].split(sep))
+        if len(frame) > 1 and lines and len(lines[-1].split(sep)) < header_cells:
+            # the app stopped mid-write: its last line is cut short (maybe mid-number)
+            frame = frame.iloc[:-1]
+            self.notes.append(f"{name}: dropped the last row: cut short ({len(lines[-1].split(sep))} of "
+                              f"{header_cells} cells), as when a logger stops mid-write")
         frame.columns = [str(c).strip().lower() for c in frame.columns]
         if frame.columns.duplicated().any():
             dup = sorted(set(frame.columns[frame.columns.duplicated()]))

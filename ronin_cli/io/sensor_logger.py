@@ -241,6 +241,7 @@ def read_sensor_logger(path: str) -> ImuLog:
                          "iOS negation does not fit the orientation, the Android sign does")
         notes.append(convention)
     mag = on_clock(magnet) if magnet is not None else None
+    notes += rec.notes
     if keep.sum() < gyro.time_ns.shape[0]:
         notes.append(f"trimmed to the {t[-1]:.1f} s all sensors cover")
     return ImuLog(source=path, format="sensor-logger", t0_s=t0_ns * 1e-9, time_s=t,
