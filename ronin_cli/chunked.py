@@ -54,6 +54,12 @@ def predict_csv_chunked(path: str, output: str, model: str | None, orientation: 
             assert predictor is not None
             rows_in += values.shape[0]
             quat = values[:, 7:11] if has_quat else None
+            bad = ~np.isfinite(values)
+            if bad.any():
+                row, col = (int(v[0]) for v in np.nonzero(bad))
+                raise RoninError(f"an empty, NaN or infinite value in column '{used[col]}' at data row "
+                                 f"{rows_in - values.shape[0] + row + 1}", path=path,
+                                 hint="Remove or repair that row (a logger dropout usually)")
             try:
                 return _write(handle, predictor.push(values[:, 0], values[:, 1:4], values[:, 4:7], quat))
             except RoninError as exc:
@@ -75,16 +81,15 @@ def predict_csv_chunked(path: str, output: str, model: str | None, orientation: 
                 try:
                     values = block[used].to_numpy(dtype=np.float64)
                 except ValueError:
-                    first = rows_in + (2 if held is None else 3)
-                    raise RoninError(f"a non-numeric value in rows {first}-{first + len(block) - 1}",
-                                     path=path) from None
+                    raise _non_numeric(block[used], rows_in + (0 if held is None else 1), path) from None
                 if held is not None:
                     values = np.concatenate([held, values])
                 held = values[-1:]
                 if values.shape[0] > 1:
                     rows_out += push(values[:-1])
-        except pd.errors.ParserError as exc:
-            raise RoninError(f"cannot parse as CSV ({str(exc).splitlines()[0]})", path=path) from None
+        except (pd.errors.ParserError, UnicodeDecodeError) as exc:
+            raise RoninError(f"cannot parse as CSV ({str(exc).splitlines()[0]})", path=path,
+                             hint="Expected comma-separated numbers (UTF-8 text)") from None
         if predictor is None or held is None:
             raise RoninError("file has no data rows", path=path)
         if cut_short and rows_in > 0 and not np.isfinite(held).all():
@@ -97,6 +102,20 @@ def predict_csv_chunked(path: str, output: str, model: str | None, orientation: 
         rows_out += _write(handle, tail)
     return {"rows_in": rows_in, "rows_out": rows_out, "orientation": predictor.orientation,
             "orientation_note": predictor.orientation_note, "model": predictor.info.path, "notes": notes}
+
+
+def _non_numeric(block, rows_before: int, path: str) -> RoninError:
+    """The error naming a block's first cell that is not a number (``rows_before`` data rows precede it)."""
+    import pandas as pd
+
+    text = block.astype(str).apply(lambda column: column.str.strip())
+    bad = (text.apply(lambda column: pd.to_numeric(column, errors="coerce")).isna() & block.notna()).to_numpy()
+    if not bad.any():
+        return RoninError(f"a non-numeric value after data row {rows_before}", path=path)
+    row = int(np.nonzero(bad.any(axis=1))[0][0])                   # the first bad row, then its first bad cell
+    col = int(np.nonzero(bad[row])[0][0])
+    return RoninError(f"non-numeric value {text.iat[row, col]!r} in column '{block.columns[col]}' at data row "
+                      f"{rows_before + row + 1}", path=path, hint="Every cell must be a number")
 
 
 def _write(handle, result) -> int:

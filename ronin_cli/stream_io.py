@@ -46,7 +46,10 @@ def run_stream(source: str, model: str | None, orientation: str | None, stride: 
     from ronin_cli.streaming import StreamingPredictor
 
     out = out or sys.stdout
-    handle = sys.stdin if source == "-" else open(source, encoding="utf-8")
+    # undecodable bytes become U+FFFD, so that the line they are on is named as not a row of numbers
+    handle = sys.stdin if source == "-" else open(source, encoding="utf-8", errors="replace")
+    if source == "-" and hasattr(handle, "reconfigure"):
+        handle.reconfigure(errors="replace")
     try:
         lines = _lines(handle, follow, idle_timeout_s)
         header = next(lines, None)

@@ -386,6 +386,44 @@ def test_json_and_sqlite_exports_say_what_they_are(tmp_path, content, fragment):
     _assert_user_error(*_run_predict(path, tmp_path), fragment, "Zipped CSV")
 
 
+def test_chunked_and_stream_name_the_bad_row_and_survive_undecodable_bytes(tmp_path):
+    model = make_onnx_model(tmp_path / "m.onnx")
+    t, gyro, acc, quat = _walk_rows()
+    whole = write_ronin_csv(tmp_path / "whole.csv", t, gyro, acc, quat)
+    lines = open(whole).read().splitlines(keepends=True)
+    runner = CliRunner()
+
+    def both(path):
+        chunked = runner.invoke(cli, ["predict", str(path), "-o", str(tmp_path / "c.csv"), "--chunked", "--model",
+                                      str(model), "--orientation", "device"])
+        streamed = runner.invoke(cli, ["stream", str(path), "--model", str(model), "--orientation", "device"])
+        for result in (chunked, streamed):
+            assert result.exit_code != 0
+            assert result.exception is None or isinstance(result.exception, SystemExit), repr(result.exception)
+            assert "Traceback" not in result.output
+        return chunked.output, streamed.output
+
+    text = tmp_path / "text.csv"                  # data row 700 (line 701): a cell that is not a number
+    cells = lines[700].split(",")
+    cells[5] = "5.41.7"
+    text.write_text("".join(lines[:700] + [",".join(cells)] + lines[701:]))
+    chunked, streamed = both(text)
+    assert "non-numeric value '5.41.7' in column 'acc_y' at data row 700" in chunked
+    assert "line 701 is not a row of numbers" in streamed
+    empty = tmp_path / "empty.csv"                # data row 900: an empty cell
+    cells = lines[900].split(",")
+    cells[2] = ""
+    empty.write_text("".join(lines[:900] + [",".join(cells)] + lines[901:]))
+    chunked, streamed = both(empty)
+    assert "in column 'gyro_y' at data row 900" in chunked and "line 901" in streamed
+    binary = tmp_path / "binary.csv"              # a byte that is not UTF-8
+    raw = bytearray(open(whole, "rb").read())
+    raw[len(lines[0]) + 3] = 0xFD
+    binary.write_bytes(bytes(raw))
+    chunked, streamed = both(binary)
+    assert "cannot parse as CSV" in chunked and "line 2 is not a row of numbers" in streamed
+
+
 def test_damaged_zip_says_so(tmp_path):
     import zipfile
 
