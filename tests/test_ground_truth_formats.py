@@ -8,6 +8,7 @@ import pytest
 from click.testing import CliRunner
 
 from ronin_cli.cli import cli
+from ronin_cli.errors import RoninError
 from ronin_cli.evaluate import evaluate_trajectory
 from ronin_cli.io import detect_format, read_ground_truth, read_log
 from ronin_cli.io.getsensordata import write_getsensordata
@@ -125,3 +126,12 @@ def test_oxiod_ground_truth_alone_takes_the_imu_clock(tmp_path, sim_sequence):
     assert run.exit_code == 0, run.output
     scored = CliRunner().invoke(cli, ["evaluate", str(out), "--gt", os.path.join(folder, "tango1.csv")])
     assert scored.exit_code == 0, scored.output
+
+
+def test_a_malformed_gps_file_is_one_line(tmp_path):
+    path = tmp_path / "Location.csv"
+    path.write_text("time,seconds_elapsed,latitude,longitude,altitude,horizontalAccuracy\n"
+                    "1700000000000000000,0,51.75,-1.25,60,4\n"
+                    "1700000001000000000,1,51.75,-1.25,60,4,EXTRA\n")
+    with pytest.raises(RoninError, match="cannot parse as CSV"):
+        read_ground_truth(str(path))

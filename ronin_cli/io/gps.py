@@ -56,7 +56,11 @@ def read_location_csv(path: str, text: str | None = None,
             text = handle.read()
     header = text.splitlines()[0] if text else ""
     sep = "\t" if "\t" in header else (";" if ";" in header else ",")
-    frame = pd.read_csv(io.StringIO(text), sep=sep, decimal="," if sep == ";" else ".", skipinitialspace=True)
+    try:
+        frame = pd.read_csv(io.StringIO(text), sep=sep, decimal="," if sep == ";" else ".", skipinitialspace=True)
+    except (pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
+        raise RoninError(f"cannot parse as CSV ({str(exc).splitlines()[0]})", path=path,
+                         hint="A GPS Location.csv: a header row and one fix per row") from None
     frame.columns = [str(c).strip() for c in frame.columns]
     lat = _column(frame, r"latitude.*", r"lat")
     lon = _column(frame, r"longitude.*", r"lon", r"lng")

@@ -47,7 +47,7 @@ def read_tum(path: str) -> tuple[float, GroundTruth]:
     try:
         data = np.loadtxt(path, comments="#", ndmin=2)
     except ValueError as exc:
-        raise RoninError(f"cannot read as a TUM trajectory ({str(exc).splitlines()[0]})", path=path,
+        raise RoninError(f"cannot read as a TUM trajectory ({str(exc).splitlines()[0].split('; use')[0]})", path=path,
                          hint="TUM: one 't x y z qx qy qz qw' line per pose, space separated") from None
     if data.shape[1] != 8 or data.shape[0] < 2:
         raise RoninError(f"has {data.shape[1]} columns and {data.shape[0]} rows; TUM has 8 columns",
