@@ -223,12 +223,14 @@ def validate_log(log: ImuLog, max_gap_s: float = 1.0) -> ImuLog:
     check_time_units(log.time_s, path)
     notes = check_rate(log.time_s, path) + check_gaps(log.time_s, path, max_gap_s)
     quat = log.quat_wxyz
-    if quat is not None:
-        quat = check_quaternions(quat, path)
-    check_units(log.gyro_rad_s, log.acc_m_s2, path, quat, log.time_s)   # systematic (units) first
-    check_plausible(log.gyro_rad_s, log.acc_m_s2, path)                  # then single corrupt cells
-    if quat is not None:
-        check_world_is_up(log.acc_m_s2, quat, path)
+    # a corrupt cell (1e300) overflows the norms below; the checks name it, numpy need not warn
+    with np.errstate(over="ignore", invalid="ignore"):
+        if quat is not None:
+            quat = check_quaternions(quat, path)
+        check_units(log.gyro_rad_s, log.acc_m_s2, path, quat, log.time_s)   # systematic (units) first
+        check_plausible(log.gyro_rad_s, log.acc_m_s2, path)                  # then single corrupt cells
+        if quat is not None:
+            check_world_is_up(log.acc_m_s2, quat, path)
     return replace(log, quat_wxyz=quat, notes=log.notes + tuple(notes))
 
 

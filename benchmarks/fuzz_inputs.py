@@ -1,0 +1,111 @@
+"""Damage every example input at random and check that the CLI answers in one line, never a traceback.
+
+    python benchmarks/fuzz_inputs.py [--per-file 6] [--seed 0] [--out runs/fuzz]
+
+Each example (``examples/``: the ronin CSV, RoNIN HDF5, the apps' exports, the GPS and ground-truth
+files, a TUM trajectory, a shipped model) is cut short, has random bytes overwritten, or loses a
+chunk from its middle; a zip export is also unpacked and one of its files damaged. Each damaged
+copy goes through the command that reads it (``predict``, ``predict --chunked``, ``stream``,
+``evaluate``, ``info``). Counted as a failure: a traceback, a Python warning, or a non-zero exit whose
+last line is not the one-line ``Error: ...``. A damaged file that still reads is fine (a cut-short
+log is a shorter log). Prints one line per case and the count; exits 1 if any case failed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import random
+import shutil
+import subprocess
+import sys
+import zipfile
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+EXAMPLES = os.path.join(REPO, "examples")
+RONIN = [sys.executable, "-m", "ronin_cli.entry"]
+
+
+def damage(data: bytes, mode: int, rng: random.Random) -> bytes:
+    cut = rng.randint(1, max(1, len(data) - 1))
+    if mode == 0:
+        return data[:cut]
+    if mode == 1:
+        out = bytearray(data)
+        for _ in range(20):
+            out[rng.randrange(len(out))] = rng.randrange(256)
+        return bytes(out)
+    return data[:cut] + data[cut + 2000:]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--per-file", type=int, default=6)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--out", default="runs/fuzz")
+    args = ap.parse_args()
+    rng = random.Random(args.seed)
+    out = os.path.join(REPO, args.out)
+    shutil.rmtree(out, ignore_errors=True)
+    os.makedirs(out)
+    walk = os.path.join(EXAMPLES, "synthetic_walk.csv")
+    gt = os.path.join(EXAMPLES, "synthetic_walk_gt.csv")
+    traj = os.path.join(out, "traj.csv")
+    subprocess.run([*RONIN, "predict", walk, "-o", traj, "--method", "pdr", "--no-heading", "-q"], check=True)
+    pdr = ["--method", "pdr", "--no-heading", "-q"]
+    # (example, how to run a damaged copy P of it)
+    cases = [
+        ("synthetic_walk.csv", lambda p: [["predict", p, "-o", "o.csv", *pdr],
+                                          ["predict", p, "-o", "o.csv", "--chunked", "--orientation", "device"],
+                                          ["stream", p, "--orientation", "device"]]),
+        ("synthetic_walk/data.hdf5", lambda p: [["predict", os.path.dirname(p), "-o", "o.csv", *pdr],
+                                                ["evaluate", "--gt", os.path.dirname(p), *pdr]]),
+        ("sensorlog_ios.csv", lambda p: [["predict", p, "-o", "o.csv", *pdr], ["evaluate", traj, "--gt", p]]),
+        ("getsensordata_logfile.txt", lambda p: [["predict", p, "-o", "o.csv", *pdr],
+                                                 ["evaluate", p, "--gt", p, *pdr]]),
+        ("sensor_logger_ios.zip", lambda p: [["predict", p, "-o", "o.csv", *pdr]]),
+        ("sensor_logger_android.zip", lambda p: [["predict", p, "-o", "o.csv", *pdr]]),
+        ("phyphox.zip", lambda p: [["predict", p, "-o", "o.csv", *pdr]]),
+        ("sensor_logger_Location.csv", lambda p: [["evaluate", traj, "--gt", p]]),
+        ("synthetic_walk_gt.csv", lambda p: [["evaluate", traj, "--gt", p]]),
+        ("@traj", lambda p: [["evaluate", p, "--gt", gt]]),
+        ("@model", lambda p: [["info", p], ["predict", walk, "-o", "o.csv", "--model", p, "--no-heading", "-q"]]),
+    ]
+    failed = total = 0
+    for name, commands in cases:
+        source = {"@traj": traj, "@model": os.path.join(REPO, "models", "ronin_resnet_light.onnx")}.get(
+            name, os.path.join(EXAMPLES, name))
+        data = open(source, "rb").read()
+        for k in range(args.per_file):
+            folder = os.path.join(out, f"{os.path.basename(name).replace('.', '_')}_{k}")
+            if name.endswith(".zip") and k % 2:       # unpacked, one member damaged
+                zipfile.ZipFile(source).extractall(folder)
+                members = sorted(os.path.join(r, f) for r, _, fs in os.walk(folder) for f in fs)
+                target, path = rng.choice(members), folder
+                raw = open(target, "rb").read()
+            else:
+                os.makedirs(folder)
+                if name.endswith("data.hdf5"):
+                    shutil.copy(os.path.join(os.path.dirname(source), "info.json"), folder)
+                target = path = os.path.join(folder, os.path.basename(source))
+                raw = data
+            with open(target, "wb") as handle:
+                handle.write(damage(raw, k % 3, rng))
+            for command in commands(path):
+                total += 1
+                done = subprocess.run([*RONIN, *command], capture_output=True, text=True, cwd=folder)
+                text = (done.stdout + done.stderr).strip() if done.returncode else done.stderr.strip()
+                # notes may come before the error; the error itself is one last line, and nothing else warns
+                lines = done.stderr.strip().splitlines()
+                bad = "Traceback" in text or "Warning" in done.stderr or (
+                    done.returncode != 0 and not (lines and lines[-1].startswith("Error: ")))
+                failed += bad
+                last = text.splitlines()[-1][:110] if text else ""
+                print(f"{'FAIL' if bad else 'ok  '} {os.path.relpath(target, out)} | {command[0]} -> "
+                      f"{done.returncode} {last}", flush=True)
+    print(f"{failed} of {total} cases failed")
+    sys.exit(1 if failed else 0)
+
+
+if __name__ == "__main__":
+    main()
