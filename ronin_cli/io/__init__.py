@@ -137,9 +137,9 @@ def read_ground_truth(path: str, gps_max_accuracy_m: float = DEFAULT_MAX_ACCURAC
     Accepts a ground-truth CSV (``time_s,x_m,y_m[,z_m]``), a TUM or EuRoC trajectory, an app's GPS
     ``Location.csv`` (Sensor Logger, phyphox: local east-north metres, fixes worse than
     ``gps_max_accuracy_m`` dropped), a SensorLog export (its location columns, the same rule), a
-    GetSensorData logfile (its POSI waypoints), a RoNIN HDF5
-    file or folder with ``pose/``, an OxIOD sequence folder, or an OxIOD ``viN/tangoN/handN.csv``
-    (on the clock of the ``imuN.csv`` beside it, when there is one).
+    GetSensorData logfile (its POSI waypoints), a RoNIN HDF5 file or folder with ``pose/``, an
+    OxIOD sequence folder, or an OxIOD ``viN/tangoN/handN.csv`` (on the clock of the ``imuN.csv``
+    beside it, when there is one).
     """
     if not os.path.exists(path):
         raise RoninError("file not found", path=path, hint="Check the path")
