@@ -61,21 +61,27 @@ def set_prop(path: str, key: str, value: str) -> None:
             os.remove(tmp)
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def setting_cli(doc: str, value_name: str, key: str, setter) -> None:
+    """``python -m ronin_export.<module> MODEL VALUE [--mobile]``: ``setter(MODEL, VALUE)``, then the ``.ort``."""
+    parser = argparse.ArgumentParser(description=doc, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("model")
-    parser.add_argument("span_s", type=float)
+    parser.add_argument(value_name, type=float)
     parser.add_argument("--mobile", action="store_true")
     args = parser.parse_args()
+    value = getattr(args, value_name)
     try:
-        set_direction_span(args.model, args.span_s)
+        setter(args.model, value)
     except ExportError as exc:
         raise SystemExit(f"error: {exc}") from None
-    print(f"{args.model}: {KEY} = {args.span_s:g}")
+    print(f"{args.model}: {key} = {value:g}")
     if args.mobile:
         from ronin_export.quantize import convert_to_ort
 
         print(f"{convert_to_ort(args.model)}: onnxruntime-mobile (ORT format)")
+
+
+def main() -> None:
+    setting_cli(__doc__, "span_s", KEY, set_direction_span)
 
 
 if __name__ == "__main__":

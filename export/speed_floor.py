@@ -10,11 +10,8 @@ Writes ``ronin.speed_floor`` (a fraction of the step speed; 0 = off) into the mo
 
 from __future__ import annotations
 
-import argparse
-
-from ronin_cli.errors import ExportError
 from ronin_cli.inference.metadata import PREFIX
-from ronin_export.direction_span import set_prop
+from ronin_export.direction_span import set_prop, setting_cli
 
 KEY = PREFIX + "speed_floor"
 
@@ -25,20 +22,7 @@ def set_speed_floor(path: str, ratio: float) -> None:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("model")
-    parser.add_argument("ratio", type=float)
-    parser.add_argument("--mobile", action="store_true")
-    args = parser.parse_args()
-    try:
-        set_speed_floor(args.model, args.ratio)
-    except ExportError as exc:
-        raise SystemExit(f"error: {exc}") from None
-    print(f"{args.model}: {KEY} = {args.ratio:g}")
-    if args.mobile:
-        from ronin_export.quantize import convert_to_ort
-
-        print(f"{convert_to_ort(args.model)}: onnxruntime-mobile (ORT format)")
+    setting_cli(__doc__, "ratio", KEY, set_speed_floor)
 
 
 if __name__ == "__main__":

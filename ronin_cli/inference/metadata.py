@@ -94,26 +94,8 @@ class ModelMetadata:
             raise ValueError("task 'polar' goes with frame 'device', and only it")
         if meta["task"] == "polar" and meta["output_timing"] != "window_mean":
             raise ValueError("a polar model gives one output per window (output_timing 'window_mean')")
-        span = None
-        if "direction_span_s" in meta:
-            try:
-                span = float(meta["direction_span_s"])
-            except ValueError:
-                raise ValueError("direction_span_s is not a number") from None
-            if not 0.0 <= span <= MAX_DIRECTION_SPAN_S:  # also false for NaN
-                raise ValueError(f"direction_span_s {meta['direction_span_s']} is outside 0-{MAX_DIRECTION_SPAN_S:g} s")
-            if meta["task"] != "velocity":
-                raise ValueError("direction_span_s is defined for velocity models only")
-        floor = None
-        if "speed_floor" in meta:
-            try:
-                floor = float(meta["speed_floor"])
-            except ValueError:
-                raise ValueError("speed_floor is not a number") from None
-            if not 0.0 <= floor <= MAX_SPEED_FLOOR:  # also false for NaN
-                raise ValueError(f"speed_floor {meta['speed_floor']} is outside 0-{MAX_SPEED_FLOOR:g}")
-            if meta["task"] != "velocity":
-                raise ValueError("speed_floor is defined for velocity models only")
+        span = _velocity_setting(meta, "direction_span_s", MAX_DIRECTION_SPAN_S, " s")
+        floor = _velocity_setting(meta, "speed_floor", MAX_SPEED_FLOOR, "")
         known = {f.name for f in fields(cls)}
         parameters = meta.get("parameters")
         return cls(
@@ -125,3 +107,18 @@ class ModelMetadata:
             parameters=int(parameters) if parameters and parameters.isdigit() else None,
             orientation=meta.get("orientation", ""), direction_span_s=span, speed_floor=floor,
             extra=tuple(sorted((k, v) for k, v in meta.items() if k not in known)))
+
+
+def _velocity_setting(meta: dict[str, str], key: str, upper: float, unit: str) -> float | None:
+    """A velocity model's optional runtime setting in 0..``upper`` (None when absent); ValueError otherwise."""
+    if key not in meta:
+        return None
+    try:
+        value = float(meta[key])
+    except ValueError:
+        raise ValueError(f"{key} is not a number") from None
+    if not 0.0 <= value <= upper:  # also false for NaN
+        raise ValueError(f"{key} {meta[key]} is outside 0-{upper:g}{unit}")
+    if meta["task"] != "velocity":
+        raise ValueError(f"{key} is defined for velocity models only")
+    return value
