@@ -30,14 +30,14 @@ def predict_csv_chunked(path: str, output: str, model: str | None, orientation: 
     {"rows_in", "rows_out", "orientation", "orientation_note", "model", "notes"}."""
     import pandas as pd
 
-    from ronin_cli.io.table import last_line_cut_short, require_file
+    from ronin_cli.io.table import cut_short_cells, cut_short_note, require_file
     from ronin_cli.io.writers import atomic_output
     from ronin_cli.streaming import StreamingPredictor
 
     require_file(path)
     # A logger stopped mid-write leaves a last line with fewer cells than the header: dropped, as
     # the whole-log reader drops it (each block's last row waits for the next block to know).
-    cut_short = last_line_cut_short(path)
+    cut_short = cut_short_cells(path)
     notes: list[str] = []
     try:
         reader = pd.read_csv(path, chunksize=chunk_rows, skipinitialspace=True)
@@ -92,8 +92,8 @@ def predict_csv_chunked(path: str, output: str, model: str | None, orientation: 
                              hint="Expected comma-separated numbers (UTF-8 text)") from None
         if predictor is None or held is None:
             raise RoninError("file has no data rows", path=path)
-        if cut_short and rows_in > 0 and not np.isfinite(held).all():
-            notes.append("dropped the last row: cut short, as when a logger stops mid-write")
+        if cut_short is not None and rows_in > 0 and not np.isfinite(held).all():
+            notes.append(cut_short_note(cut_short))
         else:
             rows_out += push(held)
         tail = predictor.finish()

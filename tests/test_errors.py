@@ -310,7 +310,7 @@ def test_chunked_and_stream_drop_a_cut_short_last_row_as_predict_does(tmp_path):
                 result = None
             if result is not None:
                 assert result.exit_code == 0, result.output
-                assert ("cut short" in result.output) == (name == "cut"), result.output
+                assert ("cut short (3 of 11 cells)" in result.output) == (name == "cut"), result.output
             outputs[(name, chunk)] = np.loadtxt(out, delimiter=",", skiprows=1)
         streamed = runner.invoke(cli, ["stream", str(path), *common])
         assert streamed.exit_code == 0, streamed.output

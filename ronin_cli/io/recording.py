@@ -10,6 +10,7 @@ import zlib
 import pandas as pd
 
 from ronin_cli.errors import RoninError
+from ronin_cli.io.table import cut_short_note
 
 
 class Recording:
@@ -70,8 +71,7 @@ class Recording:
         if len(frame) > 1 and lines and len(lines[-1].split(sep)) < header_cells:
             # the app stopped mid-write: its last line is cut short (maybe mid-number)
             frame = frame.iloc[:-1]
-            self.notes.append(f"{name}: dropped the last row: cut short ({len(lines[-1].split(sep))} of "
-                              f"{header_cells} cells), as when a logger stops mid-write")
+            self.notes.append(f"{name}: {cut_short_note((len(lines[-1].split(sep)), header_cells))}")
         frame.columns = [str(c).strip().lower() for c in frame.columns]
         if frame.columns.duplicated().any():
             dup = sorted(set(frame.columns[frame.columns.duplicated()]))

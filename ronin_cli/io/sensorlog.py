@@ -93,7 +93,7 @@ class _Table:
     has no sample), ``loggingTime`` as text. The dozens of other columns are never parsed."""
 
     def __init__(self, path: str):
-        from ronin_cli.io.table import first_line, last_line_cut_short
+        from ronin_cli.io.table import cut_short_cells, cut_short_note, first_line
 
         require_file(path)
         header = first_line(path).lstrip("\ufeff")
@@ -108,11 +108,12 @@ class _Table:
         numeric = [self.columns[n] for n in NUMERIC if n in self.columns]
         options = {"sep": sep, "skipinitialspace": True, "encoding": "utf-8-sig", "encoding_errors": "replace"}
         rows = None
-        if last_line_cut_short(path, sep):
+        cut = cut_short_cells(path, sep)
+        if cut is not None:
             # a logger stopped mid-write: the last line's cells may be cut mid-number
             with open(path, "rb") as handle:
                 rows = sum(1 for line in handle if line.strip()) - 2
-            self.notes.append("dropped the last row: cut short, as when a logger stops mid-write")
+            self.notes.append(cut_short_note(cut))
         try:
             frame = pd.read_csv(path, usecols=numeric, dtype=np.float64, nrows=rows, **options)
         except ValueError:       # a cell that is not a number: find it to name it

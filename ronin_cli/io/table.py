@@ -61,8 +61,7 @@ def read_numeric_csv(path: str, *, header: bool, min_rows: int = 2,
             # A logger stopped mid-write: the last line is cut short. Drop it rather than refuse the log.
             frame = frame.iloc[:-1]
             if notes is not None:
-                notes.append(f"dropped the last row: cut short ({fields} of {frame.shape[1]} cells), "
-                             "as when a logger stops mid-write")
+                notes.append(cut_short_note((fields, frame.shape[1])))
     if header:
         names = list(frame.columns)
         # pandas renames a repeated header cell "x" to "x.1"
@@ -90,10 +89,16 @@ def read_numeric_csv(path: str, *, header: bool, min_rows: int = 2,
     return list(frame.columns), frame.to_numpy(dtype=np.float64)
 
 
-def last_line_cut_short(path: str, sep: str = ",") -> bool:
-    """Whether the last non-empty line of a ``sep``-separated file has fewer cells than its first
-    (a logger stopped mid-write)."""
-    return len(_last_line(path).split(sep)) < len(first_line(path).split(sep))
+def cut_short_cells(path: str, sep: str = ",") -> tuple[int, int] | None:
+    """(cells of the last non-empty line, cells of the header) when the last line of a
+    ``sep``-separated file has fewer cells than its first (a logger stopped mid-write), else None."""
+    cells, header = len(_last_line(path).split(sep)), len(first_line(path).split(sep))
+    return (cells, header) if cells < header else None
+
+
+def cut_short_note(cells: tuple[int, int]) -> str:
+    """The note a reader leaves when it drops such a line."""
+    return f"dropped the last row: cut short ({cells[0]} of {cells[1]} cells), as when a logger stops mid-write"
 
 
 def _last_line(path: str) -> str:
