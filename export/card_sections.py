@@ -23,12 +23,12 @@ def update_sections(card_path: str, section_paths: list[str]) -> list[str]:
     """Rewrite ``card_path`` with the current text of each section; returns what was done per file."""
     with open(card_path, encoding="utf-8") as handle:
         lines = handle.read().split("\n")
+    if END_MARK not in lines:
+        raise SystemExit(f"{card_path}: no '{END_MARK}' line: not a model card")
     done = []
     for path in section_paths:
         text = inline_section(path, card_path)
         title = text.split("\n", 1)[0]
-        if END_MARK not in lines:
-            raise SystemExit(f"{card_path}: no '{END_MARK}' line: not a model card")
         if title in lines:
             start = lines.index(title)
             end = next(i for i in range(start + 1, len(lines))
