@@ -3,7 +3,8 @@
     python benchmarks/fuzz_inputs.py [--per-file 6] [--seed 0] [--out runs/fuzz]
 
 Each example (``examples/``: the ronin CSV, RoNIN HDF5, the apps' exports, the GPS and ground-truth
-files, a TUM trajectory, a shipped model) is cut short, has random bytes overwritten, or loses a
+files, a TUM trajectory, a shipped model; Sensor Logger's JSON and SQLite exports written from the
+Android example) is cut short, has random bytes overwritten, or loses a
 chunk from its middle; a zip export is also unpacked and one of its files damaged. Each damaged
 copy goes through the command that reads it (``predict``, ``predict --chunked``, ``stream``,
 ``evaluate``, ``info``). Counted as a failure: a traceback, a Python warning, or a non-zero exit whose
@@ -53,6 +54,16 @@ def main() -> None:
     traj = os.path.join(out, "traj.csv")
     subprocess.run([*RONIN, "predict", walk, "-o", traj, "--method", "pdr", "--no-heading", "-q"], check=True)
     pdr = ["--method", "pdr", "--no-heading", "-q"]
+    # Sensor Logger's single-file exports, written from the Android example (with its GPS fixes)
+    exports = {}
+    for suffix in ("json", "sqlite"):
+        exports[f"@{suffix}"] = os.path.join(out, f"sensor_logger_android.{suffix}")
+        subprocess.run([sys.executable, "-c", (
+            "import sys, pandas as pd; from ronin_cli.io import read_log; "
+            "from ronin_cli.io.sensor_logger import write_sensor_logger; "
+            "write_sensor_logger(read_log(sys.argv[1]), sys.argv[2], 'android', "
+            "location=pd.read_csv(sys.argv[3]))"), os.path.join(EXAMPLES, "sensor_logger_android.zip"),
+            exports[f"@{suffix}"], os.path.join(EXAMPLES, "sensor_logger_Location.csv")], check=True, cwd=REPO)
     # (example, how to run a damaged copy P of it)
     cases = [
         ("synthetic_walk.csv", lambda p: [["predict", p, "-o", "o.csv", *pdr],
@@ -66,6 +77,8 @@ def main() -> None:
         ("sensor_logger_ios.zip", lambda p: [["predict", p, "-o", "o.csv", *pdr]]),
         ("sensor_logger_android.zip", lambda p: [["predict", p, "-o", "o.csv", *pdr]]),
         ("phyphox.zip", lambda p: [["predict", p, "-o", "o.csv", *pdr]]),
+        ("@json", lambda p: [["predict", p, "-o", "o.csv", *pdr], ["evaluate", traj, "--gt", p]]),
+        ("@sqlite", lambda p: [["predict", p, "-o", "o.csv", *pdr], ["evaluate", traj, "--gt", p]]),
         ("sensor_logger_Location.csv", lambda p: [["evaluate", traj, "--gt", p]]),
         ("synthetic_walk_gt.csv", lambda p: [["evaluate", traj, "--gt", p]]),
         ("@traj", lambda p: [["evaluate", p, "--gt", gt]]),
@@ -73,8 +86,8 @@ def main() -> None:
     ]
     failed = total = 0
     for name, commands in cases:
-        source = {"@traj": traj, "@model": os.path.join(REPO, "models", "ronin_resnet_light.onnx")}.get(
-            name, os.path.join(EXAMPLES, name))
+        source = {"@traj": traj, "@model": os.path.join(REPO, "models", "ronin_resnet_light.onnx"),
+                  **exports}.get(name, os.path.join(EXAMPLES, name))
         data = open(source, "rb").read()
         for k in range(args.per_file):
             folder = os.path.join(out, f"{os.path.basename(name).replace('.', '_')}_{k}")

@@ -377,13 +377,14 @@ def test_damaged_entry_inside_a_zip_is_one_line(tmp_path, damage):
     _assert_user_error(*_run_predict(damaged, tmp_path), "Gyroscope.csv is damaged", "again")
 
 
-@pytest.mark.parametrize("content,fragment", [(b'[{"sensor": "Gyroscope", "time": 1, "x": 0}]', "JSON"),
-                                              (b'  {"gyro": []}', "JSON"),
-                                              (b"SQLite format 3\x00" + bytes(100), "SQLite")])
-def test_json_and_sqlite_exports_say_what_they_are(tmp_path, content, fragment):
+@pytest.mark.parametrize("content,fragments", [
+    (b'[{"sensor": "Gyroscope", "time": 1, "x": 0}]', ("no accelerometer records", "export again")),
+    (b'  {"gyro": []}', ("JSON file whose records name no sensor", '"sensor": "Gyroscope"')),
+    (b"SQLite format 3\x00" + bytes(100), ("damaged SQLite database", "again"))])
+def test_json_and_sqlite_files_that_are_no_usable_export_say_why(tmp_path, content, fragments):
     path = tmp_path / "export.json"
     path.write_bytes(content)
-    _assert_user_error(*_run_predict(path, tmp_path), fragment, "Zipped CSV")
+    _assert_user_error(*_run_predict(path, tmp_path), *fragments)
 
 
 def test_chunked_and_stream_name_the_bad_row_and_survive_undecodable_bytes(tmp_path):

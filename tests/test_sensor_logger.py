@@ -162,3 +162,104 @@ def test_a_sensor_file_cut_short_mid_write_loses_its_last_row_only(walk, tmp_pat
     cut = read_log(str(out))
     assert any("Gyroscope.csv: dropped the last row: cut short" in n for n in cut.notes)
     np.testing.assert_array_equal(cut.gyro_rad_s, whole.gyro_rad_s)
+
+
+@pytest.fixture(scope="module")
+def gps_walk(sim_files):
+    """The walk on a UNIX clock (as the app's are), with its ground truth."""
+    from ronin_cli.io import read_ground_truth
+
+    return replace(read_log(sim_files["csv"]), t0_s=1_700_000_000.0,
+                   ground_truth=read_ground_truth(sim_files["gt"])[1])
+
+
+def _location(walk):
+    """1 Hz GPS fixes of the walk's ground truth, in Sensor Logger's Location columns."""
+    from ronin_cli.io.gps import latlon_to_east_north_m
+
+    lat0, lon0 = 51.7520, -1.2577
+    gt = walk.ground_truth
+    step = slice(None, None, 100)
+    t = walk.t0_s + gt.time_s[step]
+    per_m = latlon_to_east_north_m(np.array([lat0, lat0 + 1e-3]), np.array([lon0, lon0 + 1e-3]))[1]
+    return pd.DataFrame({"time": np.round(t * 1e9).astype(np.int64), "seconds_elapsed": gt.time_s[step],
+                         "latitude": lat0 + gt.pos_m[step, 1] / per_m[1] * 1e-3,
+                         "longitude": lon0 + gt.pos_m[step, 0] / per_m[0] * 1e-3,
+                         "altitude": 60.0, "horizontalAccuracy": 4.0})
+
+
+@pytest.mark.parametrize("suffix,platform", [(".json", "android"), (".json", "ios"), (".sqlite", "android"),
+                                             (".sqlite", "ios")])
+def test_json_and_sqlite_exports_read_as_the_zip(gps_walk, tmp_path, suffix, platform):
+    from ronin_cli.io import read_ground_truth
+
+    zipped = read_log(write_sensor_logger(gps_walk, str(tmp_path / "rec.zip"), platform))
+    out = write_sensor_logger(gps_walk, str(tmp_path / f"rec{suffix}"), platform, location=_location(gps_walk))
+    if suffix == ".json":   # the app writes every value as a string, records grouped by sensor
+        import json
+        first = json.load(open(out))[0]
+        assert first["sensor"] == "Gyroscope" and isinstance(first["time"], str)
+    assert detect_format(out) == "sensor-logger"
+    log = read_log(out)
+    assert any(("JSON" if suffix == ".json" else "SQLite") + " export" in n for n in log.notes)
+    np.testing.assert_array_equal(log.time_s, zipped.time_s)     # the ns clock survives the strings
+    np.testing.assert_allclose(log.gyro_rad_s, zipped.gyro_rad_s, atol=1e-6)   # the zip: 9 digits
+    np.testing.assert_allclose(log.acc_m_s2, zipped.acc_m_s2, atol=1e-5)
+    np.testing.assert_allclose(log.quat_wxyz, zipped.quat_wxyz, atol=1e-6)
+    # its Location table is GPS ground truth, on the IMU's UNIX clock
+    t0, gt = read_ground_truth(out)
+    assert gt.time_s.shape[0] == _location(gps_walk).shape[0]
+    assert t0 == pytest.approx(gps_walk.t0_s, abs=1e-6)
+    expected = gps_walk.ground_truth.pos_m[::100, :2] - gps_walk.ground_truth.pos_m[0, :2]
+    np.testing.assert_allclose(gt.pos_m[:, :2], expected, atol=1e-3)
+
+
+def test_a_zip_with_location_is_its_own_ground_truth(gps_walk, tmp_path):
+    from ronin_cli.io import read_ground_truth
+
+    with_gps = write_sensor_logger(gps_walk, str(tmp_path / "gps.zip"), "android", location=_location(gps_walk))
+    assert read_ground_truth(with_gps)[1].time_s.shape[0] == _location(gps_walk).shape[0]
+    without = write_sensor_logger(gps_walk, str(tmp_path / "no_gps.zip"), "android")
+    with pytest.raises(RoninError, match="holds no Location"):
+        read_ground_truth(without)
+
+
+def test_the_http_push_body_and_nested_values_are_read(walk, tmp_path):
+    import json
+
+    out = write_sensor_logger(walk, str(tmp_path / "rec.json"), "android")
+    records = json.load(open(out))
+    pushed = {"messageId": 0, "sessionId": "s", "payload": [
+        {"name": r["sensor"].lower(), "time": int(r["time"]) if "time" in r else 0,
+         "values": {k: v for k, v in r.items() if k not in ("sensor", "time")}} for r in records]}
+    path = tmp_path / "push.json"
+    path.write_text(json.dumps(pushed))
+    np.testing.assert_allclose(read_log(str(path)).gyro_rad_s, read_log(out).gyro_rad_s, atol=1e-12)
+
+
+def test_a_json_export_cut_short_loses_its_last_record_only(walk, tmp_path):
+    out = write_sensor_logger(walk, str(tmp_path / "rec.json"), "android")
+    whole = read_log(out)
+    text = open(out).read()
+    cut = tmp_path / "cut.json"
+    cut.write_text(text[:len(text) - 40])       # stops inside the last record (Orientation)
+    log = read_log(str(cut))
+    assert any("cut short" in n for n in log.notes)
+    np.testing.assert_array_equal(log.gyro_rad_s, whole.gyro_rad_s[:log.gyro_rad_s.shape[0]])
+    assert log.gyro_rad_s.shape[0] >= whole.gyro_rad_s.shape[0] - 1
+    broken = tmp_path / "broken.json"
+    broken.write_text(text.replace("},", "}},", 1))   # damaged near the start: refused, by position
+    with pytest.raises(RoninError, match="not valid JSON .* line"):
+        read_log(str(broken))
+
+
+def test_a_text_cell_in_a_json_export_is_named(walk, tmp_path):
+    import json
+
+    out = write_sensor_logger(walk, str(tmp_path / "rec.json"), "android")
+    records = json.load(open(out))
+    records[3]["x"] = "n/a"
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(records))
+    with pytest.raises(RoninError, match=r"bad.json:Gyroscope.*column 'x' at data row 4"):
+        read_log(str(path))

@@ -19,7 +19,13 @@ from ronin_cli.io.oxiod import read_oxiod, read_oxiod_ground_truth
 from ronin_cli.io.phyphox import looks_like_phyphox, read_phyphox
 from ronin_cli.io.ronin_csv import GT_COLUMNS, IMU_COLUMNS, read_ground_truth_csv, read_ronin_csv, read_trajectory_csv
 from ronin_cli.io.ronin_hdf5 import HDF5_MAGIC, read_ronin_hdf5
-from ronin_cli.io.sensor_logger import looks_like_sensor_logger, read_sensor_logger
+from ronin_cli.io.sensor_logger import (
+    looks_like_sensor_logger,
+    looks_like_sensor_logger_export,
+    read_location,
+    read_sensor_logger,
+)
+from ronin_cli.io.sensor_logger_exports import is_sqlite, sqlite_tables
 from ronin_cli.io.sensorlog import looks_like_sensorlog, read_gps, read_sensorlog
 from ronin_cli.io.table import first_line, header_name, require_file
 from ronin_cli.io.trajectory_formats import looks_like_euroc, looks_like_tum, read_euroc, read_tum
@@ -31,7 +37,8 @@ READERS = {"ronin-csv": read_ronin_csv, "ronin-hdf5": read_ronin_hdf5, "oxiod": 
 LOG_FORMATS = tuple(READERS)
 assert LOG_FORMATS == _CHOICES, "ronin_cli.choices.LogFormat must list every reader"
 SUPPORTED = ("ronin CSV (header time_s,gyro_x,...,acc_z[,qw,qx,qy,qz]), RoNIN HDF5 (data.hdf5), "
-             "OxIOD (imuN.csv or its folder), Sensor Logger or phyphox (export folder or .zip), "
+             "OxIOD (imuN.csv or its folder), Sensor Logger (export folder, .zip, JSON or SQLite) or phyphox "
+             "(export folder or .zip), "
              "GetSensorData (logfile .txt), SensorLog (iOS app, its CSV export)")
 
 
@@ -57,13 +64,20 @@ def detect_format(path: str) -> str:
         return "ronin-hdf5"
     if looks_like_getsensordata(path):
         return "getsensordata"
+    if looks_like_sensor_logger_export(path):
+        return "sensor-logger"
     if magic[:6] == b"SQLite":
-        raise RoninError("is an SQLite database, not an IMU log", path=path,
-                         hint="Export the recording as CSV (Sensor Logger: Export -> Zipped CSV)")
+        tables = sqlite_tables(path)     # raises for a damaged database
+        listed = ", ".join(tables[:12]) or "none"
+        raise RoninError(f"is an SQLite database without a Gyroscope table (tables: {listed}), not an IMU log",
+                         path=path,
+                         hint="A Sensor Logger SQLite export needs the gyroscope enabled; other databases: "
+                              "export the recording as CSV")
     if magic.lstrip()[:1] in (b"[", b"{"):
-        raise RoninError("is a JSON file, not an IMU log the runtime reads", path=path,
-                         hint="Export the recording as CSV (Sensor Logger: Export -> Zipped CSV; "
-                              f"supported: {SUPPORTED})")
+        raise RoninError("is a JSON file whose records name no sensor, not an IMU log the runtime reads",
+                         path=path, hint="Sensor Logger's JSON export is an array of records "
+                                         '{"sensor": "Gyroscope", "time": ..., ...}; '
+                                         f"supported: {SUPPORTED}")
     if magic[:2] == b"\x1f\x8b":
         raise RoninError("is gzip-compressed", path=path,
                          hint="Decompress it first (gunzip -k FILE) and pass the file inside")
@@ -143,6 +157,9 @@ def read_ground_truth(path: str, gps_max_accuracy_m: float = DEFAULT_MAX_ACCURAC
     """
     if not os.path.exists(path):
         raise RoninError("file not found", path=path, hint="Check the path")
+    if (is_sqlite(path) or looks_like_sensor_logger_export(path) or looks_like_sensor_logger(path)
+            or looks_like_phyphox(path)):
+        return read_location(path, gps_max_accuracy_m)     # an app recording: its GPS fixes
     if not os.path.isdir(path):
         require_file(path)
         with open(path, "rb") as handle:

@@ -61,6 +61,15 @@ def read_location_csv(path: str, text: str | None = None,
     except (pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
         raise RoninError(f"cannot parse as CSV ({str(exc).splitlines()[0]})", path=path,
                          hint="A GPS Location.csv: a header row and one fix per row") from None
+    return location_ground_truth(path, frame, max_accuracy_m)
+
+
+def location_ground_truth(path: str, frame: pd.DataFrame,
+                          max_accuracy_m: float = DEFAULT_MAX_ACCURACY_M) -> tuple[float, GroundTruth]:
+    """(absolute t0 s, ground truth) from a table of GPS fixes: a time column (``time`` in UNIX
+    ns as Sensor Logger writes it, or seconds), latitude, longitude (deg) and, when present, the
+    horizontal accuracy (m); ``path`` names it in errors."""
+    frame = frame.copy()
     frame.columns = [str(c).strip() for c in frame.columns]
     lat = _column(frame, r"latitude.*", r"lat")
     lon = _column(frame, r"longitude.*", r"lon", r"lng")

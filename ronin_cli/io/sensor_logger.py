@@ -17,11 +17,17 @@ columns are named (exports write them ``z,y,x``: they are selected by name, neve
   the measured specific force to +9.8 m/s^2 up is used, and the notes say which.
 - ``Magnetometer.csv`` (µT) when present. ``Location.csv`` is ground truth (GPS, see
   ``io.gps``), not part of the IMU log.
+
+The app's JSON and SQLite exports hold the same tables in one file
+(:mod:`ronin_cli.io.sensor_logger_exports`) and are read the same way.
 """
 
 from __future__ import annotations
 
+import contextlib
+import json
 import os
+import sqlite3
 import zipfile
 from dataclasses import dataclass
 
@@ -31,11 +37,20 @@ from scipy.spatial.transform import Rotation
 
 from ronin_cli.core.resample import interp_vectors, slerp_quats_wxyz
 from ronin_cli.errors import RoninError
-from ronin_cli.imulog import GRAVITY_M_S2, ImuLog
+from ronin_cli.imulog import GRAVITY_M_S2, GroundTruth, ImuLog
+from ronin_cli.io.gps import location_ground_truth, read_location_csv
 from ronin_cli.io.recording import Recording
+from ronin_cli.io.sensor_logger_exports import (
+    TableRecording,
+    is_sqlite,
+    looks_like_json_export,
+    open_export,
+    sqlite_tables,
+)
 
 GYRO, TOTAL, USER, GRAVITY = "Gyroscope.csv", "TotalAcceleration.csv", "Accelerometer.csv", "Gravity.csv"
 ORIENTATION, MAGNET, METADATA = "Orientation.csv", "Magnetometer.csv", "Metadata.csv"
+LOCATION = "Location.csv"
 QUAT_COLUMNS = ("qw", "qx", "qy", "qz")
 # The rotated specific force must point within this of up for an orientation to be usable.
 MAX_UP_ERROR_DEG = 25.0
@@ -51,6 +66,26 @@ def looks_like_sensor_logger(path: str) -> bool:
     return rec.has(GYRO) and (rec.has(TOTAL) or rec.has(USER))
 
 
+def looks_like_sensor_logger_export(path: str) -> bool:
+    """A single-file export: JSON whose records name their sensors, or SQLite with a Gyroscope
+    table."""
+    if os.path.isdir(path):
+        return False
+    if is_sqlite(path):
+        try:
+            return any(t.lower() == GYRO[:-4].lower() for t in sqlite_tables(path))
+        except RoninError:
+            return False
+    return looks_like_json_export(path)
+
+
+def open_recording(path: str) -> Recording | TableRecording:
+    """A recording's tables: a folder or zip of CSVs, or a JSON / SQLite export."""
+    if not os.path.isdir(path) and (is_sqlite(path) or looks_like_json_export(path)):
+        return open_export(path)
+    return Recording(path)
+
+
 @dataclass(frozen=True)
 class _Series:
     time_ns: np.ndarray   # (N,) int64
@@ -58,7 +93,19 @@ class _Series:
     notes: tuple[str, ...]
 
 
-def _series(rec: Recording, name: str, columns: tuple[str, ...]) -> _Series:
+def read_location(path: str, max_accuracy_m: float) -> tuple[float, GroundTruth]:
+    """GPS ground truth from an app recording's Location table: a Sensor Logger or phyphox folder
+    or zip (its ``Location.csv``, any separator), or a Sensor Logger JSON / SQLite export."""
+    rec = open_recording(path)
+    if not rec.has(LOCATION):
+        raise RoninError("holds no Location (GPS) table", path=path,
+                         hint="Enable Location in the app, or pass another ground truth")
+    if isinstance(rec, Recording):
+        return read_location_csv(rec.where(LOCATION), text=rec.read_text(LOCATION), max_accuracy_m=max_accuracy_m)
+    return location_ground_truth(rec.where(LOCATION), rec.table(LOCATION), max_accuracy_m)
+
+
+def _series(rec: Recording | TableRecording, name: str, columns: tuple[str, ...]) -> _Series:
     where = rec.where(name)
     frame = rec.table(name)
     missing = [c for c in ("time",) + columns if c not in frame.columns]
@@ -100,7 +147,7 @@ def _series(rec: Recording, name: str, columns: tuple[str, ...]) -> _Series:
     return _Series(time_ns, values, tuple(notes))
 
 
-def _platform(rec: Recording) -> tuple[str, str]:
+def _platform(rec: Recording | TableRecording) -> tuple[str, str]:
     """("android" | "ios", how it was known)."""
     if rec.has(METADATA):
         meta = rec.table(METADATA)
@@ -112,8 +159,9 @@ def _platform(rec: Recording) -> tuple[str, str]:
         return "android", "platform android (TotalAcceleration.csv is Android's)"
     if rec.has(ORIENTATION) and rec.has(USER) and rec.has(GRAVITY):
         return "unknown", "platform unknown (no Metadata.csv)"
-    raise RoninError("cannot tell iOS from Android: no Metadata.csv with a platform and no "
-                     "TotalAcceleration.csv", path=rec.path,
+    what = "Metadata records" if isinstance(rec, TableRecording) else "Metadata.csv"
+    raise RoninError(f"cannot tell iOS from Android: no {what} with a platform and no "
+                     "TotalAcceleration", path=rec.path,
                      hint="Export the recording with its Metadata.csv (the acceleration sign depends on it)")
 
 
@@ -170,15 +218,25 @@ def sign_from_orientation(quat_wxyz: np.ndarray, acc_m_s2: np.ndarray, where: st
 
 
 def read_sensor_logger(path: str) -> ImuLog:
-    """Read a Sensor Logger recording folder or ``.zip`` (see the module docstring)."""
-    rec = Recording(path)
+    """Read a Sensor Logger recording folder, ``.zip``, JSON or SQLite export (see the module
+    docstring)."""
+    rec = open_recording(path)
     if not rec.has(GYRO):
+        if isinstance(rec, TableRecording):
+            raise RoninError(f"its {rec.kind} export holds no Gyroscope records (sensors: "
+                             f"{', '.join(rec.sensors()) or 'none'})", path=path,
+                             hint="Enable the gyroscope in Sensor Logger and export the recording again")
         raise RoninError("holds no Gyroscope.csv", path=path,
                          hint="Enable the gyroscope in Sensor Logger and export the recording as zip")
+    if not (rec.has(TOTAL) or rec.has(USER)):
+        raise RoninError("holds no accelerometer " + ("records" if isinstance(rec, TableRecording) else "file") +
+                         " (TotalAcceleration, or Accelerometer + Gravity)", path=path,
+                         hint="Enable the accelerometer and gravity in Sensor Logger and export again")
     platform, platform_note = _platform(rec)
     gyro = _series(rec, GYRO, ("x", "y", "z"))
     used = [gyro]
-    notes = ["Sensor Logger recording", platform_note]
+    notes = ["Sensor Logger recording" + (f" ({rec.kind} export)" if isinstance(rec, TableRecording) else ""),
+             platform_note]
     if rec.has(TOTAL):
         total = _series(rec, TOTAL, ("x", "y", "z"))
         accel_parts = [(total, 1.0)]
@@ -250,14 +308,17 @@ def read_sensor_logger(path: str) -> ImuLog:
 
 
 def write_sensor_logger(log: ImuLog, out: str, platform: str, *, total_acceleration: bool = True,
-                        world_to_device: bool = False) -> str:
-    """Write ``log`` in Sensor Logger's export layout (a folder, or a zip when ``out`` ends in
-    ``.zip``); returns ``out``. For tests and examples: simulated walks in the app's layout.
+                        world_to_device: bool = False, location: pd.DataFrame | None = None) -> str:
+    """Write ``log`` in Sensor Logger's export layout: a folder, a zip (``out`` ends in ``.zip``),
+    the JSON export (``.json``: one array of records, values as strings, as the app writes them) or
+    the SQLite export (``.sqlite`` / ``.db``: one table per sensor); returns ``out``. For tests and
+    examples: simulated walks in the app's layout.
 
     ``platform`` ``ios`` writes Accelerometer.csv + Gravity.csv with the inertial-force sign,
     ``android`` writes them with Android's sign and, with ``total_acceleration``, also
     TotalAcceleration.csv. ``world_to_device`` writes the inverse quaternion (the other
     convention, which the reader detects). Axis columns in the apps' ``z,y,x`` order.
+    ``location``: a Location table (time ns, latitude, longitude, ...) to include.
     """
     if log.quat_wxyz is None:
         raise ValueError("write_sensor_logger needs a log with an orientation (for Gravity.csv)")
@@ -268,35 +329,50 @@ def write_sensor_logger(log: ImuLog, out: str, platform: str, *, total_accelerat
     time_ns = np.round((log.t0_s + log.time_s) * 1e9).astype(np.int64)
     elapsed = log.time_s
 
-    def frame(values: np.ndarray, names: tuple[str, ...]) -> str:
+    def frame(values: np.ndarray, names: tuple[str, ...]) -> pd.DataFrame:
         table = pd.DataFrame({"time": time_ns, "seconds_elapsed": elapsed})
         for i, name in enumerate(names):
             table[name] = values[:, i]
-        return table.to_csv(index=False, float_format="%.9g")
+        return table
 
     xyz = lambda v: v[:, ::-1]  # noqa: E731 - written z,y,x as the app does
-    files = {GYRO: frame(xyz(log.gyro_rad_s), ("z", "y", "x")),
-             USER: frame(xyz(sign * user), ("z", "y", "x")),
-             GRAVITY: frame(xyz(sign * gravity), ("z", "y", "x")),
-             METADATA: pd.DataFrame({"version": [3], "device name": ["simulated"],
-                                     "recording time": ["1970-01-01_00-00-00"],
-                                     "platform": [platform], "sampleRateMs": [10]}).to_csv(index=False)}
+    tables = {GYRO: frame(xyz(log.gyro_rad_s), ("z", "y", "x")),
+              USER: frame(xyz(sign * user), ("z", "y", "x")),
+              GRAVITY: frame(xyz(sign * gravity), ("z", "y", "x")),
+              METADATA: pd.DataFrame({"version": [3], "device name": ["simulated"],
+                                      "recording time": ["1970-01-01_00-00-00"],
+                                      "platform": [platform], "sampleRateMs": [10]})}
     if platform == "android" and total_acceleration:
-        files[TOTAL] = frame(xyz(log.acc_m_s2), ("z", "y", "x"))
+        tables[TOTAL] = frame(xyz(log.acc_m_s2), ("z", "y", "x"))
     q = (rot.inv() if world_to_device else rot).as_quat(scalar_first=True)
     euler = (rot.inv() if world_to_device else rot).as_euler("ZXY")
-    files[ORIENTATION] = frame(np.column_stack([q[:, 3], q[:, 2], q[:, 1], q[:, 0], euler[:, 2], euler[:, 1],
-                                                euler[:, 0]]), ("qz", "qy", "qx", "qw", "roll", "pitch", "yaw"))
+    tables[ORIENTATION] = frame(np.column_stack([q[:, 3], q[:, 2], q[:, 1], q[:, 0], euler[:, 2], euler[:, 1],
+                                                 euler[:, 0]]), ("qz", "qy", "qx", "qw", "roll", "pitch", "yaw"))
     if log.mag_uT is not None:
-        files[MAGNET] = frame(xyz(log.mag_uT), ("z", "y", "x"))
-    if out.endswith(".zip"):
-        os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
+        tables[MAGNET] = frame(xyz(log.mag_uT), ("z", "y", "x"))
+    if location is not None:
+        tables[LOCATION] = location
+    os.makedirs(os.path.dirname(os.path.abspath(out)) or ".", exist_ok=True)
+    if out.endswith(".json"):
+        records = []
+        for name, table in tables.items():
+            records += [{"sensor": name[:-4], **r} for r in table.astype(str).to_dict("records")]
+        with open(out, "w", encoding="utf-8") as handle:
+            json.dump(records, handle, indent=1)
+    elif out.endswith((".sqlite", ".db")):
+        if os.path.exists(out):
+            os.remove(out)
+        with contextlib.closing(sqlite3.connect(out)) as con:
+            for name, table in tables.items():
+                table.to_sql(name[:-4], con, index=False)
+            con.commit()
+    elif out.endswith(".zip"):
         with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as archive:
-            for name, text in files.items():
-                archive.writestr(name, text)
+            for name, table in tables.items():
+                archive.writestr(name, table.to_csv(index=False, float_format="%.9g"))
     else:
         os.makedirs(out, exist_ok=True)
-        for name, text in files.items():
+        for name, table in tables.items():
             with open(os.path.join(out, name), "w", encoding="utf-8", newline="") as handle:
-                handle.write(text)
+                handle.write(table.to_csv(index=False, float_format="%.9g"))
     return out
