@@ -263,3 +263,21 @@ def test_a_text_cell_in_a_json_export_is_named(walk, tmp_path):
     path.write_text(json.dumps(records))
     with pytest.raises(RoninError, match=r"bad.json:Gyroscope.*column 'x' at data row 4"):
         read_log(str(path))
+
+
+def test_android_game_orientation_is_preferred_to_the_magnetic_one(walk, tmp_path):
+    out = tmp_path / "rec"
+    write_sensor_logger(walk, str(out), "android")
+    orientation = pd.read_csv(out / "Orientation.csv")
+    orientation.to_csv(out / "GameOrientation.csv", index=False)        # the gyro + accelerometer one
+    # the rotation vector pulled about by a disturbed magnetic field: the world turned about z
+    yaw = np.radians(40.0) * np.sin(2 * np.pi * np.arange(len(orientation)) / 1500.0)
+    rot = Rotation.from_euler("z", yaw[:, None]) * Rotation.from_quat(orientation[["qx", "qy", "qz", "qw"]].to_numpy())
+    orientation[["qx", "qy", "qz", "qw"]] = rot.as_quat()
+    orientation.to_csv(out / "Orientation.csv", index=False)
+    log = read_log(str(out))
+    assert any("GameOrientation.csv" in n and "not Orientation.csv" in n for n in log.notes)
+    np.testing.assert_allclose(np.abs(np.sum(log.quat_wxyz * walk.quat_wxyz, axis=1)), 1.0, atol=1e-6)
+    (out / "GameOrientation.csv").unlink()                                # without it: the magnetic one
+    magnetic = read_log(str(out))
+    assert np.abs(np.sum(magnetic.quat_wxyz * walk.quat_wxyz, axis=1)).min() < 0.99

@@ -12,7 +12,10 @@ columns are named (exports write them ``z,y,x``: they are selected by name, neve
   Android-style specific force is ``-(user + gravity)``; on Android it is ``user + gravity``.
   The platform comes from ``Metadata.csv`` (``platform``), else from the files present, else
   (Accelerometer + Gravity + Orientation, no Metadata) from the sign the orientation turns up.
-- ``Orientation.csv``: ``qw,qx,qy,qz`` (and roll, pitch, yaw, unused). Whether the quaternion
+- ``Orientation.csv``: ``qw,qx,qy,qz`` (and roll, pitch, yaw, unused); ``GameOrientation.csv``
+  instead where the export has it (Android's game rotation vector, no magnetometer, which the
+  app logs with "Additional Orientation Data"; its Orientation.csv is the magnetometer-fused
+  rotation vector). Whether the quaternion
   rotates device -> world or world -> device is taken from the data: the one of the two that turns
   the measured specific force to +9.8 m/s^2 up is used, and the notes say which.
 - ``Magnetometer.csv`` (µT) when present. ``Location.csv`` is ground truth (GPS, see
@@ -50,6 +53,10 @@ from ronin_cli.io.sensor_logger_exports import (
 
 GYRO, TOTAL, USER, GRAVITY = "Gyroscope.csv", "TotalAcceleration.csv", "Accelerometer.csv", "Gravity.csv"
 ORIENTATION, MAGNET, METADATA = "Orientation.csv", "Magnetometer.csv", "Metadata.csv"
+# Android's game rotation vector (gyro + accelerometer, no magnetometer: "Additional Orientation
+# Data" in the app's settings); Orientation.csv there is the rotation vector, which the
+# magnetometer pulls about indoors
+GAME_ORIENTATION = "GameOrientation.csv"
 LOCATION = "Location.csv"
 QUAT_COLUMNS = ("qw", "qx", "qy", "qz")
 # The rotated specific force must point within this of up for an orientation to be usable.
@@ -157,7 +164,7 @@ def _platform(rec: Recording | TableRecording) -> tuple[str, str]:
                 return value, f"platform {value} (Metadata.csv)"
     if rec.has(TOTAL):
         return "android", "platform android (TotalAcceleration.csv is Android's)"
-    if rec.has(ORIENTATION) and rec.has(USER) and rec.has(GRAVITY):
+    if (rec.has(ORIENTATION) or rec.has(GAME_ORIENTATION)) and rec.has(USER) and rec.has(GRAVITY):
         return "unknown", "platform unknown (no Metadata.csv)"
     what = "Metadata records" if isinstance(rec, TableRecording) else "Metadata.csv"
     raise RoninError(f"cannot tell iOS from Android: no {what} with a platform and no "
@@ -254,7 +261,11 @@ def read_sensor_logger(path: str) -> ImuLog:
     else:
         raise RoninError("holds no accelerometer file", path=path)
     used += [s for s, _ in accel_parts]
-    orientation = _series(rec, ORIENTATION, QUAT_COLUMNS) if rec.has(ORIENTATION) else None
+    orientation_file = GAME_ORIENTATION if rec.has(GAME_ORIENTATION) else ORIENTATION
+    orientation = _series(rec, orientation_file, QUAT_COLUMNS) if rec.has(orientation_file) else None
+    if orientation_file == GAME_ORIENTATION:
+        notes.append("orientation from GameOrientation.csv (Android's game rotation vector: no magnetometer)"
+                     + (", not Orientation.csv" if rec.has(ORIENTATION) else ""))
     magnet = _series(rec, MAGNET, ("x", "y", "z")) if rec.has(MAGNET) else None
     if orientation is not None:
         used.append(orientation)
@@ -285,7 +296,7 @@ def read_sensor_logger(path: str) -> ImuLog:
             platform = "android" if sign > 0 else "ios"
             notes.append(sign_note)
         try:
-            quat, convention = orientation_convention(quat, acc, rec.where(ORIENTATION))
+            quat, convention = orientation_convention(quat, acc, rec.where(orientation_file))
         except RoninError:
             # The app's "Standardise Units & Frames" setting gives iOS exports Android's sign: then
             # the un-negated acceleration is the one the orientation turns up. (Only for iOS: an
@@ -293,7 +304,7 @@ def read_sensor_logger(path: str) -> ImuLog:
             # acceleration looks the same as this, so no guess is made there.)
             if platform != "ios" or not rec.has(USER):
                 raise
-            quat, convention = orientation_convention(quat, -acc, rec.where(ORIENTATION))
+            quat, convention = orientation_convention(quat, -acc, rec.where(orientation_file))
             acc = -acc
             notes.append("acceleration sign: Android's (a \"Standardise Units & Frames\" iOS export): the "
                          "iOS negation does not fit the orientation, the Android sign does")
