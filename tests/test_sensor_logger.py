@@ -281,3 +281,49 @@ def test_android_game_orientation_is_preferred_to_the_magnetic_one(walk, tmp_pat
     (out / "GameOrientation.csv").unlink()                                # without it: the magnetic one
     magnetic = read_log(str(out))
     assert np.abs(np.sum(magnetic.quat_wxyz * walk.quat_wxyz, axis=1)).min() < 0.99
+
+
+def _uncalibrated_only(walk, out, platform, *, unit_g, empty_calibrated=False):
+    """The recording as a user who logged only the raw sensors leaves it: GyroscopeUncalibrated.csv
+    (with a bias) and AccelerometerUncalibrated.csv (gravity included, in g with iOS's sign, or
+    m/s^2 with Android's)."""
+    write_sensor_logger(walk, str(out), platform, total_acceleration=False)
+    gyro = pd.read_csv(out / "Gyroscope.csv")
+    gyro[["x", "y", "z"]] += [0.01, -0.02, 0.005]                     # rad/s, the raw gyro's bias
+    gyro.to_csv(out / "GyroscopeUncalibrated.csv", index=False)
+    raw = gyro.copy()
+    sign, scale = (-1.0, 1 / 9.80665) if unit_g else (1.0, 1.0)
+    raw[["x", "y", "z"]] = sign * scale * walk.acc_m_s2
+    raw.to_csv(out / "AccelerometerUncalibrated.csv", index=False)
+    for name in ("Gyroscope.csv", "Accelerometer.csv", "Gravity.csv"):
+        if empty_calibrated:
+            (out / name).write_text("")                                    # listed, but logged nothing
+        else:
+            (out / name).unlink()
+
+
+@pytest.mark.parametrize("platform,unit_g", [("android", False), ("ios", True), ("ios", False)])
+def test_uncalibrated_sensors_alone_are_read(walk, tmp_path, platform, unit_g):
+    out = tmp_path / "rec"
+    _uncalibrated_only(walk, out, platform, unit_g=unit_g)
+    assert detect_format(str(out)) == "sensor-logger"
+    log = read_log(str(out))
+    text = " ".join(log.notes)
+    assert "GyroscopeUncalibrated.csv" in text and "bias is not removed" in text
+    assert ("in g" in text) == unit_g
+    np.testing.assert_allclose(log.gyro_rad_s - walk.gyro_rad_s, np.tile([0.01, -0.02, 0.005], (len(walk.time_s), 1)),
+                               atol=1e-6)
+    np.testing.assert_allclose(log.acc_m_s2, walk.acc_m_s2, atol=1e-4)   # +9.8 up, whatever the app wrote
+    world = to_world(log.acc_m_s2, log.quat_wxyz)
+    assert np.mean(world[:, 2]) == pytest.approx(9.8, abs=0.3)
+
+
+def test_empty_sensor_files_are_passed_over_with_a_note(walk, tmp_path):
+    out = tmp_path / "rec"
+    _uncalibrated_only(walk, out, "android", unit_g=False, empty_calibrated=True)
+    log = read_log(str(out))
+    assert any("Gyroscope.csv is empty" in n for n in log.notes)
+    assert any("GyroscopeUncalibrated.csv" in n for n in log.notes)
+    (out / "GyroscopeUncalibrated.csv").unlink()
+    with pytest.raises(RoninError, match="no Gyroscope.csv .* with data"):
+        read_log(str(out))

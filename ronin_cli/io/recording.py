@@ -40,6 +40,17 @@ class Recording:
     def has(self, name: str) -> bool:
         return name.lower() in self._members
 
+    def has_data(self, name: str) -> bool:
+        """``name`` is there and holds more than a header line (apps leave 0-byte or header-only
+        files for sensors that logged nothing)."""
+        if not self.has(name):
+            return False
+        member = self._members[name.lower()]
+        size = os.path.getsize(member) if self._zip is None else self._zip.getinfo(member).file_size
+        if size > 4096:
+            return True
+        return len([line for line in self.read_text(name).splitlines() if line.strip()]) > 1
+
     def where(self, name: str) -> str:
         member = self._members[name.lower()]
         return member if self._zip is None else f"{self.path}:{member}"

@@ -18,6 +18,9 @@ columns are named (exports write them ``z,y,x``: they are selected by name, neve
   rotation vector). Whether the quaternion
   rotates device -> world or world -> device is taken from the data: the one of the two that turns
   the measured specific force to +9.8 m/s^2 up is used, and the notes say which.
+- ``GyroscopeUncalibrated.csv`` / ``AccelerometerUncalibrated.csv`` (the raw sensors: bias kept,
+  gravity included, g with iOS's sign or m/s^2 with Android's) where the calibrated files are
+  missing or empty (0-byte or header-only files are passed over, with a note).
 - ``Magnetometer.csv`` (µT) when present. ``Location.csv`` is ground truth (GPS, see
   ``io.gps``), not part of the IMU log.
 
@@ -57,6 +60,8 @@ ORIENTATION, MAGNET, METADATA = "Orientation.csv", "Magnetometer.csv", "Metadata
 # Data" in the app's settings); Orientation.csv there is the rotation vector, which the
 # magnetometer pulls about indoors
 GAME_ORIENTATION = "GameOrientation.csv"
+# the raw sensors (bias not removed), read where the calibrated ones are missing or empty
+GYRO_RAW, ACC_RAW = "GyroscopeUncalibrated.csv", "AccelerometerUncalibrated.csv"
 LOCATION = "Location.csv"
 QUAT_COLUMNS = ("qw", "qx", "qy", "qz")
 # The rotated specific force must point within this of up for an orientation to be usable.
@@ -70,7 +75,7 @@ def looks_like_sensor_logger(path: str) -> bool:
         rec = Recording(path)
     except (RoninError, OSError, zipfile.BadZipFile):
         return False
-    return rec.has(GYRO) and (rec.has(TOTAL) or rec.has(USER))
+    return (rec.has(GYRO) or rec.has(GYRO_RAW)) and (rec.has(TOTAL) or rec.has(USER) or rec.has(ACC_RAW))
 
 
 def looks_like_sensor_logger_export(path: str) -> bool:
@@ -172,6 +177,21 @@ def _platform(rec: Recording | TableRecording) -> tuple[str, str]:
                      hint="Export the recording with its Metadata.csv (the acceleration sign depends on it)")
 
 
+def _raw_acceleration_units(values: np.ndarray, where: str) -> tuple[float, str, str]:
+    """(factor to Android-sign m/s^2, platform, note) for AccelerometerUncalibrated.csv: gravity
+    included, in g with the inertial-force sign on iOS, in m/s^2 with Android's sign on Android and
+    on iOS with "Standardise Units & Frames" on (so the unit gives the sign)."""
+    magnitude = float(np.median(np.linalg.norm(values, axis=1)))
+    if 0.7 < magnitude < 1.4:
+        return -GRAVITY_M_S2, "ios", (f"acceleration: AccelerometerUncalibrated.csv in g (median |a| {magnitude:.2f}): "
+                                      "iOS's unit and sign, converted")
+    if 6.5 < magnitude < 13.5:
+        return 1.0, "android", (f"acceleration: AccelerometerUncalibrated.csv in m/s^2 (median |a| {magnitude:.1f}): "
+                                "Android's sign")
+    raise RoninError(f"AccelerometerUncalibrated has a median magnitude of {magnitude:.2f}: neither g nor m/s^2 "
+                     "with gravity", path=where, hint="Enable Total Acceleration or Gravity in Sensor Logger")
+
+
 def _up_error_deg(rot: Rotation, acc_m_s2: np.ndarray) -> float:
     """Angle (deg) between up and the mean specific force rotated into the world frame."""
     mean = rot.apply(acc_m_s2).mean(axis=0)
@@ -228,38 +248,52 @@ def read_sensor_logger(path: str) -> ImuLog:
     """Read a Sensor Logger recording folder, ``.zip``, JSON or SQLite export (see the module
     docstring)."""
     rec = open_recording(path)
-    if not rec.has(GYRO):
-        if isinstance(rec, TableRecording):
-            raise RoninError(f"its {rec.kind} export holds no Gyroscope records (sensors: "
-                             f"{', '.join(rec.sensors()) or 'none'})", path=path,
-                             hint="Enable the gyroscope in Sensor Logger and export the recording again")
-        raise RoninError("holds no Gyroscope.csv", path=path,
-                         hint="Enable the gyroscope in Sensor Logger and export the recording as zip")
-    if not (rec.has(TOTAL) or rec.has(USER)):
-        raise RoninError("holds no accelerometer " + ("records" if isinstance(rec, TableRecording) else "file") +
-                         " (TotalAcceleration, or Accelerometer + Gravity)", path=path,
+    kind = f" ({rec.kind} export)" if isinstance(rec, TableRecording) else ""
+    notes = ["Sensor Logger recording" + kind]
+    present = set()
+    for name in (GYRO, GYRO_RAW, TOTAL, USER, GRAVITY, ACC_RAW):
+        if rec.has_data(name):
+            present.add(name)
+        elif rec.has(name):
+            notes.append(f"{name} is empty: not used")
+    gyro_file = GYRO if GYRO in present else GYRO_RAW if GYRO_RAW in present else None
+    if gyro_file is None:
+        what = (f"its {rec.kind} export holds no Gyroscope records (sensors: {', '.join(rec.sensors()) or 'none'})"
+                if isinstance(rec, TableRecording) else "holds no Gyroscope.csv (or GyroscopeUncalibrated.csv)")
+        raise RoninError(what + (" with data" if rec.has(GYRO) else ""), path=path,
+                         hint="Enable the gyroscope in Sensor Logger and export the recording again")
+    if not present & {TOTAL, USER, ACC_RAW}:
+        raise RoninError("holds no accelerometer " + ("records" if kind else "file") + " with data (TotalAcceleration, "
+                         "Accelerometer + Gravity, or AccelerometerUncalibrated)", path=path,
                          hint="Enable the accelerometer and gravity in Sensor Logger and export again")
-    platform, platform_note = _platform(rec)
-    gyro = _series(rec, GYRO, ("x", "y", "z"))
+    gyro = _series(rec, gyro_file, ("x", "y", "z"))
+    if gyro_file == GYRO_RAW:
+        notes.append("gyro: GyroscopeUncalibrated.csv (no calibrated Gyroscope.csv): its bias is not removed")
     used = [gyro]
-    notes = ["Sensor Logger recording" + (f" ({rec.kind} export)" if isinstance(rec, TableRecording) else ""),
-             platform_note]
-    if rec.has(TOTAL):
+    platform = "android"
+    if TOTAL in present:
+        platform, platform_note = _platform(rec)
+        notes.append(platform_note)
         total = _series(rec, TOTAL, ("x", "y", "z"))
         accel_parts = [(total, 1.0)]
         notes.append("acceleration: TotalAcceleration.csv")
-    elif rec.has(USER) and rec.has(GRAVITY):
+    elif USER in present and GRAVITY in present:
+        platform, platform_note = _platform(rec)
+        notes.append(platform_note)
         user, gravity = _series(rec, USER, ("x", "y", "z")), _series(rec, GRAVITY, ("x", "y", "z"))
         sign = -1.0 if platform == "ios" else 1.0
         accel_parts = [(user, sign), (gravity, sign)]
         notes.append("acceleration: Accelerometer.csv + Gravity.csv" +
                      (" (iOS sign: negated)" if platform == "ios" else ""))
-    elif rec.has(USER):
+    elif ACC_RAW in present:
+        raw = _series(rec, ACC_RAW, ("x", "y", "z"))
+        scale, platform, note = _raw_acceleration_units(raw.values, rec.where(ACC_RAW))
+        accel_parts = [(_Series(raw.time_ns, raw.values * scale, raw.notes), 1.0)]
+        notes.append(note)
+    else:
         raise RoninError("has Accelerometer.csv (gravity removed) but no Gravity.csv or "
                          "TotalAcceleration.csv: this is linear acceleration", path=path,
                          hint="Enable the Gravity sensor (or Total Acceleration) in Sensor Logger")
-    else:
-        raise RoninError("holds no accelerometer file", path=path)
     used += [s for s, _ in accel_parts]
     orientation_file = GAME_ORIENTATION if rec.has(GAME_ORIENTATION) else ORIENTATION
     orientation = _series(rec, orientation_file, QUAT_COLUMNS) if rec.has(orientation_file) else None

@@ -48,6 +48,10 @@ class TableRecording:
     def has(self, name: str) -> bool:
         return name.lower() in self._loaders
 
+    def has_data(self, name: str) -> bool:
+        """``name`` is there and holds at least one row."""
+        return self.has(name) and len(self.table(name)) > 0
+
     def where(self, name: str) -> str:
         return f"{self.path}:{name[:-4] if name.lower().endswith('.csv') else name}"
 
