@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import sys
@@ -75,7 +76,31 @@ def _check_max_gap(max_gap_s: float) -> None:
         raise click.BadParameter(f"must be a positive number of seconds, got {max_gap_s}", param_hint="--max-gap")
 
 
+COLUMNS_HELP = ("Read a CSV log of any layout by this column map instead of detecting its format: "
+                "per quantity its columns (header names, or #N positions in a file without a header; a "
+                "leading - negates an axis) and unit after a colon, quantities separated by ';'. "
+                "time=COL[:s|ms|us|ns]; gyro=X,Y,Z[:rad/s|deg/s]; acc=X,Y,Z[:m/s2|g] (device axes, "
+                "gravity included, +9.8 up at rest); optional quat=W,X,Y,Z and mag=X,Y,Z[:uT|nT|G]. "
+                "E.g. 'time=ts:ms; gyro=gx,gy,gz:deg/s; acc=-ax,-ay,-az:g'.")
+
+
+def _merge_columns(func):
+    """``--columns MAP`` travels as the format ``columns=MAP`` (checked here, read by read_log)."""
+    @functools.wraps(func)
+    def wrapper(*args, columns=None, **kwargs):
+        if columns is not None:
+            from ronin_cli.io.mapped_csv import PREFIX, ColumnMap
+
+            if kwargs.get("fmt"):
+                raise click.BadParameter("give --columns or --format, not both", param_hint="--columns")
+            ColumnMap.parse(columns)
+            kwargs["fmt"] = PREFIX + columns
+        return func(*args, **kwargs)
+    return wrapper
+
+
 def _predict_options(func):
+    func = _merge_columns(func)
     options = [
         click.option("--model", "model", default=None, metavar="NAME|PATH",
                      help="A shipped model (resnet, resnet_int8, resnet_light, lstm, tcn, ionet, ridi) or an "
@@ -85,6 +110,7 @@ def _predict_options(func):
                           "double integration). Default: the shipped ResNet when present, else pdr."),
         click.option("--format", "fmt", type=click.Choice(LOG_FORMATS), default=None,
                      help="Input log format (default: detected from the content)."),
+        click.option("--columns", "columns", default=None, metavar="MAP", help=COLUMNS_HELP),
         click.option("--orientation", type=click.Choice(ORIENTATIONS), default="auto", show_default=True,
                      help="Device orientation: the log's own, or estimated by an AHRS from gyro + "
                           "accelerometer (ahrs) and magnetometer (ahrs-mag). auto = the log's own "

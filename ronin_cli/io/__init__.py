@@ -15,6 +15,8 @@ from ronin_cli.errors import RoninError
 from ronin_cli.imulog import GroundTruth, ImuLog
 from ronin_cli.io.getsensordata import looks_like_getsensordata, read_getsensordata, waypoints
 from ronin_cli.io.gps import DEFAULT_MAX_ACCURACY_M, read_location_csv
+from ronin_cli.io.mapped_csv import PREFIX as COLUMNS_PREFIX
+from ronin_cli.io.mapped_csv import read_mapped_csv
 from ronin_cli.io.oxiod import read_oxiod, read_oxiod_ground_truth
 from ronin_cli.io.phyphox import looks_like_phyphox, read_phyphox
 from ronin_cli.io.ronin_csv import GT_COLUMNS, IMU_COLUMNS, read_ground_truth_csv, read_ronin_csv, read_trajectory_csv
@@ -117,7 +119,8 @@ def detect_format(path: str) -> str:
         raise RoninError(
             f"unknown format: header row '{line[:80]}' lacks the ronin CSV columns",
             path=path, hint=f"Expected a header with {','.join(IMU_COLUMNS)}[,qw,qx,qy,qz], "
-            f"or use --format ({', '.join(LOG_FORMATS)})")
+            f"or use --format ({', '.join(LOG_FORMATS)}), or map this file's columns with --columns "
+            "(e.g. 'time=ts:ms; gyro=gx,gy,gz:deg/s; acc=ax,ay,az:g')")
     raise RoninError("unknown format", path=path,
                      hint=f"Supported: {SUPPORTED}; force one with --format")
 
@@ -135,9 +138,21 @@ def read_log(path: str, fmt: str | None = None, *, max_gap_s: float = 1.0) -> Im
 
     Args:
         path: a file or sequence folder.
-        fmt: one of ``LOG_FORMATS``, or None to detect from the content.
+        fmt: one of ``LOG_FORMATS``, ``"columns=" + MAP`` (a ``--columns`` map, see
+            :mod:`ronin_cli.io.mapped_csv`), or None to detect from the content.
         max_gap_s: longer gaps between samples are an error; shorter ones are interpolated later.
     """
+    if fmt and fmt.startswith(COLUMNS_PREFIX):     # --columns: the user's column map
+        try:
+            return validate_log(read_mapped_csv(path, fmt[len(COLUMNS_PREFIX):]), max_gap_s=max_gap_s)
+        except RoninError as exc:
+            fix = {"like deg/s": "Give the gyro's unit in --columns (gyro=X,Y,Z:deg/s)",
+                   "units of g": "Give the acceleration's unit in --columns (acc=X,Y,Z:g)",
+                   "not seconds": "Give the time's unit in --columns (time=COL:ms, :us or :ns)"}
+            hint = next((h for key, h in fix.items() if key in exc.detail), None)
+            if hint is None:
+                raise
+            raise RoninError(exc.detail, path=exc.path, hint=hint) from None
     fmt = fmt or detect_format(path)
     if fmt not in READERS:
         raise RoninError(f"unknown format '{fmt}'", hint=f"Choose one of {', '.join(LOG_FORMATS)}")
