@@ -114,3 +114,34 @@ def test_a_last_line_cut_short_is_dropped(walk, tmp_path):
     cut = read_log(path, PREFIX + SPEC)
     assert any("cut short" in n for n in cut.notes)
     np.testing.assert_array_equal(cut.gyro_rad_s, whole.gyro_rad_s)
+
+
+@pytest.mark.parametrize("style", ["iso", "iso_naive", "androsensor", "clock", "clock_colon_ms"])
+def test_date_time_clocks(walk, tmp_path, style):
+    start = pd.Timestamp("2023-11-14 23:59:00", tz="UTC")       # the log runs across midnight
+    stamps = start + pd.to_timedelta(np.round(walk.time_s * 1000), unit="ms")
+    text = {"iso": stamps.strftime("%Y-%m-%dT%H:%M:%S.%f").str[:-3] + "Z",
+            "iso_naive": stamps.strftime("%Y-%m-%d %H:%M:%S.%f").str[:-3],
+            "androsensor": stamps.strftime("%Y-%m-%d %H-%M-%S_%f").str[:-3],
+            "clock": stamps.strftime("%H:%M:%S.%f").str[:-3],
+            "clock_colon_ms": stamps.strftime("%H:%M:%S:%f").str[:-3]}[style]
+    frame = pd.DataFrame({"when": text, "gx": walk.gyro_rad_s[:, 0], "gy": walk.gyro_rad_s[:, 1],
+                          "gz": walk.gyro_rad_s[:, 2], "ax": walk.acc_m_s2[:, 0], "ay": walk.acc_m_s2[:, 1],
+                          "az": walk.acc_m_s2[:, 2]})
+    path = tmp_path / "log.csv"
+    frame.to_csv(path, index=False)
+    log = read_log(str(path), PREFIX + "time=when:datetime; gyro=gx,gy,gz; acc=ax,ay,az")
+    np.testing.assert_allclose(log.time_s, np.round(walk.time_s * 1000) / 1000, atol=1e-6)
+    if style.startswith("clock"):
+        assert log.t0_s == pytest.approx(23 * 3600 + 59 * 60) and any("times of day" in n for n in log.notes)
+    else:
+        assert log.t0_s == pytest.approx(start.timestamp())
+        assert any("read as UTC" in n for n in log.notes) == (style != "iso")
+
+
+def test_a_cell_that_is_no_date_time_is_named(walk, tmp_path):
+    path = tmp_path / "log.csv"
+    frame = pd.DataFrame({"when": ["2023-11-14T10:00:00.000Z"] * 3 + ["soon"], "g": 0.0, "a": 9.8})
+    frame.to_csv(path, index=False)
+    with pytest.raises(RoninError, match="time 'soon' at line 5 is not a date-time"):
+        read_log(str(path), PREFIX + "time=when:datetime; gyro=g,g,g; acc=a,a,a")

@@ -9,13 +9,17 @@ without a header row), a ``-`` before a column to negate it, and the unit after 
 ==========  ========  ===========================================  =================
 quantity    columns   units (first one the default)                needed
 ==========  ========  ===========================================  =================
-``time``    1         ``s``, ``ms``, ``us``, ``ns``                yes
+``time``    1         ``s``, ``ms``, ``us``, ``ns``, ``datetime``  yes
 ``gyro``    3 (x,y,z) ``rad/s``, ``deg/s``                         yes
 ``acc``     3 (x,y,z) ``m/s2`` (or ``m/s^2``), ``g``; gravity in   yes
 ``quat``    4 (w,x,y,z)  (none; device -> world or the reverse,    no
                       taken from the data)
 ``mag``     3 (x,y,z) ``uT``, ``nT``, ``G`` (gauss)                no
 ==========  ========  ===========================================  =================
+
+``datetime``: ISO 8601 date-times (``2023-11-14T10:20:30.123Z``; UTC where no offset is given),
+``2023-11-14 10-20-30_123`` (AndroSensor's), or times of day (``10:20:30.123``, ``10:20:30:123``;
+a log across midnight continues into the next day).
 
 The axes are the device's (x right, y up the screen, z out of it); the acceleration must come
 out as the specific force, +9.8 m/s^2 up at rest (negate an iOS-style log's axes). Cells are
@@ -37,7 +41,7 @@ from ronin_cli.imulog import GRAVITY_M_S2, ImuLog
 from ronin_cli.io.table import cut_short_note, header_name, require_file
 
 PREFIX = "columns="       # a --format value carrying a map (how read_log and the batch jobs pass it)
-_UNITS = {"time": {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9},
+_UNITS = {"time": {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9, "datetime": 1.0},
           "gyro": {"rad/s": 1.0, "deg/s": np.pi / 180.0},
           "acc": {"m/s2": 1.0, "m/s^2": 1.0, "g": GRAVITY_M_S2},
           "quat": {"": 1.0},
@@ -125,6 +129,32 @@ def _column(text: str) -> Column:
     return Column(header_name(text), None, sign)
 
 
+_CLOCK = r"\d{1,2}:\d{2}:\d{2}(?:\.\d+)?"
+_EPOCH = pd.Timestamp("1970-01-01", tz="UTC")
+
+
+def _datetime_seconds(cells: pd.Series, path: str, first_data_line: int) -> tuple[np.ndarray, str]:
+    """(N,) seconds (UNIX, or since midnight for times of day) and how they were read."""
+    text = cells.astype(str).str.strip()
+    text = text.str.replace(r"^(\d{1,2}:\d{2}:\d{2}):(\d{3})$", r"\1.\2", regex=True)          # 10:20:30:123
+    text = text.str.replace(r"^(\d{4}-\d{2}-\d{2})[ T_](\d{2})-(\d{2})-(\d{2})[_.](\d+)$",       # AndroSensor
+                            r"\1 \2:\3:\4.\5", regex=True)
+    if text.str.fullmatch(_CLOCK).all():
+        seconds = pd.to_timedelta(text).dt.total_seconds().to_numpy(dtype=np.float64)
+        seconds = seconds + 86400.0 * np.cumsum(np.diff(seconds, prepend=seconds[0]) < -43200.0)
+        return seconds, "times of day (seconds since midnight; no date)"
+    parsed = pd.to_datetime(text, utc=True, format="ISO8601", errors="coerce")
+    bad = parsed.isna().to_numpy()
+    if bad.any():
+        row = int(np.nonzero(bad)[0][0])
+        raise RoninError(f"time {cells.iloc[row]!r} at line {row + first_data_line + 1} is not a date-time "
+                         "(ISO 8601, e.g. 2023-11-14T10:20:30.123Z) or a time of day (10:20:30.123)",
+                         path=path, hint="Use time=COL:s, :ms, :us or :ns for a numeric clock")
+    offset_given = text.str.contains(r"(?:Z|[+-]\d{2}:?\d{2})$", regex=True).all()
+    return (((parsed - _EPOCH) / pd.Timedelta(seconds=1)).to_numpy(dtype=np.float64),
+            "date-times, UNIX seconds" + ("" if offset_given else " (no UTC offset in the file: read as UTC)"))
+
+
 def _separator(first_line: str, second_line: str) -> tuple[str, str]:
     counts = {sep: first_line.count(sep) for sep in (",", ";", "\t")}
     sep = max(counts, key=lambda s: counts[s])
@@ -192,11 +222,23 @@ def read_mapped_csv(path: str, spec: str) -> ImuLog:
             out[:, k] = column.sign * parsed
         return out, unit, factor
 
-    time = values("time")
-    assert time is not None
-    raw_t = time[0][:, 0]
-    t0 = float(raw_t[0])
-    time_s = (raw_t - t0) * time[2]
+    time_columns, time_unit, time_factor = mapping.get("time") or ((), "", 1.0)
+    if time_unit == "datetime":
+        column = time_columns[0]
+        if column.index is None and column.name not in names:
+            raise RoninError(f"--columns: no column '{column.name}' in the header ({', '.join(names[:20])})",
+                             path=path, hint=_HINT)
+        cells = frame.iloc[:, column.index if column.index is not None else names.index(column.name)]
+        absolute_s, how = _datetime_seconds(cells, path, first_data_line)
+        notes.append(f"time: {how}")
+        t0 = float(absolute_s[0])
+        time_s = absolute_s - t0
+    else:
+        time = values("time")
+        assert time is not None
+        raw_t = time[0][:, 0]
+        t0 = float(raw_t[0]) * time_factor
+        time_s = (raw_t - raw_t[0]) * time_factor
     gyro, acc = values("gyro"), values("acc")
     assert gyro is not None and acc is not None
     acc_m_s2 = acc[0] * acc[2]
@@ -213,6 +255,6 @@ def read_mapped_csv(path: str, spec: str) -> ImuLog:
         quat_wxyz, convention = orientation_convention(
             q / norm, acc_m_s2, path, hint="Check the quat columns' order (w,x,y,z) and the acceleration's sign")
         notes.append(convention)
-    return ImuLog(source=path, format="columns", t0_s=t0 * time[2], time_s=time_s,
+    return ImuLog(source=path, format="columns", t0_s=t0, time_s=time_s,
                   gyro_rad_s=gyro[0] * gyro[2], acc_m_s2=acc_m_s2, quat_wxyz=quat_wxyz,
                   mag_uT=None if mag is None else mag[0] * mag[2], notes=tuple(notes))
