@@ -64,6 +64,15 @@ def main() -> None:
             "write_sensor_logger(read_log(sys.argv[1]), sys.argv[2], 'android', "
             "location=pd.read_csv(sys.argv[3]))"), os.path.join(EXAMPLES, "sensor_logger_android.zip"),
             exports[f"@{suffix}"], os.path.join(EXAMPLES, "sensor_logger_Location.csv")], check=True, cwd=REPO)
+    # the walk in another app's layout (ms clock, deg/s, g with the inertial-force sign, ';' and decimal
+    # commas), read by a --columns map
+    exports["@columns"] = os.path.join(out, "app_layout.csv")
+    subprocess.run([sys.executable, "-c", (
+        "import sys, numpy as np, pandas as pd; f = pd.read_csv(sys.argv[1]); pd.DataFrame({"
+        "'t': np.round(f.time_s * 1000 + 1.7e12).astype(np.int64), "
+        "**{f'w{a}': np.degrees(f[f'gyro_{a}']) for a in 'xyz'}, **{f'a{a}': -f[f'acc_{a}'] / 9.80665 for a in 'xyz'}"
+        "}).to_csv(sys.argv[2], sep=';', decimal=',', index=False)"), walk, exports["@columns"]], check=True)
+    columns = ["--columns", "time=t:ms; gyro=wx,wy,wz:deg/s; acc=-ax,-ay,-az:g"]
     # (example, how to run a damaged copy P of it)
     cases = [
         ("synthetic_walk.csv", lambda p: [["predict", p, "-o", "o.csv", *pdr],
@@ -77,6 +86,7 @@ def main() -> None:
         ("sensor_logger_ios.zip", lambda p: [["predict", p, "-o", "o.csv", *pdr]]),
         ("sensor_logger_android.zip", lambda p: [["predict", p, "-o", "o.csv", *pdr]]),
         ("phyphox.zip", lambda p: [["predict", p, "-o", "o.csv", *pdr]]),
+        ("@columns", lambda p: [["predict", p, "-o", "o.csv", *pdr, *columns]]),
         ("@json", lambda p: [["predict", p, "-o", "o.csv", *pdr], ["evaluate", traj, "--gt", p]]),
         ("@sqlite", lambda p: [["predict", p, "-o", "o.csv", *pdr], ["evaluate", traj, "--gt", p]]),
         ("sensor_logger_Location.csv", lambda p: [["evaluate", traj, "--gt", p]]),

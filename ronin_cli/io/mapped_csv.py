@@ -56,9 +56,13 @@ class Column:
     index: int | None  # 0-based position for "#N"
     sign: float
 
+    def source(self) -> str:
+        """The column as the file has it (name or position)."""
+        return f"#{self.index + 1}" if self.index is not None else self.name
+
     def label(self) -> str:
-        text = f"#{self.index + 1}" if self.index is not None else self.name
-        return f"-{text}" if self.sign < 0 else text
+        """The column as the map gives it (with its sign)."""
+        return f"-{self.source()}" if self.sign < 0 else self.source()
 
 
 @dataclass(frozen=True)
@@ -199,7 +203,7 @@ def read_mapped_csv(path: str, spec: str) -> ImuLog:
         for k, column in enumerate(columns):
             if column.index is not None:
                 if column.index >= len(frame.columns):
-                    raise RoninError(f"--columns: {quantity} column {column.label()} but the file has "
+                    raise RoninError(f"--columns: {quantity} column {column.source()} but the file has "
                                      f"{len(frame.columns)} columns", path=path)
                 cells = frame.iloc[:, column.index]
             else:
@@ -217,7 +221,7 @@ def read_mapped_csv(path: str, spec: str) -> ImuLog:
             if bad.any():
                 row = int(np.nonzero(bad)[0][0])
                 raise RoninError(f"non-numeric or missing {quantity} value {cells.iloc[row]!r} in column "
-                                 f"{column.label()} at line {row + first_data_line + 1}", path=path,
+                                 f"{column.source()} at line {row + first_data_line + 1}", path=path,
                                  hint="Repair or drop that row")
             out[:, k] = column.sign * parsed
         return out, unit, factor
