@@ -4,7 +4,8 @@
 
 Writes examples/sensor_logger_android.zip, examples/sensor_logger_ios.zip, examples/phyphox.zip,
 examples/getsensordata_logfile.txt (with POSI waypoints every 10 s) and
-examples/sensor_logger_Location.csv (1 Hz GPS fixes of the walk's ground truth) and
+examples/sensor_logger_Location.csv (1 Hz GPS fixes of the walk's ground truth, also inside both
+Sensor Logger zips) and
 examples/sensorlog_ios.csv (the iOS app SensorLog's CSV, device motion and the same GPS fixes in
 its location columns): the first 60 s,
 stamped from a 2023 UNIX time. SYNTHETIC, never real people's recordings.
@@ -39,9 +40,6 @@ def main() -> None:
     gt = GroundTruth(time_s=gt.time_s[keep], pos_m=gt.pos_m[keep])
     walk = replace(walk, t0_s=1_700_000_000.0, time_s=walk.time_s[keep], gyro_rad_s=walk.gyro_rad_s[keep],
                    acc_m_s2=walk.acc_m_s2[keep], quat_wxyz=walk.quat_wxyz[keep], mag_uT=None, ground_truth=gt)
-    for platform in ("android", "ios"):
-        print(write_sensor_logger(walk, os.path.join(HERE, f"sensor_logger_{platform}.zip"), platform,
-                                  total_acceleration=True))
     print(write_phyphox(walk, os.path.join(HERE, "phyphox.zip")))
     print(write_getsensordata(walk, os.path.join(HERE, "getsensordata_logfile.txt"),
                               waypoints_s=np.arange(0.0, 60.0, 10.0)))
@@ -54,6 +52,9 @@ def main() -> None:
                              "latitude": lat0 + north / per_mdeg[1] * 1e-3,
                              "longitude": lon0 + east / per_mdeg[0] * 1e-3, "altitude": 70.0,
                              "horizontalAccuracy": 4.0})
+    for platform in ("android", "ios"):       # the recordings carry the same fixes as Location.csv
+        print(write_sensor_logger(walk, os.path.join(HERE, f"sensor_logger_{platform}.zip"), platform,
+                                  total_acceleration=True, location=location))
     path = os.path.join(HERE, "sensor_logger_Location.csv")
     location.to_csv(path, index=False, float_format="%.9f")
     print(path)

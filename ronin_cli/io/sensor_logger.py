@@ -414,10 +414,10 @@ def write_sensor_logger(log: ImuLog, out: str, platform: str, *, total_accelerat
     elif out.endswith(".zip"):
         with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as archive:
             for name, table in tables.items():
-                archive.writestr(name, table.to_csv(index=False, float_format="%.9g"))
+                archive.writestr(name, table.to_csv(index=False, float_format="%.12g" if name == LOCATION else "%.9g"))
     else:
         os.makedirs(out, exist_ok=True)
         for name, table in tables.items():
             with open(os.path.join(out, name), "w", encoding="utf-8", newline="") as handle:
-                handle.write(table.to_csv(index=False, float_format="%.9g"))
+                handle.write(table.to_csv(index=False, float_format="%.12g" if name == LOCATION else "%.9g"))
     return out
