@@ -212,11 +212,20 @@ def is_sparse(traj_time_s: np.ndarray, gt_time_s: np.ndarray) -> bool:
     return gt_step > SPARSE_GT_STEP_S and gt_step > 2 * traj_step
 
 
+UNIX_AFTER_S = 1e8    # a clock past this (1973) is UNIX time; a recording's own clock starts near 0
+
+
 def _no_overlap(traj_time_s: np.ndarray, gt_time: np.ndarray, name: str) -> RoninError:
+    hint = "Both must use the same clock (the IMU log's time_s)"
+    if (traj_time_s[0] >= UNIX_AFTER_S) != (gt_time[0] >= UNIX_AFTER_S):
+        names = ("trajectory", "ground truth")
+        unix, zero = names if traj_time_s[0] >= UNIX_AFTER_S else names[::-1]
+        hint = (f"The {unix} is on UNIX time and the {zero} on a clock from 0, and both must use the IMU "
+                "log's clock: for an app's GPS, pass the whole export (folder or zip) as --gt so that its start "
+                "time is known (phyphox: meta/time.csv)")
     return RoninError(
         f"trajectory ({traj_time_s[0]:.2f}-{traj_time_s[-1]:.2f} s) and ground truth "
-        f"({gt_time[0]:.2f}-{gt_time[-1]:.2f} s) do not overlap in time", path=name,
-        hint="Both must use the same clock (the IMU log's time_s)")
+        f"({gt_time[0]:.2f}-{gt_time[-1]:.2f} s) do not overlap in time", path=name, hint=hint)
 
 
 def _alignment_warnings(alignment: Alignment, aligned: np.ndarray, gt_xy: np.ndarray,

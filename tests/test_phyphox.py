@@ -53,3 +53,37 @@ def test_linear_acceleration_only(walk, tmp_path):
     (out / "Accelerometer.csv").rename(out / "Linear Acceleration.csv")
     with pytest.raises(RoninError, match="linear acceleration"):
         read_log(str(out), "phyphox")
+
+
+def test_gps_on_experiment_time_is_put_on_the_logs_unix_clock(walk, tmp_path):
+    """phyphox writes Location.csv on experiment time (from 0); the IMU log gets UNIX time from
+    meta/time.csv, and so must the GPS, whether the export or its Location.csv is passed."""
+    from dataclasses import replace
+
+    from ronin_cli.io import read_ground_truth
+
+    out = tmp_path / "exp"
+    write_phyphox(replace(walk, t0_s=1_700_000_000.0), str(out))
+    t = np.arange(0.0, 40.0, 1.0)
+    pd.DataFrame({"Time (s)": t, "Latitude (°)": 51.75 + 1e-5 * t, "Longitude (°)": -1.25,
+                  "Height (m)": 70.0, "Velocity (m/s)": 1.0, "Direction (°)": 0.0,
+                  "Horizontal Accuracy (m)": 4.0, "Vertical Accuracy (m)": 3.0}).to_csv(out / "Location.csv",
+                                                                                           index=False)
+    log = read_log(str(out))
+    assert log.t0_s == pytest.approx(1_700_000_000.0)
+    for gt_path in (out, out / "Location.csv"):
+        t0, gt = read_ground_truth(str(gt_path))
+        assert t0 == pytest.approx(1_700_000_000.0)
+        assert any("phyphox experiment time" in n for n in gt.notes)
+    (out / "meta" / "time.csv").unlink()          # no start time: left on its own clock
+    assert read_ground_truth(str(out / "Location.csv"))[0] == pytest.approx(0.0)
+
+
+def test_a_clock_mismatch_says_which_side_is_unix_time(tmp_path):
+    from ronin_cli.errors import RoninError as Error
+    from ronin_cli.evaluate import _no_overlap
+
+    error = _no_overlap(np.array([1.7e9, 1.7e9 + 60]), np.array([0.0, 60.0]), "t.csv")
+    assert isinstance(error, Error)
+    assert "trajectory is on UNIX time and the ground truth on a clock from 0" in str(error)
+    assert "meta/time.csv" in str(error)

@@ -18,7 +18,7 @@ from ronin_cli.io.gps import DEFAULT_MAX_ACCURACY_M, read_location_csv
 from ronin_cli.io.mapped_csv import PREFIX as COLUMNS_PREFIX
 from ronin_cli.io.mapped_csv import read_mapped_csv
 from ronin_cli.io.oxiod import read_oxiod, read_oxiod_ground_truth
-from ronin_cli.io.phyphox import looks_like_phyphox, read_phyphox
+from ronin_cli.io.phyphox import location_beside_start, looks_like_phyphox, read_phyphox, read_phyphox_location
 from ronin_cli.io.ronin_csv import GT_COLUMNS, IMU_COLUMNS, read_ground_truth_csv, read_ronin_csv, read_trajectory_csv
 from ronin_cli.io.ronin_hdf5 import HDF5_MAGIC, read_ronin_hdf5
 from ronin_cli.io.sensor_logger import (
@@ -172,9 +172,10 @@ def read_ground_truth(path: str, gps_max_accuracy_m: float = DEFAULT_MAX_ACCURAC
     """
     if not os.path.exists(path):
         raise RoninError("file not found", path=path, hint="Check the path")
-    if (is_sqlite(path) or looks_like_sensor_logger_export(path) or looks_like_sensor_logger(path)
-            or looks_like_phyphox(path)):
-        return read_location(path, gps_max_accuracy_m)     # an app recording: its GPS fixes
+    if looks_like_phyphox(path):                           # an app recording: its GPS fixes
+        return read_phyphox_location(path, gps_max_accuracy_m)
+    if is_sqlite(path) or looks_like_sensor_logger_export(path) or looks_like_sensor_logger(path):
+        return read_location(path, gps_max_accuracy_m)
     if not os.path.isdir(path):
         require_file(path)
         with open(path, "rb") as handle:
@@ -191,7 +192,7 @@ def read_ground_truth(path: str, gps_max_accuracy_m: float = DEFAULT_MAX_ACCURAC
             line = first_line(path)
             cells = [header_name(c) for c in line.replace(";", ",").replace("\t", ",").split(",")]
             if any(c.startswith("latitude") for c in cells):
-                return read_location_csv(path, max_accuracy_m=gps_max_accuracy_m)
+                return location_beside_start(path, *read_location_csv(path, max_accuracy_m=gps_max_accuracy_m))
             if "x_m" in cells or "time_s" in cells:
                 return read_ground_truth_csv(path)
             if len(cells) == 9 and all(_is_number(c) for c in cells):

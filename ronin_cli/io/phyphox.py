@@ -11,15 +11,17 @@ estimates it. The accelerometer is interpolated onto the gyroscope's clock.
 
 from __future__ import annotations
 
+import os
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pandas as pd
 
 from ronin_cli.core.resample import interp_vectors
 from ronin_cli.errors import RoninError
-from ronin_cli.imulog import GRAVITY_M_S2, ImuLog
+from ronin_cli.imulog import GRAVITY_M_S2, GroundTruth, ImuLog
+from ronin_cli.io.gps import read_location_csv
 from ronin_cli.io.recording import Recording
 
 ACCELEROMETER, GYROSCOPE, MAGNETOMETER = "Accelerometer.csv", "Gyroscope.csv", "Magnetometer.csv"
@@ -127,6 +129,41 @@ def _start_unix_s(rec: Recording) -> float:
         return float(row[system]) - float(row[exp])
     except (TypeError, ValueError):
         return 0.0
+
+
+LOCATION = "Location.csv"
+_UNIX_AFTER_S = 1e8     # a clock past this (1973) is UNIX time; phyphox's experiment time starts at 0
+
+
+def _on_unix_clock(t0_s: float, gt: GroundTruth, start_unix_s: float, where: str) -> tuple[float, GroundTruth]:
+    if t0_s >= _UNIX_AFTER_S or not start_unix_s:
+        return t0_s, gt
+    return t0_s + start_unix_s, replace(gt, notes=gt.notes + (
+        f"GPS times: phyphox experiment time + its start {start_unix_s:.3f} (UNIX s) from {where}",))
+
+
+def read_phyphox_location(path: str, max_accuracy_m: float) -> tuple[float, GroundTruth]:
+    """GPS ground truth from a phyphox export's ``Location.csv``, on the UNIX clock its IMU log
+    gets (experiment time + the start in ``meta/time.csv``)."""
+    rec = Recording(path)
+    if not rec.has(LOCATION):
+        raise RoninError("holds no Location.csv (GPS)", path=path,
+                         hint="Add the location sensor to the phyphox experiment, or pass another ground truth")
+    t0, gt = read_location_csv(rec.where(LOCATION), text=rec.read_text(LOCATION), max_accuracy_m=max_accuracy_m)
+    return _on_unix_clock(t0, gt, _start_unix_s(rec), rec.where(TIME_META) if rec.has(TIME_META) else "")
+
+
+def location_beside_start(path: str, t0_s: float, gt: GroundTruth) -> tuple[float, GroundTruth]:
+    """A phyphox ``Location.csv`` passed alone: its experiment-time clock moved to UNIX time by the
+    ``meta/time.csv`` of the export folder it sits in, when there is one (else unchanged)."""
+    meta = os.path.join(os.path.dirname(os.path.abspath(path)), "meta")
+    if t0_s >= _UNIX_AFTER_S or not os.path.isfile(os.path.join(meta, TIME_META)):
+        return t0_s, gt
+    try:
+        start = _start_unix_s(Recording(meta))
+    except RoninError:
+        return t0_s, gt
+    return _on_unix_clock(t0_s, gt, start, os.path.join(meta, TIME_META))
 
 
 def read_phyphox(path: str) -> ImuLog:
