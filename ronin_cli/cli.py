@@ -214,8 +214,9 @@ def predict(logs, output, output_format, start, plot_path, quiet, chunked, jobs,
     """Predict the trajectory of each IMU log in LOGS.
 
     A log is a ronin CSV, a RoNIN data.hdf5 (or its folder), an OxIOD imuN.csv (or its folder),
-    or a phone app's export (Sensor Logger, phyphox, GetSensorData, SensorLog). The trajectory
-    has one row per frame at the model's rate (the log's own rate for pdr/ndi).
+    a phone app's export (Sensor Logger zip, folder, JSON or SQLite; phyphox; GetSensorData;
+    SensorLog), or any other CSV read by a --columns map. The trajectory has one row per frame
+    at the model's rate (the log's own rate for pdr/ndi).
 
     \b
     Input units and frames: gyro rad/s, acceleration m/s^2 with gravity, device frame.
