@@ -327,3 +327,22 @@ def test_empty_sensor_files_are_passed_over_with_a_note(walk, tmp_path):
     (out / "GyroscopeUncalibrated.csv").unlink()
     with pytest.raises(RoninError, match="no Gyroscope.csv .* with data"):
         read_log(str(out))
+
+
+def test_a_few_rows_written_out_of_order_are_sorted_a_clock_jump_is_refused(walk, tmp_path):
+    out = tmp_path / "rec"
+    write_sensor_logger(walk, str(out), "android")
+    gyro = pd.read_csv(out / "Gyroscope.csv")
+    whole = read_log(str(out))
+    swapped = gyro.copy()
+    for i in (100, 2000, 3000):                       # a sample written after the next one
+        swapped.iloc[[i, i + 1]] = swapped.iloc[[i + 1, i]].to_numpy()
+    swapped.to_csv(out / "Gyroscope.csv", index=False)
+    log = read_log(str(out))
+    assert any("3 row(s) written out of time order" in n for n in log.notes)
+    np.testing.assert_array_equal(log.gyro_rad_s, whole.gyro_rad_s)
+    jumped = gyro.copy()
+    jumped.loc[2000:, "time"] -= 5_000_000_000        # the clock reset by 5 s
+    jumped.to_csv(out / "Gyroscope.csv", index=False)
+    with pytest.raises(RoninError, match=r"go backwards at data row 2001 \(1 place\(s\), by up to 4.99 s\)"):
+        read_log(str(out))

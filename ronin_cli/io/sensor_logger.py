@@ -67,6 +67,8 @@ QUAT_COLUMNS = ("qw", "qx", "qy", "qz")
 # The rotated specific force must point within this of up for an orientation to be usable.
 MAX_UP_ERROR_DEG = 25.0
 SIGN_MARGIN_DEG = 30.0   # without Metadata.csv: the other sign's best reading must be this much worse
+# rows out of time order that are sorted rather than refused: each at most this far back, and few
+MAX_REORDER_S, MAX_REORDER_ROWS, MAX_REORDER_FRACTION = 1.0, 20, 0.005
 
 
 def looks_like_sensor_logger(path: str) -> bool:
@@ -148,14 +150,26 @@ def _series(rec: Recording | TableRecording, name: str, columns: tuple[str, ...]
     else:  # written as floats: ~0.3 us resolution at today's epoch, plenty for 100 Hz
         time_ns = np.round(numeric["time"].to_numpy(dtype=np.float64)).astype(np.int64)
     values = numeric[list(columns)].to_numpy(dtype=np.float64)
+    steps = np.diff(time_ns)
+    back = np.nonzero(steps < 0)[0]
+    if back.size:
+        # The app writes some samples after later ones (its buffering; they may even precede the
+        # recording's start): a few rows a little out of order are sorted. A clock that jumps back
+        # by seconds, or disorder throughout, is not that.
+        worst_s = float(-steps[back].min()) * 1e-9
+        if worst_s > MAX_REORDER_S or back.size > max(MAX_REORDER_ROWS, MAX_REORDER_FRACTION * time_ns.shape[0]):
+            raise RoninError(f"timestamps go backwards at data row {int(back[0]) + 2} ({back.size} place(s), by up to "
+                             f"{worst_s:.3g} s)", path=where,
+                             hint="A clock that jumped back (a reset): split the recording there; rows only out of "
+                                  "order: sort them by the time column")
+        order = np.argsort(time_ns, kind="stable")
+        time_ns, values = time_ns[order], values[order]
+        notes.append(f"{name}: {back.size} row(s) written out of time order (by up to {worst_s * 1e3:.0f} ms, the "
+                     "app's buffering) put back in order")
     duplicate = np.concatenate([[False], np.diff(time_ns) == 0])
     if duplicate.any():
         time_ns, values = time_ns[~duplicate], values[~duplicate]
         notes.append(f"{name}: dropped {int(duplicate.sum())} row(s) with a repeated timestamp")
-    back = np.nonzero(np.diff(time_ns) < 0)[0]
-    if back.size:
-        raise RoninError(f"timestamps go backwards at data row {int(back[0]) + 2}", path=where,
-                         hint="Sort the rows by the time column")
     return _Series(time_ns, values, tuple(notes))
 
 
