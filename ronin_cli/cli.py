@@ -35,6 +35,7 @@ def cli() -> None:
       ronin evaluate --gt sequence_folder            predict + the paper's metrics
       ronin evaluate --gt DIR --list val.txt         a whole dataset, table and report
       ronin info model.onnx                          what a model says about itself
+      ronin info recording.zip                       what the readers make of a log
       ronin benchmark --gt DIR --group val=val.txt -o out/   the paper's Table 2, report.html
       ronin stream log.csv                           positions as the samples arrive
       ronin verify resnet                            a model against its golden vectors
@@ -489,10 +490,46 @@ def _write_report(report_dir: str, by_method: dict) -> None:
     click.echo(f"report written to {report_dir}", err=True)
 
 
+MODEL_SUFFIXES = (".onnx", ".ort")
+APP_FORMATS = ("sensor-logger", "phyphox", "sensorlog", "getsensordata")   # recordings that may carry GPS
+
+
 @cli.command()
-@click.argument("model", type=click.Path())
-def info(model):
-    """Show what the ONNX model MODEL says about itself (its ronin.* metadata)."""
+@click.argument("model", metavar="MODEL|LOG", type=click.Path())
+@click.option("--format", "fmt", type=click.Choice(LOG_FORMATS), default=None,
+              help="A log's format (default: detected from the content).")
+@click.option("--columns", default=None, metavar="MAP", help="A log read by a column map (see predict --help).")
+@click.option("--max-gap", "max_gap_s", type=float, default=1.0, show_default=True,
+              help="A log's longest gap between samples (s) that is interpolated.")
+def info(model, fmt, columns, max_gap_s):
+    """Show what the ONNX model MODEL says about itself (its ronin.* metadata), or what the
+    readers make of the IMU log LOG: its format, clock and rate, sensors, which orientation
+    --orientation auto would use and why, its ground truth and the reader's notes."""
+    from ronin_cli.shipped import available_models
+
+    if not (model.lower().endswith(MODEL_SUFFIXES) or (not os.path.exists(model) and model in available_models())):
+        from ronin_cli.io import read_log
+        from ronin_cli.io.mapped_csv import PREFIX, ColumnMap
+        from ronin_cli.log_info import describe_log
+
+        _check_max_gap(max_gap_s)
+        if columns is not None:
+            if fmt:
+                raise click.BadParameter("give --columns or --format, not both", param_hint="--columns")
+            ColumnMap.parse(columns)
+            fmt = PREFIX + columns
+        log = read_log(model, fmt, max_gap_s=max_gap_s)
+        gps = None
+        if log.ground_truth is None and log.format in APP_FORMATS:
+            from ronin_cli.io import read_ground_truth
+
+            try:
+                gps = read_ground_truth(model)[1]
+            except RoninError:
+                gps = None                      # the recording has no (usable) GPS: said as "none"
+        for line in describe_log(log, gps):
+            click.echo(line)
+        return
     from ronin_cli.inference.model import load_model
     from ronin_cli.shipped import resolve_model
 

@@ -1,0 +1,76 @@
+"""``ronin info LOG``: what the readers make of an IMU log, before anything is predicted.
+
+Every phone app has its own clocks, axes, signs and units; this prints what was read (format,
+reader notes), the clock (absolute start, duration, rate, gaps), the sensors' magnitudes, which
+orientation ``--orientation auto`` would use and why, the magnetometer's field steadiness, and
+the ground truth, so a user can check a new app's export in one command.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+
+import numpy as np
+
+from ronin_cli.core.metrics import path_length
+from ronin_cli.core.orientation import judge_device_orientation
+from ronin_cli.core.resample import resample_log
+from ronin_cli.imulog import GroundTruth, ImuLog
+
+UNIX_AFTER_S = 1e8     # a clock past this (1973) is UNIX time
+
+
+def _clock(log: ImuLog) -> list[str]:
+    steps = np.diff(log.time_s)
+    start = (dt.datetime.fromtimestamp(log.t0_s, dt.timezone.utc).isoformat(timespec="milliseconds")
+             if log.t0_s >= UNIX_AFTER_S else f"{log.t0_s:.3f} s on the device's own clock (no absolute time)")
+    return [f"  start: {start}",
+            f"  duration: {log.time_s[-1]:.1f} s, {log.time_s.shape[0]:,} samples, median rate "
+            f"{1.0 / float(np.median(steps)):.1f} Hz, largest gap {float(steps.max()) * 1e3:.0f} ms"]
+
+
+def _sensors(log: ImuLog) -> list[str]:
+    gyro = np.linalg.norm(log.gyro_rad_s, axis=1)
+    acc = np.linalg.norm(log.acc_m_s2, axis=1)
+    still = int(np.argmin(np.convolve(gyro, np.ones(100) / 100, mode="valid"))) if gyro.shape[0] > 100 else 0
+    bias = log.gyro_rad_s[still:still + 100].mean(axis=0)
+    lines = [f"  gyro: |w| median {np.median(gyro):.2f} rad/s, 99th percentile {np.percentile(gyro, 99):.2f} rad/s; "
+             f"stillest second's mean {np.degrees(np.linalg.norm(bias)):.2f} deg/s (an upper bound on its bias)",
+             f"  acceleration: |a| median {np.median(acc):.2f} m/s^2 (gravity included: about 9.8)"]
+    if log.mag_uT is None:
+        lines.append("  magnetometer: none")
+    else:
+        field = np.linalg.norm(log.mag_uT, axis=1)
+        lines.append(f"  magnetometer: |B| median {np.median(field):.1f} uT, std {field.std():.1f} uT "
+                     "(steady fields are 2-3 uT; office floors 10-12 uT: never used by default)")
+    return lines
+
+
+def _orientation(log: ImuLog) -> list[str]:
+    if log.quat_wxyz is None:
+        return ["  orientation: none in the log: --orientation auto runs the AHRS (gyro + accelerometer)"]
+    rate = 1.0 / float(np.median(np.diff(log.time_s)))
+    trusted, note = judge_device_orientation(resample_log(log, min(max(rate, 20.0), 200.0)))
+    note = note.removeprefix("orientation: ")
+    return [f"  orientation: the log's own; --orientation auto would use {'it' if trusted else 'the AHRS'}: {note}"]
+
+
+def _ground_truth(log: ImuLog, gps: GroundTruth | None) -> list[str]:
+    if log.ground_truth is None and gps is not None:
+        return [f"  ground truth: GPS, {gps.time_s.shape[0]:,} fixes over {gps.time_s[-1] - gps.time_s[0]:.0f} s, "
+                f"{path_length(gps.pos_m[:, :2]):.0f} m (ronin evaluate PRED --gt {log.source})"]
+    if log.ground_truth is None:
+        problem = log.ground_truth_problem()
+        return [f"  ground truth: {'unusable: ' + problem if problem else 'none'}"]
+    gt = log.ground_truth
+    return [f"  ground truth: {gt.time_s.shape[0]:,} positions over {gt.time_s[-1] - gt.time_s[0]:.1f} s, "
+            f"{path_length(gt.pos_m[:, :2]):.1f} m of travel"]
+
+
+def describe_log(log: ImuLog, gps: GroundTruth | None = None) -> list[str]:
+    """The lines ``ronin info`` prints for a read, validated log (``gps``: the GPS fixes its
+    recording carries beside it, when it has them)."""
+    lines = [f"log: {log.source}", f"  format: {log.format}"]
+    lines += _clock(log) + _sensors(log) + _orientation(log) + _ground_truth(log, gps)
+    lines += [f"  note: {n}" for n in log.notes]
+    return lines

@@ -1,0 +1,45 @@
+"""`ronin info LOG`: what the readers make of a log, in one command."""
+
+import os
+
+from click.testing import CliRunner
+
+from ronin_cli.cli import cli
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+EXAMPLES = os.path.join(REPO, "examples")
+
+
+def _info(*args):
+    result = CliRunner().invoke(cli, ["info", *args])
+    return result.exit_code, result.output
+
+
+def test_an_app_recording_is_described(tmp_path):
+    code, out = _info(os.path.join(EXAMPLES, "sensor_logger_ios.zip"))
+    assert code == 0, out
+    assert "format: sensor-logger" in out and "start: 2023-11-14T22:13:20.000+00:00" in out
+    assert "6,001 samples, median rate 100.0 Hz" in out
+    assert "--orientation auto would use it" in out
+    assert "ground truth: GPS, 61 fixes" in out                      # its Location.csv
+    assert "note: platform ios (Metadata.csv)" in out
+
+
+def test_a_log_without_orientation_or_clock(sim_files, tmp_path):
+    import pandas as pd
+
+    frame = pd.read_csv(sim_files["csv"]).drop(columns=["qw", "qx", "qy", "qz"])
+    path = tmp_path / "bare.csv"
+    frame.to_csv(path, index=False)
+    code, out = _info(str(path))
+    assert code == 0, out
+    assert "no absolute time" in out and "runs the AHRS" in out and "ground truth: none" in out
+
+
+def test_a_model_is_still_described_and_a_bad_log_is_one_line(tmp_path):
+    code, out = _info("resnet")
+    assert code == 0 and "ronin.architecture: resnet" in out
+    bad = tmp_path / "x.csv"
+    bad.write_text("a,b\n1,2\n")
+    code, out = _info(str(bad))
+    assert code != 0 and len(out.strip().splitlines()) == 1 and "--columns" in out
