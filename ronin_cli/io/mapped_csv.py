@@ -194,6 +194,19 @@ def read_mapped_csv(path: str, spec: str) -> ImuLog:
         frame = frame.iloc[:-1]             # the logger stopped mid-write
         notes.append(cut_short_note((last_cells, len(frame.columns))))
 
+    def cells_of(column: Column, quantity: str) -> pd.Series:
+        if column.index is not None:
+            if column.index >= len(frame.columns):
+                raise RoninError(f"--columns: {quantity} column {column.source()} but the file has "
+                                 f"{len(frame.columns)} columns", path=path)
+            return frame.iloc[:, column.index]
+        if column.name not in names:
+            raise RoninError(f"--columns: no column '{column.name}' in the header ({', '.join(names[:20])})",
+                             path=path, hint=_HINT)
+        if names.count(column.name) > 1:
+            raise RoninError(f"the header names column '{column.name}' twice", path=path)
+        return frame.iloc[:, names.index(column.name)]
+
     def values(quantity: str) -> tuple[np.ndarray, str, float] | None:
         got = mapping.get(quantity)
         if got is None:
@@ -201,18 +214,7 @@ def read_mapped_csv(path: str, spec: str) -> ImuLog:
         columns, unit, factor = got
         out = np.empty((len(frame), len(columns)), dtype=np.float64)
         for k, column in enumerate(columns):
-            if column.index is not None:
-                if column.index >= len(frame.columns):
-                    raise RoninError(f"--columns: {quantity} column {column.source()} but the file has "
-                                     f"{len(frame.columns)} columns", path=path)
-                cells = frame.iloc[:, column.index]
-            else:
-                if column.name not in names:
-                    raise RoninError(f"--columns: no column '{column.name}' in the header "
-                                     f"({', '.join(names[:20])})", path=path, hint=_HINT)
-                if names.count(column.name) > 1:
-                    raise RoninError(f"the header names column '{column.name}' twice", path=path)
-                cells = frame.iloc[:, names.index(column.name)]
+            cells = cells_of(column, quantity)
             cleaned = cells.str.strip()
             if decimal == ",":
                 cleaned = cleaned.str.replace(",", ".", regex=False)
@@ -228,12 +230,7 @@ def read_mapped_csv(path: str, spec: str) -> ImuLog:
 
     time_columns, time_unit, time_factor = mapping.get("time") or ((), "", 1.0)
     if time_unit == "datetime":
-        column = time_columns[0]
-        if column.index is None and column.name not in names:
-            raise RoninError(f"--columns: no column '{column.name}' in the header ({', '.join(names[:20])})",
-                             path=path, hint=_HINT)
-        cells = frame.iloc[:, column.index if column.index is not None else names.index(column.name)]
-        absolute_s, how = _datetime_seconds(cells, path, first_data_line)
+        absolute_s, how = _datetime_seconds(cells_of(time_columns[0], "time"), path, first_data_line)
         notes.append(f"time: {how}")
         t0 = float(absolute_s[0])
         time_s = absolute_s - t0
