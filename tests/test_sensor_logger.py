@@ -309,7 +309,7 @@ def test_uncalibrated_sensors_alone_are_read(walk, tmp_path, platform, unit_g):
     assert detect_format(str(out)) == "sensor-logger"
     log = read_log(str(out))
     text = " ".join(log.notes)
-    assert "GyroscopeUncalibrated.csv" in text and "bias is not removed" in text
+    assert "GyroscopeUncalibrated.csv" in text and "bias not removed" in text   # never still to measure it
     assert ("in g" in text) == unit_g
     np.testing.assert_allclose(log.gyro_rad_s - walk.gyro_rad_s, np.tile([0.01, -0.02, 0.005], (len(walk.time_s), 1)),
                                atol=1e-6)
@@ -346,3 +346,21 @@ def test_a_few_rows_written_out_of_order_are_sorted_a_clock_jump_is_refused(walk
     jumped.to_csv(out / "Gyroscope.csv", index=False)
     with pytest.raises(RoninError, match=r"go backwards at data row 2001 \(1 place\(s\), by up to 4.99 s\)"):
         read_log(str(out))
+
+
+def test_a_raw_gyros_bias_is_measured_where_the_phone_lies_still(walk, tmp_path):
+    """3 s on a table before the walk: the raw gyro's bias is measured there and removed."""
+    rng = np.random.default_rng(0)
+    n = 300
+    up = Rotation.from_quat(walk.quat_wxyz[0], scalar_first=True).inv().apply([0.0, 0.0, 9.80665])
+    still = replace(walk, time_s=np.arange(n) * 0.01, gyro_rad_s=rng.normal(0, 0.003, (n, 3)),
+                    acc_m_s2=up + rng.normal(0, 0.01, (n, 3)), quat_wxyz=np.tile(walk.quat_wxyz[0], (n, 1)))
+    joined = replace(walk, time_s=np.concatenate([still.time_s, walk.time_s + 3.0]),
+                     gyro_rad_s=np.vstack([still.gyro_rad_s, walk.gyro_rad_s]),
+                     acc_m_s2=np.vstack([still.acc_m_s2, walk.acc_m_s2]),
+                     quat_wxyz=np.vstack([still.quat_wxyz, walk.quat_wxyz]))
+    out = tmp_path / "rec"
+    _uncalibrated_only(joined, out, "android", unit_g=False)
+    log = read_log(str(out))
+    assert any("is raw: bias +0.5" in n and "3 s of stillness, removed" in n for n in log.notes), log.notes
+    np.testing.assert_allclose(log.gyro_rad_s, joined.gyro_rad_s, atol=1e-3)   # the 0.01-0.02 rad/s bias gone

@@ -144,3 +144,23 @@ def test_sensorlog_errors_name_what_is_missing(walk, tmp_path):
     result = CliRunner().invoke(cli, ["predict", str(tmp_path / "back.csv"), "-o", str(tmp_path / "t.csv"),
                                       "--method", "pdr", "--no-heading"])
     assert result.exit_code != 0 and "go backwards" in result.output and "Traceback" not in result.output
+
+
+def test_the_raw_gyros_bias_note(tmp_path):
+    """Without device motion, SensorLog's gyro is Core Motion's raw one: its bias is measured where
+    the phone is still, or the notes say it could not be."""
+    from ronin_cli.core.gyro_bias import remove_still_bias, still_bias_rad_s
+
+    rng = np.random.default_rng(1)
+    t = np.arange(1000) * 0.01
+    gyro = rng.normal(0, 0.003, (1000, 3)) + [0.02, 0.0, -0.01]
+    acc = np.tile([0.0, 0.0, 9.81], (1000, 1)) + rng.normal(0, 0.01, (1000, 3))
+    gyro[500:] += np.sin(t[500:, None] * 7.0)                        # picked up and walked away
+    bias, seconds = still_bias_rad_s(t, gyro, acc)
+    np.testing.assert_allclose(bias, [0.02, 0.0, -0.01], atol=5e-4)
+    assert seconds == pytest.approx(5.0)
+    fixed, note = remove_still_bias(t, gyro, acc, "gyroRotation")
+    assert "5 s of stillness, removed" in note
+    moving, note = remove_still_bias(t[500:], gyro[500:], acc[500:], "gyroRotation")
+    assert moving is gyro[500:] or np.array_equal(moving, gyro[500:])
+    assert "never still" in note

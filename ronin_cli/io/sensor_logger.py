@@ -41,6 +41,7 @@ import numpy as np
 import pandas as pd
 from scipy.spatial.transform import Rotation
 
+from ronin_cli.core.gyro_bias import remove_still_bias
 from ronin_cli.core.resample import interp_vectors, slerp_quats_wxyz
 from ronin_cli.errors import RoninError
 from ronin_cli.imulog import GRAVITY_M_S2, GroundTruth, ImuLog
@@ -282,7 +283,7 @@ def read_sensor_logger(path: str) -> ImuLog:
                          hint="Enable the accelerometer and gravity in Sensor Logger and export again")
     gyro = _series(rec, gyro_file, ("x", "y", "z"))
     if gyro_file == GYRO_RAW:
-        notes.append("gyro: GyroscopeUncalibrated.csv (no calibrated Gyroscope.csv): its bias is not removed")
+        notes.append("gyro: GyroscopeUncalibrated.csv (no calibrated Gyroscope.csv)")
     used = [gyro]
     platform = "android"
     if TOTAL in present:
@@ -361,8 +362,12 @@ def read_sensor_logger(path: str) -> ImuLog:
     notes += rec.notes
     if keep.sum() < gyro.time_ns.shape[0]:
         notes.append(f"trimmed to the {t[-1]:.1f} s all sensors cover")
+    gyro_rad_s = gyro.values[keep].copy()
+    if gyro_file == GYRO_RAW:
+        gyro_rad_s, bias_note = remove_still_bias(t, gyro_rad_s, acc, GYRO_RAW)
+        notes.append(bias_note)
     return ImuLog(source=path, format="sensor-logger", t0_s=t0_ns * 1e-9, time_s=t,
-                  gyro_rad_s=gyro.values[keep].copy(), acc_m_s2=acc, quat_wxyz=quat, mag_uT=mag,
+                  gyro_rad_s=gyro_rad_s, acc_m_s2=acc, quat_wxyz=quat, mag_uT=mag,
                   notes=tuple(notes))
 
 

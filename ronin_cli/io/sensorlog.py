@@ -38,6 +38,7 @@ import re
 import numpy as np
 import pandas as pd
 
+from ronin_cli.core.gyro_bias import remove_still_bias
 from ronin_cli.core.resample import interp_vectors
 from ronin_cli.errors import RoninError
 from ronin_cli.imulog import GRAVITY_M_S2, GroundTruth, ImuLog
@@ -243,6 +244,8 @@ def read_sensorlog(path: str) -> ImuLog:
         t, gyro = t[keep], gyro[keep]
         acc = -interp_vectors(t, t_acc, acc_raw) * scale
         notes.append("acceleration: -accelerometer, iOS sign" + (" x g" if scale != 1.0 else ""))
+        gyro, bias_note = remove_still_bias(t, gyro, acc, "gyroRotation (Core Motion's raw gyro)")
+        notes.append(bias_note)
         time_name = GYRO_TIME
     else:
         have = ", ".join(sorted(table.columns)[:12])
