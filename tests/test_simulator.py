@@ -59,14 +59,15 @@ def test_walk_is_plausible(sim_sequence):
 
 def test_output_for_a_seed_is_pinned():
     """Refactors of the simulator must not change what a seed produces (values computed before
-    the writer moved into io/; compared with a relative tolerance, since the last bits of
-    vectorised trigonometry differ between CPUs)."""
+    the writer moved into io/, and again after session 15's surge fix; compared with a relative
+    tolerance, since the last bits of vectorised trigonometry differ between CPUs)."""
     from ronin_cli.simulate import SimConfig, simulate_walk
 
     seq = simulate_walk(SimConfig(duration_s=30.0, rate_hz=100.0, seed=0))
-    pinned = {"gyro_rad_s": (288.166069468112, 5788.848894517167), "acc_m_s2": (30338.350897911085, 32354.007014479663),
+    # (re-pinned in session 15 for the intended change of the body's surge: acc and body_pos only)
+    pinned = {"gyro_rad_s": (288.166069468112, 5788.848894517167), "acc_m_s2": (30357.610803704305, 32416.856725341808),
               "game_rv_wxyz": (1297.2561724006273, 5514.5624905071545),
-              "body_pos_m": (38961.579886352236, 49211.010923322916),
+              "body_pos_m": (38961.55408742894, 49211.06601489408),
               "body_heading_rad": (1820.7213304678214, 3441.90357053387)}
     for key, (total, magnitude) in pinned.items():
         values = getattr(seq, key)
@@ -83,3 +84,35 @@ def test_placement_changes_do_not_jump(seed):
     seq = simulate_walk(SimConfig(duration_s=240.0, rate_hz=100.0, seed=seed))
     assert len(seq.placement_schedule) > 1
     assert np.linalg.norm(seq.true_gyro_rad_s, axis=1).max() < 20.0
+
+
+def _surge_lead_s(seq) -> float:
+    """Time (s) by which the forward acceleration leads the vertical one (their strongest positive
+    cross-correlation, within half a step), over the frames walking faster than 0.5 m/s."""
+    t = seq.time_s
+    rate = 1.0 / (t[1] - t[0])
+    v = np.gradient(seq.body_pos_m[:, :2], t, axis=0)
+    k = int(2 * rate)
+    smooth = np.stack([np.convolve(v[:, i], np.ones(k) / k, mode="same") for i in range(2)], 1)
+    direction = smooth / np.maximum(np.linalg.norm(smooth, axis=1, keepdims=True), 1e-9)
+    acc = seq.true_acc_world_m_s2
+    forward = np.sum(acc[:, :2] * direction, axis=1)
+    vertical = acc[:, 2]
+    moving = np.linalg.norm(smooth, axis=1) > 0.5
+    lags = np.arange(-int(0.25 * rate), int(0.25 * rate) + 1)
+    inner = slice(int(0.3 * rate), -int(0.3 * rate))
+    corr = [np.corrcoef(vertical[moving][inner], np.roll(forward, lag)[moving][inner])[0, 1] for lag in lags]
+    return float(lags[int(np.argmax(corr))] / rate)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_the_body_surges_like_an_inverted_pendulum(seed):
+    """Walking, the body is slowest at the top of its bounce, so its forward acceleration leads its
+    vertical acceleration by about a quarter step; on OxIOD's real walks it leads by 0.06-0.22 s
+    (``benchmarks/gait_phase.py``: 40 of the 50 training walks, 6 of the 8 validation walks).
+    Before session 15 the simulator's surge was reversed (the vertical led by ~0.1 s), and networks
+    trained on real walks read its walks as backwards."""
+    from ronin_cli.simulate import SimConfig, simulate_walk
+
+    seq = simulate_walk(SimConfig(duration_s=90.0, rate_hz=100.0, seed=seed, placements=("body",)))
+    assert 0.04 < _surge_lead_s(seq) < 0.2
