@@ -29,7 +29,9 @@ def test_shipped_model_loads_and_runs(name):
 
 
 @pytest.mark.skipif("heading" not in SHIPPED, reason="no heading model shipped")
-def test_shipped_heading_is_the_default_of_predict(sim_files, tmp_path):
+def test_shipped_heading_is_off_by_default_and_on_when_asked(sim_files, tmp_path):
+    """The shipped body-heading network fails on real hand-held walks (models/notes/heading_real_walks.md):
+    `ronin predict` writes its heading only with --heading."""
     import pandas as pd
     from click.testing import CliRunner
 
@@ -38,10 +40,14 @@ def test_shipped_heading_is_the_default_of_predict(sim_files, tmp_path):
     out = tmp_path / "traj.csv"
     result = CliRunner().invoke(cli, ["predict", sim_files["hdf5_dir"], "-o", str(out), "--method", "pdr", "-q"])
     assert result.exit_code == 0, result.output
+    assert "heading_rad" not in pd.read_csv(out).columns
+    result = CliRunner().invoke(cli, ["predict", sim_files["hdf5_dir"], "-o", str(out), "--method", "pdr", "-q",
+                                      "--heading"])
+    assert result.exit_code == 0, result.output
     heading = pd.read_csv(out)["heading_rad"].to_numpy()
     assert np.all(np.isfinite(heading)) and np.all(np.abs(heading) <= np.pi + 1e-9)
     tum = tmp_path / "traj.tum"
     assert CliRunner().invoke(cli, ["predict", sim_files["hdf5_dir"], "-o", str(tum), "--method", "pdr",
-                                    "-q"]).exit_code == 0
+                                    "-q", "--heading"]).exit_code == 0
     quat = np.loadtxt(tum)[:, 4:8]  # qx qy qz qw: a yaw about z
     assert np.allclose(quat[:, :2], 0.0) and np.allclose(np.linalg.norm(quat, axis=1), 1.0)
