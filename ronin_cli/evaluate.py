@@ -13,7 +13,7 @@ from ronin_cli.core.metrics import PositionMetrics, heading_errors, path_length,
 from ronin_cli.core.resample import interp_angle, slerp_quats_wxyz
 from ronin_cli.core.sync import ClockOffset, estimate_clock_offset, yaw_rate_from_quats, yaw_rate_from_travel
 from ronin_cli.errors import RoninError
-from ronin_cli.imulog import GroundTruth, ImuLog
+from ronin_cli.imulog import UNIX_AFTER_S, GroundTruth, ImuLog
 from ronin_cli.io import read_log
 from ronin_cli.predict import PredictConfig, Trajectory, predict
 
@@ -212,7 +212,6 @@ def is_sparse(traj_time_s: np.ndarray, gt_time_s: np.ndarray) -> bool:
     return gt_step > SPARSE_GT_STEP_S and gt_step > 2 * traj_step
 
 
-UNIX_AFTER_S = 1e8    # a clock past this (1973) is UNIX time; a recording's own clock starts near 0
 
 
 def _no_overlap(traj_time_s: np.ndarray, gt_time: np.ndarray, name: str) -> RoninError:

@@ -7,6 +7,8 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 GRAVITY_M_S2 = 9.80665
+# A clock past this (1973) is UNIX time; a recording's own clock (experiment, since boot) starts near 0.
+UNIX_AFTER_S = 1e8
 
 
 @dataclass(frozen=True)

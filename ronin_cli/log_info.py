@@ -15,9 +15,7 @@ import numpy as np
 from ronin_cli.core.metrics import path_length
 from ronin_cli.core.orientation import judge_device_orientation
 from ronin_cli.core.resample import resample_log
-from ronin_cli.imulog import GroundTruth, ImuLog
-
-UNIX_AFTER_S = 1e8     # a clock past this (1973) is UNIX time
+from ronin_cli.imulog import UNIX_AFTER_S, GroundTruth, ImuLog
 
 
 def _clock(log: ImuLog) -> list[str]:

@@ -20,7 +20,7 @@ import pandas as pd
 
 from ronin_cli.core.resample import interp_vectors
 from ronin_cli.errors import RoninError
-from ronin_cli.imulog import GRAVITY_M_S2, GroundTruth, ImuLog
+from ronin_cli.imulog import GRAVITY_M_S2, UNIX_AFTER_S, GroundTruth, ImuLog
 from ronin_cli.io.gps import read_location_csv
 from ronin_cli.io.recording import Recording
 
@@ -132,11 +132,10 @@ def _start_unix_s(rec: Recording) -> float:
 
 
 LOCATION = "Location.csv"
-_UNIX_AFTER_S = 1e8     # a clock past this (1973) is UNIX time; phyphox's experiment time starts at 0
 
 
 def _on_unix_clock(t0_s: float, gt: GroundTruth, start_unix_s: float, where: str) -> tuple[float, GroundTruth]:
-    if t0_s >= _UNIX_AFTER_S or not start_unix_s:
+    if t0_s >= UNIX_AFTER_S or not start_unix_s:
         return t0_s, gt
     return t0_s + start_unix_s, replace(gt, notes=gt.notes + (
         f"GPS times: phyphox experiment time + its start {start_unix_s:.3f} (UNIX s) from {where}",))
@@ -157,7 +156,7 @@ def location_beside_start(path: str, t0_s: float, gt: GroundTruth) -> tuple[floa
     """A phyphox ``Location.csv`` passed alone: its experiment-time clock moved to UNIX time by the
     ``meta/time.csv`` of the export folder it sits in, when there is one (else unchanged)."""
     meta = os.path.join(os.path.dirname(os.path.abspath(path)), "meta")
-    if t0_s >= _UNIX_AFTER_S or not os.path.isfile(os.path.join(meta, TIME_META)):
+    if t0_s >= UNIX_AFTER_S or not os.path.isfile(os.path.join(meta, TIME_META)):
         return t0_s, gt
     try:
         start = _start_unix_s(Recording(meta))
