@@ -503,7 +503,8 @@ APP_FORMATS = ("sensor-logger", "phyphox", "sensorlog", "getsensordata")   # rec
 @click.option("--columns", default=None, metavar="MAP", help="A log read by a column map (see predict --help).")
 @click.option("--max-gap", "max_gap_s", type=float, default=1.0, show_default=True,
               help="A log's longest gap between samples (s) that is interpolated.")
-def info(model, fmt, columns, max_gap_s):
+@_merge_columns
+def info(model, fmt, max_gap_s):
     """Show what the ONNX model MODEL says about itself (its ronin.* metadata), or what the
     readers make of the IMU log LOG: its format, clock and rate, sensors, which orientation
     --orientation auto would use and why, its ground truth and the reader's notes."""
@@ -511,15 +512,9 @@ def info(model, fmt, columns, max_gap_s):
 
     if not (model.lower().endswith(MODEL_SUFFIXES) or (not os.path.exists(model) and model in available_models())):
         from ronin_cli.io import read_log
-        from ronin_cli.io.mapped_csv import PREFIX, ColumnMap
         from ronin_cli.log_info import describe_log
 
         _check_max_gap(max_gap_s)
-        if columns is not None:
-            if fmt:
-                raise click.BadParameter("give --columns or --format, not both", param_hint="--columns")
-            ColumnMap.parse(columns)
-            fmt = PREFIX + columns
         log = read_log(model, fmt, max_gap_s=max_gap_s)
         gps = None
         if log.ground_truth is None and log.format in APP_FORMATS:
