@@ -80,8 +80,10 @@ def _check_max_gap(max_gap_s: float) -> None:
 COLUMNS_HELP = ("Read a CSV log of any layout by this column map instead of detecting its format: "
                 "per quantity its columns (header names, or #N positions in a file without a header; a "
                 "leading - negates an axis) and unit after a colon, quantities separated by ';'. "
-                "time=COL[:s|ms|us|ns|datetime]; gyro=X,Y,Z[:rad/s|deg/s]; acc=X,Y,Z[:m/s2|g] (device axes, "
-                "gravity included, +9.8 up at rest); optional quat=W,X,Y,Z and mag=X,Y,Z[:uT|nT|G]. "
+                "time=COL[:s|ms|us|ns|datetime]; gyro=X,Y,Z[:rad/s|deg/s] (or gyro_raw=... for an "
+                "uncalibrated gyro: its bias is measured where the phone lies still and removed); "
+                "acc=X,Y,Z[:m/s2|g] (device axes, gravity included, +9.8 up at rest); optional quat=W,X,Y,Z "
+                "and mag=X,Y,Z[:uT|nT|G]. "
                 "E.g. 'time=ts:ms; gyro=gx,gy,gz:deg/s; acc=-ax,-ay,-az:g'.")
 
 

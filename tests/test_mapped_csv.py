@@ -145,3 +145,24 @@ def test_a_cell_that_is_no_date_time_is_named(walk, tmp_path):
     frame.to_csv(path, index=False)
     with pytest.raises(RoninError, match="time 'soon' at line 5 is not a date-time"):
         read_log(str(path), PREFIX + "time=when:datetime; gyro=g,g,g; acc=a,a,a")
+
+
+def test_a_raw_gyro_has_its_still_bias_removed(tmp_path):
+    rng = np.random.default_rng(3)
+    time_s = np.arange(0, 10, 0.01)
+    moving = time_s >= 4.0
+    true_gyro = np.where(moving[:, None], np.sin(time_s)[:, None] * [0.5, -0.3, 1.0], 0.0)
+    bias_rad_s = np.array([0.012, -0.02, 0.007])                     # 0.4-1.1 deg/s
+    gyro = true_gyro + bias_rad_s + rng.normal(0, 0.002, (time_s.size, 3))
+    acc = np.array([0.0, 0.0, 9.81]) + rng.normal(0, 0.01, (time_s.size, 3)) + moving[:, None] * [0.8, 0, 0]
+    path = tmp_path / "raw_gyro.txt"
+    np.savetxt(path, np.column_stack([time_s, gyro, acc]), delimiter=",", fmt="%.9g")
+    raw = read_log(str(path), PREFIX + "time=#1; gyro_raw=#2,#3,#4; acc=#5,#6,#7")
+    np.testing.assert_allclose(raw.gyro_rad_s.mean(axis=0), (true_gyro + 0).mean(axis=0), atol=1e-3)
+    assert any("gyro_raw is raw: bias +0.69, -1.1" in n and "over 4 s of stillness, removed" in n
+               for n in raw.notes), raw.notes
+    calibrated = read_log(str(path), PREFIX + "time=#1; gyro=#2,#3,#4; acc=#5,#6,#7")
+    np.testing.assert_allclose(calibrated.gyro_rad_s - raw.gyro_rad_s, np.broadcast_to(bias_rad_s, gyro.shape),
+                               atol=1e-3)
+    with pytest.raises(RoninError, match="not both"):
+        read_log(str(path), PREFIX + "time=#1; gyro=#2,#3,#4; gyro_raw=#2,#3,#4; acc=#5,#6,#7")

@@ -10,7 +10,10 @@ without a header row), a ``-`` before a column to negate it, and the unit after 
 quantity    columns   units (first one the default)                needed
 ==========  ========  ===========================================  =================
 ``time``    1         ``s``, ``ms``, ``us``, ``ns``, ``datetime``  yes
-``gyro``    3 (x,y,z) ``rad/s``, ``deg/s``                         yes
+``gyro``    3 (x,y,z) ``rad/s``, ``deg/s``                         yes (or gyro_raw)
+``gyro_raw`` 3 (x,y,z) as ``gyro``: a raw (uncalibrated) gyro; its  instead of gyro
+                      bias is measured where the phone lies still
+                      and removed
 ``acc``     3 (x,y,z) ``m/s2`` (or ``m/s^2``), ``g``; gravity in   yes
 ``quat``    4 (w,x,y,z)  (none; device -> world or the reverse,    no
                       taken from the data)
@@ -36,6 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from ronin_cli.core.gyro_bias import remove_still_bias
 from ronin_cli.errors import RoninError
 from ronin_cli.imulog import GRAVITY_M_S2, ImuLog
 from ronin_cli.io.table import cut_short_note, header_name, require_file
@@ -43,10 +47,11 @@ from ronin_cli.io.table import cut_short_note, header_name, require_file
 PREFIX = "columns="       # a --format value carrying a map (how read_log and the batch jobs pass it)
 _UNITS = {"time": {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9, "datetime": 1.0},
           "gyro": {"rad/s": 1.0, "deg/s": np.pi / 180.0},
+          "gyro_raw": {"rad/s": 1.0, "deg/s": np.pi / 180.0},
           "acc": {"m/s2": 1.0, "m/s^2": 1.0, "g": GRAVITY_M_S2},
           "quat": {"": 1.0},
           "mag": {"ut": 1.0, "nt": 1e-3, "g": 100.0}}
-_COUNT = {"time": 1, "gyro": 3, "acc": 3, "quat": 4, "mag": 3}
+_COUNT = {"time": 1, "gyro": 3, "gyro_raw": 3, "acc": 3, "quat": 4, "mag": 3}
 _HINT = "e.g. --columns 'time=timestamp:ms; gyro=gx,gy,gz:deg/s; acc=ax,ay,az:g'"
 
 
@@ -96,7 +101,9 @@ class ColumnMap:
                 raise RoninError(f"--columns: {quantity} takes {_COUNT[quantity]} column(s), got {len(columns)} "
                                  f"({rest})", hint=_HINT)
             items.append((quantity, columns, unit, _UNITS[quantity][unit]))
-        missing = [q for q in ("time", "gyro", "acc") if q not in seen]
+        if {"gyro", "gyro_raw"} <= seen:
+            raise RoninError("--columns: give gyro (calibrated) or gyro_raw (uncalibrated), not both", hint=_HINT)
+        missing = [q for q in ("time", "gyro", "acc") if q not in seen and not (q == "gyro" and "gyro_raw" in seen)]
         if missing:
             raise RoninError(f"--columns: {', '.join(missing)} missing (time, gyro and acc are needed)", hint=_HINT)
         positional = {c.index is not None for _, cols, _, _ in items for c in cols}
@@ -240,7 +247,8 @@ def read_mapped_csv(path: str, spec: str) -> ImuLog:
         raw_t = time[0][:, 0]
         t0 = float(raw_t[0]) * time_factor
         time_s = (raw_t - raw_t[0]) * time_factor
-    gyro, acc = values("gyro"), values("acc")
+    raw_gyro = mapping.get("gyro_raw") is not None
+    gyro, acc = values("gyro_raw" if raw_gyro else "gyro"), values("acc")
     assert gyro is not None and acc is not None
     acc_m_s2 = acc[0] * acc[2]
     quat = values("quat")
@@ -256,6 +264,10 @@ def read_mapped_csv(path: str, spec: str) -> ImuLog:
         quat_wxyz, convention = orientation_convention(
             q / norm, acc_m_s2, path, hint="Check the quat columns' order (w,x,y,z) and the acceleration's sign")
         notes.append(convention)
+    gyro_rad_s = gyro[0] * gyro[2]
+    if raw_gyro:
+        gyro_rad_s, bias_note = remove_still_bias(time_s, gyro_rad_s, acc_m_s2, "gyro_raw")
+        notes.append(bias_note)
     return ImuLog(source=path, format="columns", t0_s=t0, time_s=time_s,
-                  gyro_rad_s=gyro[0] * gyro[2], acc_m_s2=acc_m_s2, quat_wxyz=quat_wxyz,
+                  gyro_rad_s=gyro_rad_s, acc_m_s2=acc_m_s2, quat_wxyz=quat_wxyz,
                   mag_uT=None if mag is None else mag[0] * mag[2], notes=tuple(notes))
