@@ -7,7 +7,8 @@ phone does not point along it?
 OxIOD's validation walks are nearly all hand-held, phone pointing where the person walks, so they
 cannot tell a network that reads the walking direction off the phone's heading (the device-heading
 frame) from one that finds it in the motion. This check turns each recorded phone by a constant
-angle about its own screen normal (device z) and replays the *same* walk: every IMU vector is
+angle about its own screen normal (device z; ``--axis x``: about its x axis, the top edge tilted up
+towards an upright phone) and replays the *same* walk: every IMU vector is
 re-expressed in the turned device frame (``v' = C^T v``) and the attitude composed with the turn
 (``q' = q C``), which is exactly what the sensors of a phone held that way would have logged
 (gyro, accelerometer and magnetometer are device-frame vectors; the world-frame motion is
@@ -37,9 +38,10 @@ from ronin_cli.io import read_log  # noqa: E402
 from ronin_cli.predict import PredictConfig  # noqa: E402
 
 
-def turned(log: ImuLog, angle_deg: float) -> ImuLog:
-    """``log`` as a phone turned by ``angle_deg`` about its own z axis would have recorded it."""
-    turn = Rotation.from_euler("z", angle_deg, degrees=True)   # C: turned device -> original device
+def turned(log: ImuLog, angle_deg: float, axis: str = "z") -> ImuLog:
+    """``log`` as a phone turned by ``angle_deg`` about its own ``axis`` would have recorded it
+    (z: turned in the hand; x: its top edge tilted up, towards upright)."""
+    turn = Rotation.from_euler(axis, angle_deg, degrees=True)   # C: turned device -> original device
     back = turn.inv()
     quat = None
     if log.quat_wxyz is not None:
@@ -56,6 +58,8 @@ def main() -> None:
     ap.add_argument("--root", default="../shared/oxiod")
     ap.add_argument("--list", default="../shared/oxiod/splits/val.txt")
     ap.add_argument("--angles", default="0,90,180", help="degrees, comma-separated")
+    ap.add_argument("--axis", default="z", choices=("x", "y", "z"),
+                    help="the device axis turned about: z = in the hand (default), x = tilted towards upright")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--out", default="runs/turned_phone.json")
     ap.add_argument("--direction-span", type=float, default=None,
@@ -74,12 +78,13 @@ def main() -> None:
         for angle in angles:
             rows = []
             for name, log in logs.items():
-                result, _ = evaluate_log(turned(log, angle), name, config, "first5m")
+                result, _ = evaluate_log(turned(log, angle, args.axis), name, config, "first5m")
                 rows.append((result.metrics.ate_m, result.metrics.rte_m))
             ate, rte = np.mean(rows, axis=0)
             table.setdefault(label, {})[f"{angle:g}"] = {"ate_m": float(ate), "rte_m": float(rte),
                                                          "per_sequence_ate_m": [float(r[0]) for r in rows]}
-            print(f"{label:30s} turned {angle:5.0f} deg  ATE {ate:5.2f}  RTE {rte:5.2f} m", flush=True)
+            print(f"{label:30s} turned {angle:5.0f} deg about {args.axis}  ATE {ate:5.2f}  RTE {rte:5.2f} m",
+                  flush=True)
     print("\n| model | " + " | ".join(f"{a:g} deg" for a in angles) + " |")
     print("| --- |" + " ---: |" * len(angles))
     for label, row in table.items():
