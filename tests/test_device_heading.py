@@ -129,3 +129,22 @@ def test_flip_frame_is_well_conditioned_face_down_and_unchanged_face_up():
     np.testing.assert_allclose(steps, [1.0, 1.5], atol=0.05)
     plain_steps = np.angle(np.exp(1j * np.diff(plains)))
     assert np.abs(plain_steps - [1.0, 1.5]).max() > 0.2   # why the flip exists
+
+
+def test_flip_frame_keeps_the_plain_heading_for_an_upright_rolled_phone():
+    """A phone held upright (tilt 100 deg) and rolled 30 deg is well conditioned for the plain
+    heading, and the flipped one differs there: the flip frame must not switch (at 0.5 it did)."""
+    from scipy.spatial.transform import Rotation
+
+    from ronin_cli.core.frame import FACE_DOWN_ABOVE, span_yaw_rad
+
+    n = 200
+    lo, hi = np.array([0]), np.array([n])
+    pose = Rotation.from_euler("z", 0.4) * Rotation.from_euler("x", np.radians(100)) * Rotation.from_euler("y", 0.5)
+    upright = np.repeat(pose.as_quat(scalar_first=True)[None], n, axis=0)
+    cum = phasor_cumsum(upright)
+    assert 0.5 < cum[-1, 2].real / n < FACE_DOWN_ABOVE
+    plain, flip = span_yaw_rad(cum, lo, hi)[0], span_yaw_rad(cum, lo, hi, "device_heading_flip")[0]
+    assert flip == pytest.approx(plain)
+    flipped_heading = np.angle(cum[-1, 1])
+    assert abs(np.angle(np.exp(1j * (flipped_heading - plain)))) > 0.1   # they differ (10 deg): a switch jumps

@@ -73,6 +73,11 @@ def yaw_phasor(quat_wxyz: np.ndarray) -> np.ndarray:
 
 
 HEADING_FRAMES = (Frame.DEVICE_HEADING, Frame.DEVICE_HEADING_FLIP)
+# device_heading_flip takes the flipped heading where a span's mean x^2 + y^2 (sin^2 of half the
+# tilt) is over this: tilt over 120 deg. Not 0.5 (90 deg): phones held upright sit at 90-100 deg,
+# and where they are also rolled the two headings differ, so their windows would jump between
+# them. OxIOD's training windows never exceed 0.73 (models/notes/face_down.md).
+FACE_DOWN_ABOVE = 0.75
 
 
 def heading_terms(quat_wxyz: np.ndarray) -> np.ndarray:
@@ -96,8 +101,8 @@ def span_yaw_rad(cumsum: np.ndarray, lo: np.ndarray, hi: np.ndarray, frame: str 
     """(K,) device heading of the frame spans ``[lo, hi)`` from :func:`phasor_cumsum` sums.
 
     ``device_heading``: the argument of the span's summed ``(w + i z)^2``. ``device_heading_flip``:
-    the same where the phone faces up on average over the span (mean ``x^2 + y^2`` at most 0.5),
-    the argument of the summed flipped phasor where it faces down.
+    the same unless the phone faces down over the span (mean ``x^2 + y^2`` over
+    ``FACE_DOWN_ABOVE``, a tilt over 120 deg), there the argument of the summed flipped phasor.
     """
     return yaw_of_sums(cumsum[hi] - cumsum[lo], np.asarray(hi) - np.asarray(lo), frame)
 
@@ -105,7 +110,7 @@ def span_yaw_rad(cumsum: np.ndarray, lo: np.ndarray, hi: np.ndarray, frame: str 
 def yaw_of_sums(sums: np.ndarray, count: np.ndarray, frame: str = Frame.DEVICE_HEADING) -> np.ndarray:
     """(K,) heading of (K, 3) summed :func:`heading_terms` over spans of (K,) frames each."""
     if frame == Frame.DEVICE_HEADING_FLIP:
-        down = sums[:, 2].real > 0.5 * np.asarray(count)
+        down = sums[:, 2].real > FACE_DOWN_ABOVE * np.asarray(count)
         return np.where(down, np.angle(sums[:, 1]), np.angle(sums[:, 0]))
     return np.angle(sums[:, 0])
 
