@@ -24,6 +24,7 @@ ship_velocity() {  # arch, run folders (first..last stage)
   if [[ -z ${CARD_ONLY:-} ]]; then  # CARD_ONLY=1: rewrite the card from the last export's log and evaluation
     ronin export $ckpt -o models/ronin_${arch}.onnx --verify-on $OX/handheld_data1_seq2 $stride $span \
       --training-data "$DATA" 2>&1 | tee $OUT/export_${arch}.txt
+    [[ -z ${FRAME:-} ]] || python -m ronin_export.frame models/ronin_${arch}.onnx $FRAME   # models/notes/face_down.md
     ronin evaluate --gt $OX --list $OX/splits/val.txt --model models/ronin_${arch}.onnx --no-heading -q \
       --json $OUT/val_${arch}.json | tee $OUT/val_${arch}.txt
   fi
@@ -48,7 +49,8 @@ for what in ${*:-resnet tcn lstm heading}; do
     # stage 3 (heading dropout) was the default in sessions 7-9 (models/notes/turned_phone.md),
     # stage 4b (the wider speed replay) since session 10 (models/notes/speed_range.md)
     # (stride 10 as shipped: without it the export's default stride breaks the golden vectors)
-    resnet) STRIDE=${STRIDE:-10} SPAN=${SPAN:-10} ship_velocity resnet runs/resnet_oxiod_dh runs/resnet_oxiod_dh_ft \
+    # in device_heading_flip since session 16 (face-down windows; models/notes/face_down.md)
+    resnet) STRIDE=${STRIDE:-10} SPAN=${SPAN:-10} FRAME=${FRAME:-device_heading_flip} ship_velocity resnet runs/resnet_oxiod_dh runs/resnet_oxiod_dh_ft \
               runs/resnet_oxiod_dh_drop runs/resnet_oxiod_dh_speed15 ;;
     # the HACF TCN and LSTM they replaced were runs/tcn_oxiod and runs/lstm_oxiod (15 min each)
     tcn) SPAN=${SPAN:-0} ship_velocity tcn ${TCN_RUNS:-runs/tcn_oxiod_dh} ;;

@@ -3,10 +3,11 @@
     python benchmarks/speed_response.py --model resnet [--model runs/x.onnx] \
         [--config configs/resnet_oxiod_dh_drop.toml] [--speeds 0.75,1,1.25,1.5,1.75,2] [--out runs/speed.json]
 
-Each OxIOD validation window (every 50 frames, the training's data pipeline and frame, from the
-dataset named in ``--config``) is replayed s times faster exactly as training's speed augmentation
-does it (``WindowBank.stretched_batch``: angular rate x s, acceleration less gravity x s^2, the
-true velocity x s) and fed to the ONNX model (window-mean models: the ResNets, the LSTM). Printed
+Each OxIOD validation window (every 50 frames, the training's data pipeline, from the dataset
+and window named in ``--config``, in the frame the model's metadata names) is replayed s times
+faster exactly as training's speed augmentation does it (``WindowBank.stretched_batch``: angular
+rate x s, acceleration less gravity x s^2, the true velocity x s) and fed to the ONNX model
+(window-mean models: the ResNets, the LSTM). Printed
 per replay: the mean true and predicted speed (m/s) over the windows that move (true speed > 0.3
 m/s) and their ratio (1 = right; below 1 = the model says slower). A replay is not a real faster
 gait (a faster walker also lengthens the stride), so this measures the range a model can express,
@@ -36,7 +37,7 @@ def speed_response(model_path: str, bank: WindowBank, speeds: list[float], strid
     model = load_model(model_path, threads=1)
     if model.info.window != bank.window or model.info.frame != bank.frame:
         raise SystemExit(f"{model_path}: window {model.info.window} / frame {model.info.frame} differ from the "
-                         f"bank's {bank.window} / {bank.frame} (use a --config of that model)")
+                         f"bank's {bank.window} / {bank.frame} (use a --config with that window)")
     if model.info.output_timing != "window_mean":
         raise SystemExit(f"{model_path}: per-frame outputs (the TCN) are read from each window's last frames, "
                          f"which this replay does not score; window-mean models only")
@@ -69,12 +70,15 @@ def main() -> None:
     args = ap.parse_args()
     config = load_config(args.config)
     sequences = load_sequences(read_names(config.data.val_list), config.data, lambda *_: None)
-    bank = WindowBank(sequences, config.model.window, config.model.frame, config.data.rate_hz)
+    banks: dict[str, WindowBank] = {}   # one per frame: each model is fed its own (its metadata's)
     speeds = [float(v) for v in args.speeds.split(",")]
     result = {}
     for name in args.model:
         path = resolve_model(name)
-        result[name] = speed_response(path, bank, speeds)
+        frame = load_model(path, threads=1).info.frame
+        if frame not in banks:
+            banks[frame] = WindowBank(sequences, config.model.window, frame, config.data.rate_hz)
+        result[name] = speed_response(path, banks[frame], speeds)
         for row in result[name]:
             print(f"{os.path.basename(path):<28} replay x{row['replay']:4.2f}: true {row['true_m_s']:.2f} m/s, "
                   f"predicted {row['predicted_m_s']:.2f}, ratio {row['ratio']:.3f}", flush=True)

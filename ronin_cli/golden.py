@@ -11,7 +11,9 @@ A vectors file (JSON, ``models/golden/<model>.json``) holds, for one short synth
    ``gyro_x, gyro_y, gyro_z, acc_x, acc_y, acc_z``, float32 (``device`` frame models: unrotated);
 3. ``windows``: ``starts`` (frames) and the (K, 6, W) inputs as fed to the model (a
    ``device_heading`` model's windows turned about z by minus the window's heading, the argument
-   of the sum of ``(w + i z)^2`` over its quaternions); ``outputs``: what the model returns;
+   of the sum of ``(w + i z)^2`` over its quaternions; a ``device_heading_flip`` model's the same
+   unless the window's mean ``x^2 + y^2`` is over 0.75, a phone face down, where the argument of
+   the sum of ``(x + i y)^2`` is its heading); ``outputs``: what the model returns;
 4. ``trajectory``: per-frame ``velocity_m_s`` (N, 2) and ``xy_m`` (N, 2) of ``ronin predict``
    with ``--orientation device --direction-span 0`` (the network's own direction; the offset
    averaging of ``core.direction`` is a post-process on these velocities): window-mean outputs

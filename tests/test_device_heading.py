@@ -148,3 +148,23 @@ def test_flip_frame_keeps_the_plain_heading_for_an_upright_rolled_phone():
     assert flip == pytest.approx(plain)
     flipped_heading = np.angle(cum[-1, 1])
     assert abs(np.angle(np.exp(1j * (flipped_heading - plain)))) > 0.1   # they differ (10 deg): a switch jumps
+
+
+def test_a_model_moves_between_the_heading_frames_and_others_are_refused(tmp_path):
+    import shutil
+
+    from ronin_cli.errors import ExportError
+    from ronin_cli.inference.model import load_model
+    from ronin_cli.shipped import resolve_model
+    from ronin_export.frame import set_heading_frame
+
+    path, ionet = str(tmp_path / "m.onnx"), str(tmp_path / "i.onnx")
+    shutil.copy(resolve_model("resnet"), path)
+    shutil.copy(resolve_model("ionet"), ionet)
+    for frame in ("device_heading", "device_heading_flip", "device_heading"):
+        set_heading_frame(path, frame)
+        assert load_model(path).info.frame == frame
+    with pytest.raises(ExportError, match="only a device-heading model"):
+        set_heading_frame(ionet, "device_heading")
+    with pytest.raises(ExportError, match="frame must be one of"):
+        set_heading_frame(path, "hacf")
