@@ -2,7 +2,8 @@
 
 Every phone app has its own clocks, axes, signs and units; this prints what was read (format,
 reader notes), the clock (absolute start, duration, rate, gaps), the sensors' magnitudes, which
-orientation ``--orientation auto`` would use and why, the magnetometer's field steadiness, and
+orientation ``--orientation auto`` would use and why, how the phone was held (face up, upright,
+face down), the magnetometer's field steadiness, and
 the ground truth, so a user can check a new app's export in one command.
 """
 
@@ -53,6 +54,18 @@ def _orientation(log: ImuLog) -> list[str]:
     return [f"  orientation: the log's own; --orientation auto would use {'it' if trusted else 'the AHRS'}: {note}"]
 
 
+def _pose(log: ImuLog) -> list[str]:
+    """How the phone was held, from its own orientation: the screen normal's angle from up."""
+    if log.quat_wxyz is None:
+        return []
+    q = log.quat_wxyz / np.linalg.norm(log.quat_wxyz, axis=1, keepdims=True)
+    # the world z of the device z axis: 1 - 2 (x^2 + y^2) for a device -> world quaternion
+    tilt_deg = np.degrees(np.arccos(np.clip(1.0 - 2.0 * (q[:, 1] ** 2 + q[:, 2] ** 2), -1.0, 1.0)))
+    up, down = float(np.mean(tilt_deg < 60)), float(np.mean(tilt_deg > 120))
+    return [f"  pose: screen {np.median(tilt_deg):.0f} deg from up (median); face up {up:.0%}, upright "
+            f"{1 - up - down:.0%}, face down {down:.0%} of the samples"]
+
+
 def _ground_truth(log: ImuLog, gps: GroundTruth | None) -> list[str]:
     if log.ground_truth is None and gps is not None:
         return [f"  ground truth: GPS, {gps.time_s.shape[0]:,} fixes over {gps.time_s[-1] - gps.time_s[0]:.0f} s, "
@@ -69,6 +82,6 @@ def describe_log(log: ImuLog, gps: GroundTruth | None = None) -> list[str]:
     """The lines ``ronin info`` prints for a read, validated log (``gps``: the GPS fixes its
     recording carries beside it, when it has them)."""
     lines = [f"log: {log.source}", f"  format: {log.format}"]
-    lines += _clock(log) + _sensors(log) + _orientation(log) + _ground_truth(log, gps)
+    lines += _clock(log) + _sensors(log) + _orientation(log) + _pose(log) + _ground_truth(log, gps)
     lines += [f"  note: {n}" for n in log.notes]
     return lines

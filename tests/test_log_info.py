@@ -43,3 +43,21 @@ def test_a_model_is_still_described_and_a_bad_log_is_one_line(tmp_path):
     bad.write_text("a,b\n1,2\n")
     code, out = _info(str(bad))
     assert code != 0 and len(out.strip().splitlines()) == 1 and "--columns" in out
+
+
+def test_the_pose_says_when_the_phone_lies_face_down(sim_files, tmp_path):
+    import pandas as pd
+    from scipy.spatial.transform import Rotation
+
+    frame = pd.read_csv(sim_files["csv"])
+    code, out = _info(sim_files["csv"])
+    assert code == 0 and "face up 100%" in out, out
+    quat = Rotation.from_quat(frame[["qw", "qx", "qy", "qz"]].to_numpy(), scalar_first=True)
+    turned = quat * Rotation.from_euler("x", 180, degrees=True)       # the same walk, screen to the floor
+    frame[["qw", "qx", "qy", "qz"]] = turned.as_quat(scalar_first=True)
+    frame[["gyro_y", "gyro_z"]] *= -1
+    frame[["acc_y", "acc_z"]] *= -1
+    path = tmp_path / "face_down.csv"
+    frame.to_csv(path, index=False)
+    code, out = _info(str(path))
+    assert code == 0 and "face down 100%" in out, out
