@@ -204,7 +204,8 @@ def _good(f, n=500):
 @pytest.mark.parametrize("case,fragment", [
     ("string_time", "expected numbers"), ("compound", "expected numbers"), ("empty", "empty"),
     ("synced_dataset", "no 'synced' group"), ("dangling", "cannot be opened"), ("huge", "GiB"),
-    ("zero_quat", "zero quaternion"), ("info_strings", "imu_acce_bias"), ("info_bytes", "info.json"),
+    ("zero_quat", "zero quaternion"), ("huge_quat", "is no rotation"), ("info_strings", "imu_acce_bias"),
+    ("info_bytes", "info.json"),
 ])
 def test_broken_hdf5_and_info(tmp_path, case, fragment):
     def build(f):
@@ -227,18 +228,18 @@ def test_broken_hdf5_and_info(tmp_path, case, fragment):
         elif case == "huge":
             del f["synced/acce"]
             f.create_dataset("synced/acce", shape=(20_000_000_000, 3), dtype="f8", chunks=(1024, 3))
-        elif case == "zero_quat":
+        elif case in ("zero_quat", "huge_quat"):
             t = f["synced/time"][()]
             f["pose/tango_pos"] = np.zeros((t.shape[0], 3))
             ori = np.tile([1.0, 0, 0, 0], (t.shape[0], 1))
-            ori[3] = 0.0
+            ori[3] = 0.0 if case == "zero_quat" else 1e200     # 1e200 squares to inf (no warning may leak)
             f["pose/tango_ori"] = ori
     folder = _h5(tmp_path, build)
     if case == "info_strings":
         (folder / "info.json").write_text(json.dumps({"imu_acce_bias": ["a", "b", "c"]}))
     if case == "info_bytes":
         (folder / "info.json").write_bytes(b"\xff\xfe{not utf8")
-    if case == "zero_quat":
+    if case in ("zero_quat", "huge_quat"):
         # a broken pose/ leaves the IMU usable (predict), and is the error where it is needed
         from ronin_cli.io import read_ground_truth
 

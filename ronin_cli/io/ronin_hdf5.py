@@ -189,10 +189,16 @@ def _ground_truth(gt: tuple, time_abs: np.ndarray, info: dict, info_path: str | 
         if gt_ori.shape[0] != n:
             raise RoninError(f"pose/tango_ori has {gt_ori.shape[0]} rows, expected {n}", path=data_path)
         check_finite("pose/tango_ori", gt_ori, ["w", "x", "y", "z"], data_path)
-        norm = np.linalg.norm(gt_ori, axis=1, keepdims=True)
+        with np.errstate(over="ignore"):    # a corrupt 1e200 squares to inf: refused below
+            norm = np.linalg.norm(gt_ori, axis=1, keepdims=True)
         zero = np.nonzero(norm[:, 0] < 1e-6)[0]
         if zero.size:
             raise RoninError(f"pose/tango_ori has a zero quaternion at row {int(zero[0]) + 1}", path=data_path)
+        huge = np.nonzero(norm[:, 0] > 1e3)[0]
+        if huge.size:
+            raise RoninError(f"pose/tango_ori row {int(huge[0]) + 1} is no rotation "
+                             f"(norm {float(norm[huge[0], 0]):.3g})", path=data_path,
+                             hint="Repair or drop the corrupt rows")
         gt_ori = gt_ori / norm
     if heading is not None and heading.shape[0] != n:
         raise RoninError(f"pose/body_heading has {heading.shape[0]} rows, expected {n}", path=data_path)
