@@ -43,6 +43,8 @@ def main() -> None:
     cpu = platform.processor() or platform.machine()
     parser.add_argument("--hardware", default=f"{os.cpu_count()} CPU cores ({cpu}), no GPU")
     parser.add_argument("--notes", default="")
+    parser.add_argument("--exported", default="",
+                        help="which checkpoint was exported and why (default: the last stage's best validation loss)")
     parser.add_argument("--eval-title", default="Validation (`../shared/oxiod/splits/val.txt`, "
                                                 "through `ronin evaluate` on the ONNX model)")
     parser.add_argument("--extra-eval", action="append", default=[], metavar="TITLE=JSON",
@@ -95,8 +97,10 @@ def main() -> None:
               f"{meta.get('ronin.stride')}; output timing `{meta.get('ronin.output_timing')}`.",
               f"- Training data: {meta.get('ronin.training_data')}.",
               f"- Training: {epochs} epochs in {len(stages)} stage(s), {seconds / 60:.0f} min of training on "
-              f"{args.hardware}; exported: the best validation loss of the last stage, "
-              f"{float(best['val_loss']):.4f} at its epoch {best['epoch']}" if best else "",
+              f"{args.hardware}; exported: " + (args.exported or
+                                                f"the best validation loss of the last stage, "
+                                                f"{float(best['val_loss']):.4f} at its epoch {best['epoch']}")
+              if best else "",
               f"- Export: {'; '.join(_export_summary(export_lines))}", ""]
     lines += ["## Reproduce", "", "```bash", *args.command, "```", ""]
     if meta.get("ronin.task") == "heading":
