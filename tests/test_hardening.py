@@ -403,3 +403,16 @@ def test_sigterm_mid_write_leaves_no_temp_file(tmp_path):
     time.sleep(0.1)
     assert not [p for p in os.listdir(tmp_path) if p.startswith(".ronin-")]
     assert not (tmp_path / "out.csv").exists()
+
+
+def test_a_corrupt_huge_row_is_named_without_an_overflow_warning(tmp_path):
+    import warnings
+
+    t, gyro, acc, quat = still_log(2000)
+    gyro = gyro.copy()
+    gyro[700] = 1e200                                  # squares to inf in the magnitude
+    path = write_ronin_csv(tmp_path / "huge.csv", t, gyro, acc, quat)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(RoninError, match="gyro magnitude inf rad/s at data row 701 is beyond any phone"):
+            read_log(path)
