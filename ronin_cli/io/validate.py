@@ -124,8 +124,7 @@ def check_plausible(gyro_rad_s: np.ndarray, acc_m_s2: np.ndarray, path: str) -> 
     """Raise on a value no phone can measure (names the row) and on a gyro that reads exactly 0."""
     for name, values, limit, unit in (("acceleration", acc_m_s2, MAX_ACC_M_S2, "m/s^2"),
                                       ("gyro", gyro_rad_s, MAX_GYRO_RAD_S, "rad/s")):
-        with np.errstate(over="ignore"):   # a corrupt 1e200 squares to inf: still over the limit
-            norm = np.linalg.norm(values, axis=1)
+        norm = np.linalg.norm(values, axis=1)
         bad = np.nonzero(norm > limit)[0]
         if bad.size:
             i = int(bad[0])
