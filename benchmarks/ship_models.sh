@@ -53,7 +53,7 @@ for what in ${*:-resnet tcn lstm heading}; do
     resnet) STRIDE=${STRIDE:-10} SPAN=${SPAN:-10} FRAME=${FRAME:-device_heading_flip} ship_velocity resnet runs/resnet_oxiod_dh runs/resnet_oxiod_dh_ft \
               runs/resnet_oxiod_dh_drop runs/resnet_oxiod_dh_speed15 ;;
     # the HACF TCN and LSTM they replaced were runs/tcn_oxiod and runs/lstm_oxiod (15 min each)
-    tcn) SPAN=${SPAN:-0} ship_velocity tcn ${TCN_RUNS:-runs/tcn_oxiod_dh} ;;
+    tcn) SPAN=${SPAN:-0} FRAME=${FRAME:-device_heading_flip} ship_velocity tcn ${TCN_RUNS:-runs/tcn_oxiod_dh} ;;
     # exported through its integration layer (one mean velocity per 400-frame window), so its
     # stride is the ResNet's overlap, window / 20 (models/notes/lstm_dh.md)
     lstm) STRIDE=${STRIDE:-20} SPAN=${SPAN:-10} ship_velocity lstm ${LSTM_RUNS:-runs/lstm_oxiod_dh} ;;
