@@ -47,11 +47,15 @@ for what in ${*:-resnet tcn lstm heading}; do
     # device-heading frame, re-synchronised labels (issue 8); the HACF ResNet it replaced was
     # runs/resnet_oxiod runs/resnet_oxiod_ft runs/resnet_oxiod_ft2
     # stage 3 (heading dropout) was the default in sessions 7-9 (models/notes/turned_phone.md),
-    # stage 4b (the wider speed replay) since session 10 (models/notes/speed_range.md)
+    # stage 4b (the wider speed replay) in sessions 10-15 (models/notes/speed_range.md), the ninth
+    # placement mix (stage 2's epoch 7, by its rule) since session 16 (models/notes/placement_mix.md)
     # (stride 10 as shipped: without it the export's default stride breaks the golden vectors)
     # in device_heading_flip since session 16 (face-down windows; models/notes/face_down.md)
-    resnet) STRIDE=${STRIDE:-10} SPAN=${SPAN:-10} FRAME=${FRAME:-device_heading_flip} ship_velocity resnet runs/resnet_oxiod_dh runs/resnet_oxiod_dh_ft \
-              runs/resnet_oxiod_dh_drop runs/resnet_oxiod_dh_speed15 ;;
+    resnet) STRIDE=${STRIDE:-10} SPAN=${SPAN:-10} FRAME=${FRAME:-device_heading_flip} \
+            CKPT=${CKPT:-runs/resnet_oxiod_dh_sim5h/epoch_007.pt} \
+            DATA="OxIOD train split (../shared/oxiod/splits/train.txt) + simulated placements (ronin simulate -o runs/sim_all5g --subjects 11 --minutes 30 --seed 17 --rate 100), judged by the ninth try's rule" \
+            ship_velocity resnet runs/resnet_oxiod_dh runs/resnet_oxiod_dh_ft \
+              runs/resnet_oxiod_dh_drop runs/resnet_oxiod_dh_speed15 runs/resnet_oxiod_dh_sim5g runs/resnet_oxiod_dh_sim5h ;;
     # the HACF TCN and LSTM they replaced were runs/tcn_oxiod and runs/lstm_oxiod (15 min each)
     tcn) SPAN=${SPAN:-0} FRAME=${FRAME:-device_heading_flip} ship_velocity tcn ${TCN_RUNS:-runs/tcn_oxiod_dh} ;;
     # exported through its integration layer (one mean velocity per 400-frame window), so its
