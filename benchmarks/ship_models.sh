@@ -62,7 +62,7 @@ for what in ${*:-resnet tcn lstm heading}; do
     # stride is the ResNet's overlap, window / 20 (models/notes/lstm_dh.md)
     lstm) STRIDE=${STRIDE:-20} SPAN=${SPAN:-10} ship_velocity lstm ${LSTM_RUNS:-runs/lstm_oxiod_dh} ;;
     heading)
-      run=runs/heading_sim
+      run=runs/heading_sim_fixed   # the fixed simulator, session 16 (runs/heading_sim before)
       ronin export $run/best.pt -o models/ronin_heading.onnx \
         --training-data "SYNTHETIC: ronin simulate --subjects 30 --minutes 180 --seed 0 (train.txt)" 2>&1 | tee $OUT/export_heading.txt
       for list in test_seen test_unseen; do

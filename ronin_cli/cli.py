@@ -127,9 +127,10 @@ def _predict_options(func):
                      help="Longest gap between samples (s) that is interpolated; longer is an error."),
         click.option("--heading/--no-heading", "heading_flag", default=None,
                      help="Estimate the body heading (heading_rad, rad, same world frame) with the "
-                          "heading network. Default: off (the shipped network, trained on simulated "
-                          "walks only, disagrees with the walking direction on most real hand-held "
-                          "walks: models/notes/heading_real_walks.md); --heading-model implies it."),
+                          "heading network (trained on simulated walks only; within 90 deg of the walking "
+                          "direction on 0.80-0.99 of the frames of 6 of OxIOD's 8 hand-held val walks, "
+                          "mostly backwards on the other two: models/notes/heading_real_walks.md). "
+                          "Default: on where a heading network is shipped; --heading-model implies it."),
         click.option("--heading-model", default=None, metavar="NAME|PATH",
                      help="The body-heading ONNX model (default: the shipped one)."),
         click.option("--direction-span", "direction_span_s", type=click.FloatRange(min=0.0, max=3600.0),
@@ -157,9 +158,11 @@ def _heading_choice(flag: bool | None, heading_model: str | None) -> str:
 
     if heading_model:
         return heading_model
-    if not flag:      # off unless asked: the shipped heading network fails on real walks (notes)
+    if flag is False:
         return "off"
-    if flag and shipped_model_path(HEADING_MODEL) is None:
+    if flag is None:  # on where one is shipped (models/notes/heading_real_walks.md: its rule, session 16)
+        return "auto"
+    if shipped_model_path(HEADING_MODEL) is None:
         raise RoninError("no heading model is shipped", hint="Pass one with --heading-model PATH")
     return "auto"
 

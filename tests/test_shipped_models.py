@@ -29,20 +29,20 @@ def test_shipped_model_loads_and_runs(name):
 
 
 @pytest.mark.skipif("heading" not in SHIPPED, reason="no heading model shipped")
-def test_shipped_heading_is_off_by_default_and_on_when_asked(sim_files, tmp_path):
-    """The shipped body-heading network fails on real hand-held walks (models/notes/heading_real_walks.md):
-    `ronin predict` writes its heading only with --heading."""
+def test_shipped_heading_is_on_by_default_and_off_when_asked(sim_files, tmp_path):
+    """The body-heading network retrained on the fixed simulator passed its rule
+    (models/notes/heading_real_walks.md): `ronin predict` writes its heading unless --no-heading."""
     import pandas as pd
     from click.testing import CliRunner
 
     from ronin_cli.cli import cli
 
     out = tmp_path / "traj.csv"
-    result = CliRunner().invoke(cli, ["predict", sim_files["hdf5_dir"], "-o", str(out), "--method", "pdr", "-q"])
+    result = CliRunner().invoke(cli, ["predict", sim_files["hdf5_dir"], "-o", str(out), "--method", "pdr", "-q",
+                                      "--no-heading"])
     assert result.exit_code == 0, result.output
     assert "heading_rad" not in pd.read_csv(out).columns
-    result = CliRunner().invoke(cli, ["predict", sim_files["hdf5_dir"], "-o", str(out), "--method", "pdr", "-q",
-                                      "--heading"])
+    result = CliRunner().invoke(cli, ["predict", sim_files["hdf5_dir"], "-o", str(out), "--method", "pdr", "-q"])
     assert result.exit_code == 0, result.output
     heading = pd.read_csv(out)["heading_rad"].to_numpy()
     assert np.all(np.isfinite(heading)) and np.all(np.abs(heading) <= np.pi + 1e-9)
