@@ -103,7 +103,8 @@ class ColumnMap:
             items.append((quantity, columns, unit, _UNITS[quantity][unit]))
         if {"gyro", "gyro_raw"} <= seen:
             raise RoninError("--columns: give gyro (calibrated) or gyro_raw (uncalibrated), not both", hint=_HINT)
-        missing = [q for q in ("time", "gyro", "acc") if q not in seen and not (q == "gyro" and "gyro_raw" in seen)]
+        given = seen | ({"gyro"} if "gyro_raw" in seen else set())   # gyro_raw stands in for gyro
+        missing = [q for q in ("time", "gyro", "acc") if q not in given]
         if missing:
             raise RoninError(f"--columns: {', '.join(missing)} missing (time, gyro and acc are needed)", hint=_HINT)
         positional = {c.index is not None for _, cols, _, _ in items for c in cols}
