@@ -26,7 +26,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from ronin_cli.core.frame import device_heading_rad, to_world  # noqa: E402
+from ronin_cli.core.input_frames import device_heading_rad, to_world  # noqa: E402
 from ronin_cli.io import read_log  # noqa: E402
 from ronin_cli.predict import PredictConfig, model_inputs, predict  # noqa: E402
 

@@ -35,7 +35,7 @@ def main() -> None:
     lines = ["## Label synchronisation (measured per sequence, kept in the training cache)", "",
              "Lag: the ground truth's delay against the IMU from cross-correlated yaw rates "
              "(`ronin_cli/core/sync.py`), removed; then the velocity's own delay against the "
-             "accelerometer (`training/frames.py`), removed. Coherence: agreement of 1 s velocity "
+             "accelerometer (`training/label_alignment.py`), removed. Coherence: agreement of 1 s velocity "
              "changes with the accelerometer before -> after (sequences under "
              f"{config.data.min_coherence} are skipped).", "",
              "| split | sequence | yaw-rate lag (s) | velocity refinement (s) | coherence | used |",

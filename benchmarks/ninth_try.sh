@@ -30,7 +30,7 @@ stage $S2 7 --config configs/resnet_oxiod_dh_sim5h.toml --init $S1/epoch_011.pt
 mkdir -p $OUT
 ronin export $S2/epoch_007.pt -o $OUT/sim5h.onnx --stride 10 --direction-span 10
 # as the default is exported since session 16 (models/notes/face_down.md)
-python -m ronin_export.frame $OUT/sim5h.onnx device_heading_flip
+python -m ronin_export.heading_frame $OUT/sim5h.onnx device_heading_flip
 python benchmarks/placement_rule.py --candidate $OUT/sim5h.onnx --out $OUT --lower-in swing,pocket || true
 # reported, not gating
 ronin evaluate --gt ../shared/oxiod --list benchmarks/oxiod_train_placements.txt --no-heading \

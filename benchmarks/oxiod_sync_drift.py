@@ -19,12 +19,12 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from ronin_cli.core.frame import to_world  # noqa: E402
+from ronin_cli.core.input_frames import to_world  # noqa: E402
 from ronin_cli.core.orientation import estimate_orientation  # noqa: E402
 from ronin_cli.core.resample import resample_log  # noqa: E402
 from ronin_cli.core.sync import estimate_clock_offset, yaw_rate_from_quats  # noqa: E402
 from ronin_cli.io import read_log  # noqa: E402
-from ronin_training.frames import fit_yaw_offset, shift_frames  # noqa: E402
+from ronin_training.label_alignment import fit_yaw_offset, shift_frames  # noqa: E402
 
 
 def drift_stats(theta: np.ndarray, rate: float) -> tuple[float, float]:

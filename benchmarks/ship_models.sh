@@ -24,7 +24,7 @@ ship_velocity() {  # arch, run folders (first..last stage)
   if [[ -z ${CARD_ONLY:-} ]]; then  # CARD_ONLY=1: rewrite the card from the last export's log and evaluation
     ronin export $ckpt -o models/ronin_${arch}.onnx --verify-on $OX/handheld_data1_seq2 $stride $span \
       --training-data "$DATA" 2>&1 | tee $OUT/export_${arch}.txt
-    [[ -z ${FRAME:-} ]] || python -m ronin_export.frame models/ronin_${arch}.onnx $FRAME   # models/notes/face_down.md
+    [[ -z ${FRAME:-} ]] || python -m ronin_export.heading_frame models/ronin_${arch}.onnx $FRAME   # models/notes/face_down.md
     ronin evaluate --gt $OX --list $OX/splits/val.txt --model models/ronin_${arch}.onnx --no-heading -q \
       --json $OUT/val_${arch}.json | tee $OUT/val_${arch}.txt
   fi

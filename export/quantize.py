@@ -39,7 +39,7 @@ def calibration_windows(model_path: str, root: str, names: list[str], max_window
     read, resampled and rotated exactly as ``ronin predict`` does (the model's own rate, frame and
     training orientation), an equal share of random windows from each sequence."""
     from ronin_cli.core.features import features_in_frame, model_inputs
-    from ronin_cli.core.frame import model_windows
+    from ronin_cli.core.input_frames import model_windows
     from ronin_cli.inference.model import load_model
     from ronin_cli.io import read_log
 
@@ -72,10 +72,15 @@ def edge_nodes(model_path: str) -> tuple[str, ...]:
 
 
 def quantize_int8(fp32_path: str, output: str, windows: np.ndarray, method: str = "percentile",
-                  keep_edges_fp32: bool = True, source: str = "") -> QuantReport:
+                  keep_edges_fp32: bool = True, source: str = "", reduce_range: bool = True) -> QuantReport:
     """Write the static-QDQ int8 model of ``fp32_path`` (u8 activations, s8 per-channel weights)
     calibrated on ``windows`` (K, 6, W); the fp32 model's ``ronin.*`` metadata is kept and
-    ``ronin.quantization`` added."""
+    ``ronin.quantization`` added.
+
+    ``reduce_range`` keeps every weight within 7 bits (-64..63), so that no pair of u8 x s8
+    products exceeds 2 * 255 * 64 = 32,640 < 32,767: x86 CPUs without VNNI sum such pairs in
+    saturating 16-bit lanes (``vpmaddubsw``), CPUs with VNNI in exact 32-bit ones, and only with
+    7-bit weights do the two give the same integers."""
     import onnx
     from onnxruntime.quantization import (
         CalibrationDataReader,
@@ -113,10 +118,12 @@ def quantize_int8(fp32_path: str, output: str, windows: np.ndarray, method: str 
         if method == "percentile":
             extra["CalibPercentile"] = 99.99
         quantize_static(prepared, quantized, Windows(windows), quant_format=QuantFormat.QDQ, per_channel=True,
+                        reduce_range=reduce_range,
                         activation_type=QuantType.QUInt8, weight_type=QuantType.QInt8,
                         nodes_to_exclude=exclude, calibrate_method=calibrate, extra_options=extra)
         model = onnx.load(quantized)
-        description = (f"int8 static QDQ: uint8 activations, int8 per-channel weights; calibration "
+        weights = "7-bit per-channel weights (reduce_range)" if reduce_range else "int8 per-channel weights"
+        description = (f"int8 static QDQ: uint8 activations, {weights}; calibration "
                        f"{method} on {windows.shape[0]} windows{' of ' + source if source else ''}; "
                        f"fp32 layers: {', '.join(exclude) or 'none'}")
         del model.metadata_props[:]
@@ -161,3 +168,42 @@ def convert_to_ort(onnx_path: str) -> str:
         if os.path.exists(config):
             _publish(config, os.path.join(folder, stem + ".required_operators.config"))
     return target
+
+
+@dataclass(frozen=True)
+class TensorDiff:
+    """One quantised tensor of an int8 model: this CPU's integer kernels against the reference."""
+    name: str
+    differing_fraction: float
+    max_steps: int          # the largest difference, in quantisation steps
+
+
+def kernel_differences(model_path: str, windows: np.ndarray) -> list[TensorDiff]:
+    """Every quantised (uint8) tensor of the QDQ model ``model_path`` on ``windows`` (K, 6, W),
+    computed twice by onnxruntime: with its integer kernels (graph optimisation on: QDQ pairs
+    fused into QLinearConv and friends) and as the reference (optimisation off: every op in fp32
+    between explicit Quantize / Dequantize, the same on every CPU). Kernels that sum exactly
+    differ from the reference only by rounding: the first tensor that differs does so by one
+    step. A larger first difference is a kernel that does not compute the exact sum (x86 without
+    VNNI saturating 16-bit pair sums of 8-bit weights)."""
+    import onnx
+    import onnxruntime as ort
+
+    model = onnx.load(model_path)
+    tensors = [n.output[0] for n in model.graph.node if n.op_type == "QuantizeLinear"]
+    present = {o.name for o in model.graph.output}
+    for name in tensors:
+        if name not in present:
+            model.graph.output.append(onnx.helper.make_tensor_value_info(name, onnx.TensorProto.UINT8, None))
+    runs = []
+    for level in (ort.GraphOptimizationLevel.ORT_ENABLE_ALL, ort.GraphOptimizationLevel.ORT_DISABLE_ALL):
+        options = ort.SessionOptions()
+        options.graph_optimization_level = level
+        options.intra_op_num_threads = 1
+        session = ort.InferenceSession(model.SerializeToString(), options, providers=["CPUExecutionProvider"])
+        runs.append(session.run(tensors, {session.get_inputs()[0].name: windows.astype(np.float32)}))
+    out = []
+    for name, fused, reference in zip(tensors, *runs):
+        steps = np.abs(fused.astype(np.int32) - reference.astype(np.int32))
+        out.append(TensorDiff(name, float(np.mean(steps > 0)), int(steps.max())))
+    return out

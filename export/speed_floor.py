@@ -11,14 +11,14 @@ Writes ``ronin.speed_floor`` (a fraction of the step speed; 0 = off) into the mo
 from __future__ import annotations
 
 from ronin_cli.inference.metadata import PREFIX
-from ronin_export.direction_span import set_prop, setting_cli
+from ronin_export.metadata import set_metadata, setting_cli
 
 KEY = PREFIX + "speed_floor"
 
 
 def set_speed_floor(path: str, ratio: float) -> None:
     """Set ``ronin.speed_floor`` of the ONNX file ``path`` to ``ratio`` (validated; atomic)."""
-    set_prop(path, KEY, f"{ratio:g}")
+    set_metadata(path, KEY, f"{ratio:g}")
 
 
 def main() -> None:

@@ -54,7 +54,7 @@ class Frame(Choice):
     HACF = "hacf"
     DEVICE_HEADING = "device_heading"
     # the same, but a window whose phone faces down takes its heading from the flipped device
-    # (turned half a turn about its own x axis): defined at every tilt, see core.frame
+    # (turned half a turn about its own x axis): defined at every tilt, see core.input_frames
     DEVICE_HEADING_FLIP = "device_heading_flip"
     DEVICE = "device"    # raw device-frame IMU, no orientation (IONet)
 

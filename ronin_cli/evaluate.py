@@ -337,27 +337,6 @@ def evaluate_pred_path(pred: str, gt_path: str, config: PredictConfig, align: st
                                traj.notes, traj.heading_rad, traj.device_heading_rad, gt_path=gt_path)
 
 
-def read_list(list_path: str) -> list[str]:
-    """Sequence names from a list file: one per line, blank lines and ``#`` comments ignored."""
-    if not os.path.exists(list_path):
-        raise RoninError("list file not found", path=list_path)
-    if os.path.isdir(list_path):
-        raise RoninError("is a folder, expected a list file (one sequence name per line)", path=list_path)
-    with open(list_path, "rb") as handle:
-        raw = handle.read()
-    try:
-        text = raw.decode("utf-8-sig")
-    except UnicodeDecodeError:
-        text = raw.decode("latin-1")   # never fails: every byte is a character
-    if "\x00" in text:
-        raise RoninError("is a binary file, expected a list file (one sequence name per line)", path=list_path)
-    names = [ln.split("#", 1)[0].strip() for ln in text.splitlines()]
-    names = [n for n in names if n]
-    if not names:
-        raise RoninError("list file names no sequences", path=list_path)
-    return names
-
-
 def _evaluate_named(args: tuple) -> tuple[str, SequenceResult | None, str | None]:
     """One sequence of ``evaluate_dataset`` (a top-level function: executors pickle it)."""
     root, name, config, align, max_gap_s, sync_gt = args

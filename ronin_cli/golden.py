@@ -38,13 +38,68 @@ from ronin_cli.errors import RoninError
 
 FORMAT = "ronin-golden-1"
 TOLERANCE = {"features": 1e-4, "windows": 1e-4, "outputs": 1e-4, "velocity_m_s": 1e-4, "xy_m": 1e-3}
-# An int8 graph's integer kernels differ across CPUs: AVX2 multiplies u8 x s8 pairs into saturating
-# 16-bit sums (vpmaddubsw), AVX-512 VNNI accumulates them exactly in 32 bits. Measured (session 14)
-# against vectors written on AVX2, run on a VNNI CPU: outputs up to 5.6e-3 m/s and velocities up to
-# 7.6e-3 m/s apart (light ResNet int8; 1.6e-3 for the ResNet int8), where int8 itself is 1.1e-2 /
-# 2.7e-2 m/s from fp32. So int8 stages get 1e-2 m/s: above both x86 behaviours, below the int8
-# graph's own distance from fp32 (the fp32 models' vectors keep their 1e-4).
-QUANTIZED_OUTPUT_TOLERANCE = 1e-2
+# An int8 model's outputs may differ between CPUs by where a product lands on a rounding boundary
+# of a quantised tensor: its tolerance is derived from its own quantisation step (see
+# ``quantized_tolerance``) and written into its vectors.
+
+
+def int8_kernel_path() -> str:
+    """Which integer kernels onnxruntime uses on this CPU for u8 x s8 products, in words."""
+    flags: set[str] = set()
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as handle:
+            for line in handle:
+                if line.startswith(("flags", "Features")):
+                    flags.update(line.split(":", 1)[1].split())
+                    break
+    except OSError:
+        pass
+    if not flags:
+        try:
+            from numpy._core._multiarray_umath import __cpu_features__ as features
+        except ImportError:   # numpy < 2
+            from numpy.core._multiarray_umath import __cpu_features__ as features
+        names = {"AVX512VNNI": "avx512_vnni", "AVX2": "avx2", "ASIMDDP": "asimddp"}
+        flags = {flag for key, flag in names.items() if features.get(key)}
+    if "avx512_vnni" in flags:
+        return "x86 AVX-512 VNNI (vpdpbusd: exact 32-bit sums)"
+    if "avx_vnni" in flags:
+        return "x86 AVX-VNNI (vpdpbusd: exact 32-bit sums)"
+    if "avx2" in flags:
+        return "x86 AVX2 without VNNI (vpmaddubsw: u8 x s8 pairs in saturating 16-bit sums, exact for 7-bit weights)"
+    if "asimddp" in flags:
+        return "ARM dot product (exact 32-bit sums)"
+    return "generic (no int8 dot-product instructions found)"
+
+
+def quantized_tolerance(model_path: str, duration_s: float) -> dict[str, float]:
+    """Stage tolerances of an int8 model, from its quantisation step.
+
+    Integer kernels sum exactly on every supported CPU (7-bit weights keep x86 without VNNI from
+    saturating), so two CPUs can only differ where an fp32 step (the first layer, a requantisation
+    scale) puts a value on the other side of a rounding boundary: one step of that tensor. The
+    bound is one step ``s`` of every input of the fp32 output layer: ``s * max_row sum |W|`` (m/s)
+    on ``outputs``; ``sqrt 2`` times that on ``velocity_m_s`` (the output turned back into the
+    world frame); that times ``duration_s`` on ``xy_m`` (positions integrate velocity). Needs onnx.
+    """
+    import onnx
+    from onnx import numpy_helper
+
+    graph = onnx.load(model_path).graph
+    values = {t.name: numpy_helper.to_array(t) for t in graph.initializer}
+    made_by = {out: node for node in graph.node for out in node.output}
+    last = [n for n in graph.node if n.op_type in ("Gemm", "MatMul")][-1]
+    source = made_by.get(last.input[0])
+    if source is None or source.op_type != "DequantizeLinear":
+        raise RoninError("the int8 model's output layer is not fed by a quantised tensor", path=model_path)
+    step = float(np.max(values[source.input[1]]))
+    weight = values[last.input[1]]
+    transposed = any(a.name == "transB" and a.i for a in last.attribute)
+    rows = np.abs(weight if transposed else weight.T).sum(axis=1)
+    outputs = step * float(rows.max())
+    tol = dict(TOLERANCE)
+    tol.update(outputs=outputs, velocity_m_s=outputs * np.sqrt(2.0), xy_m=outputs * np.sqrt(2.0) * duration_s)
+    return {k: float(f"{v:.3g}") for k, v in tol.items()}
 
 
 def golden_path(model_path: str) -> str:
@@ -65,7 +120,7 @@ def _walk(seconds: float = 8.0, raw_rate_hz: float = 120.0, seed: int = 5):
 
 def _stages(model_path: str, log, max_windows: int) -> dict:
     from ronin_cli.core.features import features_in_frame, model_inputs
-    from ronin_cli.core.frame import model_windows
+    from ronin_cli.core.input_frames import model_windows
     from ronin_cli.inference.model import load_model
     from ronin_cli.inference.runner import _run, window_starts
     from ronin_cli.predict import PredictConfig, predict
@@ -112,9 +167,12 @@ def write_golden(model_path: str, out_path: str | None = None, max_windows: int 
                     quat_wxyz=np.asarray(r(log.quat_wxyz, 9)))
     stages = _stages(model_path, log, max_windows)
     info = stages["model"]
+    tolerance = dict(TOLERANCE)
+    if "ronin.quantization" in info.metadata:
+        tolerance = quantized_tolerance(model_path, float(log.time_s[-1] - log.time_s[0]))
     payload = {
         "format": FORMAT, "model": os.path.basename(model_path), "contract": __doc__,
-        "metadata": info.metadata, "tolerance": TOLERANCE,
+        "metadata": info.metadata, "tolerance": tolerance, "written_on": int8_kernel_path(),
         "raw": {"time_s": log.time_s.tolist(), "gyro_rad_s": log.gyro_rad_s.tolist(),
                 "acc_m_s2": log.acc_m_s2.tolist(), "quat_wxyz": log.quat_wxyz.tolist()},
         "uniform": {"time_s": r(stages["uniform_time_s"], 9), "quat_wxyz": r(stages["quat_wxyz"], 9),
@@ -163,7 +221,6 @@ def verify(model_path: str, vectors_path: str | None = None) -> list[StageCheck]
                  gyro_rad_s=np.asarray(raw["gyro_rad_s"]), acc_m_s2=np.asarray(raw["acc_m_s2"]),
                  quat_wxyz=np.asarray(raw["quat_wxyz"]))
     stages = _stages(model_path, log, len(vectors["windows"]["starts"]))
-    quantized = "ronin.quantization" in stages["model"].metadata
     checks = []
     expected = {"features": vectors["uniform"]["features"], "windows": vectors["windows"]["inputs"],
                 "outputs": vectors["outputs"], "velocity_m_s": vectors["trajectory"]["velocity_m_s"],
@@ -172,10 +229,6 @@ def verify(model_path: str, vectors_path: str | None = None) -> list[StageCheck]
         got = np.asarray(stages[stage], dtype=np.float64)
         want_a = np.asarray(want, dtype=np.float64)
         tol = float(vectors.get("tolerance", TOLERANCE).get(stage, TOLERANCE[stage]))
-        if quantized and stage in ("outputs", "velocity_m_s"):
-            tol = max(tol, QUANTIZED_OUTPUT_TOLERANCE)
-        if quantized and stage == "xy_m":
-            tol = max(tol, 1e-2)
         diff = float(np.max(np.abs(got - want_a))) if got.shape == want_a.shape else float("inf")
         checks.append(StageCheck(stage, diff, tol))
     return checks

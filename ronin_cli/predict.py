@@ -11,7 +11,7 @@ from ronin_cli.choices import METHODS, Task  # noqa: F401 - re-exported
 from ronin_cli.core.baselines import PdrConfig, ndi_velocity, pdr_positions
 from ronin_cli.core.direction import fuse_direction
 from ronin_cli.core.features import features_in_frame, model_inputs
-from ronin_cli.core.frame import HEADING_FRAMES, Frame, device_heading_rad, to_world
+from ronin_cli.core.input_frames import HEADING_FRAMES, Frame, device_heading_rad, to_world
 from ronin_cli.core.integrate import integrate_velocity, velocity_from_positions
 from ronin_cli.core.orientation import ORIENTATIONS, choose_orientation  # noqa: F401 - re-exported
 from ronin_cli.core.resample import interp_angle

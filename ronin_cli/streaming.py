@@ -39,7 +39,7 @@ import numpy as np
 
 from ronin_cli.choices import Frame, OutputTiming, Task
 from ronin_cli.core.direction import StreamingDirection, span_frames
-from ronin_cli.core.frame import (
+from ronin_cli.core.input_frames import (
     HEADING_FRAMES,
     rotate_windows_about_z,
     yaw_of_sums,
@@ -183,7 +183,7 @@ class StreamingPredictor:
         self.block = max(self.stride, int(block_frames))
         capacity = 2 * self.window + self.block
         self._features = _Ring(capacity, 6, np.float32)
-        # heading frames: per-frame phasors (core.frame.heading_terms; only (w + iz)^2 unless flipped)
+        # heading frames: per-frame phasors (core.input_frames.heading_terms; only (w + iz)^2 unless flipped)
         self._phasor_columns = 3 if info.frame == Frame.DEVICE_HEADING_FLIP else 1
         self._phasors = _Ring(capacity, self._phasor_columns, np.complex128)
         span = info.direction_span_s if direction_span_s is None else direction_span_s
@@ -431,7 +431,7 @@ class StreamingPredictor:
             yaw = yaw_of_sums(sums, np.full(starts.shape[0], w), self.info.frame)
         if starts.shape[0] > 1:
             return rotate_windows_about_z(x, -yaw), yaw
-        # core.frame.rotate_windows_about_z's arithmetic for one window, without its batch axes
+        # core.input_frames.rotate_windows_about_z's arithmetic for one window, without its batch axes
         c, s = np.float32(np.cos(-yaw[0])), np.float32(np.sin(-yaw[0]))
         turned = self._one[0] if self._one is not None else np.empty(x.shape, dtype=np.float32)
         xs, ys = x[0, 0::3], x[0, 1::3]          # (2, W): the x and y rows of gyro and acc
@@ -615,7 +615,7 @@ _SCALARS = (float, int, np.floating, np.integer)
 # Every quantity the stream needs of a unit quaternion q = (w, x, y, z) is quadratic in it, so one
 # outer product q q^T and one matrix product give them all: the device->world rotation matrix R
 # (row-major, 9 columns), the yaw phasor (w + i z)^2 = w^2 - z^2 + 2 w z i, the flipped phasor
-# (x + i y)^2 and the tilt term x^2 + y^2 (core.frame.heading_terms).
+# (x + i y)^2 and the tilt term x^2 + y^2 (core.input_frames.heading_terms).
 _QUADRATIC_4x4 = np.zeros((4, 4, 14))
 for _m, _terms in enumerate([
         {(0, 0): 1, (1, 1): 1, (2, 2): -1, (3, 3): -1}, {(1, 2): 2, (0, 3): -2}, {(1, 3): 2, (0, 2): 2},

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from ronin_cli.core.frame import phasor_cumsum, rotate_about_z, window_yaw_rad, world_frame_features, yaw_phasor
+from ronin_cli.core.input_frames import phasor_cumsum, rotate_about_z, window_yaw_rad, world_frame_features, yaw_phasor
 from ronin_cli.errors import RoninError
 from ronin_cli.inference.model import load_model
 from ronin_cli.inference.runner import predict_per_frame, run_windows, window_starts
@@ -106,7 +106,7 @@ def test_training_windows_do_not_depend_on_the_world_yaw():
 def test_flip_frame_is_well_conditioned_face_down_and_unchanged_face_up():
     from scipy.spatial.transform import Rotation
 
-    from ronin_cli.core.frame import span_yaw_rad
+    from ronin_cli.core.input_frames import span_yaw_rad
 
     rng = np.random.default_rng(4)
     n = 200
@@ -136,7 +136,7 @@ def test_flip_frame_keeps_the_plain_heading_for_an_upright_rolled_phone():
     heading, and the flipped one differs there: the flip frame must not switch (at 0.5 it did)."""
     from scipy.spatial.transform import Rotation
 
-    from ronin_cli.core.frame import FACE_DOWN_ABOVE, span_yaw_rad
+    from ronin_cli.core.input_frames import FACE_DOWN_ABOVE, span_yaw_rad
 
     n = 200
     lo, hi = np.array([0]), np.array([n])
@@ -156,7 +156,7 @@ def test_a_model_moves_between_the_heading_frames_and_others_are_refused(tmp_pat
     from ronin_cli.errors import ExportError
     from ronin_cli.inference.model import load_model
     from ronin_cli.shipped import resolve_model
-    from ronin_export.frame import set_heading_frame
+    from ronin_export.heading_frame import set_heading_frame
 
     path, ionet = str(tmp_path / "m.onnx"), str(tmp_path / "i.onnx")
     shutil.copy(resolve_model("resnet"), path)

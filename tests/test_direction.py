@@ -115,7 +115,7 @@ def test_the_model_recommends_its_span_and_the_flag_overrides_it(tmp_path, sim_f
 @pytest.mark.parametrize("n, frame", [(3000, "device_heading"), (700, "device_heading_flip"), (150, "device_heading")])
 def test_streamed_fusion_is_the_whole_log_fusion(n, frame):
     from ronin_cli.core.direction import StreamingDirection
-    from ronin_cli.core.frame import heading_terms
+    from ronin_cli.core.input_frames import heading_terms
 
     _, _, quat = _turning_phone(n, seed=3)
     rng = np.random.default_rng(4)

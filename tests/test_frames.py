@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from ronin_cli.core.frame import rotate_about_z
-from ronin_training.frames import fit_yaw_offset, valid_velocity_mask, yaw_correction_from_acceleration
+from ronin_cli.core.input_frames import rotate_about_z
+from ronin_training.label_alignment import fit_yaw_offset, valid_velocity_mask, yaw_correction_from_acceleration
 
 
 def test_hand_eye_recovers_marker_rotation_and_yaw_offset():

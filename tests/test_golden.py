@@ -67,14 +67,29 @@ def test_verify_names_a_file_that_is_no_model(tmp_path):
     assert result.exit_code != 0 and "not a ronin model" in result.output
 
 
-def test_an_int8_model_is_held_to_its_cross_cpu_tolerance(tmp_path):
-    """int8 kernels differ across CPUs (AVX2 vs VNNI) by under 1e-2 m/s; 2 cm/s is still caught."""
-    model = shipped_model_path("resnet_int8")
+@pytest.mark.parametrize("name", ["resnet_int8", "resnet_light_int8"])
+def test_an_int8_model_is_held_to_the_tolerance_its_quantisation_step_gives(tmp_path, name):
+    """The vectors carry the tolerance derived from the model's own output-layer step; a velocity
+    off by twice it is caught, one off by half of it is not."""
+    from ronin_cli.golden import quantized_tolerance
+
+    model = shipped_model_path(name)
     if model is None:
         pytest.skip("no int8 model shipped")
     vectors = json.loads(open(golden_path(model), encoding="utf-8").read())
-    vectors["trajectory"]["velocity_m_s"][3][0] += 0.02
-    bad = tmp_path / "bad.json"
-    bad.write_text(json.dumps(vectors))
-    failed = {c.stage for c in verify(model, str(bad)) if not c.ok}
-    assert failed == {"velocity_m_s"}
+    duration = vectors["raw"]["time_s"][-1] - vectors["raw"]["time_s"][0]
+    assert vectors["tolerance"] == quantized_tolerance(model, duration)
+    tol = vectors["tolerance"]["velocity_m_s"]
+    assert 1e-3 < tol < 0.1
+    for shift, caught in ((2.0 * tol, {"velocity_m_s"}), (0.5 * tol, set())):
+        changed = json.loads(json.dumps(vectors))
+        changed["trajectory"]["velocity_m_s"][3][0] += shift
+        bad = tmp_path / "bad.json"
+        bad.write_text(json.dumps(changed))
+        assert {c.stage for c in verify(model, str(bad)) if not c.ok} == caught
+
+
+def test_verify_names_the_cpu_path():
+    result = CliRunner().invoke(cli, ["verify", "resnet_light_int8"])
+    assert result.exit_code == 0, result.output
+    assert result.output.startswith("CPU: ")

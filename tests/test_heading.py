@@ -111,7 +111,7 @@ def test_heading_uses_the_trajectorys_own_orientation_at_another_rate(sim_files,
     the heading must live in the trajectory's world, i.e. come from that same AHRS pass."""
     from dataclasses import replace
 
-    from ronin_cli.core.frame import world_frame_features
+    from ronin_cli.core.input_frames import world_frame_features
     from ronin_cli.core.resample import resample_log
     from ronin_cli.io import read_log
     from ronin_cli.predict import PredictConfig, choose_orientation, predict

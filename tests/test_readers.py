@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from ronin_cli.core.frame import to_world
+from ronin_cli.core.input_frames import to_world
 from ronin_cli.core.resample import resample_log
 from ronin_cli.imulog import GRAVITY_M_S2
 from ronin_cli.io import detect_format, read_ground_truth, read_log

@@ -5,7 +5,7 @@ import os
 import numpy as np
 import pytest
 
-from ronin_cli.core.frame import to_world
+from ronin_cli.core.input_frames import to_world
 from ronin_cli.io import read_log
 
 OXIOD = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "..", "shared", "oxiod")

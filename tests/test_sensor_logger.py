@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 from scipy.spatial.transform import Rotation
 
-from ronin_cli.core.frame import to_world
+from ronin_cli.core.input_frames import to_world
 from ronin_cli.errors import RoninError
 from ronin_cli.io import detect_format, read_log
 from ronin_cli.io.sensor_logger import write_sensor_logger

@@ -8,7 +8,7 @@ import pytest
 from click.testing import CliRunner
 
 from ronin_cli.cli import cli
-from ronin_cli.core.frame import to_world
+from ronin_cli.core.input_frames import to_world
 from ronin_cli.errors import RoninError
 from ronin_cli.io import detect_format, read_ground_truth, read_log
 from ronin_cli.io.gps import latlon_to_east_north_m

@@ -25,7 +25,7 @@ from ronin_training.registry import ARCHITECTURES
 class ModelConfig:
     arch: str = "resnet"            # resnet | lstm | tcn (velocity); heading (body heading LSTM)
     # hacf: the paper's frame (world yaw arbitrary, random yaw in training); device_heading: each
-    # window turned so that x is the device's own mean heading (ronin_cli.core.frame)
+    # window turned so that x is the device's own mean heading (ronin_cli.core.input_frames)
     frame: str = "hacf"
     window: int = 200               # frames per input window (resnet); sequence length (lstm, tcn)
     dropout: float = 0.5            # paper: keep 0.5 (resnet), 0.8 (lstm, tcn)

@@ -17,7 +17,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ronin_cli.core.features import model_inputs
-from ronin_cli.core.frame import (
+from ronin_cli.core.input_frames import (
     HEADING_FRAMES,
     phasor_cumsum,
     rotate_about_z,
@@ -34,8 +34,9 @@ from ronin_cli.core.sync import estimate_clock_offset, yaw_rate_from_quats, yaw_
 from ronin_cli.errors import ConfigError, DataError, RoninError
 from ronin_cli.imulog import GroundTruth
 from ronin_cli.io import read_log
+from ronin_cli.io.sequence_list import read_list
 from ronin_training.config import DataConfig
-from ronin_training.frames import (
+from ronin_training.label_alignment import (
     fit_yaw_offset,
     refine_lag_by_acceleration,
     shift_frames,
@@ -243,12 +244,9 @@ def to_device(features: np.ndarray, quat_wxyz: np.ndarray) -> np.ndarray:
 
 
 def read_names(list_path: str) -> list[str]:
-    """Sequence names from a list file (one per line; blank lines and ``#`` comments ignored)."""
-    if not os.path.isfile(list_path):
-        raise ConfigError(f"{list_path}: no such sequence list",
-                          hint="A list holds one sequence folder name per line (e.g. ../shared/oxiod/splits/train.txt)")
-    with open(list_path, encoding="utf-8") as handle:
-        return [ln.split("#", 1)[0].strip() for ln in handle if ln.split("#", 1)[0].strip()]
+    """Sequence names from a list file (``ronin_cli.io.sequence_list.read_list``); a bad list is a
+    ``ConfigError``."""
+    return read_list(list_path, error=ConfigError)
 
 
 def part_edges(length, parts: int) -> np.ndarray:

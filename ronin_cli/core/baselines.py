@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.signal import butter, find_peaks, sosfiltfilt
 
-from ronin_cli.core.frame import device_heading_rad, to_world
+from ronin_cli.core.input_frames import device_heading_rad, to_world
 from ronin_cli.core.integrate import integrate_velocity
 from ronin_cli.imulog import GRAVITY_M_S2
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ronin_cli.core.frame import Frame, phasor_cumsum, span_yaw_rad, yaw_of_sums
+from ronin_cli.core.input_frames import Frame, phasor_cumsum, span_yaw_rad, yaw_of_sums
 
 
 def centred_device_heading_rad(quat_wxyz: np.ndarray, window: int, frame: str = Frame.DEVICE_HEADING) -> np.ndarray:
@@ -80,7 +80,7 @@ def _along_offset(v: np.ndarray, heading: np.ndarray, mean_offset: np.ndarray) -
 class StreamingDirection:
     """``fuse_direction`` for a stream, frame by frame in order, in bounded memory.
 
-    ``add_phasors`` takes each new frame's ``core.frame.heading_terms`` columns (only ``(w + i z)^2``
+    ``add_phasors`` takes each new frame's ``core.input_frames.heading_terms`` columns (only ``(w + i z)^2``
     unless ``frame`` is ``device_heading_flip``: all three), ``add_velocity`` each frame's final
     network velocity (vx + i vy) with its time and row flag, and returns the frames whose fused
     velocity is now final: those with ``span_frames - span_frames // 2`` frames of velocity after

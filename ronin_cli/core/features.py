@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ronin_cli.core.frame import world_frame_features
+from ronin_cli.core.input_frames import world_frame_features
 from ronin_cli.core.orientation import choose_orientation
 from ronin_cli.core.resample import resample_log
 from ronin_cli.imulog import ImuLog

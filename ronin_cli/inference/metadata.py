@@ -12,7 +12,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, fields
 
 from ronin_cli.choices import FRAMES, TASKS, TIMINGS
-from ronin_cli.core.frame import CHANNELS
+from ronin_cli.core.input_frames import CHANNELS
 
 PREFIX = "ronin."
 CHANNEL_UNITS = ("rad/s", "rad/s", "rad/s", "m/s^2", "m/s^2", "m/s^2")

@@ -14,7 +14,7 @@ channels           ``gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z`` (the only order su
 channel_units      ``rad/s`` for gyro, ``m/s^2`` for acceleration (gravity included)
 frame              ``hacf``: gravity-aligned world, z up, yaw of the device orientation;
                    ``device_heading``: the same world turned about z per window so that x
-                   points along the window's device heading (``core.frame.window_yaw_rad``);
+                   points along the window's device heading (``core.input_frames.window_yaw_rad``);
                    the runtime rotates inputs in and outputs back; ``device``: the raw
                    device-frame IMU, no orientation (polar models only)
 output_timing      ``window_mean``: output (B, 2) is the window's mean velocity, m/s;

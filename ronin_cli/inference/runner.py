@@ -5,7 +5,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from ronin_cli.core.frame import HEADING_FRAMES, phasor_cumsum, rotate_about_z, rotate_windows_about_z, window_yaw_rad
+from ronin_cli.core.input_frames import (
+    HEADING_FRAMES,
+    phasor_cumsum,
+    rotate_about_z,
+    rotate_windows_about_z,
+    window_yaw_rad,
+)
 from ronin_cli.errors import RoninError
 from ronin_cli.inference.model import LoadedModel
 

@@ -1,9 +1,9 @@
 """Move an exported device-heading model between ``device_heading`` and ``device_heading_flip``.
 
-    python -m ronin_export.frame models/ronin_resnet.onnx device_heading_flip [--mobile]
+    python -m ronin_export.heading_frame models/ronin_resnet.onnx device_heading_flip [--mobile]
 
 The two frames feed a network the same windows except where the phone lies face down (a window's
-mean ``x^2 + y^2`` over ``core.frame.FACE_DOWN_ABOVE``, tilt over 120 deg), where the plain device
+mean ``x^2 + y^2`` over ``core.input_frames.FACE_DOWN_ABOVE``, tilt over 120 deg), where the plain device
 heading is noise and the flipped one is used; a network trained in one runs in the other unchanged
 everywhere else (``models/notes/face_down.md``). Writes ``ronin.frame`` into the model's
 ``metadata_props``; the graph is not touched. ``--mobile`` re-writes the ``.ort`` beside it.
@@ -13,10 +13,10 @@ from __future__ import annotations
 
 import argparse
 
-from ronin_cli.core.frame import HEADING_FRAMES
+from ronin_cli.core.input_frames import HEADING_FRAMES
 from ronin_cli.errors import ExportError
 from ronin_cli.inference.metadata import PREFIX
-from ronin_export.direction_span import set_prop
+from ronin_export.metadata import set_metadata
 
 KEY = PREFIX + "frame"
 
@@ -30,11 +30,11 @@ def set_heading_frame(path: str, frame: str) -> None:
 
     try:
         current = {p.key: p.value for p in onnx.load(path, load_external_data=False).metadata_props}.get(KEY)
-    except (OSError, DecodeError):   # a missing or broken file: set_prop says which
+    except (OSError, DecodeError):   # a missing or broken file: set_metadata says which
         current = None
     if current is not None and current not in HEADING_FRAMES:
         raise ExportError(f"is a {current!r} model: only a device-heading model can change frame", path=path)
-    set_prop(path, KEY, frame)
+    set_metadata(path, KEY, frame)
 
 
 def main() -> None:

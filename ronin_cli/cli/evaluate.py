@@ -1,0 +1,192 @@
+"""`ronin evaluate`."""
+
+from __future__ import annotations
+
+import os
+import sys
+
+import click
+
+from ronin_cli.choices import ALIGN_MODES
+from ronin_cli.cli.options import (
+    check_max_gap,
+    executor_options,
+    heading_choice,
+    make_executor,
+    predict_configs,
+    predict_options,
+    require_matplotlib,
+)
+from ronin_cli.errors import RoninError
+
+
+def _format_table(results) -> str:
+    with_heading = any(r.heading is not None for r in results)
+    extra = f" {'hdg MAE':>8} {'dev MAE':>8}" if with_heading else ""
+    header = (f"{'sequence':<32} {'method':<14} {'ATE m':>8} {'RTE m':>8} {'APE m':>8} "
+              f"{'RTEd m':>8} {'length m':>9} {'pred m':>8} {'dur s':>7}{extra}  alignment")
+    lines = [header, "-" * len(header)]
+    for r in results:
+        m = r.metrics
+        cells = ""
+        if with_heading:
+            h = r.heading
+            cells = "".join(f" {v:8.1f}" if v is not None else f" {'-':>8}"
+                            for v in ((h.mae_deg, h.baseline_mae_deg) if h else (None, None)))
+        pred_len = f"{r.pred_length_m:8.1f}" if r.pred_length_m is not None else f"{'-':>8}"
+        lines.append(f"{r.sequence[:32]:<32} {r.method[:14]:<14} {m.ate_m:8.2f} {m.rte_m:8.2f} "
+                     f"{m.ate_dist_m:8.2f} {m.rte_dist_m:8.2f} {m.length_m:9.1f} {pred_len} {m.duration_s:7.1f}"
+                     f"{cells}  {r.alignment.describe()}")
+    return "\n".join(lines)
+
+
+def _format_means(by_method: dict) -> str:
+    from ronin_cli.evaluate import DatasetResult
+
+    lines = []
+    for method, results in by_method.items():
+        if not results:
+            continue
+        mean = DatasetResult(results, []).mean()
+        cells = ""
+        if any(r.heading is not None for r in results):
+            cells = "".join(f" {mean[k]:8.1f}" if k in mean else f" {'-':>8}"
+                            for k in ("heading_mae_deg", "baseline_heading_mae_deg"))
+        lines.append(f"{'mean (' + str(len(results)) + ' seq)':<32} {method[:14]:<14} "
+                     f"{mean['ate_m']:8.2f} {mean['rte_m']:8.2f} {mean['ate_dist_m']:8.2f} "
+                     f"{mean['rte_dist_m']:8.2f} {mean['length_m']:9.1f} "
+                     f"{mean['pred_length_m'] if 'pred_length_m' in mean else float('nan'):8.1f} "
+                     f"{mean['duration_s']:7.1f}{cells}")
+    return "\n".join(lines)
+
+
+@click.command()
+@click.argument("pred", required=False, type=click.Path())
+@click.option("--gt", "gt_path", required=True, type=click.Path(),
+              help="Ground truth: a time_s,x_m,y_m CSV, a RoNIN data.hdf5 with pose/, an OxIOD "
+                   "sequence; with --list, the dataset folder.")
+@click.option("--list", "list_path", type=click.Path(), default=None,
+              help="Dataset mode: evaluate every sequence named in this file (one per line) under --gt.")
+@click.option("--align", type=click.Choice(ALIGN_MODES), default="first5m", show_default=True,
+              help="Rigid 2-D alignment before scoring: first5m = on the first >=5 s and >=5 m of "
+                   "travel; first5 = first 5 s (the paper's baselines); full = whole trajectory; "
+                   "none = only the start point is matched.")
+@click.option("--json", "json_path", type=click.Path(), default=None, help="Write the metrics as JSON.")
+@click.option("--report", "report_dir", type=click.Path(), default=None,
+              help="Write plots to this folder: per sequence trajectory + error, and the ratio of "
+                   "sequences under ATE/RTE thresholds.")
+@click.option("--sync-gt", is_flag=True,
+              help="Re-pair a ground truth whose clock lags the IMU: the lag is measured from the "
+                   "turns both see (yaw-rate cross-correlation) and removed when it is 0.5 s or "
+                   "more. Without it such a lag is only reported. Needs a log that carries its "
+                   "ground truth (OxIOD folder, RoNIN HDF5).")
+@click.option("--gps-max-accuracy", type=click.FloatRange(min=0, min_open=True), default=20.0,
+              show_default=True, help="GPS ground truth (Location.csv): drop fixes whose horizontal "
+                                      "accuracy is worse than this many metres.")
+@click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
+@executor_options
+@predict_options
+def evaluate(pred, gt_path, list_path, align, json_path, report_dir, sync_gt, gps_max_accuracy, quiet, jobs,
+             scheduler, model, methods, fmt, orientation, stride, threads, max_gap_s, heading_flag, heading_model,
+             direction_span_s, speed_floor):
+    """Score trajectories against ground truth with the paper's metrics.
+
+    \b
+    PRED is a trajectory CSV from `ronin predict`, or an IMU log (then it is predicted first).
+    Without PRED, --gt must hold IMU and ground truth (RoNIN HDF5, OxIOD sequence folder).
+    ATE: RMS position error (m) over x and y components, the paper's figure; APE: RMS of the
+    error distance (= ATE * sqrt 2), what evo_ape reports as its RMSE. RTE / RTEd: the same over
+    every 60 s window (end-point error scaled to 60 s for shorter sequences). length / pred: the
+    ground truth's and the prediction's path lengths (m). A sparse ground truth (waypoints, GPS)
+    is scored at its own times.
+    With a ground-truth body heading: hdg MAE is the heading network's mean angle error (deg),
+    its heading rotated into the ground-truth world by the yaw the recording states (info.json
+    yaw_offset_rad) or else by the trajectory alignment's rotation; dev MAE is the paper's
+    baseline, the device heading aligned to the body heading on the first 5 s. The JSON also
+    has the MSE of (sin, cos).
+    """
+    from ronin_cli import evaluate as ev
+    from ronin_cli.io.writers import check_output_path
+
+    check_max_gap(max_gap_s)
+    inputs = tuple(p for p in (pred, gt_path, list_path, model, heading_model) if p)
+    if json_path:
+        check_output_path(json_path, inputs)
+    if report_dir:
+        if os.path.exists(report_dir) and not os.path.isdir(report_dir):
+            raise RoninError("the report folder is an existing file", path=report_dir,
+                             hint="Name a folder (it is created)")
+        if os.path.realpath(report_dir) in {os.path.realpath(p) for p in inputs}:
+            raise RoninError("the report folder is an input", path=report_dir)
+        require_matplotlib()
+    configs = predict_configs(model, methods, orientation, stride, threads,
+                      heading=heading_choice(heading_flag, heading_model), direction_span_s=direction_span_s,
+                      speed_floor=speed_floor)
+    executor = make_executor(jobs, scheduler)
+    if (jobs > 1 or scheduler) and not list_path:
+        raise click.BadParameter("--jobs / --scheduler spread the sequences of --list", param_hint="--jobs")
+    by_method: dict[str, list] = {}
+    failures: list[tuple[str, str]] = []
+    if list_path:
+        names = ev.read_list(list_path)
+        if not os.path.isdir(gt_path):
+            raise RoninError("with --list, --gt must be the dataset folder", path=gt_path)
+        total = len(names) * len(configs)
+        with click.progressbar(length=total, label="evaluating", file=sys.stderr,
+                               show_pos=True, hidden=quiet) as bar:
+            for config in configs:
+                dataset = ev.evaluate_dataset(gt_path, names, config, align,
+                                              on_progress=lambda _name: bar.update(1),
+                                              max_gap_s=max_gap_s, sync_gt=sync_gt, executor=executor)
+                failures += dataset.failures
+                for r in dataset.results:
+                    by_method.setdefault(r.method, []).append(r)
+    else:
+        for config in configs:
+            result = _evaluate_one(ev, pred, gt_path, config, align, fmt, max_gap_s, sync_gt, gps_max_accuracy)
+            by_method.setdefault(result.method, []).append(result)
+    results = [r for rs in by_method.values() for r in rs]
+    click.echo(_format_table(results))
+    lagging = {(r.sequence, r.gt_lag_s, r.gt_lag_removed) for r in results
+               if r.gt_lag_s is not None and abs(r.gt_lag_s) >= ev.REPORTED_LAG_S}
+    shown = ("warning", "GPS", "sparse ground truth", "ground truth:")
+    for r in results:
+        for note in r.notes:
+            if note.startswith(shown):
+                click.echo(f"note {r.sequence}: {note}", err=True)
+    for name, lag, removed in sorted(lagging):
+        click.echo(f"note {name}: the ground truth lags the IMU by {lag:+.2f} s"
+                   + (" (removed)" if removed else " (not removed; --sync-gt re-pairs it)"), err=True)
+    if len(results) > 1:
+        click.echo(_format_means(by_method))
+    for name, message in failures:
+        click.echo(f"FAILED {name}: {message}", err=True)
+    if json_path:
+        from ronin_cli.io.writers import write_json
+
+        payload = ev.DatasetResult(results=results, failures=failures).to_json()
+        payload["mean_by_method"] = {m: ev.DatasetResult(rs, []).mean() for m, rs in by_method.items()}
+        write_json(json_path, payload)
+    if report_dir:
+        _write_report(report_dir, by_method)
+    if failures:
+        raise click.ClickException(f"{len(failures)} sequence(s) failed (see above)")
+
+
+def _evaluate_one(ev, pred, gt_path, config, align, fmt, max_gap_s, sync_gt=False, gps_max_accuracy=20.0):
+    if pred is None:
+        result, _ = ev.evaluate_log_path(gt_path, config, align, fmt, max_gap_s, sync_gt)
+        return result
+    return ev.evaluate_pred_path(pred, gt_path, config, align, fmt, max_gap_s, gps_max_accuracy)
+
+
+def _write_report(report_dir: str, by_method: dict) -> None:
+    from ronin_cli.report import plot_sequence, plot_threshold_ratio
+
+    os.makedirs(report_dir, exist_ok=True)
+    for method, results in by_method.items():
+        for r in results:
+            plot_sequence(os.path.join(report_dir, f"{r.sequence}_{method}.png"), r)
+    plot_threshold_ratio(os.path.join(report_dir, "threshold_ratio.png"), by_method)
+    click.echo(f"report written to {report_dir}", err=True)
+

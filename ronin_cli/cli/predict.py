@@ -1,0 +1,147 @@
+"""`ronin predict`."""
+
+from __future__ import annotations
+
+import os
+import sys
+
+import click
+
+from ronin_cli.cli.options import (
+    check_max_gap,
+    check_plot_output,
+    executor_options,
+    heading_choice,
+    make_executor,
+    parse_start,
+    predict_configs,
+    predict_options,
+)
+from ronin_cli.errors import RoninError
+
+
+@click.command()
+@click.argument("logs", nargs=-1, required=True, type=click.Path())
+@click.option("-o", "--output", required=True, type=click.Path(),
+              help="Trajectory file to write; '-' writes to stdout. With several LOGS: a folder "
+                   "(created), one NAME.csv (or .tum) per log.")
+@click.option("--output-format", type=click.Choice(["csv", "tum"]), default=None,
+              help="csv: time_s,x_m,y_m,vx_m_s,vy_m_s; tum: 't x y z qx qy qz qw' for evo. "
+                   "Default: tum for a .tum/.txt output, else csv.")
+@click.option("--start", default="0,0", show_default=True, help="First position X,Y in metres.")
+@click.option("--plot", "plot_path", type=click.Path(), default=None, help="Also draw the trajectory (PNG).")
+@click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors.")
+@click.option("--chunked", is_flag=True,
+              help="Read a ronin CSV log block by block and write the trajectory as it goes: constant "
+                   "memory for logs of any length (a model, no heading; orientation auto is judged on "
+                   "the first minute).")
+@executor_options
+@predict_options
+def predict(logs, output, output_format, start, plot_path, quiet, chunked, jobs, scheduler, model, methods, fmt,
+            orientation, stride, threads, max_gap_s, heading_flag, heading_model, direction_span_s, speed_floor):
+    """Predict the trajectory of each IMU log in LOGS.
+
+    A log is a ronin CSV, a RoNIN data.hdf5 (or its folder), an OxIOD imuN.csv (or its folder),
+    a phone app's export (Sensor Logger zip, folder, JSON or SQLite; phyphox; GetSensorData;
+    SensorLog), or any other CSV read by a --columns map. The trajectory has one row per frame
+    at the model's rate (the log's own rate for pdr/ndi).
+
+    \b
+    Input units and frames: gyro rad/s, acceleration m/s^2 with gravity, device frame.
+    Output: time_s (s, the log's clock), x_m, y_m (m) and vx_m_s, vy_m_s (m/s) in the
+    gravity-aligned world frame of the device orientation (z up, yaw arbitrary: only
+    relative headings are meaningful), starting at --start.
+    \b
+    Many logs: ronin predict a.csv b.csv c.csv -o out/ --jobs 2
+    """
+    if len(methods) > 1:
+        raise click.BadParameter("predict takes one --method", param_hint="--method")
+    check_max_gap(max_gap_s)
+    executor = make_executor(jobs, scheduler)
+    config = predict_configs(model, methods, orientation, stride, threads, parse_start(start),
+                     heading_choice(heading_flag, heading_model), direction_span_s, speed_floor)[0]
+    if len(logs) > 1:
+        _predict_many(list(logs), output, output_format, plot_path, quiet, config, fmt, max_gap_s, executor)
+        return
+    log = logs[0]
+    if chunked:
+        _predict_chunked(log, output, output_format, plot_path, quiet, config, fmt, heading_flag)
+        return
+    from ronin_cli.io import read_log
+    from ronin_cli.io.writers import check_output_path, write_trajectory_csv, write_tum
+    from ronin_cli.predict import predict as run_predict
+
+    inputs = tuple(p for p in (log, model, heading_model) if p)
+    check_output_path(output, inputs)
+    if plot_path:
+        check_plot_output(plot_path, inputs + (output,))
+    imu = read_log(log, fmt, max_gap_s=max_gap_s)
+    traj = run_predict(imu, config)
+    kind = output_format or ("tum" if output.endswith((".tum", ".txt")) else "csv")
+    if kind == "tum":
+        write_tum(output, traj.time_s, traj.xy_m, traj.heading_rad)
+    else:
+        write_trajectory_csv(output, traj.time_s, traj.xy_m, traj.v_m_s, traj.heading_rad)
+    if plot_path:
+        from ronin_cli.report import plot_trajectory
+
+        plot_trajectory(plot_path, traj.xy_m, f"{os.path.basename(log)} ({traj.method})")
+    if not quiet:
+        from ronin_cli.core.metrics import path_length
+
+        click.echo(f"{log}: {traj.method}, {traj.xy_m.shape[0]} frames at {traj.rate_hz:g} Hz, "
+                   f"{traj.time_s[-1] - traj.time_s[0]:.1f} s, {path_length(traj.xy_m):.1f} m travelled "
+                   f"-> {output}", err=True)
+        for note in traj.notes:
+            click.echo(f"  {note}", err=True)
+
+
+def _predict_chunked(log, output, output_format, plot_path, quiet, config, fmt, heading_flag) -> None:
+    from ronin_cli.chunked import predict_csv_chunked
+    from ronin_cli.io.writers import check_output_path
+
+    if config.method != "model":
+        raise click.BadParameter("--chunked runs a model (it streams windows)", param_hint="--chunked")
+    if plot_path or heading_flag or output == "-" or output_format == "tum" or (fmt and fmt != "ronin-csv"):
+        raise click.BadParameter("--chunked writes a trajectory CSV file from a ronin CSV log (no --plot, "
+                                 "--heading, stdout or TUM)", param_hint="--chunked")
+    if config.speed_floor:
+        raise click.BadParameter("--chunked does not apply the speed floor (it needs the steps around "
+                                 "each frame); leave --speed-floor out", param_hint="--speed-floor")
+    check_output_path(output, (log,))
+    done = predict_csv_chunked(log, output, config.model, config.orientation, config.stride,
+                               config.threads, config.start_xy_m, direction_span_s=config.direction_span_s)
+    if not quiet:
+        click.echo(f"{log}: {done['rows_in']:,} samples -> {done['rows_out']:,} trajectory rows ({done['model']}, "
+                   f"orientation {done['orientation']}, chunked) -> {output}\n"
+                   f"  {done['orientation_note']}", err=True)
+        for note in done["notes"]:
+            click.echo(f"  {note}", err=True)
+
+
+def _predict_many(logs, out_dir, output_format, plot_path, quiet, config, fmt, max_gap_s, executor) -> None:
+    from ronin_cli.batch_predict import predict_many
+
+    if plot_path:
+        raise click.BadParameter("--plot draws one log; with several, use `ronin benchmark` or "
+                                 "`ronin evaluate --report`", param_hint="--plot")
+    if out_dir == "-" or (os.path.exists(out_dir) and not os.path.isdir(out_dir)):
+        raise RoninError("with several logs, -o must be a folder", path=out_dir)
+    real_out = os.path.realpath(out_dir)
+    for log in logs:
+        if os.path.realpath(log) == real_out:
+            raise RoninError("the output folder is one of the inputs", path=out_dir)
+    with click.progressbar(length=len(logs), label="predicting", file=sys.stderr, show_pos=True,
+                           hidden=quiet) as bar:
+        outcomes = predict_many(logs, out_dir, config, fmt, max_gap_s, output_format or "csv", executor,
+                                on_done=lambda _o: bar.update(1))
+    failed = [o for o in outcomes if o.error]
+    if not quiet:
+        for o in outcomes:
+            if not o.error:
+                click.echo(f"{o.log}: {o.summary} -> {o.output}", err=True)
+    for o in failed:
+        click.echo(f"FAILED {o.log}: {o.error}", err=True)
+    if failed:
+        raise click.ClickException(f"{len(failed)} of {len(logs)} log(s) failed (see above)")
+

@@ -1,0 +1,67 @@
+"""`ronin train`."""
+
+from __future__ import annotations
+
+import click
+
+from ronin_cli.cli.options import require_torch
+from ronin_cli.errors import RoninError
+from ronin_training.registry import ARCHITECTURES  # a plain table: no torch, no numpy
+
+
+def _train_command(config_path, arch, overrides, resume, init_path) -> str:
+    """The `ronin train` command line of these options (recorded in the run's train_command.txt)."""
+    import shlex
+
+    words = ["ronin", "train"]
+    for flag, value in (("--config", config_path), ("--arch", arch)):
+        if value:
+            words += [flag, value]
+    for item in overrides:
+        words += ["--set", item]
+    for flag, value in (("--resume", resume), ("--init", init_path)):
+        if value:
+            words += [flag, value]
+    return shlex.join(words)
+
+
+@click.command()
+@click.option("--config", "config_path", type=click.Path(exists=True, dir_okay=False), default=None,
+              help="A TOML file with [run], [data], [model], [optim] tables (see configs/).")
+@click.option("--arch", type=click.Choice(list(ARCHITECTURES)), default=None,
+              help="Architecture (overrides the config's model.arch; sets the paper's defaults).")
+@click.option("--set", "overrides", multiple=True, metavar="SECTION.KEY=VALUE",
+              help="Override one config value, e.g. --set optim.lr=3e-4 --set run.out_dir=runs/x.")
+@click.option("--resume", type=click.Path(exists=True, dir_okay=False), default=None,
+              help="Continue from a checkpoint (its saved config, with any --set optim.KEY=VALUE "
+                   "applied: e.g. a new optim.max_minutes, counted from this start).")
+@click.option("--init", "init_path", type=click.Path(exists=True, dir_okay=False), default=None,
+              help="Start a new run from the weights of this checkpoint (fine-tuning).")
+def train(config_path, arch, overrides, resume, init_path):
+    """Train a RoNIN network (PyTorch). Checkpoints, config.toml and log.csv go to run.out_dir.
+
+    Runs unchanged under `torchrun --nproc_per_node N -m ronin_cli.cli train ...`
+    (DistributedDataParallel; gloo on CPU, nccl on GPU).
+    """
+    from ronin_training.config import load_config
+    from ronin_training.registry import architecture
+
+    config = load_config(config_path, tuple(overrides), arch)
+    if architecture(config.model.arch).trainer == "sklearn":  # RIDI: scikit-learn, no torch
+        if resume or init_path:
+            raise RoninError("RIDI trains in one pass: --resume / --init do not apply")
+        from ronin_training.ridi import train_ridi
+
+        click.echo(train_ridi(config, log=lambda msg: click.echo(msg, err=True)))
+        return
+    require_torch("train")
+    from ronin_training.train import train as run_train
+
+    if resume and any(not item.startswith("optim.") for item in overrides):
+        raise RoninError("a resumed run takes only --set optim.KEY=VALUE (its data and model are "
+                         "fixed)", path=resume)
+    result = run_train(config, resume=resume, log=lambda msg: click.echo(msg, err=True), init=init_path,
+                       resume_overrides=tuple(overrides) if resume else (),
+                       command=_train_command(config_path, arch, overrides, resume, init_path))
+    click.echo(result.best_checkpoint)
+
