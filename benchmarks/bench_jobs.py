@@ -49,7 +49,7 @@ def main() -> None:
     args = ap.parse_args()
     work = tempfile.mkdtemp(prefix="bench_jobs_")
     if os.path.isdir(args.gt) and os.path.exists(args.list):
-        from ronin_cli.evaluate import read_list
+        from ronin_cli.io.sequence_list import read_list
 
         root, names, data = args.gt, read_list(args.list), f"{args.gt} ({os.path.basename(args.list)})"
     else:

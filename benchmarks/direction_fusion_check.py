@@ -26,8 +26,9 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from placement_check import placement_walks  # noqa: E402
 from turned_phone_check import turned  # noqa: E402
 
-from ronin_cli.evaluate import evaluate_log, read_list  # noqa: E402
+from ronin_cli.evaluate import evaluate_log
 from ronin_cli.io import read_log  # noqa: E402
+from ronin_cli.io.sequence_list import read_list  # noqa: E402
 from ronin_cli.predict import PredictConfig  # noqa: E402
 from ronin_cli.simulate import PLACEMENTS  # noqa: E402
 

@@ -27,8 +27,9 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-from ronin_cli.evaluate import evaluate_trajectory, read_list  # noqa: E402
+from ronin_cli.evaluate import evaluate_trajectory
 from ronin_cli.io import read_ground_truth, read_log  # noqa: E402
+from ronin_cli.io.sequence_list import read_list  # noqa: E402
 from ronin_cli.predict import PredictConfig, predict  # noqa: E402
 
 SIM_ROOT = "runs/sim_placements"   # placement_check's simulated walks, written there when missing

@@ -16,8 +16,8 @@ import sys
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from ronin_cli.evaluate import read_list  # noqa: E402
 from ronin_cli.io import read_log  # noqa: E402
+from ronin_cli.io.sequence_list import read_list  # noqa: E402
 from ronin_cli.predict import PredictConfig, predict  # noqa: E402
 
 RAISED = re.compile(r"raised the speed on ([0-9.]+) % of the frames")

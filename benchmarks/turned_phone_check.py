@@ -32,9 +32,10 @@ from scipy.spatial.transform import Rotation
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from ronin_cli.evaluate import evaluate_log, read_list  # noqa: E402
+from ronin_cli.evaluate import evaluate_log
 from ronin_cli.imulog import ImuLog  # noqa: E402
 from ronin_cli.io import read_log  # noqa: E402
+from ronin_cli.io.sequence_list import read_list  # noqa: E402
 from ronin_cli.predict import PredictConfig  # noqa: E402
 
 

@@ -25,8 +25,8 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from ronin_cli.evaluate import read_list  # noqa: E402
 from ronin_cli.io import read_ground_truth, read_log  # noqa: E402
+from ronin_cli.io.sequence_list import read_list  # noqa: E402
 from ronin_cli.predict import PredictConfig, predict  # noqa: E402
 
 

@@ -363,7 +363,7 @@ def _atomic_text(path: str, text: str) -> None:
 
 def parse_group(text: str, root: str) -> tuple[str, list[str]]:
     """``NAME=LIST``: LIST is a list file (one sequence per line) or comma-separated names."""
-    from ronin_cli.evaluate import read_list
+    from ronin_cli.io.sequence_list import read_list
 
     name, sep, spec = text.partition("=")
     if not sep or not name.strip() or not spec.strip():

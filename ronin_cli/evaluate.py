@@ -366,3 +366,43 @@ def evaluate_dataset(root: str, names: list[str], config: PredictConfig, align: 
     results = [r for _, r, _ in outcomes if r is not None]
     failures = [(name, error) for name, _, error in outcomes if error is not None]
     return DatasetResult(results=results, failures=failures)
+
+
+@dataclass
+class MethodsResult:
+    """Every method's results on the same ground truth: ``by_method`` keeps the methods' order."""
+    by_method: dict[str, list[SequenceResult]]
+    failures: list[tuple[str, str]]   # (sequence, error message)
+
+    @property
+    def results(self) -> list[SequenceResult]:
+        return [r for rs in self.by_method.values() for r in rs]
+
+    def to_json(self) -> dict:
+        payload = DatasetResult(results=self.results, failures=self.failures).to_json()
+        payload["mean_by_method"] = {m: DatasetResult(rs, []).mean() for m, rs in self.by_method.items()}
+        return payload
+
+
+def evaluate_methods(configs: list[PredictConfig], gt_path: str, align: str, *, pred: str | None = None,
+                     names: list[str] | None = None, fmt: str | None = None, max_gap_s: float = 1.0,
+                     sync_gt: bool = False, gps_max_accuracy_m: float = 20.0, executor=None,
+                     on_progress: Callable[[str], None] | None = None) -> MethodsResult:
+    """``ronin evaluate`` as a library call: each method of ``configs`` on the dataset folder
+    ``gt_path`` (the sequences ``names``), or on one sequence: the trajectory or log ``pred``
+    scored against ``gt_path``, or, without ``pred``, the log that carries its own ground truth."""
+    by_method: dict[str, list[SequenceResult]] = {}
+    failures: list[tuple[str, str]] = []
+    for config in configs:
+        if names is not None:
+            dataset = evaluate_dataset(gt_path, names, config, align, on_progress=on_progress,
+                                       max_gap_s=max_gap_s, sync_gt=sync_gt, executor=executor)
+            failures += dataset.failures
+            found = dataset.results
+        elif pred is None:
+            found = [evaluate_log_path(gt_path, config, align, fmt, max_gap_s, sync_gt)[0]]
+        else:
+            found = [evaluate_pred_path(pred, gt_path, config, align, fmt, max_gap_s, gps_max_accuracy_m)]
+        for result in found:
+            by_method.setdefault(result.method, []).append(result)
+    return MethodsResult(by_method, failures)

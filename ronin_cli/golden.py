@@ -55,10 +55,12 @@ def int8_kernel_path() -> str:
     except OSError:
         pass
     if not flags:
+        import importlib
+
         try:
-            from numpy._core._multiarray_umath import __cpu_features__ as features
+            features = importlib.import_module("numpy._core._multiarray_umath").__cpu_features__
         except ImportError:   # numpy < 2
-            from numpy.core._multiarray_umath import __cpu_features__ as features
+            features = importlib.import_module("numpy.core._multiarray_umath").__cpu_features__
         names = {"AVX512VNNI": "avx512_vnni", "AVX2": "avx2", "ASIMDDP": "asimddp"}
         flags = {flag for key, flag in names.items() if features.get(key)}
     if "avx512_vnni" in flags:

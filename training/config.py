@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
 import sys
 from dataclasses import dataclass, field
 
@@ -127,7 +128,7 @@ class TrainConfig:
 ARCH_DEFAULTS = {name: {"model": a.model_defaults, "optim": a.optim_defaults}
                  for name, a in ARCHITECTURES.items()}
 
-RUN_KEYS = ("out_dir",)
+RUN_KEYS = ("out_dir", "init")
 PRECISIONS = ("fp32", "bf16")
 
 
@@ -177,21 +178,58 @@ def _parse_value(text: str):
         return text  # a bare string such as a path
 
 
-def load_config(path: str | None = None, overrides: tuple[str, ...] = (), arch: str | None = None) -> TrainConfig:
-    """Defaults (per architecture), then the TOML file, then ``section.key=value`` overrides."""
+def _read_tables(path: str | None) -> dict:
+    """The TOML file's tables, ``${VAR}`` in its strings taken from the environment."""
+    if not path:
+        return {}
+    try:
+        with open(path, "rb") as handle:
+            loaded = tomllib.load(handle)
+    except OSError as exc:
+        raise ConfigError(f"cannot read the config ({exc.strerror})", path=path) from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"is not valid TOML ({exc})", path=path) from None
+    return _expand(loaded, path)
+
+
+def _expand(value, path: str):
+    """Strings with ``${OXIOD_DIR}`` and the like: the environment's value, or a one-line error."""
+    if isinstance(value, dict):
+        return {k: _expand(v, path) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_expand(v, path) for v in value]
+    if isinstance(value, str) and "$" in value:
+        expanded = os.path.expandvars(value)
+        if "$" in expanded:
+            missing = expanded[expanded.index("$"):].split("/")[0].strip("${}")
+            raise ConfigError(f"{missing} is not set", path=path,
+                              hint=f"export {missing}=/path/to/the/dataset (see docs/training.md)")
+        return expanded
+    return value
+
+
+def load_config(path: str | None = None, overrides: tuple[str, ...] = (), arch: str | None = None,
+                stage: str | None = None) -> TrainConfig:
+    """Defaults (per architecture), then the TOML file, then (for a staged recipe) the tables of
+    its stage ``stage``, then ``section.key=value`` overrides."""
     tables: dict[str, dict] = {"data": {}, "model": {}, "optim": {}, "run": {}}
-    if path:
-        try:
-            with open(path, "rb") as handle:
-                loaded = tomllib.load(handle)
-        except OSError as exc:
-            raise ConfigError(f"cannot read the config ({exc.strerror})", path=path) from None
-        except tomllib.TOMLDecodeError as exc:
-            raise ConfigError(f"is not valid TOML ({exc})", path=path) from None
-        unknown = sorted(set(loaded) - set(tables))
-        if unknown:
-            raise ConfigError(f"unknown table(s) {unknown} (data, model, optim, run)", path=path)
-        for key, value in loaded.items():
+    loaded = _read_tables(path)
+    stages = loaded.pop("stage", [])
+    loaded.pop("simulate", None)
+    unknown = sorted(set(loaded) - set(tables))
+    if unknown:
+        raise ConfigError(f"unknown table(s) {unknown} (data, model, optim, run, simulate, stage)", path=path)
+    for key, value in loaded.items():
+        tables[key].update(value)
+    if stage is not None:
+        chosen = [s for s in stages if s.get("name") == stage]
+        if not chosen:
+            raise ConfigError(f"no stage named {stage!r}", path=path)
+        for key, value in chosen[0].items():
+            if key in ("name", "take"):
+                continue
+            if key not in ("data", "model", "optim"):
+                raise ConfigError(f"stage {stage!r}: unknown table {key!r} (data, model, optim)", path=path)
             tables[key].update(value)
     for item in overrides:
         if "=" not in item or "." not in item.split("=", 1)[0]:
@@ -201,6 +239,8 @@ def load_config(path: str | None = None, overrides: tuple[str, ...] = (), arch: 
         if section not in tables:
             raise ConfigError(f"unknown section {section!r} in override {item!r}")
         tables[section][name] = _parse_value(value)
+    if stage is not None:   # each stage trains in its own folder under the recipe's
+        tables["run"]["out_dir"] = os.path.join(str(tables["run"].get("out_dir", "runs/run")), stage)
     unknown_run = sorted(set(tables["run"]) - set(RUN_KEYS))
     if unknown_run:
         raise ConfigError(f"unknown key(s) in [run]: {', '.join(unknown_run)} (known: {', '.join(RUN_KEYS)})")

@@ -125,26 +125,20 @@ def evaluate(pred, gt_path, list_path, align, json_path, report_dir, sync_gt, gp
     executor = make_executor(jobs, scheduler)
     if (jobs > 1 or scheduler) and not list_path:
         raise click.BadParameter("--jobs / --scheduler spread the sequences of --list", param_hint="--jobs")
-    by_method: dict[str, list] = {}
-    failures: list[tuple[str, str]] = []
+    names = None
     if list_path:
-        names = ev.read_list(list_path)
+        from ronin_cli.io.sequence_list import read_list
+
+        names = read_list(list_path)
         if not os.path.isdir(gt_path):
             raise RoninError("with --list, --gt must be the dataset folder", path=gt_path)
-        total = len(names) * len(configs)
-        with click.progressbar(length=total, label="evaluating", file=sys.stderr,
-                               show_pos=True, hidden=quiet) as bar:
-            for config in configs:
-                dataset = ev.evaluate_dataset(gt_path, names, config, align,
-                                              on_progress=lambda _name: bar.update(1),
-                                              max_gap_s=max_gap_s, sync_gt=sync_gt, executor=executor)
-                failures += dataset.failures
-                for r in dataset.results:
-                    by_method.setdefault(r.method, []).append(r)
-    else:
-        for config in configs:
-            result = _evaluate_one(ev, pred, gt_path, config, align, fmt, max_gap_s, sync_gt, gps_max_accuracy)
-            by_method.setdefault(result.method, []).append(result)
+    total = len(names or ()) * len(configs)
+    with click.progressbar(length=max(total, 1), label="evaluating", file=sys.stderr, show_pos=True,
+                           hidden=quiet or not names) as bar:
+        done = ev.evaluate_methods(configs, gt_path, align, pred=pred, names=names, fmt=fmt, max_gap_s=max_gap_s,
+                                   sync_gt=sync_gt, gps_max_accuracy_m=gps_max_accuracy, executor=executor,
+                                   on_progress=lambda _name: bar.update(1))
+    by_method, failures = done.by_method, done.failures
     results = [r for rs in by_method.values() for r in rs]
     click.echo(_format_table(results))
     lagging = {(r.sequence, r.gt_lag_s, r.gt_lag_removed) for r in results
@@ -164,20 +158,11 @@ def evaluate(pred, gt_path, list_path, align, json_path, report_dir, sync_gt, gp
     if json_path:
         from ronin_cli.io.writers import write_json
 
-        payload = ev.DatasetResult(results=results, failures=failures).to_json()
-        payload["mean_by_method"] = {m: ev.DatasetResult(rs, []).mean() for m, rs in by_method.items()}
-        write_json(json_path, payload)
+        write_json(json_path, done.to_json())
     if report_dir:
         _write_report(report_dir, by_method)
     if failures:
         raise click.ClickException(f"{len(failures)} sequence(s) failed (see above)")
-
-
-def _evaluate_one(ev, pred, gt_path, config, align, fmt, max_gap_s, sync_gt=False, gps_max_accuracy=20.0):
-    if pred is None:
-        result, _ = ev.evaluate_log_path(gt_path, config, align, fmt, max_gap_s, sync_gt)
-        return result
-    return ev.evaluate_pred_path(pred, gt_path, config, align, fmt, max_gap_s, gps_max_accuracy)
 
 
 def _write_report(report_dir: str, by_method: dict) -> None:

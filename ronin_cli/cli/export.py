@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import os
-
 import click
 
 from ronin_cli.cli.options import require_torch
@@ -50,77 +48,16 @@ def export_command(checkpoint, output, training_data, stride, verify_log, int8, 
     sequence models, and real windows with --verify-on); refuses to write a model that differs
     by more than 1e-4. With --int8 the fp32 model is exported and checked first, then quantised.
     """
-    import tempfile
-
     if int8 and not (calibrate_root and calibrate_list):
         raise click.BadParameter("--int8 needs --calibrate-on DATA and --calibrate-list LIST", param_hint="--int8")
-    target = output
-    staging = None
-    if int8:  # the fp32 model first, in a temporary file beside the output
-        staging = tempfile.mkdtemp(dir=os.path.dirname(os.path.abspath(output)) or ".")
-        target = os.path.join(staging, "fp32.onnx")
-    try:
-        if checkpoint.endswith(".npz"):  # a RIDI model (scikit-learn): onnx only, no torch
-            if mirror_average:
-                raise click.BadParameter("is for the PyTorch velocity networks, not RIDI",
-                                         param_hint="--mirror-average")
-            from ronin_export.ridi_onnx import export_ridi
+    if mirror_average and checkpoint.endswith(".npz"):
+        raise click.BadParameter("is for the PyTorch velocity networks, not RIDI", param_hint="--mirror-average")
+    if not checkpoint.endswith(".npz"):
+        require_torch("export")
+    from ronin_export.pipeline import ExportOptions, Int8Options, export_model
 
-            windows = _device_heading_windows(verify_log) if verify_log else None
-            report = export_ridi(checkpoint, target, training_data, stride, windows)
-        else:
-            require_torch("export")
-            from ronin_export.onnx_export import export_checkpoint
-
-            real = None
-            if verify_log:
-                from ronin_cli.core.features import model_inputs
-                from ronin_cli.io import read_log
-
-                real = model_inputs(read_log(verify_log), 100.0).features
-            report = export_checkpoint(checkpoint, target, training_data, stride, real, mirror_average)
-        for line in report.checks:
-            click.echo(f"  {line}", err=True)
-        click.echo(f"{target if not int8 else 'fp32'}: {report.architecture}, {report.parameters:,} parameters, "
-                   f"max |onnx - reference| {report.max_abs_diff:.2e}", err=int8)
-        if int8:
-            from ronin_cli.evaluate import read_list
-            from ronin_export.quantize import calibration_windows as windows_of
-            from ronin_export.quantize import quantize_int8
-
-            names = read_list(calibrate_list)
-            data = windows_of(target, calibrate_root, names, calibration_windows)
-            quant = quantize_int8(target, output, data, calibration_method,
-                                  source=f"{os.path.basename(calibrate_list)} ({len(names)} sequences)")
-            click.echo(f"{output}: {quant.size_bytes / 1e6:.2f} MB; {quant.description}")
-    finally:
-        if staging:
-            import shutil
-
-            shutil.rmtree(staging, ignore_errors=True)
-    if direction_span_s is not None:
-        from ronin_export.direction_span import set_direction_span
-
-        set_direction_span(output, direction_span_s)
-        click.echo(f"{output}: ronin.direction_span_s = {direction_span_s:g}", err=True)
-    if mobile:
-        from ronin_export.quantize import convert_to_ort
-
-        click.echo(f"{convert_to_ort(output)}: onnxruntime-mobile (ORT format)")
-
-
-def _device_heading_windows(log_path: str, window: int = 200, count: int = 16):
-    """``count`` windows of a real log in the device-heading frame, at 100 Hz (export checks)."""
-    import numpy as np
-
-    from ronin_cli.core.features import model_inputs
-    from ronin_cli.core.input_frames import model_windows
-    from ronin_cli.io import read_log
-
-    inputs = model_inputs(read_log(log_path), 100.0)
-    n = inputs.features.shape[0]
-    if n < window:
-        return None
-    starts = np.linspace(0, n - window, count).astype(np.int64)
-    return model_windows(inputs.features, starts, window, "device_heading", inputs.quat_wxyz)
-
+    quantize = Int8Options(calibrate_root, calibrate_list, calibration_windows, calibration_method) if int8 else None
+    options = ExportOptions(training_data=training_data, stride=stride, verify_log=verify_log, int8=quantize,
+                            mobile=mobile, direction_span_s=direction_span_s, mirror_average=mirror_average)
+    for line in export_model(checkpoint, output, options, log=lambda msg: click.echo(msg, err=True)):
+        click.echo(line)

@@ -27,7 +27,8 @@ def _train_command(config_path, arch, overrides, resume, init_path) -> str:
 
 @click.command()
 @click.option("--config", "config_path", type=click.Path(exists=True, dir_okay=False), default=None,
-              help="A TOML file with [run], [data], [model], [optim] tables (see configs/).")
+              help="A TOML file with [run], [data], [model], [optim] tables; with [[stage]] tables, "
+                   "a staged recipe trained stage after stage (configs/, docs/training.md).")
 @click.option("--arch", type=click.Choice(list(ARCHITECTURES)), default=None,
               help="Architecture (overrides the config's model.arch; sets the paper's defaults).")
 @click.option("--set", "overrides", multiple=True, metavar="SECTION.KEY=VALUE",
@@ -37,7 +38,9 @@ def _train_command(config_path, arch, overrides, resume, init_path) -> str:
                    "applied: e.g. a new optim.max_minutes, counted from this start).")
 @click.option("--init", "init_path", type=click.Path(exists=True, dir_okay=False), default=None,
               help="Start a new run from the weights of this checkpoint (fine-tuning).")
-def train(config_path, arch, overrides, resume, init_path):
+@click.option("--from-stage", default=None, metavar="NAME",
+              help="A staged recipe: begin at this stage (from --init, or the earlier stage's checkpoint).")
+def train(config_path, arch, overrides, resume, init_path, from_stage):
     """Train a RoNIN network (PyTorch). Checkpoints, config.toml and log.csv go to run.out_dir.
 
     Runs unchanged under `torchrun --nproc_per_node N -m ronin_cli.cli train ...`
@@ -45,7 +48,17 @@ def train(config_path, arch, overrides, resume, init_path):
     """
     from ronin_training.config import load_config
     from ronin_training.registry import architecture
+    from ronin_training.stages import load_recipe
 
+    recipe = load_recipe(config_path, tuple(overrides), arch) if config_path else None
+    if recipe is not None:
+        if resume:
+            raise RoninError("a staged recipe starts its stages itself: resume one stage with --resume "
+                             "RUN/latest.pt and no --config")
+        _train_recipe(recipe, config_path, arch, overrides, init_path, from_stage)
+        return
+    if from_stage:
+        raise RoninError("--from-stage needs a staged recipe ([[stage]] tables)", path=config_path)
     config = load_config(config_path, tuple(overrides), arch)
     if architecture(config.model.arch).trainer == "sklearn":  # RIDI: scikit-learn, no torch
         if resume or init_path:
@@ -65,3 +78,25 @@ def train(config_path, arch, overrides, resume, init_path):
                        command=_train_command(config_path, arch, overrides, resume, init_path))
     click.echo(result.best_checkpoint)
 
+
+
+def _train_recipe(recipe, config_path, arch, overrides, init_path, from_stage) -> None:
+    from ronin_training.stages import run_recipe
+
+    say = lambda msg: click.echo(msg, err=True)   # noqa: E731
+    if any(architecture_trainer(s.config.model.arch) == "sklearn" for s in recipe.stages):
+        raise RoninError("RIDI trains in one pass: it has no stages", path=config_path)
+    require_torch("train")
+    from ronin_training.train import train as run_train
+
+    def one_stage(config, weights):
+        command = _train_command(config_path, arch, overrides, None, weights) + f" (stage {config.out_dir})"
+        return run_train(config, log=say, init=weights, command=command).best_checkpoint
+
+    click.echo(run_recipe(recipe, one_stage, say, from_stage=from_stage, init=init_path))
+
+
+def architecture_trainer(arch: str) -> str:
+    from ronin_training.registry import architecture
+
+    return architecture(arch).trainer

@@ -1,0 +1,118 @@
+"""Staged recipes: one config file that trains a network in several stages, each starting from the
+weights the stage before it ended with (``ronin train --config configs/resnet.toml``).
+
+A recipe is a config with ``[[stage]]`` tables. The file's own ``[data]``, ``[model]``, ``[optim]``
+and ``[run]`` tables are shared; each stage names itself (``name``), says which of its checkpoints
+the next stage starts from (``take``: ``best``, the lowest validation loss, or ``last``) and
+overrides any keys in its own ``data`` / ``model`` / ``optim`` sub-tables. Stage ``k`` trains in
+``run.out_dir/<name>``. ``[run] init`` names weights the first stage starts from. A ``[simulate]``
+table (``out_dir``, ``subjects``, ``minutes``, ``seed``, ``rate_hz``, optional ``placements``)
+describes simulated walks a stage mixes in: they are written first where that folder has no
+``train.txt`` yet.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from ronin_cli.errors import ConfigError
+from ronin_training.config import TrainConfig, _read_tables, load_config
+
+TAKES = ("best", "last")
+SIMULATE_KEYS = ("out_dir", "subjects", "minutes", "seed", "rate_hz", "placements")
+
+
+@dataclass(frozen=True)
+class Stage:
+    name: str
+    take: str                 # which checkpoint the next stage starts from: best | last
+    config: TrainConfig
+
+
+@dataclass(frozen=True)
+class Recipe:
+    path: str
+    stages: tuple[Stage, ...]
+    init: str | None          # weights the first stage starts from
+    simulate: dict | None     # simulated walks to write before training
+
+
+def load_recipe(path: str, overrides: tuple[str, ...] = (), arch: str | None = None) -> Recipe | None:
+    """The staged recipe in ``path``, or None for a plain (one-stage) config. ``overrides``
+    (``section.key=value``) apply to every stage."""
+    tables = _read_tables(path)
+    raw_stages = tables.get("stage")
+    if not raw_stages:
+        return None
+    if not isinstance(raw_stages, list):
+        raise ConfigError("stage must be an array of tables ([[stage]])", path=path)
+    names = [s.get("name") for s in raw_stages]
+    if any(not isinstance(n, str) or not n for n in names) or len(set(names)) != len(names):
+        raise ConfigError(f"every [[stage]] needs its own name (got {names})", path=path)
+    stages = []
+    for raw in raw_stages:
+        take = raw.get("take", "best")
+        if take not in TAKES:
+            raise ConfigError(f"stage {raw['name']!r}: take must be one of {', '.join(TAKES)}, got {take!r}",
+                              path=path)
+        stages.append(Stage(raw["name"], take, load_config(path, overrides, arch, stage=raw["name"])))
+    simulate = tables.get("simulate")
+    if simulate is not None:
+        unknown = sorted(set(simulate) - set(SIMULATE_KEYS))
+        if unknown or "out_dir" not in simulate:
+            raise ConfigError(f"[simulate] needs out_dir; known keys {', '.join(SIMULATE_KEYS)} (unknown: {unknown})",
+                              path=path)
+    init = tables.get("run", {}).get("init")
+    return Recipe(path, tuple(stages), init, simulate)
+
+
+def write_simulated(simulate: dict, log: Callable[[str], None]) -> None:
+    """Write the recipe's simulated walks unless their folder already has a ``train.txt``."""
+    out_dir = simulate["out_dir"]
+    if os.path.exists(os.path.join(out_dir, "train.txt")):
+        return
+    from ronin_cli.choices import PLACEMENTS
+    from ronin_cli.simulate import simulate_dataset
+
+    log(f"writing simulated walks to {out_dir}")
+    simulate_dataset(out_dir, int(simulate.get("subjects", 10)), float(simulate.get("minutes", 30.0)),
+                     int(simulate.get("seed", 0)), float(simulate.get("rate_hz", 100.0)),
+                     placements=tuple(simulate.get("placements", PLACEMENTS)))
+
+
+def run_recipe(recipe: Recipe, train_stage: Callable[[TrainConfig, str | None], str],
+               log: Callable[[str], None], from_stage: str | None = None, init: str | None = None) -> str:
+    """Train the stages of ``recipe`` one after another; ``train_stage(config, init)`` trains one
+    and returns its best checkpoint. ``from_stage`` skips the stages before it (they start from
+    ``init``, or from the skipped stage's checkpoint in its folder). Returns the checkpoint the
+    last stage hands on."""
+    names = [s.name for s in recipe.stages]
+    start = 0
+    if from_stage is not None:
+        if from_stage not in names:
+            raise ConfigError(f"no stage named {from_stage!r} (stages: {', '.join(names)})", path=recipe.path)
+        start = names.index(from_stage)
+    weights = init or (recipe.init if start == 0 else None)
+    if start > 0 and weights is None:
+        weights = handed_on(recipe.stages[start - 1], None)
+        if not os.path.exists(weights):
+            raise ConfigError(f"stage {names[start - 1]!r} has no checkpoint to start {from_stage!r} from",
+                              path=weights, hint="Pass --init WEIGHTS, or train the earlier stages first")
+    if recipe.simulate is not None:
+        write_simulated(recipe.simulate, log)
+    for stage in recipe.stages[start:]:
+        log(f"stage {stage.name}: {stage.config.optim.epochs} epochs at lr {stage.config.optim.lr:g}"
+            + (f", from {weights}" if weights else ""))
+        best = train_stage(stage.config, weights)
+        weights = handed_on(stage, best)
+    assert weights is not None
+    return weights
+
+
+def handed_on(stage: Stage, best: str | None) -> str:
+    """The checkpoint of ``stage`` the next stage starts from."""
+    if stage.take == "best":
+        return best or os.path.join(stage.config.out_dir, "best.pt")
+    return os.path.join(stage.config.out_dir, "latest.pt")
