@@ -1,6 +1,6 @@
 """`ronin benchmark` on 1 and on N local processes, same run: the speed-up of --jobs.
 
-    python benchmarks/bench_jobs.py [--gt ../shared/oxiod --list ../shared/oxiod/splits/val.txt]
+    python benchmarks/bench_jobs.py [--gt $OXIOD_DIR --list $OXIOD_DIR/splits/val.txt]
         [--methods resnet,lstm,tcn,ionet,ridi] [--jobs 2] [--out runs/bench_jobs.json]
 
 Every task runs one onnxruntime thread; the serial run is one process, the parallel one N
@@ -41,8 +41,8 @@ def cpu_description() -> str:
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--gt", default="../shared/oxiod")
-    ap.add_argument("--list", default="../shared/oxiod/splits/val.txt")
+    ap.add_argument("--gt", default="$OXIOD_DIR")
+    ap.add_argument("--list", default="$OXIOD_DIR/splits/val.txt")
     ap.add_argument("--methods", default="resnet,lstm,tcn,ionet,ridi")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--out", default="runs/bench_jobs.json")

@@ -1,4 +1,4 @@
-"""Is a trajectory's error speed or direction? The issue-8 decomposition, per walk.
+"""Is a trajectory's error speed or direction? Per walk.
 
     python benchmarks/error_decomposition.py --model resnet --root runs/sim_placements \
         --sequences swing_0,swing_1,swing_2,swing_3 [--list FILE] [--align first5m] [--out runs/x.json]

@@ -1,6 +1,6 @@
 """When does the walker's forward acceleration peak, against the vertical one? Real walks vs the simulator.
 
-    python benchmarks/gait_phase.py --root ../shared/oxiod --list ../shared/oxiod/splits/val.txt [--direction model]
+    python benchmarks/gait_phase.py --root $OXIOD_DIR --list $OXIOD_DIR/splits/val.txt [--direction model]
     python benchmarks/gait_phase.py --root runs/sim_placements --direction truth
 
 In a walk the body is slowest at the top of its bounce (an inverted pendulum), so the forward
@@ -67,7 +67,7 @@ def lead_s(root: str, name: str, direction: str) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--root", default="../shared/oxiod")
+    parser.add_argument("--root", default="$OXIOD_DIR")
     parser.add_argument("--list", default=None, help="default: every walk in --root")
     parser.add_argument("--direction", choices=("model", "device", "truth"), default="model")
     args = parser.parse_args()

@@ -1,6 +1,6 @@
 """The body-heading network against the walking direction on real hand-held walks.
 
-    python benchmarks/heading_vs_walking.py [--list ../shared/oxiod/splits/val.txt] [--heading-model M.onnx]
+    python benchmarks/heading_vs_walking.py [--list $OXIOD_DIR/splits/val.txt] [--heading-model M.onnx]
 
 No real recording here has a body-heading ground truth, but a person carrying a phone in front of
 them faces where they walk: on OxIOD's hand-held walks the body heading should follow the walking
@@ -24,8 +24,8 @@ from ronin_cli.predict import PredictConfig, predict  # noqa: E402
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--root", default="../shared/oxiod")
-    parser.add_argument("--list", default="../shared/oxiod/splits/val.txt")
+    parser.add_argument("--root", default="$OXIOD_DIR")
+    parser.add_argument("--list", default="$OXIOD_DIR/splits/val.txt")
     parser.add_argument("--heading-model", default="auto", help="the heading network (default: the shipped one)")
     args = parser.parse_args()
     for name in open(args.list).read().split():

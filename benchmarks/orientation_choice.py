@@ -1,7 +1,7 @@
 """The evidence behind ``--orientation auto``: per OxIOD sequence, the device orientation's yaw
 inconsistency with its own gyro, and PDR's ATE with the device orientation and with the AHRS.
 
-    python benchmarks/orientation_choice.py --root ../shared/oxiod --out runs/orientation_choice.json
+    python benchmarks/orientation_choice.py --root $OXIOD_DIR --out runs/orientation_choice.json
 
 PDR is the probe because its direction is the device heading alone. Prints one row per sequence
 and the means (the README quotes them: 4.27 m with the device orientation over the 56 logs that
@@ -28,7 +28,7 @@ from ronin_cli.predict import PredictConfig  # noqa: E402
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--root", default="../shared/oxiod")
+    ap.add_argument("--root", default="$OXIOD_DIR")
     ap.add_argument("--out", default="runs/orientation_choice.json")
     args = ap.parse_args()
     names = sorted(d for d in os.listdir(args.root) if os.path.isdir(os.path.join(args.root, d)) and d != "splits")

@@ -1,6 +1,6 @@
 """Per OxIOD sequence: the ground truth's clock offset and each orientation source's yaw drift.
 
-    python benchmarks/oxiod_sync_drift.py --root ../shared/oxiod --out runs/sync_drift.csv
+    python benchmarks/oxiod_sync_drift.py --root $OXIOD_DIR --out runs/sync_drift.csv
 
 Lag: ground truth's delay against the IMU (cross-correlated yaw rates, ronin_cli.core.sync).
 Drift: yaw of the orientation source against the ground truth (after the hand-eye fit and the
@@ -36,7 +36,7 @@ def drift_stats(theta: np.ndarray, rate: float) -> tuple[float, float]:
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--root", default="../shared/oxiod")
+    ap.add_argument("--root", default="$OXIOD_DIR")
     ap.add_argument("--out", default="runs/sync_drift.csv")
     ap.add_argument("--only", nargs="*")
     args = ap.parse_args()

@@ -5,7 +5,8 @@
 # times, which the reader replaces by the row index at 100 Hz) and evaluates the default and PDR.
 #   bash benchmarks/rate_check.sh [OUT_DIR]      (default runs/rate_check)
 set -euo pipefail
-OX=../shared/oxiod
+if [[ ${1:-} == -h || ${1:-} == --help ]]; then sed -n '2,6p' "$0" | sed 's/^# \{0,1\}//'; exit 0; fi
+OX=${OXIOD_DIR:?set OXIOD_DIR to your copy of OxIOD}
 OUT=${1:-runs/rate_check}
 SEQS="large_scale_floor4_seq10 large_scale_floor4_seq11 large_scale_floor4_seq12"
 mkdir -p "$OUT"

@@ -1,6 +1,6 @@
 """How often the step-counting speed floor acts: the fraction of frames it raises, per walk.
 
-    python benchmarks/speed_floor_check.py --model runs/rule_s14/floor075.onnx [--list ../shared/oxiod/splits/val.txt]
+    python benchmarks/speed_floor_check.py --model runs/rule_s14/floor075.onnx [--list $OXIOD_DIR/splits/val.txt]
 
 Runs ``ronin predict``'s library path on each walk of the list with the model's own settings and
 reads the fraction from the prediction's note. Clause (f) of ``models/notes/speed_floor.md``: on
@@ -26,8 +26,8 @@ RAISED = re.compile(r"raised the speed on ([0-9.]+) % of the frames")
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--model", required=True)
-    ap.add_argument("--root", default="../shared/oxiod")
-    ap.add_argument("--list", default="../shared/oxiod/splits/val.txt")
+    ap.add_argument("--root", default="$OXIOD_DIR")
+    ap.add_argument("--list", default="$OXIOD_DIR/splits/val.txt")
     ap.add_argument("--limit", type=float, default=15.0, help="percent of frames, clause (f)")
     args = ap.parse_args()
     config = PredictConfig(method="model", model=args.model, heading="off", threads=1)

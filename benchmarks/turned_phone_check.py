@@ -56,8 +56,8 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--model", action="append", default=[], help="ONNX model (repeat)")
     ap.add_argument("--pdr", action="store_true", help="also the step-counting baseline")
-    ap.add_argument("--root", default="../shared/oxiod")
-    ap.add_argument("--list", default="../shared/oxiod/splits/val.txt")
+    ap.add_argument("--root", default="$OXIOD_DIR")
+    ap.add_argument("--list", default="$OXIOD_DIR/splits/val.txt")
     ap.add_argument("--angles", default="0,90,180", help="degrees, comma-separated")
     ap.add_argument("--axis", default="z", choices=("x", "y", "z"),
                     help="the device axis turned about: z = in the hand (default), x = tilted towards upright")

@@ -1,7 +1,7 @@
 """Does a model say how fast a person really walked? Its speed against the ground truth's, on real walks.
 
     python benchmarks/walking_speed_check.py --model resnet [--model runs/x.onnx] \
-        [--list ../shared/oxiod/splits/val.txt | --sequences running_data1_seq6,running_data1_seq7] \
+        [--list $OXIOD_DIR/splits/val.txt | --sequences running_data1_seq6,running_data1_seq7] \
         [--window 4] [--fast 1.1] [--out runs/walking_speed.json]
 
 Each walk is predicted as ``ronin predict`` does (the model's own stride and direction fusion) and
@@ -40,7 +40,7 @@ def piece_speeds_m_s(time_s: np.ndarray, xy_m: np.ndarray, edges_s: np.ndarray, 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--model", action="append", default=None, help="shipped name or .onnx (repeatable)")
-    ap.add_argument("--root", default="../shared/oxiod")
+    ap.add_argument("--root", default="$OXIOD_DIR")
     ap.add_argument("--list", default=None, help="file of sequence names (default: --sequences)")
     ap.add_argument("--sequences", default="running_data1_seq6,running_data1_seq7")
     ap.add_argument("--window", type=float, default=4.0, help="piece length, s")

@@ -175,3 +175,22 @@ def test_evaluate_warns_when_the_alignment_start_saw_no_motion(sim_files, tmp_pa
     result = _invoke("evaluate", traj, "--gt", sim_files["gt"])
     assert result.exit_code == 0, result.output
     assert "alignment was fitted on" in result.output and "try --align full" in result.output
+
+
+def test_the_python_api_example_runs():
+    import subprocess
+    import sys
+
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    done = subprocess.run([sys.executable, os.path.join(root, "examples", "python_api.py")],
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert "ATE" in done.stdout and "stream ends at" in done.stdout
+
+
+def test_python_dash_m_runs_the_tool():
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-m", "ronin_cli", "--help"], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0 and "predict" in done.stdout

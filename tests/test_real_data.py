@@ -1,4 +1,4 @@
-"""Optional checks on the real OxIOD files; skipped cleanly where ../shared/oxiod is absent."""
+"""Optional checks on the real OxIOD files, found through $OXIOD_DIR; skipped cleanly without it."""
 
 import os
 
@@ -8,8 +8,8 @@ import pytest
 from ronin_cli.core.input_frames import to_world
 from ronin_cli.io import read_log
 
-OXIOD = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "..", "shared", "oxiod")
-pytestmark = pytest.mark.skipif(not os.path.isdir(OXIOD), reason="../shared/oxiod not present")
+OXIOD = os.environ.get("OXIOD_DIR", "")
+pytestmark = pytest.mark.skipif(not os.path.isdir(OXIOD), reason="OXIOD_DIR is not set to a copy of OxIOD")
 
 
 @pytest.mark.parametrize("sequence", ["handheld_data1_seq2", "large_scale_floor1_seq1"])

@@ -31,7 +31,7 @@ def test_shipped_model_loads_and_runs(name):
 @pytest.mark.skipif("heading" not in SHIPPED, reason="no heading model shipped")
 def test_shipped_heading_is_on_by_default_and_off_when_asked(sim_files, tmp_path):
     """The body-heading network retrained on the fixed simulator passed its rule
-    (models/notes/heading_real_walks.md): `ronin predict` writes its heading unless --no-heading."""
+    `ronin predict` writes its heading unless --no-heading."""
     import pandas as pd
     from click.testing import CliRunner
 

@@ -28,7 +28,7 @@ class RoninGroup(click.Group):
             raise click.ClickException(str(exc)) from None
 
 
-@click.group(cls=RoninGroup, context_settings={"help_option_names": ["-h", "--help"]})
+@click.group(cls=RoninGroup, context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 110})
 @click.version_option(__version__, prog_name="ronin")
 def cli() -> None:
     """RoNIN inertial navigation: where a person walked, from their phone's IMU alone.

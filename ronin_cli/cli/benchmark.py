@@ -34,7 +34,7 @@ def benchmark(gt_root, groups, methods, out_dir, align, orientation, sync_gt, re
     """The paper's Table 2 on any dataset: every method on every sequence of each group.
 
     \b
-      ronin benchmark --gt ../shared/oxiod --group val=../shared/oxiod/splits/val.txt -o bench/
+      ronin benchmark --gt $OXIOD_DIR --group val=$OXIOD_DIR/splits/val.txt -o bench/
       ronin benchmark --gt DIR --group seen=seen.txt --group unseen=unseen.txt --jobs 2 -o out/
 
     ATE / RTE in metres (component RMS, the paper's definition) per method and group, mean and

@@ -63,47 +63,30 @@ def _format_means(by_method: dict) -> str:
 @click.command()
 @click.argument("pred", required=False, type=click.Path())
 @click.option("--gt", "gt_path", required=True, type=click.Path(),
-              help="Ground truth: a time_s,x_m,y_m CSV, a RoNIN data.hdf5 with pose/, an OxIOD "
-                   "sequence; with --list, the dataset folder.")
+              help="Ground truth (CSV, HDF5, OxIOD, TUM, GPS...; docs/formats.md); with --list, the dataset folder.")
 @click.option("--list", "list_path", type=click.Path(), default=None,
-              help="Dataset mode: evaluate every sequence named in this file (one per line) under --gt.")
+              help="Evaluate every sequence this file names (one per line) under --gt.")
 @click.option("--align", type=click.Choice(ALIGN_MODES), default="first5m", show_default=True,
-              help="Rigid 2-D alignment before scoring: first5m = on the first >=5 s and >=5 m of "
-                   "travel; first5 = first 5 s (the paper's baselines); full = whole trajectory; "
-                   "none = only the start point is matched.")
+              help="Alignment before scoring: first 5 s and 5 m, first 5 s, whole walk, start point only.")
 @click.option("--json", "json_path", type=click.Path(), default=None, help="Write the metrics as JSON.")
 @click.option("--report", "report_dir", type=click.Path(), default=None,
-              help="Write plots to this folder: per sequence trajectory + error, and the ratio of "
-                   "sequences under ATE/RTE thresholds.")
+              help="Write plots to this folder (per sequence, and the threshold ratios).")
 @click.option("--sync-gt", is_flag=True,
-              help="Re-pair a ground truth whose clock lags the IMU: the lag is measured from the "
-                   "turns both see (yaw-rate cross-correlation) and removed when it is 0.5 s or "
-                   "more. Without it such a lag is only reported. Needs a log that carries its "
-                   "ground truth (OxIOD folder, RoNIN HDF5).")
+              help="Remove a ground-truth clock lag of 0.5 s or more, measured from the turns.")
 @click.option("--gps-max-accuracy", type=click.FloatRange(min=0, min_open=True), default=20.0,
-              show_default=True, help="GPS ground truth (Location.csv): drop fixes whose horizontal "
-                                      "accuracy is worse than this many metres.")
+              show_default=True, help="Drop GPS fixes less accurate than this (m).")
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
 @executor_options
 @predict_options
 def evaluate(pred, gt_path, list_path, align, json_path, report_dir, sync_gt, gps_max_accuracy, quiet, jobs,
              scheduler, model, methods, fmt, orientation, stride, threads, max_gap_s, heading_flag, heading_model,
              direction_span_s, speed_floor):
-    """Score trajectories against ground truth with the paper's metrics.
+    """Score trajectories against ground truth with the paper's metrics (docs/metrics.md).
 
     \b
-    PRED is a trajectory CSV from `ronin predict`, or an IMU log (then it is predicted first).
-    Without PRED, --gt must hold IMU and ground truth (RoNIN HDF5, OxIOD sequence folder).
-    ATE: RMS position error (m) over x and y components, the paper's figure; APE: RMS of the
-    error distance (= ATE * sqrt 2), what evo_ape reports as its RMSE. RTE / RTEd: the same over
-    every 60 s window (end-point error scaled to 60 s for shorter sequences). length / pred: the
-    ground truth's and the prediction's path lengths (m). A sparse ground truth (waypoints, GPS)
-    is scored at its own times.
-    With a ground-truth body heading: hdg MAE is the heading network's mean angle error (deg),
-    its heading rotated into the ground-truth world by the yaw the recording states (info.json
-    yaw_offset_rad) or else by the trajectory alignment's rotation; dev MAE is the paper's
-    baseline, the device heading aligned to the body heading on the first 5 s. The JSON also
-    has the MSE of (sin, cos).
+    PRED: a trajectory from `ronin predict`, or an IMU log (predicted first). Without PRED,
+    --gt holds both (RoNIN HDF5, OxIOD folder). ATE / RTE (m): the paper's component RMS
+    over the whole walk / every 60 s; APE / RTEd: the same as distances (evo's RMSE).
     """
     from ronin_cli import evaluate as ev
     from ronin_cli.io.writers import check_output_path

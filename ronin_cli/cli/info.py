@@ -23,7 +23,8 @@ APP_FORMATS = ("sensor-logger", "phyphox", "sensorlog", "getsensordata")   # rec
               help="A log's longest gap between samples (s) that is interpolated.")
 @merge_columns
 def info(model, fmt, max_gap_s):
-    """Show what the ONNX model MODEL says about itself (its ronin.* metadata), or what the
+    """Show what the ONNX model MODEL says about itself (its card's key facts and its ronin.*
+    metadata), or what the
     readers make of the IMU log LOG: its format, clock and rate, sensors, which orientation
     --orientation auto would use and why, its ground truth and the reader's notes."""
     from ronin_cli.shipped import available_models
@@ -51,6 +52,11 @@ def info(model, fmt, max_gap_s):
     loaded = load_model(resolve_model(model))
     session = loaded.session
     click.echo(f"model: {loaded.info.path}")
+    from ronin_cli.model_card import key_facts
+
+    for line in key_facts(loaded.info.path):
+        click.echo(line)
+    click.echo("metadata:")
     for key, value in sorted(loaded.info.metadata.items()):
         click.echo(f"  {key}: {value}")
     for i in session.get_inputs():

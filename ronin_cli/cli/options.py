@@ -46,14 +46,7 @@ def check_max_gap(max_gap_s: float) -> None:
         raise click.BadParameter(f"must be a positive number of seconds, got {max_gap_s}", param_hint="--max-gap")
 
 
-COLUMNS_HELP = ("Read a CSV log of any layout by this column map instead of detecting its format: "
-                "per quantity its columns (header names, or #N positions in a file without a header; a "
-                "leading - negates an axis) and unit after a colon, quantities separated by ';'. "
-                "time=COL[:s|ms|us|ns|datetime]; gyro=X,Y,Z[:rad/s|deg/s] (or gyro_raw=... for an "
-                "uncalibrated gyro: its bias is measured where the phone lies still and removed); "
-                "acc=X,Y,Z[:m/s2|g] (device axes, gravity included, +9.8 up at rest); optional quat=W,X,Y,Z "
-                "and mag=X,Y,Z[:uT|nT|G]. "
-                "E.g. 'time=ts:ms; gyro=gx,gy,gz:deg/s; acc=-ax,-ay,-az:g'.")
+COLUMNS_HELP = "Read any CSV by a column map, e.g. 'time=ts:ms; gyro=gx,gy,gz:deg/s; acc=ax,ay,az:g' (docs/formats.md)."
 
 
 def merge_columns(func):
@@ -75,47 +68,30 @@ def predict_options(func):
     func = merge_columns(func)
     options = [
         click.option("--model", "model", default=None, metavar="NAME|PATH",
-                     help="A shipped model (resnet, resnet_int8, resnet_light, lstm, tcn, ionet, ridi) or an "
-                          ".onnx file. Implies --method model."),
+                     help="A shipped model (resnet, resnet_int8, resnet_light, lstm, tcn, ionet, ridi) or .onnx."),
         click.option("--method", "methods", multiple=True, type=click.Choice(METHODS),
-                     help="model (a RoNIN network), pdr (step counting, 0.67 m/step) or ndi (naive "
-                          "double integration). Default: the shipped ResNet when present, else pdr."),
-        click.option("--format", "fmt", type=click.Choice(LOG_FORMATS), default=None,
-                     help="Input log format (default: detected from the content)."),
+                     help="model (a network), pdr (steps) or ndi. Default: the shipped ResNet, else pdr."),
+        click.option("--format", "fmt", type=click.Choice(LOG_FORMATS), default=None, metavar="FORMAT",
+                     help="Input format (default: detected)."),
         click.option("--columns", "columns", default=None, metavar="MAP", help=COLUMNS_HELP),
         click.option("--orientation", type=click.Choice(ORIENTATIONS), default="auto", show_default=True,
-                     help="Device orientation: the log's own, or estimated by an AHRS from gyro + "
-                          "accelerometer (ahrs) and magnetometer (ahrs-mag). auto = the log's own "
-                          "while its yaw follows its own gyro (within 0.5 deg/s RMS), else the AHRS "
-                          "without magnetometer; the output's notes say which and why."),
+                     help="The log's own, an AHRS (+ magnetometer), or auto (docs/orientation.md)."),
         click.option("--stride", type=click.IntRange(min=1, max=100_000), default=None,
-                     help="Frames between model windows (default: the model's own)."),
+                     help="Frames between windows (default: the model's)."),
         click.option("--threads", type=click.IntRange(min=1, max=64), default=None,
                      help="onnxruntime threads (default: all cores)."),
         click.option("--max-gap", "max_gap_s", type=float, default=1.0, show_default=True,
-                     help="Longest gap between samples (s) that is interpolated; longer is an error."),
+                     help="Longest gap interpolated (s); longer is an error."),
         click.option("--heading/--no-heading", "heading_flag", default=None,
-                     help="Estimate the body heading (heading_rad, rad, same world frame) with the "
-                          "heading network (trained on simulated walks only; within 90 deg of the walking "
-                          "direction on 0.80-0.99 of the frames of 6 of OxIOD's 8 hand-held val walks, "
-                          "mostly backwards on the other two: models/notes/heading_real_walks.md). "
-                          "Default: on where a heading network is shipped; --heading-model implies it."),
+                     help="Add heading_rad from the body-heading network (default: on if shipped)."),
         click.option("--heading-model", default=None, metavar="NAME|PATH",
-                     help="The body-heading ONNX model (default: the shipped one)."),
+                     help="Another body-heading model."),
         click.option("--direction-span", "direction_span_s", type=click.FloatRange(min=0.0, max=3600.0),
                      default=None, metavar="SECONDS",
-                     help="A velocity network's walking direction: the device heading (turns at the "
-                          "gyro's rate) plus the network's offset from it averaged over this many "
-                          "seconds; 0 = the network's own direction. Default: the model's own "
-                          "(ronin.direction_span_s in its metadata, chosen on validation walks: 10 s "
-                          "for the shipped ResNets and LSTM, 0 for the TCN and RIDI; 0 where a "
-                          "model has none; models/notes/direction_fusion.md)."),
+                     help="Average the network's offset from the device heading over this span (s); 0 = off."),
         click.option("--speed-floor", "speed_floor", type=click.FloatRange(min=0.0, max=1.5), default=None,
                      metavar="RATIO",
-                     help="Where steps are steady (4 or more in 4 s, 0.3-1.2 s apart), raise a velocity "
-                          "network's speed to at least RATIO x the step speed (0.67 m x cadence), its "
-                          "direction kept; 0 = off. Default: the model's own (ronin.speed_floor; off "
-                          "where it has none; models/notes/speed_floor.md)."),
+                     help="Keep the speed at least RATIO x the step speed (docs/methods.md)."),
     ]
     for option in reversed(options):
         func = option(func)
@@ -129,7 +105,7 @@ def heading_choice(flag: bool | None, heading_model: str | None) -> str:
         return heading_model
     if flag is False:
         return "off"
-    if flag is None:  # on where one is shipped (models/notes/heading_real_walks.md: its rule, session 16)
+    if flag is None:  # on where one is shipped
         return "auto"
     if shipped_model_path(HEADING_MODEL) is None:
         raise RoninError("no heading model is shipped", hint="Pass one with --heading-model PATH")
@@ -150,11 +126,9 @@ def predict_configs(model, methods, orientation, stride, threads, start=(0.0, 0.
 def executor_options(func):
     options = [
         click.option("--jobs", type=click.IntRange(min=1, max=256), default=1, show_default=True,
-                     help="Local worker processes (each runs one sequence at a time, one thread)."),
+                     help="Worker processes (one sequence each at a time)."),
         click.option("--scheduler", default=None, metavar="ADDRESS",
-                     help="Run on a Dask distributed cluster instead: its scheduler's address "
-                          "(tcp://host:8786), or local:N for a local cluster of N workers. Workers "
-                          "need ronin-inertial installed and the data at the same paths."),
+                     help="A Dask scheduler (tcp://host:8786) or local:N instead (docs/batch.md)."),
     ]
     for option in reversed(options):
         func = option(func)

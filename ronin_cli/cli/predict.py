@@ -23,36 +23,25 @@ from ronin_cli.errors import RoninError
 @click.command()
 @click.argument("logs", nargs=-1, required=True, type=click.Path())
 @click.option("-o", "--output", required=True, type=click.Path(),
-              help="Trajectory file to write; '-' writes to stdout. With several LOGS: a folder "
-                   "(created), one NAME.csv (or .tum) per log.")
+              help="Trajectory file ('-': stdout); with several LOGS a folder, one file per log.")
 @click.option("--output-format", type=click.Choice(["csv", "tum"]), default=None,
-              help="csv: time_s,x_m,y_m,vx_m_s,vy_m_s; tum: 't x y z qx qy qz qw' for evo. "
-                   "Default: tum for a .tum/.txt output, else csv.")
+              help="csv, or tum ('t x y z qx qy qz qw', for evo). Default: from the suffix.")
 @click.option("--start", default="0,0", show_default=True, help="First position X,Y in metres.")
 @click.option("--plot", "plot_path", type=click.Path(), default=None, help="Also draw the trajectory (PNG).")
 @click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors.")
 @click.option("--chunked", is_flag=True,
-              help="Read a ronin CSV log block by block and write the trajectory as it goes: constant "
-                   "memory for logs of any length (a model, no heading; orientation auto is judged on "
-                   "the first minute).")
+              help="Constant memory for a ronin CSV of any length (a model, no heading).")
 @executor_options
 @predict_options
 def predict(logs, output, output_format, start, plot_path, quiet, chunked, jobs, scheduler, model, methods, fmt,
             orientation, stride, threads, max_gap_s, heading_flag, heading_model, direction_span_s, speed_floor):
-    """Predict the trajectory of each IMU log in LOGS.
-
-    A log is a ronin CSV, a RoNIN data.hdf5 (or its folder), an OxIOD imuN.csv (or its folder),
-    a phone app's export (Sensor Logger zip, folder, JSON or SQLite; phyphox; GetSensorData;
-    SensorLog), or any other CSV read by a --columns map. The trajectory has one row per frame
-    at the model's rate (the log's own rate for pdr/ndi).
+    """Predict the trajectory of each IMU log in LOGS (a phone app's export, a ronin CSV, a
+    RoNIN HDF5, an OxIOD sequence, or any CSV by --columns; docs/formats.md).
 
     \b
-    Input units and frames: gyro rad/s, acceleration m/s^2 with gravity, device frame.
-    Output: time_s (s, the log's clock), x_m, y_m (m) and vx_m_s, vy_m_s (m/s) in the
-    gravity-aligned world frame of the device orientation (z up, yaw arbitrary: only
-    relative headings are meaningful), starting at --start.
-    \b
-    Many logs: ronin predict a.csv b.csv c.csv -o out/ --jobs 2
+    Input: gyro rad/s, acceleration m/s^2 with gravity, device frame.
+    Output: time_s (s, the log's clock), x_m, y_m (m), vx_m_s, vy_m_s (m/s) in the
+    gravity-aligned world frame of the phone's orientation (yaw arbitrary), from --start.
     """
     if len(methods) > 1:
         raise click.BadParameter("predict takes one --method", param_hint="--method")
