@@ -1,6 +1,6 @@
 """Training throughput: a step with data loading vs the same step on a batch already in memory.
 
-    python benchmarks/bench_training.py [--arch resnet] [--steps 30] [--config configs/resnet_oxiod.toml]
+    python benchmarks/bench_training.py [--arch resnet] [--steps 30] [--config configs/resnet.toml]
         [--precision fp32|bf16|both]
 
 "with data" = draw window starts, gather the windows from the strided view, build targets,

@@ -1,6 +1,6 @@
 """The label synchronisation of every training/validation sequence, as a markdown section.
 
-    python benchmarks/label_sync_table.py --config configs/resnet_oxiod_dh.toml --out runs/ship/label_sync.md
+    python benchmarks/label_sync_table.py --config configs/resnet.toml --out runs/label_sync.md
 
 Reads the prepared sequences (the training cache, prepared on a miss) and lists per sequence the
 ground-truth lag measured from the turns, the refinement against the accelerometer, the

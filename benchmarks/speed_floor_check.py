@@ -3,8 +3,8 @@
     python benchmarks/speed_floor_check.py --model runs/rule_s14/floor075.onnx [--list $OXIOD_DIR/splits/val.txt]
 
 Runs ``ronin predict``'s library path on each walk of the list with the model's own settings and
-reads the fraction from the prediction's note. Clause (f) of ``models/notes/speed_floor.md``: on
-the OxIOD validation walks at most 15 % of the frames.
+reads the fraction from the prediction's note (on OxIOD's validation walks a ratio of 0.75 raises
+11 % of the frames).
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """How fast can a velocity model say a person walks? Its speed on validation windows replayed faster.
 
     python benchmarks/speed_response.py --model resnet [--model runs/x.onnx] \
-        [--config configs/resnet_oxiod_dh_drop.toml] [--speeds 0.75,1,1.25,1.5,1.75,2] [--out runs/speed.json]
+        [--config configs/resnet.toml] [--speeds 0.75,1,1.25,1.5,1.75,2] [--out runs/speed.json]
 
 Each OxIOD validation window (every 50 frames, the training's data pipeline, from the dataset
 and window named in ``--config``, in the frame the model's metadata names) is replayed s times
@@ -63,7 +63,7 @@ def speed_response(model_path: str, bank: WindowBank, speeds: list[float], strid
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--model", action="append", required=True, help="shipped name or ONNX path (repeat)")
-    ap.add_argument("--config", default="configs/resnet_oxiod_dh_drop.toml",
+    ap.add_argument("--config", default="configs/resnet.toml",
                     help="a training config naming the dataset, its val list, window and frame")
     ap.add_argument("--speeds", default="0.75,1,1.25,1.5,1.75,2")
     ap.add_argument("--out", default=None, help="also write the rows as JSON")

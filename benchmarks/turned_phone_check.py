@@ -15,8 +15,7 @@ re-expressed in the turned device frame (``v' = C^T v``) and the attitude compos
 unchanged). A network in the paper's frame (HACF) sees identical inputs at every angle; one in the
 device-heading frame sees its heading off by about the angle (exactly, for a phone lying flat), as
 in a pocket or a bag. Scored as ``ronin evaluate`` scores (first5m alignment, orientation auto,
-the default ``--direction-span``; ``--direction-span 0`` for the network's own direction, as the
-session-7 tables in ``models/notes/turned_phone.md`` were measured).
+the default ``--direction-span``; ``--direction-span 0`` for the network's own direction).
 """
 
 from __future__ import annotations
@@ -64,7 +63,7 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--out", default="runs/turned_phone.json")
     ap.add_argument("--direction-span", type=float, default=None,
-                    help="seconds (core.direction); 0 = the network's own direction (session 7's tables); "
+                    help="seconds (core.direction); 0 = the network's own direction; "
                          "default: each model's own (its metadata)")
     args = ap.parse_args()
     angles = [float(a) for a in args.angles.split(",")]

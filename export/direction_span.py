@@ -4,7 +4,7 @@
 
 Writes ``ronin.direction_span_s`` (seconds; 0 = the network's own direction) into the model's
 ``metadata_props``, which the runtime uses when ``--direction-span`` is not given
-(``ronin_cli.core.direction``; the choice per model: ``models/notes/direction_fusion.md``). The
+(``ronin_cli.core.direction``; docs/methods.md; measured with ``benchmarks/direction_fusion_check.py``). The
 graph is not touched. ``--mobile`` re-writes the ``.ort`` beside it from the updated file.
 ``ronin export --direction-span`` sets the same key at export.
 """

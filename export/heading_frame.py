@@ -5,7 +5,7 @@
 The two frames feed a network the same windows except where the phone lies face down (a window's
 mean ``x^2 + y^2`` over ``core.input_frames.FACE_DOWN_ABOVE``, tilt over 120 deg), where the plain device
 heading is noise and the flipped one is used; a network trained in one runs in the other unchanged
-everywhere else (``models/notes/face_down.md``). Writes ``ronin.frame`` into the model's
+everywhere else (docs/methods.md). Writes ``ronin.frame`` into the model's
 ``metadata_props``; the graph is not touched. ``--mobile`` re-writes the ``.ort`` beside it.
 """
 

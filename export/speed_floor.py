@@ -4,7 +4,7 @@
 
 Writes ``ronin.speed_floor`` (a fraction of the step speed; 0 = off) into the model's
 ``metadata_props``, which the runtime uses when ``--speed-floor`` is not given
-(``ronin_cli.core.speed_floor``; ``models/notes/speed_floor.md``). The graph is not touched.
+(``ronin_cli.core.speed_floor``; docs/methods.md). The graph is not touched.
 ``--mobile`` re-writes the ``.ort`` beside it from the updated file.
 """
 

@@ -1,4 +1,4 @@
-"""Nothing lost, nothing silently wrong (issue 10): one regression test per class of bad input,
+"""Nothing lost, nothing silently wrong: one regression test per class of bad input,
 and property-based tests of the readers and the window runner."""
 
 import json

@@ -59,12 +59,12 @@ def test_walk_is_plausible(sim_sequence):
 
 def test_output_for_a_seed_is_pinned():
     """Refactors of the simulator must not change what a seed produces (values computed before
-    the writer moved into io/, and again after session 15's surge fix; compared with a relative
+    the writer moved into io/, and again after the surge fix of 0.1.0; compared with a relative
     tolerance, since the last bits of vectorised trigonometry differ between CPUs)."""
     from ronin_cli.simulate import SimConfig, simulate_walk
 
     seq = simulate_walk(SimConfig(duration_s=30.0, rate_hz=100.0, seed=0))
-    # (re-pinned in session 15 for the intended change of the body's surge: acc and body_pos only)
+    # (re-pinned once, for the intended change of the body's surge: acc and body_pos only)
     pinned = {"gyro_rad_s": (288.166069468112, 5788.848894517167), "acc_m_s2": (30357.610803704305, 32416.856725341808),
               "game_rv_wxyz": (1297.2561724006273, 5514.5624905071545),
               "body_pos_m": (38961.55408742894, 49211.06601489408),
@@ -110,8 +110,8 @@ def test_the_body_surges_like_an_inverted_pendulum(seed):
     """Walking, the body is slowest at the top of its bounce, so its forward acceleration leads its
     vertical acceleration by about a quarter step; on OxIOD's real walks it leads by 0.06-0.22 s
     (``benchmarks/gait_phase.py``: 40 of the 50 training walks, 6 of the 8 validation walks).
-    Before session 15 the simulator's surge was reversed (the vertical led by ~0.1 s), and networks
-    trained on real walks read its walks as backwards."""
+    With the surge reversed (the vertical leading by ~0.1 s), networks trained on real walks read
+    the simulator's walks as backwards."""
     from ronin_cli.simulate import SimConfig, simulate_walk
 
     seq = simulate_walk(SimConfig(duration_s=90.0, rate_hz=100.0, seed=seed, placements=("body",)))

@@ -1,7 +1,7 @@
 """Average the weights of several checkpoints of one run (stochastic weight averaging) or of one
 fine-tuning path (a network and the one it was fine-tuned from).
 
-    python -m ronin_training.average runs/resnet_oxiod_ft/epoch_00{4,5,6,7,8,9}.pt -o runs/resnet_oxiod_ft/swa.pt
+    python -m ronin_training.average runs/resnet/settle/epoch_00{4,5,6,7}.pt -o runs/resnet/settle/swa.pt
 
 Weights are averaged element-wise; batch-norm statistics of averaged weights are not the average
 of the statistics, so they are re-estimated with forward passes over training windows (no

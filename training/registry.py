@@ -67,7 +67,7 @@ def _lstm_window_mean(state, config):
     """The trained LSTM with its integration layer: (B, 6, T) -> (B, 2), the mean of its T per-frame
     vectors. The latent velocity loss trains exactly that mean (over 400 frames); on OxIOD val the
     last quarter's per-frame vectors, which a per-frame reading integrates, have 3.4x the mean's
-    squared error (models/notes/lstm_dh.md)."""
+    squared error."""
     from ronin_training.models import RoninLSTM, WindowMeanOutput
 
     net = RoninLSTM(config)

@@ -6,7 +6,7 @@ network's estimate of it is noisy (12-24 deg RMS in the hand on OxIOD). ``fuse_d
 the network's speed and takes the direction from the device heading (turns at the gyro's rate)
 plus the network's offset averaged over ``span_s`` seconds, each frame weighted by the network's
 speed: a complementary filter, the gyro for fast changes of direction, the network for slow ones.
-Measurements and the choice of the default span: ``models/notes/direction_fusion.md``.
+How the span is measured: ``benchmarks/direction_fusion_check.py`` (docs/methods.md).
 """
 
 from __future__ import annotations

@@ -76,7 +76,7 @@ HEADING_FRAMES = (Frame.DEVICE_HEADING, Frame.DEVICE_HEADING_FLIP)
 # device_heading_flip takes the flipped heading where a span's mean x^2 + y^2 (sin^2 of half the
 # tilt) is over this: tilt over 120 deg. Not 0.5 (90 deg): phones held upright sit at 90-100 deg,
 # and where they are also rolled the two headings differ, so their windows would jump between
-# them. OxIOD's training windows never exceed 0.73 (models/notes/face_down.md).
+# them. OxIOD's training windows never exceed 0.73.
 FACE_DOWN_ABOVE = 0.75
 
 

@@ -4,7 +4,7 @@ Where a walker takes steady steps (at least ``min_steps`` within ``window_s``, e
 ``min_interval_s``-``max_interval_s``) the floor is ``ratio x step_length_m x cadence``; elsewhere
 (standing, fidgeting, a trolley) there is none. A velocity whose speed, averaged over the same
 window, is under the floor is scaled up to it (at most ``max_scale`` times), its direction kept.
-Measured and chosen in ``models/notes/speed_floor.md``; a model records its ratio in
+Off by default (docs/methods.md says why); a model records its ratio in
 ``ronin.speed_floor`` (0 or absent: off).
 """
 

@@ -42,8 +42,7 @@ def placement_pose(name: str, rng, body_xy, chest_z, heading, phase, gait, subje
         hand_yaw = (rng.normal(0.0, np.radians(15.0)) + wander(rng, n, np.radians(15.0), 3.0, rate)
                     + np.radians(3.0) * np.sin(stride) * gait)
         rel = about(2, -np.pi / 2 + hand_yaw) * about(0, tilt) * about(2, grip)
-        # the hand follows the chest's surge and bounce, lagging a little (before session 15 its
-        # forward term was +0.01 sin(phase), twice the chest's surge and reversed)
+        # the hand follows the chest's surge and bounce, lagging a little
         pos = at(0.3 - 0.003 * np.sin(phase) * gait, -0.05 + zeros, -0.25 + 0.005 * np.cos(phase) * gait)
     elif name == "swing":
         side = rng.choice([-1.0, 1.0])

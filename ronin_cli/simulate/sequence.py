@@ -40,8 +40,8 @@ def simulate_walk(config: SimConfig = DEFAULT_CONFIG) -> SimSequence:
     left = np.stack([-np.sin(heading), np.cos(heading)], 1)
     # Inverted pendulum: the body is slowest at the top of its bounce (phase 0) and fastest at the
     # bottom, so its forward offset is -sin(phase); the forward acceleration then leads the vertical
-    # by a quarter step, as on OxIOD's real walks (+1.4 rad measured). Until session 15 this was
-    # +sin(phase + 0.5), the surge reversed: networks trained on real walks read it as walking backwards.
+    # by a quarter step, as on OxIOD's real walks (+1.4 rad measured). With the sign reversed the
+    # walks look played backwards, and networks trained on real walks read them as walking backwards.
     chest_xy = (body_xy - (0.3 * subject.bounce_m * gait * np.sin(phase))[:, None] * fwd
                 + (subject.sway_m * gait * np.sin(phase / 2))[:, None] * left)
 
