@@ -67,6 +67,7 @@ class LogFormat(Choice):
     PHYPHOX = "phyphox"
     GETSENSORDATA = "getsensordata"
     SENSORLOG = "sensorlog"
+    INDOOR_LOCATION = "indoor-location"
 
 
 class Placement(Choice):

@@ -11,6 +11,7 @@ from ronin_cli.cli.evaluate import evaluate
 from ronin_cli.cli.export import export_command
 from ronin_cli.cli.info import info
 from ronin_cli.cli.predict import predict
+from ronin_cli.cli.prepare import prepare
 from ronin_cli.cli.simulate import simulate
 from ronin_cli.cli.stream import stream
 from ronin_cli.cli.train import train
@@ -43,6 +44,7 @@ def cli() -> None:
       ronin stream log.csv                           positions as the samples arrive
       ronin verify resnet                            a model against its golden vectors
       ronin simulate -o out/                         a synthetic walk
+      ronin prepare indoor-location REPO -o data/    a public dataset, ready to evaluate
       ronin train --config configs/resnet.toml       train a network (PyTorch)
       ronin export run/best.pt -o model.onnx         checkpoint -> ONNX (PyTorch)
 
@@ -50,7 +52,7 @@ def cli() -> None:
     """
 
 
-for command in (predict, evaluate, info, simulate, train, benchmark, stream, verify, export_command):
+for command in (predict, evaluate, info, simulate, prepare, train, benchmark, stream, verify, export_command):
     cli.add_command(command)
 
 

@@ -15,6 +15,8 @@ from ronin_cli.errors import RoninError
 from ronin_cli.imulog import GroundTruth, ImuLog
 from ronin_cli.io.getsensordata import looks_like_getsensordata, read_getsensordata, waypoints
 from ronin_cli.io.gps import DEFAULT_MAX_ACCURACY_M, read_location_csv
+from ronin_cli.io.indoor_location import looks_like_indoor_location, read_indoor_location
+from ronin_cli.io.indoor_location import waypoints as indoor_waypoints
 from ronin_cli.io.mapped_csv import PREFIX as COLUMNS_PREFIX
 from ronin_cli.io.mapped_csv import read_mapped_csv
 from ronin_cli.io.oxiod import read_oxiod, read_oxiod_ground_truth
@@ -35,13 +37,15 @@ from ronin_cli.io.validate import validate_log
 
 READERS = {"ronin-csv": read_ronin_csv, "ronin-hdf5": read_ronin_hdf5, "oxiod": read_oxiod,
            "sensor-logger": read_sensor_logger, "phyphox": read_phyphox,
-           "getsensordata": read_getsensordata, "sensorlog": read_sensorlog}
+           "getsensordata": read_getsensordata, "sensorlog": read_sensorlog,
+           "indoor-location": read_indoor_location}
 LOG_FORMATS = tuple(READERS)
 assert LOG_FORMATS == _CHOICES, "ronin_cli.choices.LogFormat must list every reader"
 SUPPORTED = ("ronin CSV (header time_s,gyro_x,...,acc_z[,qw,qx,qy,qz]), RoNIN HDF5 (data.hdf5), "
              "OxIOD (imuN.csv or its folder), Sensor Logger (export folder, .zip, JSON or SQLite) or phyphox "
              "(export folder or .zip), "
-             "GetSensorData (logfile .txt), SensorLog (iOS app, its CSV export)")
+             "GetSensorData (logfile .txt), SensorLog (iOS app, its CSV export), Indoor Location "
+             "Competition 2.0 (path_data_files/*.txt)")
 
 
 def detect_format(path: str) -> str:
@@ -66,6 +70,8 @@ def detect_format(path: str) -> str:
         return "ronin-hdf5"
     if looks_like_getsensordata(path):
         return "getsensordata"
+    if looks_like_indoor_location(path):
+        return "indoor-location"
     if looks_like_sensor_logger_export(path):
         return "sensor-logger"
     if magic[:6] == b"SQLite":
@@ -166,7 +172,8 @@ def read_ground_truth(path: str, gps_max_accuracy_m: float = DEFAULT_MAX_ACCURAC
     Accepts a ground-truth CSV (``time_s,x_m,y_m[,z_m]``), a TUM or EuRoC trajectory, an app's GPS
     ``Location.csv`` (Sensor Logger, phyphox: local east-north metres, fixes worse than
     ``gps_max_accuracy_m`` dropped), a SensorLog export (its location columns, the same rule), a
-    GetSensorData logfile (its POSI waypoints), a RoNIN HDF5 file or folder with ``pose/``, an
+    GetSensorData logfile (its POSI waypoints), an Indoor Location Competition trace (its
+    TYPE_WAYPOINT lines), a RoNIN HDF5 file or folder with ``pose/``, an
     OxIOD sequence folder, or an OxIOD ``viN/tangoN/handN.csv`` (on the clock of the ``imuN.csv``
     beside it, when there is one).
     """
@@ -183,6 +190,8 @@ def read_ground_truth(path: str, gps_max_accuracy_m: float = DEFAULT_MAX_ACCURAC
         if not is_hdf5:
             if looks_like_getsensordata(path):
                 return waypoints(path)
+            if looks_like_indoor_location(path):
+                return indoor_waypoints(path)
             if looks_like_euroc(path):
                 return read_euroc(path)
             if looks_like_tum(path):
