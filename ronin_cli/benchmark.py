@@ -171,8 +171,9 @@ class BenchmarkResult:
 
 
 def summarise(result: BenchmarkResult) -> dict:
-    """Per group, per method: mean and median ATE / RTE over the sequences it scored, the count,
-    the failures; and heading scores where there are any."""
+    """Per group, per method: mean and median ATE / RTE over the sequences it scored, the median
+    ratio of predicted to true path length, the count, the failures; and heading scores where
+    there are any."""
     out: dict = {}
     for group, names in result.groups.items():
         out[group] = {}
@@ -185,6 +186,8 @@ def summarise(result: BenchmarkResult) -> dict:
                 values = [r[key] for r in ok]
                 entry[f"{key}_mean"] = float(np.mean(values)) if values else None
                 entry[f"{key}_median"] = float(np.median(values)) if values else None
+            ratios = [r["length_ratio"] for r in ok if r.get("length_ratio") is not None]
+            entry["length_ratio_median"] = float(np.median(ratios)) if ratios else None
             for key in ("heading_mse", "heading_mae_deg", "baseline_heading_mse", "baseline_heading_mae_deg"):
                 values = [r[key] for r in ok if r.get(key) is not None]
                 if values:
@@ -275,10 +278,14 @@ def table_markdown(result: BenchmarkResult) -> str:
     for group, names in result.groups.items():
         per = result.summary[group]
         for key, label in (("ate_m_mean", "ATE mean"), ("ate_m_median", "ATE median"),
-                           ("rte_m_mean", "RTE mean"), ("rte_m_median", "RTE median")):
-            values = [per[m][key] for m in methods]
+                           ("rte_m_mean", "RTE mean"), ("rte_m_median", "RTE median"),
+                           ("length_ratio_median", "path length ratio (median)")):
+            values = [per[m].get(key) for m in methods]
             finite = [v for v in values if v is not None]
-            best = min(finite) if finite else None
+            if key == "length_ratio_median":   # best: nearest 1, predicted as long as the truth
+                best = min(finite, key=lambda v: abs(v - 1.0)) if finite else None
+            else:
+                best = min(finite) if finite else None
             cells = []
             for m, v in zip(methods, values):
                 text = _fmt(v)

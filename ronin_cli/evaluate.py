@@ -79,6 +79,7 @@ class SequenceResult:
     notes: tuple[str, ...]
     heading: HeadingMetrics | None = None
     pred_length_m: float | None = None   # the prediction's path length over the scored span
+    length_ratio: float | None = None    # predicted / true path length, like for like (``length_ratio``)
     gt_lag_s: float | None = None       # measured delay of the ground truth (reliable measurements only)
     gt_lag_removed: bool = False
 
@@ -89,6 +90,7 @@ class SequenceResult:
                "ate_dist_m": m["ate_dist_m"], "rte_dist_m": m["rte_dist_m"],
                "duration_s": m["duration_s"], "length_m": m["length_m"], "method": self.method,
                "ape_rmse_m": m["ate_dist_m"], "pred_length_m": self.pred_length_m,
+               "length_ratio": self.length_ratio,
                "alignment": self.alignment.describe(), "gt_lag_s": self.gt_lag_s,
                "gt_lag_removed": self.gt_lag_removed}
         if self.heading is not None:
@@ -113,6 +115,9 @@ class DatasetResult:
             values = [r[k] for r in rows if r.get(k) is not None]
             if values or k in keys[:6]:   # the position figures always, the others where present
                 out[k] = float(np.mean(values)) if values else float("nan")
+        ratios = [r["length_ratio"] for r in rows if r.get("length_ratio") is not None]
+        if ratios:
+            out["length_ratio_median"] = float(np.median(ratios))
         return out
 
     def to_json(self) -> dict:
@@ -163,7 +168,8 @@ def evaluate_trajectory(name: str, traj_time_s: np.ndarray, pred_xy_m: np.ndarra
         notes += _alignment_warnings(alignment, aligned, gt_xy, t)
         return SequenceResult(sequence=name, method=method, metrics=metrics, alignment=alignment, time_s=t,
                               pred_xy_m=aligned, gt_xy_m=gt_xy, notes=notes,
-                              pred_length_m=path_length(pred_xy_m[(traj_time_s >= t[0]) & (traj_time_s <= t[-1])]))
+                              pred_length_m=path_length(pred_xy_m[(traj_time_s >= t[0]) & (traj_time_s <= t[-1])]),
+                              length_ratio=length_ratio(aligned, gt_xy))
     inside = (traj_time_s >= gt_time[0]) & (traj_time_s <= gt_time[-1])
     if inside.sum() < 2 or np.ptp(traj_time_s[inside]) < MIN_OVERLAP_S:
         raise _no_overlap(traj_time_s, gt_time, name)
@@ -183,9 +189,23 @@ def evaluate_trajectory(name: str, traj_time_s: np.ndarray, pred_xy_m: np.ndarra
         heading = heading_metrics(t, gt_heading, None if heading_rad is None else heading_rad[inside],
                                   None if device_heading_rad is None else device_heading_rad[inside],
                                   to_gt, how)
+    grid = np.arange(t[0], t[-1] + 1e-9, LENGTH_STEP_S)
+    on_grid = [np.stack([np.interp(grid, t, xy[:, c]) for c in range(2)], axis=1) for xy in (aligned, gt_xy)]
     return SequenceResult(sequence=name, method=method, metrics=metrics, alignment=alignment,
                           time_s=t, pred_xy_m=aligned, gt_xy_m=gt_xy, notes=notes, heading=heading,
-                          pred_length_m=path_length(aligned))
+                          pred_length_m=path_length(aligned), length_ratio=length_ratio(*on_grid))
+
+
+LENGTH_STEP_S = 1.0   # path lengths for the ratio: positions a second apart (the sway within a step aside)
+
+
+def length_ratio(pred_xy_m: np.ndarray, gt_xy_m: np.ndarray) -> float | None:
+    """Predicted / true path length of two (N, 2) tracks sampled at the same times (a dense ground
+    truth every ``LENGTH_STEP_S``, a sparse one at its own times); None where the truth hardly moves."""
+    truth = path_length(gt_xy_m)
+    if truth < 1.0:
+        return None
+    return float(path_length(pred_xy_m) / truth)
 
 
 PARTIAL_OVERLAP = 0.9   # scored span under this fraction of either input's span: say so

@@ -216,9 +216,10 @@ def load_config(path: str | None = None, overrides: tuple[str, ...] = (), arch: 
     loaded = _read_tables(path)
     stages = loaded.pop("stage", [])
     loaded.pop("simulate", None)
+    loaded.pop("export", None)
     unknown = sorted(set(loaded) - set(tables))
     if unknown:
-        raise ConfigError(f"unknown table(s) {unknown} (data, model, optim, run, simulate, stage)", path=path)
+        raise ConfigError(f"unknown table(s) {unknown} (data, model, optim, run, simulate, export, stage)", path=path)
     for key, value in loaded.items():
         tables[key].update(value)
     if stage is not None:

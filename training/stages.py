@@ -8,7 +8,8 @@ overrides any keys in its own ``data`` / ``model`` / ``optim`` sub-tables. Stage
 ``run.out_dir/<name>``. ``[run] init`` names weights the first stage starts from. A ``[simulate]``
 table (``out_dir``, ``subjects``, ``minutes``, ``seed``, ``rate_hz``, optional ``placements``)
 describes simulated walks a stage mixes in: they are written first where that folder has no
-``train.txt`` yet.
+``train.txt`` yet. An ``[export]`` table (``stride``, ``direction_span_s``, ``frame``) says how the
+trained network is exported (``export_settings``; cross-validation exports each fold's model so).
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from ronin_training.config import TrainConfig, _read_tables, load_config
 
 TAKES = ("best", "last")
 SIMULATE_KEYS = ("out_dir", "subjects", "minutes", "seed", "rate_hz", "placements")
+EXPORT_KEYS = ("stride", "direction_span_s", "frame")
 
 
 @dataclass(frozen=True)
@@ -116,3 +118,46 @@ def handed_on(stage: Stage, best: str | None) -> str:
     if stage.take == "best":
         return best or os.path.join(stage.config.out_dir, "best.pt")
     return os.path.join(stage.config.out_dir, "latest.pt")
+
+
+@dataclass(frozen=True)
+class ExportSettings:
+    stride: int | None = None              # frames between windows stored in the model
+    direction_span_s: float | None = None  # ronin.direction_span_s
+    frame: str | None = None               # ronin.frame set after export (device_heading_flip)
+
+
+def export_settings(path: str) -> ExportSettings:
+    """The ``[export]`` table of the config at ``path`` (defaults where it has none)."""
+    table = _read_tables(path).get("export", {})
+    unknown = sorted(set(table) - set(EXPORT_KEYS))
+    if unknown:
+        raise ConfigError(f"[export]: unknown key(s) {unknown} (known: {', '.join(EXPORT_KEYS)})", path=path)
+    return ExportSettings(stride=table.get("stride"), direction_span_s=table.get("direction_span_s"),
+                          frame=table.get("frame"))
+
+
+def train_config_or_recipe(config_path: str, overrides: tuple[str, ...], log: Callable[[str], None],
+                           init: str | None = None, command: str | None = None,
+                           from_stage: str | None = None) -> str:
+    """Train what ``config_path`` describes (a staged recipe from ``from_stage`` on, a one-run
+    config, or RIDI) with ``overrides``; returns the checkpoint its last stage hands on (RIDI: its
+    ``ridi.npz``)."""
+    from ronin_training.registry import architecture
+
+    recipe = load_recipe(config_path, overrides)
+    if recipe is None:
+        config = load_config(config_path, overrides)
+        if architecture(config.model.arch).trainer == "sklearn":
+            from ronin_training.ridi import train_ridi
+
+            return train_ridi(config, log=log)
+        from ronin_training.train import train
+
+        return train(config, log=log, init=init, command=command).best_checkpoint
+    from ronin_training.train import train
+
+    def one_stage(config: TrainConfig, weights: str | None) -> str:
+        return train(config, log=log, init=weights, command=command).best_checkpoint
+
+    return run_recipe(recipe, one_stage, log, from_stage=from_stage, init=init)

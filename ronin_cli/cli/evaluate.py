@@ -24,7 +24,7 @@ def _format_table(results) -> str:
     with_heading = any(r.heading is not None for r in results)
     extra = f" {'hdg MAE':>8} {'dev MAE':>8}" if with_heading else ""
     header = (f"{'sequence':<32} {'method':<14} {'ATE m':>8} {'RTE m':>8} {'APE m':>8} "
-              f"{'RTEd m':>8} {'length m':>9} {'pred m':>8} {'dur s':>7}{extra}  alignment")
+              f"{'RTEd m':>8} {'length m':>9} {'pred m':>8} {'ratio':>6} {'dur s':>7}{extra}  alignment")
     lines = [header, "-" * len(header)]
     for r in results:
         m = r.metrics
@@ -34,8 +34,9 @@ def _format_table(results) -> str:
             cells = "".join(f" {v:8.1f}" if v is not None else f" {'-':>8}"
                             for v in ((h.mae_deg, h.baseline_mae_deg) if h else (None, None)))
         pred_len = f"{r.pred_length_m:8.1f}" if r.pred_length_m is not None else f"{'-':>8}"
+        ratio = f"{r.length_ratio:6.2f}" if r.length_ratio is not None else f"{'-':>6}"
         lines.append(f"{r.sequence[:32]:<32} {r.method[:14]:<14} {m.ate_m:8.2f} {m.rte_m:8.2f} "
-                     f"{m.ate_dist_m:8.2f} {m.rte_dist_m:8.2f} {m.length_m:9.1f} {pred_len} {m.duration_s:7.1f}"
+                     f"{m.ate_dist_m:8.2f} {m.rte_dist_m:8.2f} {m.length_m:9.1f} {pred_len} {ratio} {m.duration_s:7.1f}"
                      f"{cells}  {r.alignment.describe()}")
     return "\n".join(lines)
 
@@ -56,6 +57,7 @@ def _format_means(by_method: dict) -> str:
                      f"{mean['ate_m']:8.2f} {mean['rte_m']:8.2f} {mean['ate_dist_m']:8.2f} "
                      f"{mean['rte_dist_m']:8.2f} {mean['length_m']:9.1f} "
                      f"{mean['pred_length_m'] if 'pred_length_m' in mean else float('nan'):8.1f} "
+                     f"{mean.get('length_ratio_median', float('nan')):6.2f} "
                      f"{mean['duration_s']:7.1f}{cells}")
     return "\n".join(lines)
 

@@ -40,7 +40,12 @@ def _train_command(config_path, arch, overrides, resume, init_path) -> str:
               help="Start a new run from the weights of this checkpoint (fine-tuning).")
 @click.option("--from-stage", default=None, metavar="NAME",
               help="A staged recipe: begin at this stage (from --init, or the earlier stage's checkpoint).")
-def train(config_path, arch, overrides, resume, init_path, from_stage):
+@click.option("--folds", type=click.IntRange(min=2, max=20), default=None,
+              help="Cross-validate instead: K grouped folds of the config's train + val lists, one model "
+                   "per fold, scored on its held-out fold (docs/training.md).")
+@click.option("--fold", "only_folds", type=click.IntRange(min=0), multiple=True,
+              help="With --folds: run only this fold (repeatable; done folds are kept).")
+def train(config_path, arch, overrides, resume, init_path, from_stage, folds, only_folds):
     """Train a RoNIN network (PyTorch). Checkpoints, config.toml and log.csv go to run.out_dir.
 
     Runs unchanged under `torchrun --nproc_per_node N -m ronin_cli.cli train ...`
@@ -50,6 +55,11 @@ def train(config_path, arch, overrides, resume, init_path, from_stage):
     from ronin_training.registry import architecture
     from ronin_training.stages import load_recipe
 
+    if folds:
+        _crossval(config_path, arch, overrides, folds, only_folds)
+        return
+    if only_folds:
+        raise RoninError("--fold needs --folds K")
     recipe = load_recipe(config_path, tuple(overrides), arch) if config_path else None
     if recipe is not None:
         if resume:
@@ -81,22 +91,36 @@ def train(config_path, arch, overrides, resume, init_path, from_stage):
 
 
 def _train_recipe(recipe, config_path, arch, overrides, init_path, from_stage) -> None:
-    from ronin_training.stages import run_recipe
+    from ronin_training.stages import train_config_or_recipe
 
-    say = lambda msg: click.echo(msg, err=True)   # noqa: E731
     if any(architecture_trainer(s.config.model.arch) == "sklearn" for s in recipe.stages):
         raise RoninError("RIDI trains in one pass: it has no stages", path=config_path)
     require_torch("train")
-    from ronin_training.train import train as run_train
-
-    def one_stage(config, weights):
-        command = _train_command(config_path, arch, overrides, None, weights) + f" (stage {config.out_dir})"
-        return run_train(config, log=say, init=weights, command=command).best_checkpoint
-
-    click.echo(run_recipe(recipe, one_stage, say, from_stage=from_stage, init=init_path))
+    command = _train_command(config_path, arch, overrides, None, init_path)
+    click.echo(train_config_or_recipe(config_path, tuple(overrides), lambda msg: click.echo(msg, err=True),
+                                      init=init_path, command=command, from_stage=from_stage))
 
 
 def architecture_trainer(arch: str) -> str:
     from ronin_training.registry import architecture
 
     return architecture(arch).trainer
+
+
+def _crossval(config_path, arch, overrides, folds, only_folds) -> None:
+    if not config_path or arch:
+        raise RoninError("--folds cross-validates a config: give --config (and no --arch)")
+    require_torch("train")
+    from functools import partial
+
+    from ronin_training.crossval import evaluation_rows, run_crossval, table, train_and_export
+
+    def say(msg: str) -> None:
+        click.echo(msg, err=True)
+
+    def train_fold(fold_dir: str, fold_overrides: tuple[str, ...]) -> str:
+        return train_and_export(config_path, fold_dir, fold_overrides, say)
+
+    results = run_crossval(config_path, tuple(overrides), folds, train_fold, partial(evaluation_rows, threads=None),
+                           say, tuple(only_folds))
+    click.echo(table(results))

@@ -1,0 +1,76 @@
+"""Grouped cross-validation: folds keep a scenario, subject, device or floor on one side; each
+fold trains without its held-out sequences; the table states mean and spread; a run resumes."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import pytest
+
+from ronin_training.crossval import category_of, compare, group_of, inner_split, plan_folds, run_crossval
+
+OXIOD = (["handheld_data1_seq%d" % k for k in (2, 3, 4)] + ["large_scale_floor1_seq%d" % k for k in range(1, 11)]
+         + ["large_scale_floor4_seq%d" % k for k in range(1, 13)]
+         + ["multi_devices_iPhone_5_seq%d" % k for k in range(1, 7)] + ["multi_users_user2_seq%d" % k for k in range(6, 10)]
+         + ["pocket_data1_seq5", "test_multi-attachments_handbag", "trolley_data2_seq1", "running_data1_seq6"])
+
+
+def test_groups_and_categories():
+    assert group_of("large_scale_floor4_seq11") == "large_scale_floor4"
+    assert group_of("multi_users_user2_seq9") == "multi_users_user2"
+    assert group_of("site1_F2_5dd9e7d6c5b77e0006b17306.txt") == "site1_F2"
+    assert category_of("large_scale_floor1_seq3") == "office floors"
+    assert category_of("test_multi-attachments_handbag") == "bag"
+    assert category_of("multi_devices_nexus_5_seq2") == "other phones"
+    assert category_of("site2_B1_5dd9e7d6c5b77e0006b17306.txt") == "site2_B1"
+
+
+def test_folds_keep_every_group_on_one_side_and_cover_the_pool():
+    folds = plan_folds(OXIOD, 4)
+    assert sorted(n for f in folds for n in f) == sorted(OXIOD)
+    for i, fold in enumerate(folds):
+        others = {group_of(n) for j, f in enumerate(folds) if j != i for n in f}
+        assert not {group_of(n) for n in fold} & others
+    sizes = [len(f) for f in folds]
+    assert max(sizes) - min(sizes) <= 6
+    assert plan_folds(list(reversed(OXIOD)), 4) == folds   # the same folds whatever the order
+    train, val = inner_split(folds[1] + folds[2])
+    assert len(val) >= 2 and not set(train) & set(val)
+
+
+def test_crossval_trains_each_fold_without_its_held_out_walks_and_resumes(tmp_path):
+    (tmp_path / "train.txt").write_text("\n".join(OXIOD[:-6]) + "\n")
+    (tmp_path / "val.txt").write_text("\n".join(OXIOD[-6:]) + "\n")
+    config = tmp_path / "c.toml"
+    config.write_text(f'[run]\nout_dir = "{tmp_path / "run"}"\n[data]\nroot = "{tmp_path}"\n'
+                      f'train_list = "{tmp_path / "train.txt"}"\nval_list = "{tmp_path / "val.txt"}"\n')
+    trained = []
+
+    def train_fold(fold_dir, overrides):
+        listed = {k: v.strip('"') for k, v in (o.split("=", 1) for o in overrides)}
+        train = open(listed["data.train_list"]).read().split()
+        val = open(listed["data.val_list"]).read().split()
+        test = open(os.path.join(fold_dir, "test.txt")).read().split()
+        assert not set(test) & (set(train) | set(val))
+        assert listed["run.out_dir"].startswith(fold_dir)
+        trained.append(fold_dir)
+        return os.path.join(fold_dir, "model.onnx")
+
+    def evaluate_fold(model, root, names):
+        return [{"sequence": n, "method": m, "ate_m": 1.0 + 0.1 * len(n) % 3 + (m == "pdr"), "rte_m": 2.0,
+                 "length_ratio": 0.9} for n in names for m in ("model", "pdr")]
+
+    results = run_crossval(str(config), (), 3, train_fold, evaluate_fold, log=lambda _m: None)
+    assert len(trained) == 3
+    assert len(results["rows"]) == 2 * len(OXIOD)
+    summary = results["summary"]
+    assert summary["pdr"]["all"]["ate_m"]["mean"] == pytest.approx(summary["model"]["all"]["ate_m"]["mean"] + 1)
+    assert set(summary["model"]) >= {"office floors", "hand-held", "bag", "all"}
+    assert summary["model"]["all"]["length_ratio"]["median"] == pytest.approx(0.9)
+    table = (tmp_path / "run" / "cv" / "table.md").read_text()
+    assert "office floors" in table and "+-" in table and "standard error over folds" in table
+    again = run_crossval(str(config), (), 3, train_fold, evaluate_fold, log=lambda _m: None)
+    assert len(trained) == 3 and again["summary"] == summary          # every fold was done: nothing trains
+    lines = compare(results, json.loads(json.dumps(again)))
+    assert "+0.000" in lines[-1] and "not shown better" in lines[-1]

@@ -1,0 +1,285 @@
+"""Grouped K-fold cross-validation of a training recipe: ``ronin train --config C --folds K``.
+
+The pool is every sequence of the recipe's ``data.train_list`` and ``data.val_list``. Sequences are
+grouped so that one recording scenario, subject, device or floor never sits on both sides
+(``group_of``: OxIOD's name without its ``_seqN``, an Indoor Location trace's site and floor), and
+the groups are dealt into K folds of similar size (``ronin_cli.io.datasets.assign_folds``, the
+same folds every run). For fold k the recipe trains on the other folds, with every seventh of
+their sequences (at least two) kept aside to choose checkpoints, is exported as the recipe's
+``[export]`` table says, and is scored with PDR beside it on fold k through ``ronin evaluate``'s
+own code. Results go to ``<run.out_dir>/cv/``: ``results.json`` (every row, the folds, the
+summary) and ``table.md`` (per category: mean ATE / RTE and their spread, the median ratio of
+predicted to true path length).
+
+Compare two recipes on the same folds with ``python -m ronin_training.crossval A.json B.json``: the
+mean difference per category and its standard error over folds. A recipe change is adopted only
+when its mean beats the current one by more than that standard error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import re
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from ronin_cli.errors import ConfigError
+from ronin_cli.io.datasets import assign_folds
+from ronin_cli.io.sequence_list import read_list
+
+# OxIOD's recording scenarios, by the prefix of the sequence folders' names
+OXIOD_CATEGORIES = (
+    ("hand-held", ("handheld_",)),
+    ("office floors", ("large_scale_",)),
+    ("other phones", ("multi_devices_",)),
+    ("other users", ("multi_users_",)),
+    ("pocket", ("pocket_", "test_multi-attachments_pocket")),
+    ("bag", ("handbag_", "test_multi-attachments_handbag")),
+    ("trolley", ("trolley_",)),
+    ("running", ("running_",)),
+)
+TRACE = re.compile(r"^(site[^_]+_[^_]+)_[0-9a-f]+(\.txt)?$")
+INNER_VAL_EVERY = 7
+
+
+def group_of(name: str) -> str:
+    """The group a sequence belongs to: OxIOD's folder name without ``_seqN``; an Indoor Location
+    trace's site and floor; else the name itself."""
+    match = TRACE.match(name)
+    if match:
+        return match.group(1)
+    return re.sub(r"_seq\d+$", "", name)
+
+
+def category_of(name: str) -> str:
+    """The category a sequence is reported under (OxIOD's scenarios; a trace's floor)."""
+    for category, prefixes in OXIOD_CATEGORIES:
+        if name.startswith(prefixes):
+            return category
+    return group_of(name)
+
+
+def plan_folds(names: list[str], k: int) -> list[list[str]]:
+    """``names`` dealt into ``k`` folds, whole groups each (the same folds whatever the order of ``names``)."""
+    groups: dict[str, list[str]] = {}
+    for name in names:
+        groups.setdefault(group_of(name), []).append(name)
+    dealt = assign_folds({g: len(v) for g, v in groups.items()}, k)
+    return [[n for g in sorted(fold) for n in sorted(groups[g])] for fold in dealt]
+
+
+def inner_split(names: list[str]) -> tuple[list[str], list[str]]:
+    """(train, validation) of a fold's training sequences: every seventh kept aside (at least
+    two), to choose checkpoints by; never the held-out fold."""
+    ordered = sorted(names)
+    val = ordered[::INNER_VAL_EVERY]
+    if len(val) < 2 and len(ordered) > 2:
+        val = ordered[:2]
+    train = [n for n in ordered if n not in set(val)]
+    return train, val
+
+
+@dataclass(frozen=True)
+class FoldRun:
+    """What one fold hands back: the exported model and the evaluation's rows."""
+    model_path: str
+    rows: list[dict]
+
+
+def run_crossval(config_path: str, overrides: tuple[str, ...], k: int,
+                 train_fold: Callable[[str, tuple[str, ...]], str],
+                 evaluate_fold: Callable[[str, str, list[str]], list[dict]],
+                 log: Callable[[str], None], only_folds: tuple[int, ...] = ()) -> dict:
+    """Cross-validate the recipe ``config_path``. ``train_fold(out_dir, overrides)`` trains and
+    exports one fold's model and returns its ONNX path; ``evaluate_fold(model, root, names)``
+    scores it (and the baselines) on the held-out names, one row per method and sequence. Folds
+    whose ``fold_K/rows.json`` exists are kept (a run resumes). Returns the results."""
+    from ronin_training.config import load_config
+
+    base = load_config(config_path, overrides)
+    names = sorted(set(read_list(base.data.train_list, error=ConfigError))
+                   | set(read_list(base.data.val_list, error=ConfigError)))
+    folds = plan_folds(names, k)
+    cv_dir = os.path.join(base.out_dir, "cv")
+    os.makedirs(cv_dir, exist_ok=True)
+    rows: list[dict] = []
+    for index, test in enumerate(folds):
+        fold_dir = os.path.join(cv_dir, f"fold_{index}")
+        done_path = os.path.join(fold_dir, "rows.json")
+        if only_folds and index not in only_folds:
+            continue
+        if os.path.exists(done_path):
+            with open(done_path, encoding="utf-8") as handle:
+                rows += json.load(handle)
+            log(f"fold {index}: already done")
+            continue
+        os.makedirs(fold_dir, exist_ok=True)
+        train, val = inner_split([n for f, fold in enumerate(folds) if f != index for n in fold])
+        for file_name, listed in (("train.txt", train), ("val.txt", val), ("test.txt", test)):
+            with open(os.path.join(fold_dir, file_name), "w", encoding="utf-8") as handle:
+                handle.write("\n".join(listed) + "\n")
+        log(f"fold {index}: {len(train)} training, {len(val)} validation, {len(test)} held-out sequences "
+            f"({', '.join(sorted({group_of(n) for n in test}))})")
+        fold_overrides = overrides + (f'data.train_list="{os.path.join(fold_dir, "train.txt")}"',
+                                      f'data.val_list="{os.path.join(fold_dir, "val.txt")}"',
+                                      f'run.out_dir="{os.path.join(fold_dir, "run")}"')
+        model = train_fold(fold_dir, fold_overrides)
+        fold_rows = [dict(row, fold=index, category=category_of(row["sequence"]))
+                     for row in evaluate_fold(model, base.data.root, test)]
+        with open(done_path, "w", encoding="utf-8") as handle:
+            json.dump(fold_rows, handle)
+        rows += fold_rows
+    results = {"config": config_path, "overrides": list(overrides), "folds": folds, "rows": rows,
+               "summary": summarise(rows, len(folds))}
+    with open(os.path.join(cv_dir, "results.json"), "w", encoding="utf-8") as handle:
+        json.dump(results, handle, indent=1)
+    with open(os.path.join(cv_dir, "table.md"), "w", encoding="utf-8") as handle:
+        handle.write(table(results))
+    return results
+
+
+def _stats(values: list[float]) -> dict:
+    arr = np.asarray([v for v in values if v is not None and math.isfinite(v)], dtype=np.float64)
+    if arr.size == 0:
+        return {"n": 0}
+    return {"n": int(arr.size), "mean": float(arr.mean()), "std": float(arr.std(ddof=1)) if arr.size > 1 else 0.0,
+            "median": float(np.median(arr))}
+
+
+def _fold_se(values: list[float]) -> float:
+    """The standard error of a mean over folds: their std / sqrt K."""
+    return float(np.std(values, ddof=1) / math.sqrt(len(values))) if len(values) > 1 else float("nan")
+
+
+def summarise(rows: list[dict], folds: int) -> dict:
+    """Per method and category: ATE / RTE mean, std and median over sequences, the median path
+    length ratio; per method overall: the same, plus the standard error of the mean over folds
+    (the std of the fold means / sqrt K)."""
+    out: dict[str, dict] = {}
+    for method in sorted({r["method"] for r in rows}):
+        mine = [r for r in rows if r["method"] == method]
+        cats: dict[str, dict] = {}
+        for category in sorted({r["category"] for r in mine}):
+            part = [r for r in mine if r["category"] == category]
+            cats[category] = {"ate_m": _stats([r["ate_m"] for r in part]), "rte_m": _stats([r["rte_m"] for r in part]),
+                              "length_ratio": _stats([r.get("length_ratio") for r in part])}
+        fold_means = [float(np.mean([r["ate_m"] for r in mine if r["fold"] == f]))
+                      for f in range(folds) if any(r["fold"] == f for r in mine)]
+        fold_rte = [float(np.mean([r["rte_m"] for r in mine if r["fold"] == f]))
+                    for f in range(folds) if any(r["fold"] == f for r in mine)]
+        cats["all"] = {"ate_m": _stats([r["ate_m"] for r in mine]), "rte_m": _stats([r["rte_m"] for r in mine]),
+                       "length_ratio": _stats([r.get("length_ratio") for r in mine]),
+                       "fold_ate_m": fold_means, "fold_rte_m": fold_rte,
+                       "fold_se_ate_m": _fold_se(fold_means), "fold_se_rte_m": _fold_se(fold_rte)}
+        out[method] = cats
+    return out
+
+
+def table(results: dict) -> str:
+    """Markdown: per category and method, ATE / RTE mean +- std (n) and the median length ratio."""
+    summary = results["summary"]
+    methods = sorted(summary)
+    categories = sorted({c for m in methods for c in summary[m] if c != "all"}) + ["all"]
+    lines = [f"Cross-validation of `{results['config']}` over {len(results['folds'])} folds "
+             f"({', '.join(results['overrides']) or 'the recipe as written'}); ATE / RTE in metres, "
+             "mean +- std over the sequences, and the median ratio of predicted to true path length.", "",
+             "| category | " + " | ".join(methods) + " |", "| --- |" + " ---: |" * len(methods)]
+    for category in categories:
+        cells = []
+        for m in methods:
+            s = summary[m].get(category)
+            if not s or not s["ate_m"].get("n"):
+                cells.append("-")
+                continue
+            a, r, q = s["ate_m"], s["rte_m"], s["length_ratio"]
+            ratio = f", length {q['median']:.2f}" if q.get("n") else ""
+            cells.append(f"{a['mean']:.2f} +- {a['std']:.2f} / {r['mean']:.2f} +- {r['std']:.2f} (n {a['n']}{ratio})")
+        lines.append(f"| {category} | " + " | ".join(cells) + " |")
+    lines.append("")
+    for m in methods:
+        s = summary[m]["all"]
+        lines.append(f"- {m}: fold means ATE {', '.join(f'{v:.2f}' for v in s['fold_ate_m'])}; standard error over "
+                     f"folds {s['fold_se_ate_m']:.3f} m (ATE), {s['fold_se_rte_m']:.3f} m (RTE).")
+    return "\n".join(lines) + "\n"
+
+
+def compare(a: dict, b: dict, method_a: str | None = None, method_b: str | None = None) -> list[str]:
+    """Lines comparing two cross-validations on the same folds: per category the mean ATE / RTE of
+    B minus A, and overall the fold-paired difference with its standard error."""
+    if a["folds"] != b["folds"]:
+        raise ConfigError("the two runs do not share their folds")
+    ma = method_a or next(x for x in sorted(a["summary"]) if x != "pdr")
+    mb = method_b or next(x for x in sorted(b["summary"]) if x != "pdr")
+    out = [f"B ({b['config']}, {mb}) minus A ({a['config']}, {ma}); negative is better for B"]
+    for category in sorted(set(a["summary"][ma]) & set(b["summary"][mb])):
+        sa, sb = a["summary"][ma][category], b["summary"][mb][category]
+        if sa["ate_m"].get("n") and sb["ate_m"].get("n"):
+            out.append(f"  {category:<16} ATE {sb['ate_m']['mean'] - sa['ate_m']['mean']:+.3f}  "
+                       f"RTE {sb['rte_m']['mean'] - sa['rte_m']['mean']:+.3f}")
+    da = np.asarray(b["summary"][mb]["all"]["fold_ate_m"]) - np.asarray(a["summary"][ma]["all"]["fold_ate_m"])
+    se = float(np.std(da, ddof=1) / math.sqrt(da.size)) if da.size > 1 else float("nan")
+    verdict = "B is better by more than its standard error" if da.mean() < -se else "not shown better"
+    out.append(f"  fold-paired ATE difference {da.mean():+.3f} m, standard error {se:.3f} m: {verdict}")
+    return out
+
+
+def evaluation_rows(model_path: str, root: str, names: list[str], threads: int | None = 1) -> list[dict]:
+    """The held-out fold's rows for the fold's model and PDR, through ``ronin evaluate``'s code."""
+    from ronin_cli.evaluate import evaluate_methods
+    from ronin_cli.predict import PredictConfig
+
+    configs = [PredictConfig(method="model", model=model_path, heading="off", threads=threads),
+               PredictConfig(method="pdr", heading="off")]
+    done = evaluate_methods(configs, root, "first5m", names=names)
+    rows = []
+    for r in done.results:
+        row = r.row()
+        method = "model" if r.method.startswith("ronin") else r.method
+        rows.append({"sequence": row["sequence"], "method": method, "ate_m": row["ate_m"], "rte_m": row["rte_m"],
+                     "length_m": row.get("length_m"), "pred_length_m": row.get("pred_length_m"),
+                     "length_ratio": row.get("length_ratio")})
+    for name, error in done.failures:
+        rows.append({"sequence": name, "method": "failed", "ate_m": float("nan"), "rte_m": float("nan"),
+                     "error": error})
+    return rows
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=compare.__doc__)
+    parser.add_argument("a", help="results.json of the current recipe")
+    parser.add_argument("b", help="results.json of the candidate")
+    args = parser.parse_args()
+    with open(args.a, encoding="utf-8") as ha, open(args.b, encoding="utf-8") as hb:
+        print("\n".join(compare(json.load(ha), json.load(hb))))
+
+
+if __name__ == "__main__":
+    main()
+
+
+__all__ = ["category_of", "compare", "group_of", "plan_folds", "run_crossval"]
+
+
+def train_and_export(config_path: str, fold_dir: str, overrides: tuple[str, ...],
+                     log: Callable[[str], None]) -> str:
+    """Train one fold of ``config_path`` (its overrides name the fold's lists and folder) and
+    export it as the recipe's ``[export]`` table says; returns ``fold_dir/model.onnx``."""
+    from ronin_export.pipeline import ExportOptions, export_model
+    from ronin_training.stages import export_settings, train_config_or_recipe
+
+    checkpoint = train_config_or_recipe(config_path, overrides, log)
+    settings = export_settings(config_path)
+    model = os.path.join(fold_dir, "model.onnx")
+    for line in export_model(checkpoint, model, ExportOptions(stride=settings.stride,
+                                                             direction_span_s=settings.direction_span_s), log=log):
+        log(line)
+    if settings.frame:
+        from ronin_export.heading_frame import set_heading_frame
+
+        set_heading_frame(model, settings.frame)
+    return model
