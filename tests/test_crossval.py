@@ -10,9 +10,10 @@ import pytest
 
 from ronin_training.crossval import category_of, compare, group_of, inner_split, plan_folds, run_crossval
 
-OXIOD = (["handheld_data1_seq%d" % k for k in (2, 3, 4)] + ["large_scale_floor1_seq%d" % k for k in range(1, 11)]
-         + ["large_scale_floor4_seq%d" % k for k in range(1, 13)]
-         + ["multi_devices_iPhone_5_seq%d" % k for k in range(1, 7)] + ["multi_users_user2_seq%d" % k for k in range(6, 10)]
+OXIOD = ([f"handheld_data1_seq{k}" for k in (2, 3, 4)] + [f"large_scale_floor1_seq{k}" for k in range(1, 11)]
+         + [f"large_scale_floor4_seq{k}" for k in range(1, 13)]
+         + [f"multi_devices_iPhone_5_seq{k}" for k in range(1, 7)]
+         + [f"multi_users_user2_seq{k}" for k in range(6, 10)]
          + ["pocket_data1_seq5", "test_multi-attachments_handbag", "trolley_data2_seq1", "running_data1_seq6"])
 
 
