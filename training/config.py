@@ -76,6 +76,11 @@ class DataConfig:
     # swinging walks beside OxIOD's hand-held ones); validation stays on val_list alone.
     mix_root: str = ""
     mix_train_list: str = ""
+    # Walks with sparse positions (waypoints: ``training/sparse.py``), trained by their integrated
+    # displacements beside the dense labels; ``sparse_val_list`` joins the validation loss.
+    sparse_root: str = ""
+    sparse_train_list: str = ""
+    sparse_val_list: str = ""
 
 
 @dataclass(frozen=True)
@@ -113,6 +118,13 @@ class OptimConfig:
     # stay fp32; validation stays fp32). Faster where the CPU has bf16 instructions (AVX-512 BF16,
     # AMX), slower where it has not. "fp32": off.
     precision: str = "fp32"
+    # sparse positions (data.sparse_*): loss = dense + sparse_weight * displacement loss, on
+    # sparse_traces random crops of up to sparse_intervals waypoint intervals per step, with
+    # windows every sparse_stride frames. 0 = off.
+    sparse_weight: float = 0.0
+    sparse_traces: int = 4
+    sparse_intervals: int = 3
+    sparse_stride: int = 50
     checkpoint_minutes: float = 10.0                    # also checkpoint mid-epoch this often
     keep_epochs: bool = True                            # keep every epoch's weights (for averaging)
 

@@ -309,6 +309,8 @@ class TrainingRun:
     best_val: float
     began: float
     last_checkpoint: float
+    sparse_train: list = dataclasses.field(default_factory=list)   # training.sparse.SparseTrace
+    sparse_val: list = dataclasses.field(default_factory=list)
 
     @property
     def latest(self) -> str:
@@ -394,6 +396,7 @@ def _setup(config: TrainConfig, resume: str | None, init: str | None, log,
         dist.barrier()
     window, frame, rate = config.model.window, config.model.frame, config.data.rate_hz
     train_bank, val_bank = WindowBank(train_seqs, window, frame, rate), WindowBank(val_seqs, window, frame, rate)
+    sparse_train, sparse_val = _sparse_traces(config, say)
 
     torch.manual_seed(config.optim.seed)
     model = build_model(config.model)
@@ -420,7 +423,8 @@ def _setup(config: TrainConfig, resume: str | None, init: str | None, log,
                       val_starts=_usable(val_bank, val_bank.starts(config.data.val_stride), config), span=span,
                       generator=torch.Generator().manual_seed(config.optim.seed + 1000 * ddp.rank),
                       start_epoch=start_epoch, start_batch=start_batch, step=step, best_val=best_val,
-                      began=time.time(), last_checkpoint=time.time())
+                      began=time.time(), last_checkpoint=time.time(), sparse_train=sparse_train,
+                      sparse_val=sparse_val)
     if ddp.main and not os.path.exists(run.log_path):
         with open(run.log_path, "w", newline="", encoding="utf-8") as handle:
             csv.writer(handle).writerow(["epoch", "step", "train_loss", "val_loss", "lr", "seconds",
@@ -448,6 +452,11 @@ def _run_epoch(run: TrainingRun, epoch: int, progress) -> tuple[float, float, in
         chunk = starts[b * per_rank:(b + 1) * per_rank][ddp.rank::ddp.world]
         with training_precision(config.optim.precision):
             loss = task_loss(run.net, run.train_bank, chunk, config, run.span, augment)
+            if run.sparse_train:
+                from ronin_training.sparse import sample_crops, sparse_loss
+
+                crops = sample_crops(run.sparse_train, config.optim.sparse_traces, config.optim.sparse_intervals, rng)
+                loss = loss + config.optim.sparse_weight * sparse_loss(run.net, crops)
         run.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         if config.optim.grad_clip > 0:
@@ -476,6 +485,12 @@ def _end_epoch(run: TrainingRun, epoch: int, train_loss: float, seconds: float, 
     config = run.config
     val_loss = _validate(run.model, run.val_bank, run.val_starts,
                          architecture(config.model.arch).validation_batch, run.span, config)
+    if run.sparse_val:
+        from ronin_training.sparse import sparse_validation
+
+        sparse_val = sparse_validation(run.model, run.sparse_val)
+        say(f"  validation: dense {val_loss:.4f}, sparse positions {sparse_val:.4f} (m/s)^2")
+        val_loss = val_loss + config.optim.sparse_weight * sparse_val
     run.scheduler.step(val_loss)
     lr = run.optimizer.param_groups[0]["lr"]
     if run.ddp.main:
@@ -495,6 +510,29 @@ def _end_epoch(run: TrainingRun, epoch: int, train_loss: float, seconds: float, 
         run.last_checkpoint = time.time()
     say(f"epoch {epoch + 1}: train {train_loss:.4f} val {val_loss:.4f} (best {run.best_val:.4f}) "
         f"lr {lr:.2e} {seconds:.0f} s")
+
+
+def _sparse_traces(config: TrainConfig, say) -> tuple[list, list]:
+    """The sparse-position traces of ``data.sparse_*`` (none unless ``optim.sparse_weight`` > 0)."""
+    if config.optim.sparse_weight <= 0:
+        return [], []
+    if not (config.data.sparse_root and config.data.sparse_train_list):
+        raise ConfigError("optim.sparse_weight needs data.sparse_root and data.sparse_train_list")
+    if architecture(config.model.arch).task != Task.VELOCITY:
+        raise ConfigError("sparse positions train velocity networks only")
+    from ronin_training.sparse import load_traces
+
+    args = (config.model.window, config.model.frame, config.data.rate_hz, config.optim.sparse_stride,
+            config.data.orientation)
+    say(f"loading sparse-position traces from {config.data.sparse_root}")
+    train = load_traces(config.data.sparse_root, read_names(config.data.sparse_train_list), *args, log=say)
+    val = (load_traces(config.data.sparse_root, read_names(config.data.sparse_val_list), *args, log=say)
+           if config.data.sparse_val_list else [])
+    if not train:
+        raise ConfigError("no usable sparse-position training traces", path=config.data.sparse_train_list)
+    say(f"  {len(train)} training and {len(val)} validation traces, "
+        f"{sum(t.dur_s.shape[0] for t in train)} waypoint intervals")
+    return train, val
 
 
 def _agree(ddp: Distributed, flag: bool) -> bool:

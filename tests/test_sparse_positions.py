@@ -1,0 +1,120 @@
+"""Training on sparse positions: the displacement between waypoint times is the runtime's own
+integral of the window velocities, the map's yaw is fitted away, and a run mixes the loss in."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+
+from ronin_cli.core.integrate import integrate_velocity  # noqa: E402
+from ronin_cli.io import read_log  # noqa: E402
+from ronin_cli.io.indoor_location import write_indoor_location  # noqa: E402
+from ronin_cli.simulate import SimConfig, simulate_walk, write_sequence  # noqa: E402
+from ronin_training.sparse import (  # noqa: E402
+    SparseTrace,
+    crop,
+    fitted_yaw,
+    integration_weights,
+    prepare_trace,
+    sparse_loss,
+)
+
+
+def test_integration_weights_are_the_runtimes_interpolation_and_trapezoids():
+    rng = np.random.default_rng(0)
+    t = np.arange(0, 20.0, 0.01)
+    centres = np.arange(1.0, 19.0, 0.5)
+    v = rng.normal(size=(centres.shape[0], 2))
+    per_frame = np.stack([np.interp(t, centres, v[:, c]) for c in range(2)], axis=1)
+    xy = integrate_velocity(t, per_frame)
+    marks = np.array([2.3, 7.9, 13.1, 18.4])
+    want = np.diff(np.stack([np.interp(marks, t, xy[:, c]) for c in range(2)], axis=1), axis=0)
+    got = integration_weights(t, centres, marks) @ v
+    np.testing.assert_allclose(got, want, atol=1e-4)
+
+
+def test_the_fitted_yaw_turns_predictions_onto_the_map():
+    d = torch.tensor([[3.0, 0.5], [1.0, 4.0], [-2.0, 1.0]])
+    angle = 0.7
+    c, s = np.cos(angle), np.sin(angle)
+    true = torch.stack([c * d[:, 0] - s * d[:, 1], s * d[:, 0] + c * d[:, 1]], dim=1)
+    assert float(fitted_yaw(d, true)) == pytest.approx(angle, abs=1e-6)
+
+
+class _Constant(torch.nn.Module):
+    """A 'network' whose output is the velocity it is told, whatever the window."""
+
+    def __init__(self, v):
+        super().__init__()
+        self.v = torch.nn.Parameter(torch.tensor(v, dtype=torch.float32))
+
+    def forward(self, x):
+        return self.v.expand(x.shape[0], 2)
+
+
+def test_loss_is_zero_for_the_true_walk_in_any_map_yaw_and_learns_the_speed():
+    k = 40
+    weights = integration_weights(np.arange(0, 21.0, 0.01), np.linspace(0.5, 20.0, k), np.array([1.0, 6.0, 11.0]))
+    v = np.array([1.2, 0.0])
+    true = (weights @ np.tile(v, (k, 1))).astype(np.float32)          # walking east at 1.2 m/s
+    turned = true @ np.array([[0.0, 1.0], [-1.0, 0.0]], dtype=np.float32)   # the map is 90 deg off
+    trace = SparseTrace("t", np.zeros((k, 6, 10), np.float32), np.zeros(k, np.float32), weights,
+                        turned, np.array([5.0, 5.0], np.float32))
+    assert float(sparse_loss(_Constant([1.2, 0.0]), [trace]).detach()) == pytest.approx(0.0, abs=1e-8)
+    slow = _Constant([0.6, 0.0])
+    loss = sparse_loss(slow, [trace])
+    assert float(loss.detach()) == pytest.approx(0.36, rel=1e-3)                 # (1.2 - 0.6)^2 per interval
+    loss.backward()
+    assert slow.v.grad[0] < 0                                            # the gradient says: faster
+    part = crop(trace, 1, 1)
+    assert part.dur_s.shape == (1,) and part.windows.shape[0] <= k
+
+
+def test_a_trace_prepares_windows_weights_and_displacements(sim_files, tmp_path):
+    walk = read_log(sim_files["hdf5_dir"])
+    path = tmp_path / "site1_F1_5dda14979191710006b5720e.txt"
+    marks = np.arange(2.0, walk.time_s[-1] - 3.0, 5.6)
+    write_indoor_location(walk, str(path), waypoints_s=marks)
+    trace = prepare_trace(str(path), window=200, frame="device_heading", rate_hz=100.0, stride=50)
+    assert trace.windows.shape[1:] == (6, 200)
+    assert trace.weights.shape == (marks.shape[0] - 1, trace.windows.shape[0])
+    np.testing.assert_allclose(trace.dur_s, np.diff(marks), atol=2e-3)
+    assert np.all(np.abs(trace.yaw_rad) <= np.pi + 1e-6)
+
+
+def test_a_run_mixes_sparse_positions_into_the_dense_loss(tmp_path):
+    from ronin_training.config import load_config
+    from ronin_training.train import train
+
+    dense, sparse = tmp_path / "dense", tmp_path / "sparse"
+    sparse.mkdir()
+    for i in range(3):
+        seq = simulate_walk(SimConfig(duration_s=30.0, rate_hz=50.0, seed=40 + i))
+        write_sequence(seq, str(dense), f"s{i}")
+        walk = read_log(os.path.join(str(dense), f"s{i}"))
+        write_indoor_location(walk, str(sparse / f"site1_F1_{i:024x}.txt"), waypoints_s=np.arange(2.0, 27.0, 5.0))
+    (dense / "train.txt").write_text("s0\ns1\n")
+    (dense / "val.txt").write_text("s2\n")
+    names = sorted(os.listdir(sparse))
+    (sparse / "train.txt").write_text("\n".join(names[:2]) + "\n")
+    (sparse / "val.txt").write_text(names[2] + "\n")
+    config = load_config(None, (f'data.root="{dense}"', f'data.train_list="{dense / "train.txt"}"',
+                                f'data.val_list="{dense / "val.txt"}"', "data.rate_hz=50.0",
+                                f'data.cache_dir="{tmp_path / "cache"}"', f'run.out_dir="{tmp_path / "run"}"',
+                                "optim.epochs=1", "optim.steps_per_epoch=3", "optim.batch_size=8",
+                                "model.window=50", "data.train_stride=25", "data.val_stride=25",
+                                "data.max_tilt_residual_deg=180.0", "model.base_channels=8", "model.fc_units=16",
+                                'model.frame="device_heading"', f'data.sparse_root="{sparse}"',
+                                f'data.sparse_train_list="{sparse / "train.txt"}"',
+                                f'data.sparse_val_list="{sparse / "val.txt"}"', "optim.sparse_weight=0.5",
+                                "optim.sparse_traces=2", "optim.sparse_intervals=2", "optim.sparse_stride=25"),
+                         "resnet")
+    messages = []
+    result = train(config, log=messages.append, progress=None)
+    assert os.path.exists(result.best_checkpoint)
+    assert any("2 training and 1 validation traces" in m for m in messages)
+    assert any("sparse positions" in m for m in messages)
