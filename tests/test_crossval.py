@@ -75,3 +75,33 @@ def test_crossval_trains_each_fold_without_its_held_out_walks_and_resumes(tmp_pa
     assert len(trained) == 3 and again["summary"] == summary          # every fold was done: nothing trains
     lines = compare(results, json.loads(json.dumps(again)))
     assert "+0.000" in lines[-1] and "not shown better" in lines[-1]
+
+
+def test_sparse_position_walks_are_folded_by_floor_and_scored_on_their_own(tmp_path):
+    traces = [f"site{s}_{f}_{k:024x}.txt" for s, f in ((1, "F1"), (1, "F2"), (2, "B1")) for k in range(3)]
+    (tmp_path / "train.txt").write_text("\n".join(OXIOD[:-6]) + "\n")
+    (tmp_path / "val.txt").write_text("\n".join(OXIOD[-6:]) + "\n")
+    (tmp_path / "sparse.txt").write_text("\n".join(traces) + "\n")
+    config = tmp_path / "c.toml"
+    config.write_text(f'[run]\nout_dir = "{tmp_path / "run"}"\n[data]\nroot = "{tmp_path / "dense"}"\n'
+                      f'train_list = "{tmp_path / "train.txt"}"\nval_list = "{tmp_path / "val.txt"}"\n'
+                      f'sparse_root = "{tmp_path / "sparse"}"\nsparse_train_list = "{tmp_path / "sparse.txt"}"\n')
+    seen_roots = []
+
+    def train_fold(fold_dir, overrides):
+        listed = {k: v.strip('"') for k, v in (o.split("=", 1) for o in overrides)}
+        train = set(open(listed["data.sparse_train_list"]).read().split())
+        test = set(open(os.path.join(fold_dir, "sparse_test.txt")).read().split())
+        assert not {group_of(n) for n in train} & {group_of(n) for n in test}   # a floor on one side
+        return "m.onnx"
+
+    def evaluate_fold(model, root, names):
+        seen_roots.append(os.path.basename(root))
+        return [{"sequence": n, "method": "model", "ate_m": 2.0, "rte_m": 2.0} for n in names]
+
+    results = run_crossval(str(config), (), 3, train_fold, evaluate_fold, log=lambda _m: None)
+    assert seen_roots.count("sparse") == 3 and seen_roots.count("dense") == 3
+    summary = results["summary"]["model"]
+    assert summary["all sparse-position walks"]["ate_m"]["n"] == len(traces)
+    assert summary["all"]["ate_m"]["n"] == len(OXIOD)
+    assert {"site1_F1", "site1_F2", "site2_B1"} <= set(summary)

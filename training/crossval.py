@@ -1,6 +1,8 @@
 """Grouped K-fold cross-validation of a training recipe: ``ronin train --config C --folds K``.
 
-The pool is every sequence of the recipe's ``data.train_list`` and ``data.val_list``. Sequences are
+The pool is every sequence of the recipe's ``data.train_list`` and ``data.val_list`` (and, with
+sparse positions, every trace of ``data.sparse_train_list`` and ``data.sparse_val_list``, folded by
+floor the same way and scored at their waypoints). Sequences are
 grouped so that one recording scenario, subject, device or floor never sits on both sides
 (``group_of``: OxIOD's name without its ``_seqN``, an Indoor Location trace's site and floor), and
 the groups are dealt into K folds of similar size (``ronin_cli.io.datasets.assign_folds``, the
@@ -45,6 +47,7 @@ OXIOD_CATEGORIES = (
 )
 TRACE = re.compile(r"^(site[^_]+_[^_]+)_[0-9a-f]+(\.txt)?$")
 INNER_VAL_EVERY = 7
+ALL = {"dense": "all", "sparse": "all sparse-position walks"}   # the summary's whole-dataset rows
 
 
 def group_of(name: str) -> str:
@@ -105,6 +108,12 @@ def run_crossval(config_path: str, overrides: tuple[str, ...], k: int,
     names = sorted(set(read_list(base.data.train_list, error=ConfigError))
                    | set(read_list(base.data.val_list, error=ConfigError)))
     folds = plan_folds(names, k)
+    sparse_folds: list[list[str]] = [[] for _ in range(k)]
+    if base.data.sparse_root and base.data.sparse_train_list:   # sparse-position walks: folded by floor too
+        pool = set(read_list(base.data.sparse_train_list, error=ConfigError))
+        if base.data.sparse_val_list:
+            pool |= set(read_list(base.data.sparse_val_list, error=ConfigError))
+        sparse_folds = plan_folds(sorted(pool), k)
     cv_dir = os.path.join(base.out_dir, "cv")
     os.makedirs(cv_dir, exist_ok=True)
     rows: list[dict] = []
@@ -128,14 +137,28 @@ def run_crossval(config_path: str, overrides: tuple[str, ...], k: int,
         fold_overrides = overrides + (f'data.train_list="{os.path.join(fold_dir, "train.txt")}"',
                                       f'data.val_list="{os.path.join(fold_dir, "val.txt")}"',
                                       f'run.out_dir="{os.path.join(fold_dir, "run")}"')
+        sparse_test = sparse_folds[index]
+        if sparse_test:
+            s_train, s_val = inner_split([n for f, fold in enumerate(sparse_folds) if f != index for n in fold])
+            for file_name, listed in (("sparse_train.txt", s_train), ("sparse_val.txt", s_val),
+                                      ("sparse_test.txt", sparse_test)):
+                with open(os.path.join(fold_dir, file_name), "w", encoding="utf-8") as handle:
+                    handle.write("\n".join(listed) + "\n")
+            log(f"  sparse positions: {len(s_train)} training, {len(s_val)} validation, {len(sparse_test)} "
+                f"held-out traces ({', '.join(sorted({group_of(n) for n in sparse_test}))})")
+            fold_overrides += (f'data.sparse_train_list="{os.path.join(fold_dir, "sparse_train.txt")}"',
+                               f'data.sparse_val_list="{os.path.join(fold_dir, "sparse_val.txt")}"')
         model = train_fold(fold_dir, fold_overrides)
-        fold_rows = [dict(row, fold=index, category=category_of(row["sequence"]))
+        fold_rows = [dict(row, fold=index, category=category_of(row["sequence"]), dataset="dense")
                      for row in evaluate_fold(model, base.data.root, test)]
+        if sparse_test:
+            fold_rows += [dict(row, fold=index, category=category_of(row["sequence"]), dataset="sparse")
+                          for row in evaluate_fold(model, base.data.sparse_root, sparse_test)]
         with open(done_path, "w", encoding="utf-8") as handle:
             json.dump(fold_rows, handle)
         rows += fold_rows
-    results = {"config": config_path, "overrides": list(overrides), "folds": folds, "rows": rows,
-               "summary": summarise(rows, len(folds))}
+    results = {"config": config_path, "overrides": list(overrides), "folds": folds, "sparse_folds": sparse_folds,
+               "rows": rows, "summary": summarise(rows, len(folds))}
     with open(os.path.join(cv_dir, "results.json"), "w", encoding="utf-8") as handle:
         json.dump(results, handle, indent=1)
     with open(os.path.join(cv_dir, "table.md"), "w", encoding="utf-8") as handle:
@@ -168,14 +191,17 @@ def summarise(rows: list[dict], folds: int) -> dict:
             part = [r for r in mine if r["category"] == category]
             cats[category] = {"ate_m": _stats([r["ate_m"] for r in part]), "rte_m": _stats([r["rte_m"] for r in part]),
                               "length_ratio": _stats([r.get("length_ratio") for r in part])}
-        fold_means = [float(np.mean([r["ate_m"] for r in mine if r["fold"] == f]))
-                      for f in range(folds) if any(r["fold"] == f for r in mine)]
-        fold_rte = [float(np.mean([r["rte_m"] for r in mine if r["fold"] == f]))
-                    for f in range(folds) if any(r["fold"] == f for r in mine)]
-        cats["all"] = {"ate_m": _stats([r["ate_m"] for r in mine]), "rte_m": _stats([r["rte_m"] for r in mine]),
-                       "length_ratio": _stats([r.get("length_ratio") for r in mine]),
-                       "fold_ate_m": fold_means, "fold_rte_m": fold_rte,
-                       "fold_se_ate_m": _fold_se(fold_means), "fold_se_rte_m": _fold_se(fold_rte)}
+        for dataset in sorted({r.get("dataset", "dense") for r in mine}):
+            part = [r for r in mine if r.get("dataset", "dense") == dataset]
+            fold_means = [float(np.mean([r["ate_m"] for r in part if r["fold"] == f]))
+                          for f in range(folds) if any(r["fold"] == f for r in part)]
+            fold_rte = [float(np.mean([r["rte_m"] for r in part if r["fold"] == f]))
+                        for f in range(folds) if any(r["fold"] == f for r in part)]
+            cats[ALL[dataset]] = {"ate_m": _stats([r["ate_m"] for r in part]),
+                                  "rte_m": _stats([r["rte_m"] for r in part]),
+                                  "length_ratio": _stats([r.get("length_ratio") for r in part]),
+                                  "fold_ate_m": fold_means, "fold_rte_m": fold_rte,
+                                  "fold_se_ate_m": _fold_se(fold_means), "fold_se_rte_m": _fold_se(fold_rte)}
         out[method] = cats
     return out
 
@@ -184,7 +210,8 @@ def table(results: dict) -> str:
     """Markdown: per category and method, ATE / RTE mean +- std (n) and the median length ratio."""
     summary = results["summary"]
     methods = sorted(summary)
-    categories = sorted({c for m in methods for c in summary[m] if c != "all"}) + ["all"]
+    alls = [a for a in ALL.values() if any(a in summary[m] for m in methods)]
+    categories = sorted({c for m in methods for c in summary[m] if c not in alls}) + alls
     lines = [f"Cross-validation of `{results['config']}` over {len(results['folds'])} folds "
              f"({', '.join(results['overrides']) or 'the recipe as written'}); ATE / RTE in metres, "
              "mean +- std over the sequences, and the median ratio of predicted to true path length.", "",
@@ -202,9 +229,13 @@ def table(results: dict) -> str:
         lines.append(f"| {category} | " + " | ".join(cells) + " |")
     lines.append("")
     for m in methods:
-        s = summary[m]["all"]
-        lines.append(f"- {m}: fold means ATE {', '.join(f'{v:.2f}' for v in s['fold_ate_m'])}; standard error over "
-                     f"folds {s['fold_se_ate_m']:.3f} m (ATE), {s['fold_se_rte_m']:.3f} m (RTE).")
+        for label in alls:
+            if label not in summary[m]:
+                continue
+            s = summary[m][label]
+            means = ", ".join(f"{v:.2f}" for v in s["fold_ate_m"])
+            lines.append(f"- {m}, {label}: fold means ATE {means}; standard error over folds "
+                         f"{s['fold_se_ate_m']:.3f} m (ATE), {s['fold_se_rte_m']:.3f} m (RTE).")
     return "\n".join(lines) + "\n"
 
 
@@ -222,6 +253,7 @@ def compare(a: dict, b: dict, method_a: str | None = None, method_b: str | None 
             out.append(f"  {category:<16} ATE {sb['ate_m']['mean'] - sa['ate_m']['mean']:+.3f}  "
                        f"RTE {sb['rte_m']['mean'] - sa['rte_m']['mean']:+.3f}")
     da = np.asarray(b["summary"][mb]["all"]["fold_ate_m"]) - np.asarray(a["summary"][ma]["all"]["fold_ate_m"])
+    # (the dense dataset's folds; a sparse-position dataset's are in "all sparse-position walks")
     se = float(np.std(da, ddof=1) / math.sqrt(da.size)) if da.size > 1 else float("nan")
     verdict = "B is better by more than its standard error" if da.mean() < -se else "not shown better"
     out.append(f"  fold-paired ATE difference {da.mean():+.3f} m, standard error {se:.3f} m: {verdict}")
