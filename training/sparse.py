@@ -27,6 +27,9 @@ from ronin_cli.errors import RoninError
 from ronin_cli.io import read_log
 
 
+EDGE_S = 1.0   # seconds a waypoint may lie outside the IMU's span and still count
+
+
 @dataclass(frozen=True)
 class SparseTrace:
     """One walk's network inputs and its waypoint intervals.
@@ -80,8 +83,10 @@ def prepare_trace(path: str, window: int, frame: str, rate_hz: float, stride: in
     starts = np.arange(0, n - window + 1, stride)
     t = inputs.uniform.time_s
     centre = t[starts] + 0.5 * (window - 1) / rate_hz
-    keep = (gt.time_s >= t[0]) & (gt.time_s <= t[-1])
-    marks, pos = gt.time_s[keep], gt.pos_m[keep, :2]
+    # a waypoint tapped just before the first sample or after the last is kept (the walker stands
+    # there): within EDGE_S it is moved onto the span
+    keep = (gt.time_s >= t[0] - EDGE_S) & (gt.time_s <= t[-1] + EDGE_S)
+    marks, pos = np.clip(gt.time_s[keep], t[0], t[-1]), gt.pos_m[keep, :2]
     if marks.shape[0] < 2:
         raise RoninError("its waypoints fall outside the IMU's span", path=path)
     yaw = (window_yaw_rad(phasor_cumsum(inputs.quat_wxyz), starts, window, frame) if frame in HEADING_FRAMES
