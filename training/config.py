@@ -190,7 +190,7 @@ def _parse_value(text: str):
         return text  # a bare string such as a path
 
 
-def _read_tables(path: str | None) -> dict:
+def read_tables(path: str | None) -> dict:
     """The TOML file's tables, ``${VAR}`` in its strings taken from the environment."""
     if not path:
         return {}
@@ -225,7 +225,7 @@ def load_config(path: str | None = None, overrides: tuple[str, ...] = (), arch: 
     """Defaults (per architecture), then the TOML file, then (for a staged recipe) the tables of
     its stage ``stage``, then ``section.key=value`` overrides."""
     tables: dict[str, dict] = {"data": {}, "model": {}, "optim": {}, "run": {}}
-    loaded = _read_tables(path)
+    loaded = read_tables(path)
     stages = loaded.pop("stage", [])
     loaded.pop("simulate", None)
     loaded.pop("export", None)

@@ -26,7 +26,6 @@ from ronin_cli.core.input_frames import HEADING_FRAMES, model_windows, phasor_cu
 from ronin_cli.errors import RoninError
 from ronin_cli.io import read_log
 
-
 EDGE_S = 1.0   # seconds a waypoint may lie outside the IMU's span and still count
 
 

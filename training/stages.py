@@ -19,7 +19,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from ronin_cli.errors import ConfigError
-from ronin_training.config import TrainConfig, _read_tables, load_config
+from ronin_training.config import TrainConfig, load_config, read_tables
 
 TAKES = ("best", "last")
 SIMULATE_KEYS = ("out_dir", "subjects", "minutes", "seed", "rate_hz", "placements")
@@ -44,7 +44,7 @@ class Recipe:
 def load_recipe(path: str, overrides: tuple[str, ...] = (), arch: str | None = None) -> Recipe | None:
     """The staged recipe in ``path``, or None for a plain (one-stage) config. ``overrides``
     (``section.key=value``) apply to every stage."""
-    tables = _read_tables(path)
+    tables = read_tables(path)
     raw_stages = tables.get("stage")
     if not raw_stages:
         return None
@@ -129,7 +129,7 @@ class ExportSettings:
 
 def export_settings(path: str) -> ExportSettings:
     """The ``[export]`` table of the config at ``path`` (defaults where it has none)."""
-    table = _read_tables(path).get("export", {})
+    table = read_tables(path).get("export", {})
     unknown = sorted(set(table) - set(EXPORT_KEYS))
     if unknown:
         raise ConfigError(f"[export]: unknown key(s) {unknown} (known: {', '.join(EXPORT_KEYS)})", path=path)
