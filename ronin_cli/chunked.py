@@ -40,7 +40,7 @@ def predict_csv_chunked(path: str, output: str, model: str | None, orientation: 
     cut_short = cut_short_cells(path)
     notes: list[str] = []
     try:
-        reader = pd.read_csv(path, chunksize=chunk_rows, skipinitialspace=True)
+        reader = pd.read_csv(path, chunksize=chunk_rows, skipinitialspace=True, index_col=False)
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
         raise RoninError(f"cannot parse as CSV ({str(exc).splitlines()[0]})", path=path) from None
     rows_in = rows_out = 0

@@ -52,7 +52,7 @@ def run_stream(source: str, model: str | None, orientation: str | None, stride: 
         handle.reconfigure(errors="replace")
     try:
         lines = _lines(handle, follow, idle_timeout_s)
-        header = next(lines, None)
+        header = next((ln for ln in lines if ln.strip()), None)   # blank lines above the header: skipped
         if header is None:
             raise RoninError("the stream is empty", path=source)
         columns = [header_name(c) for c in header.strip().split(",")]

@@ -416,3 +416,43 @@ def test_a_corrupt_huge_row_is_named_without_an_overflow_warning(tmp_path):
         warnings.simplefilter("error")
         with pytest.raises(RoninError, match="gyro magnitude inf rad/s at data row 701 is beyond any phone"):
             read_log(path)
+
+
+@pytest.mark.parametrize("quirk", ["trailing comma", "blank first line"])
+def test_export_quirks_read_as_the_clean_log(tmp_path, quirk):
+    clean = _log(tmp_path, "clean.csv")
+    lines = open(clean, encoding="utf-8").read().splitlines()
+    if quirk == "trailing comma":
+        text = "\n".join([lines[0]] + [ln + "," for ln in lines[1:]]) + "\n"
+    else:
+        text = "\n\n" + "\n".join(lines) + "\n"
+    odd = tmp_path / "odd.csv"
+    odd.write_text(text)
+    want, got = read_log(clean), read_log(str(odd))
+    np.testing.assert_array_equal(got.quat_wxyz, want.quat_wxyz)
+    np.testing.assert_array_equal(got.acc_m_s2, want.acc_m_s2)
+    outs = {}
+    for label, path in (("clean", clean), ("odd", odd)):
+        for mode in ("whole", "chunked"):
+            out = tmp_path / f"{label}_{mode}.csv"
+            extra = ["--chunked"] if mode == "chunked" else ["--no-heading"]
+            result = _invoke("predict", path, "-o", out, "--method", "model", "-q", *extra)
+            assert result.exit_code == 0, result.output
+            outs[label, mode] = out.read_text()
+        result = _invoke("stream", path)
+        assert result.exit_code == 0, result.output
+        outs[label, "stream"] = result.output
+    for mode in ("whole", "chunked", "stream"):
+        assert outs["odd", mode] == outs["clean", mode], mode
+
+
+def test_a_folder_the_system_refuses_is_one_line(tmp_path, monkeypatch):
+    import ronin_cli.simulate as simulate
+
+    def refuse(*_args, **_kwargs):
+        raise PermissionError(13, "Permission denied", str(tmp_path / "ro" / "walk.csv"))
+
+    monkeypatch.setattr(simulate, "write_sequence", refuse)
+    result = _invoke("simulate", "-o", tmp_path / "ro", "--minutes", "0.5")
+    assert result.exit_code == 1
+    assert result.output.strip().splitlines() == [f"Error: {tmp_path / 'ro' / 'walk.csv'}: Permission denied"]

@@ -116,3 +116,32 @@ def test_the_body_surges_like_an_inverted_pendulum(seed):
 
     seq = simulate_walk(SimConfig(duration_s=90.0, rate_hz=100.0, seed=seed, placements=("body",)))
     assert 0.04 < _surge_lead_s(seq) < 0.2
+
+
+def test_every_list_a_small_dataset_writes_is_filled_or_explained(tmp_path):
+    from ronin_cli.simulate import simulate_dataset
+
+    split = simulate_dataset(str(tmp_path / "d"), subjects=5, minutes=3.0, seed=1, rate_hz=50.0)
+    for name in ("train", "val", "test_seen", "test_unseen"):
+        listed = (tmp_path / "d" / f"{name}.txt").read_text().split()
+        assert listed == sorted(getattr(split, name)) and listed, name
+    assert any("only sequence of its subject" in n for n in split.notes)
+    tiny = simulate_dataset(str(tmp_path / "t"), subjects=1, minutes=0.6, seed=1, rate_hz=50.0)
+    assert tiny.train and not tiny.val
+    assert any(n.startswith("val.txt is empty") for n in tiny.notes)
+
+
+def test_train_on_an_empty_validation_list_says_which_list(tmp_path):
+    pytest.importorskip("torch")
+    from click.testing import CliRunner
+
+    from ronin_cli.cli import cli
+
+    (tmp_path / "train.txt").write_text("s00_00\n")
+    (tmp_path / "val.txt").write_text("\n")
+    config = tmp_path / "c.toml"
+    config.write_text(f'[run]\nout_dir = "{tmp_path / "run"}"\n[data]\nroot = "{tmp_path}"\n'
+                      f'train_list = "{tmp_path / "train.txt"}"\nval_list = "{tmp_path / "val.txt"}"\n')
+    result = CliRunner().invoke(cli, ["train", "--config", str(config)])
+    assert result.exit_code == 1
+    assert result.output.strip() == f"Error: {tmp_path / 'val.txt'}: the list names no sequences."

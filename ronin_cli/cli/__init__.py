@@ -20,13 +20,18 @@ from ronin_cli.errors import RoninError
 
 
 class RoninGroup(click.Group):
-    """Turns the user's mistakes (RoninError) into one-line messages and a non-zero exit."""
+    """Turns the user's mistakes (RoninError) and what the system refuses about a named file (a
+    folder without write permission, a full disk) into one-line messages and a non-zero exit."""
 
     def invoke(self, ctx):
         try:
             return super().invoke(ctx)
         except RoninError as exc:
             raise click.ClickException(str(exc)) from None
+        except OSError as exc:
+            if not exc.filename:
+                raise
+            raise click.ClickException(f"{exc.filename}: {exc.strerror or exc}") from None
 
 
 @click.group(cls=RoninGroup, context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 110})

@@ -70,4 +70,6 @@ def simulate(out_dir, subjects, minutes, seed, rate_hz, name, placements, overwr
                                  on_progress=lambda _n, seconds: bar.update(int(seconds)))
     click.echo(f"{out_dir}: {len(split.train)} train, {len(split.val)} val, {len(split.test_seen)} "
                f"test_seen, {len(split.test_unseen)} test_unseen sequences")
+    for note in split.notes:
+        click.echo(f"  note: {note}", err=True)
 

@@ -37,8 +37,10 @@ def read_numeric_csv(path: str, *, header: bool, min_rows: int = 2,
     """
     require_file(path)
     try:
+        # index_col=False: rows that end in a separator (an empty last field, a common export
+        # quirk) keep their columns instead of shifting them under the header by one
         frame = pd.read_csv(path, header=0 if header else None, skipinitialspace=True,
-                            comment=None, low_memory=False)
+                            comment=None, low_memory=False, index_col=False)
     except pd.errors.EmptyDataError:
         raise RoninError("file has no data", path=path) from None
     except (pd.errors.ParserError, UnicodeDecodeError) as exc:
@@ -112,10 +114,11 @@ def _last_line(path: str) -> str:
 
 
 def first_line(path: str) -> str:
-    """The first line of a text file (empty string for a binary or empty file)."""
+    """The first non-blank line of a text file (blank lines above a header are an export quirk);
+    an empty string for a binary or empty file."""
     with open(path, "rb") as handle:
         head = handle.read(4096)
     try:
-        return head.decode("utf-8").splitlines()[0] if head else ""
-    except (UnicodeDecodeError, IndexError):
+        return next((ln for ln in head.decode("utf-8").splitlines() if ln.strip()), "")
+    except UnicodeDecodeError:
         return ""

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 import os
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
@@ -58,6 +58,7 @@ class DatasetSplit:
     val: list[str]
     test_seen: list[str]
     test_unseen: list[str]
+    notes: list[str] = field(default_factory=list)   # how a list was filled, or why it is empty
 
 
 def simulate_dataset(out_dir: str, subjects: int, minutes: float, seed: int = 0, rate_hz: float = 200.0,
@@ -105,6 +106,16 @@ def simulate_dataset(out_dir: str, subjects: int, minutes: float, seed: int = 0,
     split.test_seen.extend(order[:n_test])
     split.val.extend(order[n_test:n_test + n_val])
     split.train.extend(order[n_test + n_val:])
+    # One sequence per seen subject leaves no second sequence for val / test_seen: give them a
+    # training subject's only sequence (that subject is then seen in training no more).
+    for target, label in ((split.val, "val"), (split.test_seen, "test_seen")):
+        if not target and len(split.train) >= 3:
+            target.append(split.train.pop())
+            split.notes.append(f"{label}.txt holds {target[0]}, the only sequence of its subject (too few "
+                               "minutes per subject for a second): that subject is not in train.txt")
+        elif not target:
+            split.notes.append(f"{label}.txt is empty: {len(split.train)} training sequence(s) leave none for it "
+                               "(more --subjects or --minutes)")
     from ronin_cli.io.writers import atomic_output
 
     for list_name in ("train", "val", "test_seen", "test_unseen"):
