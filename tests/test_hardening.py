@@ -456,3 +456,25 @@ def test_a_folder_the_system_refuses_is_one_line(tmp_path, monkeypatch):
     result = _invoke("simulate", "-o", tmp_path / "ro", "--minutes", "0.5")
     assert result.exit_code == 1
     assert result.output.strip().splitlines() == [f"Error: {tmp_path / 'ro' / 'walk.csv'}: Permission denied"]
+
+
+def test_an_unknown_output_suffix_is_refused_before_any_work(tmp_path):
+    log = _log(tmp_path)
+    result = _invoke("predict", log, "-o", tmp_path / "traj.geojson", "--method", "pdr")
+    assert result.exit_code == 1 and "unknown output type '.geojson'" in result.output
+    assert ".csv (csv), .tum (tum)" in result.output
+    assert not (tmp_path / "traj.geojson").exists()
+    assert _invoke("predict", log, "-o", tmp_path / "traj.geojson", "--method", "pdr", "-q",
+                   "--output-format", "csv").exit_code == 0
+
+
+def test_json_to_stdout_is_the_json_alone_and_a_lone_ground_truth_is_named(tmp_path, sim_files):
+    traj = tmp_path / "t.csv"
+    assert _invoke("predict", sim_files["csv"], "-o", traj, "--method", "pdr", "-q").exit_code == 0
+    runner = CliRunner()
+    result = runner.invoke(cli, ["evaluate", str(traj), "--gt", sim_files["gt"], "--json", "-"])
+    assert result.exit_code == 0, result.output
+    assert json.loads(result.stdout)["sequences"][0]["method"] == "trajectory"
+    lone = _invoke("evaluate", "--gt", sim_files["gt"])
+    assert lone.exit_code == 1 and "holds a ground truth but no IMU samples" in lone.output
+    assert "ronin evaluate PRED --gt" in lone.output

@@ -110,6 +110,8 @@ def evaluate(pred, gt_path, list_path, align, json_path, report_dir, sync_gt, gp
     executor = make_executor(jobs, scheduler)
     if (jobs > 1 or scheduler) and not list_path:
         raise click.BadParameter("--jobs / --scheduler spread the sequences of --list", param_hint="--jobs")
+    if pred is None and not list_path:
+        _require_imu(gt_path)
     names = None
     if list_path:
         from ronin_cli.io.sequence_list import read_list
@@ -125,7 +127,8 @@ def evaluate(pred, gt_path, list_path, align, json_path, report_dir, sync_gt, gp
                                    on_progress=lambda _name: bar.update(1))
     by_method, failures = done.by_method, done.failures
     results = [r for rs in by_method.values() for r in rs]
-    click.echo(_format_table(results))
+    to_stderr = json_path == "-"   # stdout carries the JSON alone
+    click.echo(_format_table(results), err=to_stderr)
     lagging = {(r.sequence, r.gt_lag_s, r.gt_lag_removed) for r in results
                if r.gt_lag_s is not None and abs(r.gt_lag_s) >= ev.REPORTED_LAG_S}
     shown = ("warning", "GPS", "sparse ground truth", "ground truth:")
@@ -137,7 +140,7 @@ def evaluate(pred, gt_path, list_path, align, json_path, report_dir, sync_gt, gp
         click.echo(f"note {name}: the ground truth lags the IMU by {lag:+.2f} s"
                    + (" (removed)" if removed else " (not removed; --sync-gt re-pairs it)"), err=True)
     if len(results) > 1:
-        click.echo(_format_means(by_method))
+        click.echo(_format_means(by_method), err=to_stderr)
     for name, message in failures:
         click.echo(f"FAILED {name}: {message}", err=True)
     if json_path:
@@ -160,3 +163,21 @@ def _write_report(report_dir: str, by_method: dict) -> None:
     plot_threshold_ratio(os.path.join(report_dir, "threshold_ratio.png"), by_method)
     click.echo(f"report written to {report_dir}", err=True)
 
+
+
+def _require_imu(gt_path: str) -> None:
+    """Without PRED, --gt must hold the IMU log too: a ground truth alone is said so plainly."""
+    from ronin_cli.io import detect_format, read_ground_truth
+
+    if not os.path.isfile(gt_path):
+        return
+    try:
+        detect_format(gt_path)
+    except RoninError:
+        try:
+            read_ground_truth(gt_path)
+        except RoninError:
+            raise RoninError("is neither an IMU log nor a ground truth", path=gt_path) from None
+        raise RoninError("holds a ground truth but no IMU samples to predict from", path=gt_path,
+                         hint="Pass the trajectory or the IMU log to score as PRED: ronin evaluate PRED --gt "
+                              f"{gt_path}") from None

@@ -61,12 +61,14 @@ def predict(logs, output, output_format, start, plot_path, quiet, chunked, jobs,
     from ronin_cli.predict import predict as run_predict
 
     inputs = tuple(p for p in (log, model, heading_model) if p)
+    if not output_format:
+        output_kind(output)   # an unknown suffix is refused before any work
     check_output_path(output, inputs)
     if plot_path:
         check_plot_output(plot_path, inputs + (output,))
     imu = read_log(log, fmt, max_gap_s=max_gap_s)
     traj = run_predict(imu, config)
-    kind = output_format or ("tum" if output.endswith((".tum", ".txt")) else "csv")
+    kind = output_format or output_kind(output)
     if kind == "tum":
         write_tum(output, traj.time_s, traj.xy_m, traj.heading_rad)
     else:
@@ -134,3 +136,18 @@ def _predict_many(logs, out_dir, output_format, plot_path, quiet, config, fmt, m
     if failed:
         raise click.ClickException(f"{len(failed)} of {len(logs)} log(s) failed (see above)")
 
+
+
+OUTPUT_SUFFIXES = {".csv": "csv", ".tum": "tum", ".txt": "tum"}
+
+
+def output_kind(path: str) -> str:
+    """``csv`` or ``tum`` from the output's suffix (no suffix, or stdout: csv); another suffix is refused."""
+    suffix = os.path.splitext(path)[1].lower()
+    if path == "-" or not suffix:
+        return "csv"
+    if suffix not in OUTPUT_SUFFIXES:
+        known = ", ".join(f"{s} ({k})" for s, k in OUTPUT_SUFFIXES.items())
+        raise RoninError(f"unknown output type {suffix!r}", path=path,
+                         hint=f"Write one of {known}, or name the format with --output-format")
+    return OUTPUT_SUFFIXES[suffix]
