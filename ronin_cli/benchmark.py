@@ -109,11 +109,23 @@ def run_task(task: BenchTask) -> dict:
         tmp = task.stem + ".tmp.npz"
         np.savez(tmp, time_s=arrays["time_s"], pred_xy_m=arrays["pred_xy_m"], gt_xy_m=arrays["gt_xy_m"])
         os.replace(tmp, task.stem + ".npz")
+        _write_tum_pair(task, arrays)
     tmp = task.stem + ".json.tmp"
     with open(tmp, "w", encoding="utf-8") as handle:
         json.dump(row, handle, allow_nan=False, default=_jsonable)
     os.replace(tmp, task.stem + ".json")
     return row
+
+
+def _write_tum_pair(task: BenchTask, arrays: dict[str, np.ndarray]) -> None:
+    """The scored trajectory (aligned as scored) as ``<stem>.tum`` and the ground truth at the same
+    times as ``runs/groundtruth/<sequence>.tum``, for ``evo_ape`` / ``evo_traj``."""
+    from ronin_cli.io.writers import write_tum
+
+    write_tum(task.stem + ".tum", arrays["time_s"], arrays["pred_xy_m"])
+    truth = os.path.join(task.out_dir, "runs", "groundtruth", task.sequence.replace(os.sep, "_") + ".tum")
+    os.makedirs(os.path.dirname(truth), exist_ok=True)
+    write_tum(truth, arrays["time_s"], arrays["gt_xy_m"])
 
 
 def _jsonable(value):

@@ -55,6 +55,16 @@ def test_tables_failures_and_resume(dataset, tmp_path):
     assert best in [c.strip() for c in row.split("|")]
     assert "(1/2)" in table and "broken" in table                         # counted, listed
     assert (out / "plots" / "walk0.svg").exists() and (out / "plots" / "threshold_ate.svg").exists()
+    # every scored trajectory and its ground truth as TUM, for evo: the same points the ATE is taken on
+    from ronin_cli.core.metrics import position_metrics
+    from ronin_cli.io.trajectory_formats import read_tum
+
+    t0, pred = read_tum(str(out / "runs" / "pdr" / "walk0.tum"))
+    t1, truth = read_tum(str(out / "runs" / "groundtruth" / "walk0.tum"))
+    assert t0 == t1 and pred.time_s.shape == truth.time_s.shape
+    again_ate = position_metrics(pred.time_s, pred.pos_m[:, :2], truth.pos_m[:, :2]).ate_m
+    assert again_ate == pytest.approx(rows[("pdr", "walk0")]["ate_m"], rel=1e-4)
+    assert "length_ratio_median" in payload["summary"]["seen"]["pdr"]
     # --resume: only the failed tasks are run again, and the outputs are the same
     seen = []
     again = run_benchmark(str(dataset), groups, _specs("pdr", "ndi", "resnet"), str(out), resume=True,
