@@ -24,6 +24,8 @@ class GroundTruth:
             world of the log's own orientation (``quat_wxyz``), when the recording knows it (this
             project's simulator writes it to ``info.json`` as ``yaw_offset_rad``), else None.
         notes: facts about how it was read, carried into the evaluation's notes.
+        origin_latlon: where on the Earth ``pos_m``'s east-north metres start (GPS and other
+            geographic ground truths), else None.
     """
 
     time_s: np.ndarray
@@ -32,6 +34,7 @@ class GroundTruth:
     heading_rad: np.ndarray | None = None
     phone_world_yaw_rad: float | None = None
     notes: tuple[str, ...] = ()      # how it was read (GPS accuracy, waypoints...), for reports
+    origin_latlon: tuple[float, float] | None = None   # (lat, lon) deg of pos_m's origin, for GPS
 
 
 # A reader that finds the ground truth beside a log unusable keeps the log (``predict`` needs only

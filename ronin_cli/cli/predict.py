@@ -24,8 +24,11 @@ from ronin_cli.errors import RoninError
 @click.argument("logs", nargs=-1, required=True, type=click.Path())
 @click.option("-o", "--output", required=True, type=click.Path(),
               help="Trajectory file ('-': stdout); with several LOGS a folder, one file per log.")
-@click.option("--output-format", type=click.Choice(["csv", "tum"]), default=None,
-              help="csv, or tum ('t x y z qx qy qz qw', for evo). Default: from the suffix.")
+@click.option("--output-format", type=click.Choice(["csv", "tum", "geojson", "gpx"]), default=None,
+              help="csv; tum ('t x y z qx qy qz qw', for evo); geojson or gpx (on a map: needs the log's GPS "
+                   "or --origin). Default: from the suffix.")
+@click.option("--origin", default=None, metavar="LAT,LON[,HEADING_DEG]",
+              help="Map outputs: the start on the Earth (deg), and the compass bearing of the first 5 m.")
 @click.option("--start", default="0,0", show_default=True, help="First position X,Y in metres.")
 @click.option("--plot", "plot_path", type=click.Path(), default=None, help="Also draw the trajectory (PNG).")
 @click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors.")
@@ -33,8 +36,8 @@ from ronin_cli.errors import RoninError
               help="Constant memory for a ronin CSV of any length (a model, no heading).")
 @executor_options
 @predict_options
-def predict(logs, output, output_format, start, plot_path, quiet, chunked, jobs, scheduler, model, methods, fmt,
-            orientation, stride, threads, max_gap_s, heading_flag, heading_model, direction_span_s, speed_floor):
+def predict(logs, output, output_format, origin, start, plot_path, quiet, chunked, jobs, scheduler, model, methods,
+            fmt, orientation, stride, threads, max_gap_s, heading_flag, heading_model, direction_span_s, speed_floor):
     """Predict the trajectory of each IMU log in LOGS (a phone app's export, a ronin CSV, a
     RoNIN HDF5, an OxIOD sequence, or any CSV by --columns; docs/formats.md).
 
@@ -49,6 +52,12 @@ def predict(logs, output, output_format, start, plot_path, quiet, chunked, jobs,
     executor = make_executor(jobs, scheduler)
     config = predict_configs(model, methods, orientation, stride, threads, parse_start(start),
                      heading_choice(heading_flag, heading_model), direction_span_s, speed_floor)[0]
+    map_output = (output_format or output_kind(output)) in ("geojson", "gpx")
+    if (len(logs) > 1 or chunked) and map_output:
+        raise click.BadParameter("map outputs (GeoJSON, GPX) are written for one log, without --chunked",
+                                 param_hint="-o")
+    if origin and not map_output:
+        raise click.BadParameter("anchors a map output: name a .geojson or .gpx file", param_hint="--origin")
     if len(logs) > 1:
         _predict_many(list(logs), output, output_format, plot_path, quiet, config, fmt, max_gap_s, executor)
         return
@@ -71,6 +80,8 @@ def predict(logs, output, output_format, start, plot_path, quiet, chunked, jobs,
     kind = output_format or output_kind(output)
     if kind == "tum":
         write_tum(output, traj.time_s, traj.xy_m, traj.heading_rad)
+    elif kind in ("geojson", "gpx"):
+        _write_map(output, kind, log, imu, traj, origin, quiet)
     else:
         write_trajectory_csv(output, traj.time_s, traj.xy_m, traj.v_m_s, traj.heading_rad)
     if plot_path:
@@ -85,6 +96,20 @@ def predict(logs, output, output_format, start, plot_path, quiet, chunked, jobs,
                    f"-> {output}", err=True)
         for note in traj.notes:
             click.echo(f"  {note}", err=True)
+
+
+def _write_map(output, kind, log, imu, traj, origin, quiet) -> None:
+    from ronin_cli.io.geo import anchor_for, geo_track, write_geojson, write_gpx
+
+    anchor = anchor_for(log, imu.format, traj.time_s, traj.xy_m, imu.t0_s, origin)
+    times, latlon = geo_track(traj.time_s, traj.xy_m, anchor)
+    if kind == "geojson":
+        write_geojson(output, times, latlon, {"source": os.path.basename(log), "method": traj.method,
+                                              "anchor": anchor.how})
+    else:
+        write_gpx(output, times, latlon, f"{os.path.basename(log)} ({traj.method})")
+    if not quiet:
+        click.echo(f"  map: {anchor.how}", err=True)
 
 
 def _predict_chunked(log, output, output_format, plot_path, quiet, config, fmt, heading_flag) -> None:
@@ -138,7 +163,7 @@ def _predict_many(logs, out_dir, output_format, plot_path, quiet, config, fmt, m
 
 
 
-OUTPUT_SUFFIXES = {".csv": "csv", ".tum": "tum", ".txt": "tum"}
+OUTPUT_SUFFIXES = {".csv": "csv", ".tum": "tum", ".txt": "tum", ".geojson": "geojson", ".gpx": "gpx"}
 
 
 def output_kind(path: str) -> str:

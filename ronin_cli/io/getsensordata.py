@@ -135,7 +135,7 @@ def read_getsensordata(path: str) -> ImuLog:
     if "POSI" in groups:
         t0_gt, ground_truth = waypoints(path, groups["POSI"])
         ground_truth = GroundTruth(time_s=ground_truth.time_s + t0_gt - t[0], pos_m=ground_truth.pos_m,
-                                   notes=ground_truth.notes)
+                                   notes=ground_truth.notes, origin_latlon=ground_truth.origin_latlon)
         notes.append(f"ground truth: {ground_truth.time_s.shape[0]} POSI waypoints")
     return ImuLog(source=path, format="getsensordata", t0_s=float(t[0]), time_s=t - t[0],
                   gyro_rad_s=gyro[inside][:, 2:5].copy(), acc_m_s2=interp_vectors(t, t_acc, acc[:, 2:5]),
@@ -154,7 +154,8 @@ def waypoints(path: str, lines: list[str] | None = None) -> tuple[float, GroundT
     t = values[:, 0]
     en = latlon_to_east_north_m(values[:, 2], values[:, 3])
     return float(t[0]), GroundTruth(time_s=t - t[0], pos_m=np.column_stack([en, np.zeros(t.shape[0])]),
-                                    notes=(f"ground truth: {t.shape[0]} POSI waypoints (GetSensorData)",))
+                                    notes=(f"ground truth: {t.shape[0]} POSI waypoints (GetSensorData)",),
+                                    origin_latlon=(float(values[0, 2]), float(values[0, 3])))
 
 
 def write_getsensordata(log: ImuLog, path: str, waypoints_s: np.ndarray | None = None,

@@ -116,4 +116,5 @@ def fixes_to_ground_truth(path: str, t: np.ndarray, lat_deg: np.ndarray, lon_deg
     en = latlon_to_east_north_m(la, lo)
     pos = np.column_stack([en, np.zeros(en.shape[0])])
     notes.append(f"GPS: {t.shape[0]} fixes, east-north metres around {la[0]:.6f}, {lo[0]:.6f}")
-    return float(t[0]), GroundTruth(time_s=t - t[0], pos_m=pos, notes=tuple(notes))
+    return float(t[0]), GroundTruth(time_s=t - t[0], pos_m=pos, notes=tuple(notes),
+                                    origin_latlon=(float(la[0]), float(lo[0])))
