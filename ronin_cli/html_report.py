@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import html
 import os
+import zlib
 
 import numpy as np
 
@@ -16,45 +17,81 @@ COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e3
           "#bcbd22", "#7f7f7f")
 GT_COLOR = "#111111"
 MAX_POINTS = 4000   # per polyline: a 10-minute walk at 100 Hz keeps ~7 cm detail
+NEAR_FACTOR = 1.0   # a prediction within this x the ground truth's extent of it sets the frame too
+NEAR_MIN_M = 20.0
+THRESHOLD_CAP_M = 30.0   # the threshold figures' x axis: a method that works is all under it
 
 
 def _color(i: int) -> str:
     return COLORS[i % len(COLORS)]
 
 
-def _points(xy: np.ndarray, scale: float, ox: float, oy: float, height: float) -> str:
+def _points_m(xy: np.ndarray) -> str:
+    """Polyline points in metres to the centimetre (at most ``MAX_POINTS`` of them)."""
     step = max(1, int(np.ceil(xy.shape[0] / MAX_POINTS)))
     pts = xy[::step]
     if pts.shape[0] and not np.array_equal(pts[-1], xy[-1]):
         pts = np.vstack([pts, xy[-1:]])
-    sx = (pts[:, 0] - ox) * scale
-    sy = height - (pts[:, 1] - oy) * scale    # SVG y grows downwards
-    return " ".join(f"{a:.1f},{b:.1f}" for a, b in zip(sx, sy))
+    return " ".join(f"{a:.2f},{b:.2f}" for a, b in pts)
+
+
+def _beyond(xy: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """(N,) how far (m) each point lies outside the box [lo, hi] (0 inside)."""
+    return np.linalg.norm(np.maximum(np.maximum(lo - xy, xy - hi), 0.0), axis=1)
+
+
+def plot_frame(gt_xy: np.ndarray, preds: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, list[bool]]:
+    """(lo, hi) of the plotted region and, per prediction, whether it stays in it: the ground
+    truth's box grown to hold every prediction that keeps within ``NEAR_FACTOR`` x the truth's
+    extent (at least ``NEAR_MIN_M``) of it; a prediction that strays farther (NDI's drift) is
+    clipped at the frame rather than shrinking the truth to a few pixels."""
+    lo, hi = gt_xy.min(axis=0), gt_xy.max(axis=0)
+    reach = max(NEAR_FACTOR * float(np.max(hi - lo)), NEAR_MIN_M)
+    near = [bool(_beyond(p, lo, hi).max(initial=0.0) <= reach) for p in preds]
+    kept = [gt_xy] + [p for p, ok in zip(preds, near) if ok]
+    every = np.vstack(kept)
+    return every.min(axis=0), every.max(axis=0), near
 
 
 def trajectory_svg(title: str, gt_xy: np.ndarray, preds: list[tuple[str, np.ndarray, str]],
                    size: int = 520) -> str:
     """An SVG of the ground truth (black) and each (label, (N, 2) aligned xy in m, note) prediction,
-    equal axes, a 1-m-per-unit scale bar; ``class="zoomable"`` for the page's zoom script."""
-    every = [gt_xy] + [p for _, p, _ in preds]
-    allxy = np.vstack(every)
-    lo, hi = allxy.min(axis=0), allxy.max(axis=0)
+    framed on the ground truth and the predictions near it (``plot_frame``; one that strays is
+    clipped, a marker where it leaves), equal axes, positions to the centimetre, a scale bar;
+    ``class="zoomable"`` for the page's zoom script."""
+    lo, hi, near = plot_frame(gt_xy, [p for _, p, _ in preds])
     span = float(max(hi[0] - lo[0], hi[1] - lo[1], 1.0))
     pad = 0.05 * span
     scale = (size - 20) / (span + 2 * pad)
     ox, oy = lo[0] - pad, lo[1] - pad
     height = size - 20
     bar_m = float(10 ** np.floor(np.log10(span / 4))) if span > 4 else 1.0
+    # metres -> pixels: x right, y up
+    clip = f"frame-{zlib.crc32(title.encode()):08x}"   # one id per plot on the page
+    to_px = f"matrix({scale:.6g} 0 0 {-scale:.6g} {-ox * scale:.6g} {height + oy * scale:.6g})"
     parts = [f'<svg class="zoomable" xmlns="http://www.w3.org/2000/svg" viewBox="0 0 {size} {size}" '
              f'width="{size}" height="{size}" role="img" aria-label="{html.escape(title)}">',
+             f'<defs><clipPath id="{clip}"><rect x="0" y="0" width="{size}" height="{height}"/></clipPath></defs>',
              f'<rect x="0" y="0" width="{size}" height="{size}" fill="#fff"/>',
-             f'<g class="plot"><polyline data-series="ground truth" fill="none" stroke="{GT_COLOR}" '
-             f'stroke-width="2" vector-effect="non-scaling-stroke" points="{_points(gt_xy, scale, ox, oy, height)}"/>']
+             f'<g class="plot" clip-path="url(#{clip})"><g transform="{to_px}">'
+             f'<polyline data-series="ground truth" fill="none" stroke="{GT_COLOR}" '
+             f'stroke-width="2" vector-effect="non-scaling-stroke" points="{_points_m(gt_xy)}"/>']
+    markers = []
+    frame_lo, frame_hi = np.array([ox, oy]), np.array([ox + size / scale, oy + height / scale])
     for i, (label, xy, _note) in enumerate(preds):
         parts.append(f'<polyline data-series="{html.escape(label)}" fill="none" stroke="{_color(i)}" '
-                     f'stroke-width="1.4" vector-effect="non-scaling-stroke" '
-                     f'points="{_points(xy, scale, ox, oy, height)}"/>')
-    parts.append("</g>")
+                     f'stroke-width="1.4" vector-effect="non-scaling-stroke" points="{_points_m(xy)}"/>')
+        if not near[i]:
+            out = np.flatnonzero(_beyond(xy, frame_lo, frame_hi) > 0)
+            edge = np.clip(xy[max(int(out[0]) - 1, 0)] if out.size else xy[-1], frame_lo, frame_hi)
+            far = float(_beyond(xy, gt_xy.min(axis=0), gt_xy.max(axis=0)).max())
+            px, py = (edge[0] - ox) * scale, height - (edge[1] - oy) * scale
+            markers.append(f'<circle data-series="{html.escape(label)}" data-clipped="{far:.0f}" cx="{px:.1f}" '
+                           f'cy="{py:.1f}" r="5" fill="none" stroke="{_color(i)}" stroke-width="2"/>'
+                           f'<text x="{min(px + 7, size - 150):.1f}" y="{max(py - 6, 12):.1f}" font-size="11" '
+                           f'fill="{_color(i)}">{html.escape(label)} leaves the frame (up to {far:,.0f} m away)</text>')
+    parts.append("</g></g>")
+    parts += markers
     parts.append(f'<line x1="10" y1="{size - 8}" x2="{10 + bar_m * scale:.1f}" y2="{size - 8}" stroke="#000" '
                  f'stroke-width="2"/><text x="{14 + bar_m * scale:.1f}" y="{size - 4}" font-size="11">'
                  f'{bar_m:g} m</text>')
@@ -168,7 +205,7 @@ def write_report(result, out_dir: str) -> str:
     for key, name in (("ate_m", "ATE"), ("rte_m", "RTE")):
         values = [r[key] for r in result.rows if not r.get("error")]
         top = float(np.nanpercentile(values, 95)) * 1.2 if values else 10.0
-        thresholds = np.linspace(0, max(top, 1.0), 101)
+        thresholds = np.linspace(0, min(max(top, 1.0), THRESHOLD_CAP_M), 101)
         svg = threshold_svg(f"Fraction of sequences with {name} under a threshold", thresholds,
                             threshold_curves(result, key, thresholds), labels)
         with open(os.path.join(plots, f"threshold_{name.lower()}.svg"), "w", encoding="utf-8") as handle:

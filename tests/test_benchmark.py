@@ -127,12 +127,17 @@ _PROBE = """<script>
   console.error=function(){errors.push([].join.call(arguments,' '));original.apply(console,arguments);};
   window.addEventListener('load',function(){
     var svg=document.querySelector('svg.zoomable'), before=svg.getAttribute('viewBox');
+    var box=svg.getBoundingClientRect();
+    var gt=svg.querySelector('polyline[data-series="ground truth"]').getBoundingClientRect();
+    var fill=Math.max(gt.width/box.width, gt.height/box.height);
+    var clipped=Array.prototype.map.call(svg.querySelectorAll('circle[data-clipped]'),
+      function(c){return c.getAttribute('data-series');});
     svg.dispatchEvent(new WheelEvent('wheel',{deltaY:-100,clientX:50,clientY:50,bubbles:true,cancelable:true}));
     var item=document.querySelector('.seq .legend span[data-series="PDR"]'); item.click();
     var hidden=document.querySelector('.seq polyline[data-series="PDR"]').style.display;
     document.body.setAttribute('data-probe', JSON.stringify({errors:errors,
       zoomed: svg.getAttribute('viewBox')!==before,
-      hidden: hidden, tables: document.querySelectorAll('table').length,
+      hidden: hidden, fill: fill, clipped: clipped, tables: document.querySelectorAll('table').length,
       svgs: document.querySelectorAll('svg').length, trajectories: document.querySelectorAll('svg.zoomable').length}));
   });
 })();
@@ -166,6 +171,8 @@ def test_report_in_a_headless_browser(dataset, tmp_path):
     assert match, dom.stderr[-2000:]
     probe = json.loads(match.group(1).replace("&quot;", '"'))
     assert probe["errors"] == []
+    # framed on the ground truth: NDI's drift is clipped with a marker, not allowed to shrink the truth
+    assert probe["fill"] > 0.5, probe
     # Table 2, and Table 3 (the simulated walks have a body heading: the device-heading baseline)
     assert probe["tables"] == 2 and "Table 3: body heading" in page
     assert probe["trajectories"] == 3 and probe["svgs"] == 5   # 3 walks + 2 threshold figures
@@ -204,3 +211,21 @@ def test_evaluate_list_with_jobs_matches_serial(dataset, tmp_path):
     jobs = evaluate_dataset(str(dataset), names, config, "first5m", executor=Executor(jobs=2))
     assert [r.row() for r in serial.results] == [r.row() for r in jobs.results]
     assert [s for s, _ in jobs.failures] == ["broken"]
+
+
+def test_trajectory_plot_is_framed_on_the_truth_and_clips_a_diverging_method():
+    from ronin_cli.html_report import trajectory_svg
+
+    t = np.linspace(0, 60, 601)
+    gt = np.column_stack([np.cos(t / 10) * 12, np.sin(t / 10) * 8])            # a 24 x 16 m loop
+    near = gt + 0.8
+    drift = np.column_stack([t ** 2 * 0.5, t * 3.0])                            # 1,800 m away by the end
+    svg = trajectory_svg("walk", gt, [("ResNet", near, ""), ("NDI", drift, "")])
+    matrix = [float(v) for v in re.search(r'transform="matrix\(([^)]*)\)"', svg).group(1).split()]
+    scale = matrix[0]
+    assert scale * 24.0 > 0.6 * 520                                             # the truth fills the plot
+    far = float(np.linalg.norm(np.maximum(drift - gt.max(axis=0), 0), axis=1).max())   # beyond the truth's box
+    assert re.findall(r'<circle data-series="([^"]+)" data-clipped="(\d+)"', svg) == [("NDI", f"{far:.0f}")]
+    gt_points = re.search(r'data-series="ground truth"[^>]*points="([^"]+)"', svg).group(1).split()
+    assert all(len(p.split(",")[0].split(".")[1]) == 2 for p in gt_points[:5])   # centimetres
+    assert f"NDI leaves the frame (up to {far:,.0f} m away)" in svg
