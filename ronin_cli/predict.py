@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -84,18 +85,20 @@ def default_method() -> str:
     return "model" if shipped_model_path(DEFAULT_MODEL) else "pdr"
 
 
-def predict(log: ImuLog, config: PredictConfig = PredictConfig()) -> Trajectory:
+def predict(log: ImuLog, config: PredictConfig = PredictConfig(),
+            on_stage: Callable[[str], None] | None = None) -> Trajectory:
     """Trajectory of a validated log by the configured method. Errors name the log's file when
-    they have no file of their own (a log shorter than the model's window, a stride...)."""
+    they have no file of their own (a log shorter than the model's window, a stride...).
+    ``on_stage`` hears what is being done as each long stage starts (a progress line)."""
     try:
-        return _predict(log, config)
+        return _predict(log, config, on_stage or (lambda _stage: None))
     except RoninError as exc:
         if exc.path is None:
             raise RoninError(exc.detail, path=log.source, hint=exc.hint) from None
         raise
 
 
-def _predict(log: ImuLog, config: PredictConfig) -> Trajectory:
+def _predict(log: ImuLog, config: PredictConfig, on_stage: Callable[[str], None]) -> Trajectory:
     if config.method not in METHODS:
         raise RoninError(f"unknown method '{config.method}'", hint=f"Choose one of {', '.join(METHODS)}")
     timings: dict[str, float] = {}
@@ -111,6 +114,8 @@ def _predict(log: ImuLog, config: PredictConfig) -> Trajectory:
         rate = model.info.sample_rate_hz
     else:
         rate = config.rate_hz or float(np.round(log.rate_hz))
+    minutes = log.duration_s / 60.0
+    on_stage(f"resampling {minutes:.1f} min to {rate:g} Hz and choosing the orientation")
     inputs = model_inputs(log, rate, config.orientation)
     uniform, quat = inputs.uniform, inputs.quat_wxyz
     notes = list(log.notes) + [f"resampled to {rate:g} Hz", inputs.orientation_note]
@@ -124,6 +129,7 @@ def _predict(log: ImuLog, config: PredictConfig) -> Trajectory:
 
         features = inputs.features
         timings["features"] = time.perf_counter() - tick
+        on_stage(f"running {model.info.architecture} over {minutes:.1f} min of windows")
         tick = time.perf_counter()
         if model.info.task == Task.POLAR:
             from ronin_cli.inference.runner import predict_polar
@@ -176,6 +182,7 @@ def _predict(log: ImuLog, config: PredictConfig) -> Trajectory:
                          hint="A corrupt stretch of the log; check it, or try --method pdr")
     heading_path = _heading_model_path(config.heading)
     if heading_path is not None:
+        on_stage("estimating the body heading")
         tick = time.perf_counter()
         heading, heading_info = predict_heading(log, heading_path, t, config, resampled=(uniform, quat))
         notes.append(f"body heading from {heading_path} (trained on: {heading_info.training_data})")

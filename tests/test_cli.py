@@ -194,3 +194,12 @@ def test_python_dash_m_runs_the_tool():
 
     done = subprocess.run([sys.executable, "-m", "ronin_cli", "--help"], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0 and "predict" in done.stdout
+
+
+def test_predict_reports_its_stages_for_a_progress_line(sim_files):
+    from ronin_cli.io import read_log
+    from ronin_cli.predict import PredictConfig, predict
+
+    stages = []
+    predict(read_log(sim_files["csv"]), PredictConfig(method="model", heading="auto"), on_stage=stages.append)
+    assert [s.split()[0] for s in stages] == ["resampling", "running", "estimating"]

@@ -75,8 +75,11 @@ def predict(logs, output, output_format, origin, start, plot_path, quiet, chunke
     check_output_path(output, inputs)
     if plot_path:
         check_plot_output(plot_path, inputs + (output,))
+    show = _progress_line(quiet)
+    show(f"reading {log}")
     imu = read_log(log, fmt, max_gap_s=max_gap_s)
-    traj = run_predict(imu, config)
+    traj = run_predict(imu, config, on_stage=show)
+    show("")
     kind = output_format or output_kind(output)
     if kind == "tum":
         write_tum(output, traj.time_s, traj.xy_m, traj.heading_rad)
@@ -96,6 +99,18 @@ def predict(logs, output, output_format, origin, start, plot_path, quiet, chunke
                    f"-> {output}", err=True)
         for note in traj.notes:
             click.echo(f"  {note}", err=True)
+
+
+def _progress_line(quiet: bool):
+    """A one-line progress display on stderr when it is a terminal (nothing in pipes and logs)."""
+    if quiet or not sys.stderr.isatty():
+        return lambda _text: None
+
+    def show(text: str) -> None:
+        sys.stderr.write("\r\x1b[K" + (f"ronin: {text}..." if text else ""))
+        sys.stderr.flush()
+
+    return show
 
 
 def _write_map(output, kind, log, imu, traj, origin, quiet) -> None:
