@@ -205,6 +205,12 @@ def _heading_model_path(choice: str | None) -> str | None:
     return resolve_model(choice)
 
 
+# The heading LSTM unrolls 1,000 steps a window: onnxruntime's arena grows by ~4 MB per window of a
+# batch (40-minute log, AMD EPYC: peak RSS 663 MB at 64 windows a batch, 403 MB at 8, 385 MB without
+# the heading), and the batch size hardly changes its speed.
+HEADING_BATCH = 8
+
+
 def predict_heading(log: ImuLog, model_path: str, time_s: np.ndarray, config: PredictConfig,
                     resampled: tuple[ImuLog, np.ndarray] | None = None) -> tuple[np.ndarray, ModelInfo]:
     """(K,) body heading (rad, world frame of the device orientation) at the (K,) times ``time_s``
@@ -228,6 +234,6 @@ def predict_heading(log: ImuLog, model_path: str, time_s: np.ndarray, config: Pr
     else:  # the trajectory's own orientation, resampled (never a second AHRS pass)
         inputs = model_inputs(replace(resampled[0], quat_wxyz=resampled[1]), rate, "device")
     uniform, features = inputs.uniform, inputs.features
-    sin_cos = predict_per_frame(model, uniform.time_s, features, batch_size=max(1, config.batch_size // 8))
+    sin_cos = predict_per_frame(model, uniform.time_s, features, batch_size=min(config.batch_size, HEADING_BATCH))
     heading = np.arctan2(sin_cos[:, 0], sin_cos[:, 1])
     return interp_angle(time_s, uniform.time_s, heading), model.info

@@ -460,11 +460,11 @@ def test_a_folder_the_system_refuses_is_one_line(tmp_path, monkeypatch):
 
 def test_an_unknown_output_suffix_is_refused_before_any_work(tmp_path):
     log = _log(tmp_path)
-    result = _invoke("predict", log, "-o", tmp_path / "traj.geojson", "--method", "pdr")
-    assert result.exit_code == 1 and "unknown output type '.geojson'" in result.output
-    assert ".csv (csv), .tum (tum)" in result.output
-    assert not (tmp_path / "traj.geojson").exists()
-    assert _invoke("predict", log, "-o", tmp_path / "traj.geojson", "--method", "pdr", "-q",
+    result = _invoke("predict", log, "-o", tmp_path / "traj.kml", "--method", "pdr")
+    assert result.exit_code == 1 and "unknown output type '.kml'" in result.output
+    assert ".csv (csv), .tum (tum)" in result.output and ".geojson (geojson), .gpx (gpx)" in result.output
+    assert not (tmp_path / "traj.kml").exists()
+    assert _invoke("predict", log, "-o", tmp_path / "traj.kml", "--method", "pdr", "-q",
                    "--output-format", "csv").exit_code == 0
 
 

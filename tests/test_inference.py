@@ -93,3 +93,26 @@ def test_model_metadata_round_trips_and_validates():
                                  ("ronin.sample_rate_hz", "inf", "sample_rate_hz")):
         with pytest.raises(ValueError, match=fragment):
             ModelMetadata.from_props({**props, key: value})
+
+
+@pytest.mark.parametrize("frames", [1000, 1037])
+def test_per_frame_outputs_stitch_the_same_whatever_the_batch(frames):
+    """The per-frame stitch runs batch by batch (bounded memory): one window a batch gives the
+    same result as every window in one, with and without a final window flush with the end."""
+    from ronin_cli.inference.model import load_model
+    from ronin_cli.inference.runner import predict_per_frame
+    from ronin_cli.shipped import shipped_model_path
+
+    path = shipped_model_path("tcn")
+    if path is None:
+        pytest.skip("no TCN shipped")
+    model = load_model(path, threads=1)
+    rng = np.random.default_rng(3)
+    t = np.arange(frames) / 100.0
+    features = rng.normal(0, 1, (frames, 6)).astype(np.float32)
+    features[:, 5] += 9.8
+    quat = np.tile([1.0, 0.0, 0.0, 0.0], (frames, 1))
+    whole = predict_per_frame(model, t, features, batch_size=4096, quat_wxyz=quat)
+    one = predict_per_frame(model, t, features, batch_size=1, quat_wxyz=quat)
+    np.testing.assert_allclose(one, whole, atol=1e-6)   # batch sizes may block the GEMMs differently
+    assert np.isfinite(whole).all()

@@ -75,6 +75,11 @@ def predict(logs, output, output_format, origin, start, plot_path, quiet, chunke
     check_output_path(output, inputs)
     if plot_path:
         check_plot_output(plot_path, inputs + (output,))
+    if map_output:
+        from ronin_cli.io import detect_format
+        from ronin_cli.io.geo import check_anchor
+
+        check_anchor(log, fmt or detect_format(log), origin)
     show = _progress_line(quiet)
     show(f"reading {log}")
     imu = read_log(log, fmt, max_gap_s=max_gap_s)

@@ -3,6 +3,8 @@ each output placed at the right time, then interpolated to every frame."""
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+
 import numpy as np
 
 from ronin_cli.core.input_frames import (
@@ -31,11 +33,24 @@ def run_windows(model: LoadedModel, features: np.ndarray, starts: np.ndarray,
                 batch_size: int = DEFAULT_BATCH, quat_wxyz: np.ndarray | None = None) -> np.ndarray:
     """Model outputs for the windows of (N, 6) ``features`` starting at (K,) ``starts``.
 
-    Windows are strided views of the features; only one batch at a time is copied out.
     Returns (K, 2) for ``window_mean`` models, (K, window, 2) for ``per_frame`` ones, in the
-    features' (world) frame: a ``device_heading`` model's windows are rotated by minus each
-    window's device heading (from the (N, 4) ``quat_wxyz`` the features were rotated with) on
-    the way in and its outputs back on the way out.
+    features' (world) frame (``iter_window_outputs`` says how).
+    """
+    parts = [out for _begin, out in iter_window_outputs(model, features, starts, batch_size, quat_wxyz)]
+    return np.concatenate(parts, axis=0)
+
+
+def iter_window_outputs(model: LoadedModel, features: np.ndarray, starts: np.ndarray,
+                        batch_size: int = DEFAULT_BATCH, quat_wxyz: np.ndarray | None = None
+                        ) -> Iterator[tuple[int, np.ndarray]]:
+    """(index of the batch's first window, its outputs) batch by batch, so that a long log's
+    outputs need not all be held at once.
+
+    Windows are strided views of the features; only one batch at a time is copied out. Outputs
+    are (B, 2) for ``window_mean`` models, (B, window, 2) for ``per_frame`` ones, in the features'
+    (world) frame: a ``device_heading`` model's windows are rotated by minus each window's device
+    heading (from the (N, 4) ``quat_wxyz`` the features were rotated with) on the way in and its
+    outputs back on the way out.
     """
     info = model.info
     yaw = None
@@ -46,28 +61,27 @@ def run_windows(model: LoadedModel, features: np.ndarray, starts: np.ndarray,
     views = np.lib.stride_tricks.sliding_window_view(features, info.window, axis=0)  # (N-W+1, 6, W)
     if info.fixed_batch is not None:
         batch_size = info.fixed_batch
-    outputs = []
     for begin in range(0, starts.shape[0], batch_size):
-        batch = np.ascontiguousarray(views[starts[begin:begin + batch_size]], dtype=np.float32)
+        count = min(batch_size, starts.shape[0] - begin)
+        batch = np.ascontiguousarray(views[starts[begin:begin + count]], dtype=np.float32)
         if yaw is not None:
-            batch = rotate_windows_about_z(batch, -yaw[begin:begin + batch_size])
+            batch = rotate_windows_about_z(batch, -yaw[begin:begin + count])
         if info.fixed_batch is not None and batch.shape[0] < info.fixed_batch:  # pad the last batch
             batch = np.concatenate([batch, np.repeat(batch[-1:], info.fixed_batch - batch.shape[0], 0)])
-        outputs.append(_run(model, batch)[: min(batch_size, starts.shape[0] - begin)])
-    out = np.concatenate(outputs, axis=0).astype(np.float64)
-    if yaw is not None:
-        out = rotate_about_z(out, yaw if out.ndim == 2 else yaw[:, None])
-    expected = (starts.shape[0], 2) if info.output_timing == "window_mean" else (
-        starts.shape[0], info.window, 2)
-    if out.shape != expected:
-        raise RoninError(f"model output has shape {out.shape}, expected {expected} for "
-                         f"output_timing={info.output_timing}", path=info.path)
-    bad = ~np.isfinite(out)
-    if bad.any():
-        raise RoninError(f"the model produced NaN/inf for {int(bad.reshape(bad.shape[0], -1).any(1).sum())} of "
-                         f"{out.shape[0]} windows", path=info.path,
-                         hint="The model is broken, or the inputs are far outside what it was trained on")
-    return out
+        out = _run(model, batch)[:count].astype(np.float64)
+        if yaw is not None:
+            part = yaw[begin:begin + count]
+            out = rotate_about_z(out, part if out.ndim == 2 else part[:, None])
+        expected = (count, 2) if info.output_timing == "window_mean" else (count, info.window, 2)
+        if out.shape != expected:
+            raise RoninError(f"model output has shape {out.shape}, expected {expected} for "
+                             f"output_timing={info.output_timing}", path=info.path)
+        bad = ~np.isfinite(out)
+        if bad.any():
+            raise RoninError(f"the model produced NaN/inf for {int(bad.reshape(count, -1).any(1).sum())} of the "
+                             f"{count} windows from frame {int(starts[begin])}", path=info.path,
+                             hint="The model is broken, or the inputs are far outside what it was trained on")
+        yield begin, out
 
 
 def _run(model: LoadedModel, batch: np.ndarray) -> np.ndarray:
@@ -114,17 +128,24 @@ def predict_per_frame(model: LoadedModel, time_s: np.ndarray, features: np.ndarr
     stride = min(stride, info.window)
     if starts[-1] + info.window < n:
         starts = np.append(starts, n - info.window)
-    out = run_windows(model, features, starts, batch_size, quat_wxyz)
+    # Stitched batch by batch (a long log's per-frame outputs are never all held at once): the
+    # first window whole, each regular window its last ``stride`` frames, a final window flush with
+    # the end the tail.
+    window = info.window
+    flush = starts[-1] != starts[0] + stride * (starts.shape[0] - 1)
+    regular = starts.shape[0] - 1 - int(flush)          # windows 1 .. regular
+    last_end = window + regular * stride
     result = np.empty((n, 2))
-    result[: info.window] = out[0]
-    regular = starts[1:-1] if starts[-1] != starts[0] + stride * (starts.shape[0] - 1) else starts[1:]
-    if regular.shape[0]:
-        tail = out[1: 1 + regular.shape[0], info.window - stride:]  # (K, stride, 2)
-        first = info.window
-        result[first: first + tail.shape[0] * stride] = tail.reshape(-1, 2)
-    last_end = info.window + regular.shape[0] * stride
-    if last_end < n:
-        result[last_end:] = out[-1][info.window - (n - last_end):]
+    for begin, out in iter_window_outputs(model, features, starts, batch_size, quat_wxyz):
+        end = begin + out.shape[0]
+        if begin == 0:
+            result[:window] = out[0]
+        lo, hi = max(begin, 1), min(end, regular + 1)
+        if lo < hi:
+            block = out[lo - begin:hi - begin, window - stride:]          # (m, stride, 2)
+            result[window + (lo - 1) * stride: window + (hi - 1) * stride] = block.reshape(-1, 2)
+        if last_end < n and end == starts.shape[0]:
+            result[last_end:] = out[-1][window - (n - last_end):]
     return result
 
 

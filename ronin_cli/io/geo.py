@@ -150,6 +150,20 @@ def write_gpx(path: str, time_s: np.ndarray, latlon: np.ndarray, name: str) -> N
 GPS_FORMATS = ("sensor-logger", "phyphox", "sensorlog", "getsensordata")   # recordings that may carry positions
 
 
+def check_anchor(log_path: str, log_format: str, origin: str | None) -> None:
+    """Before any work: a map output needs ``--origin`` or a recording that may carry GPS."""
+    if origin:
+        parse_origin(origin)
+    elif log_format not in GPS_FORMATS:
+        raise _no_anchor(log_path)
+
+
+def _no_anchor(log_path: str) -> RoninError:
+    return RoninError("a map output (GeoJSON, GPX) needs a position on the Earth, and this log has no GPS",
+                      path=log_path, hint="Pass --origin LAT,LON[,HEADING_DEG] (the start; HEADING_DEG the compass "
+                                          "bearing of the first 5 m), or record with the app's location on")
+
+
 def anchor_for(log_path: str, log_format: str, time_s: np.ndarray, xy_m: np.ndarray, log_t0_s: float,
                origin: str | None) -> Anchor:
     """The anchor of a trajectory predicted from ``log_path``: ``origin`` (``--origin``) when
@@ -165,6 +179,4 @@ def anchor_for(log_path: str, log_format: str, time_s: np.ndarray, xy_m: np.ndar
             raise RoninError(f"its positions cannot anchor the map output ({exc.detail})", path=log_path,
                              hint="Pass --origin LAT,LON[,HEADING_DEG]") from None
         return anchor_by_gps(time_s, xy_m, gps_t0, gps, log_t0_s)
-    raise RoninError("a map output (GeoJSON, GPX) needs a position on the Earth, and this log has no GPS",
-                     path=log_path, hint="Pass --origin LAT,LON[,HEADING_DEG] (the start; HEADING_DEG the compass "
-                                         "bearing of the first 5 m), or record with the app's location on")
+    raise _no_anchor(log_path)
