@@ -116,34 +116,41 @@ def _sgemm_gflops(threads: int) -> float:
     return best
 
 
-def _streaming_ms(name: str, seconds: float = 60.0) -> tuple[float, float, float] | None:
-    """StreamingPredictor fed one sample at a time (one thread): the median and p99 time, ms, from
-    the arrival of a sample that completes a window to the return of the position it makes final
-    (resampling, rotation, the window's model call, interpolation and integration), and the
-    compute per new velocity: the time of every push, those that only buffer a sample included,
-    over the number of velocities."""
+def _streaming_ms(name: str, seconds: float = 120.0, repeats: int = 5) -> tuple[float, float, float] | None:
+    """StreamingPredictor fed one sample at a time (one thread), ``repeats`` fresh streams of
+    ``seconds``: the median and p99 time, ms, from the arrival of a sample that completes a
+    window to the return of what it makes final (resampling, rotation, the window's model call,
+    interpolation, direction fusion and integration), and the compute per velocity: the time of
+    every push (those that only buffer a sample included) over the windows run (each window is
+    one velocity; the direction fusion only delays it), the least of the repeats (these machines
+    are shared: the least is the one least disturbed)."""
     from ronin_cli.errors import RoninError
     from ronin_cli.simulate import SimConfig, simulate_walk
     from ronin_cli.streaming import StreamingPredictor
 
     try:
-        predictor = StreamingPredictor(name, orientation="device", threads=1)
+        StreamingPredictor(name, orientation="device", threads=1)
     except RoninError:
         return None
-    seq = simulate_walk(SimConfig(duration_s=seconds, rate_hz=predictor.rate_hz, seed=2))
-    emitting, total, velocities = [], 0.0, 0
-    for i in range(seq.time_s.shape[0]):   # one sample at a time, as a phone delivers them
-        tick = time.perf_counter()
-        out = predictor.push(seq.time_s[i], seq.gyro_rad_s[i], seq.acc_m_s2[i], seq.game_rv_wxyz[i])
-        elapsed = time.perf_counter() - tick
-        total += elapsed
-        if len(out) and out.window_last.any():
-            emitting.append(elapsed)
-            velocities += int(out.window_last.sum())
+    emitting, per_velocity = [], []
+    for repeat in range(repeats):
+        predictor = StreamingPredictor(name, orientation="device", threads=1)
+        seq = simulate_walk(SimConfig(duration_s=seconds, rate_hz=predictor.rate_hz, seed=2 + repeat))
+        total, windows = 0.0, 0
+        for i in range(seq.time_s.shape[0]):   # one sample at a time, as a phone delivers them
+            before = predictor.windows_run
+            tick = time.perf_counter()
+            predictor.push(seq.time_s[i], seq.gyro_rad_s[i], seq.acc_m_s2[i], seq.game_rv_wxyz[i])
+            elapsed = time.perf_counter() - tick
+            total += elapsed
+            if predictor.windows_run != before:
+                emitting.append(elapsed)
+                windows += predictor.windows_run - before
+        if windows:
+            per_velocity.append(total / windows)
     if not emitting:
         return None
-    return (statistics.median(emitting) * 1e3, float(np.percentile(emitting, 99)) * 1e3,
-            total / velocities * 1e3)
+    return (statistics.median(emitting) * 1e3, float(np.percentile(emitting, 99)) * 1e3, min(per_velocity) * 1e3)
 
 
 def main() -> None:

@@ -40,6 +40,7 @@ import numpy as np
 from ronin_cli.choices import Frame, OutputTiming, Task
 from ronin_cli.core.direction import StreamingDirection, span_frames
 from ronin_cli.core.input_frames import (
+    FACE_DOWN_ABOVE,
     HEADING_FRAMES,
     rotate_windows_about_z,
     yaw_of_sums,
@@ -235,6 +236,11 @@ class StreamingPredictor:
         """Frames on the model's clock so far (resampled and rotated)."""
         return self._features.total
 
+    @property
+    def windows_run(self) -> int:
+        """Model windows run so far: one velocity each (the direction fusion only delays it)."""
+        return self._next_window // self.stride
+
     def _frame_time(self, index):
         assert self._t_first is not None
         return self._t_first + np.asarray(index) / self.rate_hz
@@ -282,25 +288,25 @@ class StreamingPredictor:
     def _one_sample(self, time_s, gyro_rad_s, acc_m_s2, quat_wxyz) -> tuple | None:
         """The raw row of one sample given as a scalar time and flat (3,) / (4,) sequences,
         checked; None for any other shape (the general path takes it)."""
-        parts = []
-        for values in (gyro_rad_s, acc_m_s2, _ZERO4 if quat_wxyz is None else quat_wxyz):
-            if isinstance(values, np.ndarray):
-                if values.ndim != 1:
+        try:   # a phone's callback hands (3,) arrays or lists: Python floats are the cheapest here
+            gyro = gyro_rad_s.tolist() if type(gyro_rad_s) is np.ndarray else gyro_rad_s
+            acc = acc_m_s2.tolist() if type(acc_m_s2) is np.ndarray else acc_m_s2
+            quat = _ZERO4 if quat_wxyz is None else (quat_wxyz.tolist() if type(quat_wxyz) is np.ndarray else quat_wxyz)
+            if len(gyro) != 3 or len(acc) != 3 or len(quat) != 4:
+                if any(np.ndim(v) != 1 for v in (gyro, acc, quat)):
                     return None
-                values = values.tolist()
-            parts.append(values)
-        try:
-            row = (float(time_s), *parts[0], *parts[1], *parts[2])
+                raise RoninError("one sample is a time with (3,) gyro and acceleration [and a (4,) quaternion]")
+            row = (float(time_s), *gyro, *acc, *quat)
             total = sum(row)
         except TypeError:
+            if any(np.ndim(v) != 1 for v in (gyro_rad_s, acc_m_s2, _ZERO4 if quat_wxyz is None else quat_wxyz)):
+                return None
             raise RoninError("a sample is not numbers") from None
-        if len(row) != _RAW_COLUMNS or len(parts[0]) != 3 or len(parts[1]) != 3:
-            raise RoninError("one sample is a time with (3,) gyro and acceleration [and a (4,) quaternion]")
         if not math.isfinite(total):
             raise RoninError("a sample is NaN or infinite")
         if row[0] <= self._last_t:
             raise RoninError("sample times must increase strictly")
-        if quat_wxyz is not None and row[7] ** 2 + row[8] ** 2 + row[9] ** 2 + row[10] ** 2 < 1e-12:
+        if quat_wxyz is not None and row[7] * row[7] + row[8] * row[8] + row[9] * row[9] + row[10] * row[10] < 1e-12:
             raise RoninError("a quaternion is zero")
         return row
 
@@ -353,7 +359,7 @@ class StreamingPredictor:
         if last < self._next_grid:
             self._raw.keep_last()
             return _EMPTY
-        grid = self._frame_time(np.arange(self._next_grid, last + 1))
+        grid = self._t_first + np.arange(self._next_grid, last + 1) / self.rate_hz
         self._next_grid = last + 1
         vectors, quat = self._resample(raw, grid)
         self._raw.keep_last()
@@ -390,19 +396,22 @@ class StreamingPredictor:
     def _add_frames(self, vectors: np.ndarray, quat: np.ndarray) -> None:
         """Append (K, 6) device-frame gyro + acc frames and their (K, 4) orientation."""
         if self.info.frame == Frame.DEVICE:
-            self._features.extend(vectors.astype(np.float32))
+            self._features.extend(vectors)
             return
         terms = _quadratic_terms(quat)
         rotation = terms[:, :9].reshape(-1, 3, 3)
         # R @ [gyro acc] as (K, 3, 2) columns, back to (K, 6) rows: world_frame_features' rotation
         world = np.matmul(rotation, vectors.reshape(-1, 2, 3).transpose(0, 2, 1)).transpose(0, 2, 1)
-        self._features.extend(world.reshape(-1, 6).astype(np.float32))
+        self._features.extend(world.reshape(-1, 6))   # cast to float32 as it is stored
         if self._heading or self._fusion is not None:
             if self._phasor_columns == 1:
                 phasors = terms[:, 9:11].copy().view(np.complex128)
-            else:
-                phasors = np.stack([terms[:, 9] + 1j * terms[:, 10], terms[:, 11] + 1j * terms[:, 12],
-                                    terms[:, 13].astype(np.complex128)], axis=1)
+            else:   # (w + i z)^2, (x + i y)^2 and x^2 + y^2 + 0i, written into one complex array
+                phasors = np.empty((terms.shape[0], 3), dtype=np.complex128)
+                parts = phasors.view(np.float64)
+                parts[:, :4] = terms[:, 9:13]
+                parts[:, 4] = terms[:, 13]
+                parts[:, 5] = 0.0
             if self._heading:
                 self._phasors.extend(phasors)
             if self._fusion is not None:
@@ -418,27 +427,30 @@ class StreamingPredictor:
             x = self._features.rows(first, w).T[None]
             if not self._heading:
                 return np.ascontiguousarray(x), None
-            sums = self._phasors.rows(first, w).sum(axis=0)[None]
-        else:
-            # window by window, the expressions above: the same bits however the stream was chunked
-            x = np.stack([self._features.rows(int(s), w).T for s in starts])
-            if not self._heading:
-                return x, None
-            sums = np.stack([self._phasors.rows(int(s), w).sum(axis=0) for s in starts])
-        if self._phasor_columns == 1:
-            yaw = np.arctan2(sums[:, 0].imag, sums[:, 0].real)
-        else:
-            yaw = yaw_of_sums(sums, np.full(starts.shape[0], w), self.info.frame)
-        if starts.shape[0] > 1:
-            return rotate_windows_about_z(x, -yaw), yaw
-        # core.input_frames.rotate_windows_about_z's arithmetic for one window, without its batch axes
-        c, s = np.float32(np.cos(-yaw[0])), np.float32(np.sin(-yaw[0]))
+            sums = self._phasors.rows(first, w).sum(axis=0)
+            # yaw_of_sums for one window: the face-down test in Python, one np.angle
+            column = 1 if (self._phasor_columns == 3 and sums[2].real > FACE_DOWN_ABOVE * w) else 0
+            yaw = np.angle(sums[column:column + 1])
+            c, s = np.float32(np.cos(-yaw[0])), np.float32(np.sin(-yaw[0]))
+            return self._turn_one(x, c, s), yaw
+        # window by window, the expressions above: the same bits however the stream was chunked
+        x = np.stack([self._features.rows(int(s), w).T for s in starts])
+        if not self._heading:
+            return x, None
+        sums = np.stack([self._phasors.rows(int(s), w).sum(axis=0) for s in starts])
+        yaw = yaw_of_sums(sums, np.full(starts.shape[0], w), self.info.frame)
+        return rotate_windows_about_z(x, -yaw), yaw
+
+    def _turn_one(self, x: np.ndarray, c: np.float32, s: np.float32) -> np.ndarray:
+        """(1, 6, W) window ``x`` turned about z by the angle of cosine ``c`` and sine ``s``:
+        core.input_frames.rotate_windows_about_z's arithmetic without its batch axes, into the
+        buffer bound to the session."""
         turned = self._one[0] if self._one is not None else np.empty(x.shape, dtype=np.float32)
         xs, ys = x[0, 0::3], x[0, 1::3]          # (2, W): the x and y rows of gyro and acc
         turned[0, 0::3] = c * xs - s * ys
         turned[0, 1::3] = s * xs + c * ys
         turned[0, 2::3] = x[0, 2::3]
-        return turned, yaw
+        return turned
 
     def _run(self, starts: np.ndarray) -> np.ndarray:
         """Model outputs of the windows at ``starts``, one batched call, in the world frame."""

@@ -62,16 +62,57 @@ def span_frames(span_s: float, rate_hz: float) -> int:
     return max(1, int(round(span_s * rate_hz)))
 
 
-def _running_sums(total: np.ndarray, values: np.ndarray) -> np.ndarray:
-    """``total + values[0]``, ``+ values[1]``, ...: one sequential accumulation, so the sums have the
-    same bits however a stream was cut into pieces."""
-    return np.cumsum(np.concatenate([np.asarray(total)[None], values]), axis=0)[1:]
+class _Sums:
+    """Running sums of a stream of values (zero first), by absolute index from ``base`` on, in
+    a buffer reused in place: each append is one in-place accumulation from the last sum (one
+    sequential accumulation, so the sums have the same bits however a stream was cut into
+    pieces), without a concatenation per piece."""
+
+    def __init__(self, columns: int | None):
+        self._shape = () if columns is None else (columns,)
+        self._data = np.zeros((256,) + self._shape, dtype=np.complex128)
+        self._start, self._end = 0, 1      # held sums: _data[_start:_end], the first at index base
+        self.base = 0
+
+    @property
+    def values(self) -> np.ndarray:
+        return self._data[self._start:self._end]
+
+    @property
+    def end(self) -> int:
+        """Index of the last sum held (the sum of that many values)."""
+        return self.base + self._end - self._start - 1
+
+    def append(self, values: np.ndarray) -> None:
+        k = values.shape[0]
+        if self._end + k > self._data.shape[0]:
+            held = self._end - self._start
+            if held + k > self._data.shape[0] // 2:
+                grown = np.zeros((2 * (held + k),) + self._shape, dtype=np.complex128)
+                grown[:held] = self._data[self._start:self._end]
+                self._data = grown
+            else:
+                self._data[:held] = self._data[self._start:self._end]
+            self._start, self._end = 0, held
+        chunk = self._data[self._end - 1:self._end + k]
+        chunk[1:] = values
+        np.cumsum(chunk, axis=0, out=chunk)
+        self._end += k
+
+    def drop_before(self, index: int) -> None:
+        """Forget the sums before absolute ``index``."""
+        drop = index - self.base
+        if drop > 0:
+            self._start += drop
+            self.base = index
 
 
 def _along_offset(v: np.ndarray, heading: np.ndarray, mean_offset: np.ndarray) -> np.ndarray:
     """(K,) complex fused velocity: speed |v| along ``heading`` turned by the averaged offset's
     direction; the network's own direction where that average has none."""
     magnitude = np.abs(mean_offset)
+    if magnitude.min(initial=np.inf) > 1e-6:   # walking throughout: the first branch below, alone
+        return np.abs(v) * (heading * mean_offset / magnitude)
     direction = np.where(magnitude > 1e-6, heading * mean_offset / np.maximum(magnitude, 1e-12),
                          v / np.maximum(np.abs(v), 1e-12))
     return np.abs(v) * direction
@@ -94,13 +135,11 @@ class StreamingDirection:
         self.window = int(window)
         self.frame = frame
         columns = 3 if frame == Frame.DEVICE_HEADING_FLIP else 1
-        self._c = np.zeros((1, columns), dtype=np.complex128)  # phasor running sums, index c_base..
-        self._c_base = 0
+        self._c = _Sums(columns)                               # phasor running sums
         self._phasor_frames = 0
         self._headings = np.zeros(0, dtype=np.complex128)      # unit heading phasors, frames h_base..
         self._h_base = 0
-        self._o = np.zeros(1, dtype=np.complex128)             # offset running sums, index o_base..
-        self._o_base = 0
+        self._o = _Sums(None)                                  # offset running sums
         self._v = np.zeros(0, dtype=np.complex128)             # pending velocities, frames v_base..
         self._times = np.zeros(0)
         self._last = np.zeros(0, dtype=bool)
@@ -112,29 +151,38 @@ class StreamingDirection:
 
     @property
     def _offset_end(self) -> int:
-        return self._o_base + self._o.shape[0] - 1
+        return self._o.end
 
     def add_phasors(self, terms: np.ndarray) -> None:
         """Append (K, columns) complex phasor terms of the next frames."""
         if terms.shape[0] == 0:
             return
-        self._c = np.concatenate([self._c, _running_sums(self._c[-1], terms)])
+        self._c.append(terms)
         self._phasor_frames += terms.shape[0]
         if self._phasor_frames >= self.window:   # the centred window of these frames is complete
             self._add_headings(self._phasor_frames - (self.window - self.window // 2) + 1, self._phasor_frames)
 
     def _add_headings(self, end: int, total: int) -> None:
         """Headings of frames up to ``end`` from windows clipped to ``total`` frames."""
-        frames = np.arange(self._heading_end, end)
-        if frames.shape[0] == 0:
+        first = self._heading_end
+        n = end - first
+        if n <= 0:
             return
-        lo = np.clip(frames - self.window // 2, 0, total)
-        hi = np.clip(lo + self.window, 1, total)
-        lo = np.minimum(lo, hi - 1)
-        sums = self._c[hi - self._c_base] - self._c[lo - self._c_base]
-        self._headings = np.concatenate([self._headings, np.exp(1j * yaw_of_sums(sums, hi - lo, self.frame))])
-        keep = max(int(np.clip(end - self.window // 2, 0, total)) - self._c_base, 0)  # the next frame's lo
-        self._c, self._c_base = self._c[keep:], self._c_base + keep
+        w, half = self.window, self.window // 2
+        c = self._c.values
+        if first >= half and end - 1 - half + w <= total:   # every window whole: slices, no clipping
+            a = first - half - self._c.base
+            sums = c[a + w:a + w + n] - c[a:a + n]
+            count: np.ndarray | int = w
+        else:   # the first and last half-window: spans shortened at the ends
+            frames = np.arange(first, end)
+            lo = np.minimum(np.maximum(frames - half, 0), total)
+            hi = np.minimum(np.maximum(lo + w, 1), total)
+            lo = np.minimum(lo, hi - 1)
+            sums = c[hi - self._c.base] - c[lo - self._c.base]
+            count = hi - lo
+        self._headings = np.concatenate([self._headings, np.exp(1j * yaw_of_sums(sums, count, self.frame))])
+        self._c.drop_before(min(max(end - half, 0), total))   # the next frame's lo
 
     def add_velocity(self, time_s: np.ndarray, v: np.ndarray, last: np.ndarray):
         """Append the next frames' (K,) times, complex velocities and row flags; returns (times,
@@ -155,24 +203,28 @@ class StreamingDirection:
         if offset_end > self._offset_end:
             new_v = self._v[self._offset_end - self._v_base: offset_end - self._v_base]
             heads = self._headings[self._offset_end - self._h_base: offset_end - self._h_base]
-            self._o = np.concatenate([self._o, _running_sums(self._o[-1], new_v * np.conj(heads))])
+            self._o.append(new_v * np.conj(heads))
         ahead = self.span - self.span // 2
         end = self._offset_end if total is not None else self._offset_end - ahead + 1
         if end <= self._v_base:
             return self._times[:0], self._v[:0], self._last[:0]
-        frames = np.arange(self._v_base, end)
         limit = total if total is not None else self._offset_end
-        lo = np.clip(frames - self.span // 2, 0, limit)
-        hi = np.clip(frames + ahead, 0, limit)
-        mean = (self._o[hi - self._o_base] - self._o[lo - self._o_base]) / (hi - lo)
         count = end - self._v_base
+        first_lo = self._v_base - self.span // 2
+        o = self._o.values
+        if first_lo >= 0 and end - 1 + ahead <= limit:   # every span whole: slices, no clipping
+            a = first_lo - self._o.base
+            mean = (o[a + self.span:a + self.span + count] - o[a:a + count]) / self.span
+        else:
+            frames = np.arange(self._v_base, end)
+            lo = np.minimum(np.maximum(frames - self.span // 2, 0), limit)
+            hi = np.minimum(np.maximum(frames + ahead, 0), limit)
+            mean = (o[hi - self._o.base] - o[lo - self._o.base]) / (hi - lo)
         fused = _along_offset(self._v[:count], self._headings[self._v_base - self._h_base: end - self._h_base], mean)
         out = (self._times[:count], fused, self._last[:count])
         self._v, self._times, self._last = self._v[count:], self._times[count:], self._last[count:]
         self._v_base = end
         drop = end - self._h_base
         self._headings, self._h_base = self._headings[drop:], end
-        keep = max(end - self.span // 2, 0) - self._o_base
-        if keep > 0:
-            self._o, self._o_base = self._o[keep:], self._o_base + keep
+        self._o.drop_before(max(end - self.span // 2, 0))
         return out

@@ -111,7 +111,8 @@ def yaw_of_sums(sums: np.ndarray, count: np.ndarray, frame: str = Frame.DEVICE_H
     """(K,) heading of (K, 3) summed :func:`heading_terms` over spans of (K,) frames each."""
     if frame == Frame.DEVICE_HEADING_FLIP:
         down = sums[:, 2].real > FACE_DOWN_ABOVE * np.asarray(count)
-        return np.where(down, np.angle(sums[:, 1]), np.angle(sums[:, 0]))
+        if down.any():
+            return np.where(down, np.angle(sums[:, 1]), np.angle(sums[:, 0]))
     return np.angle(sums[:, 0])
 
 
