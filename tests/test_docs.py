@@ -29,7 +29,10 @@ def test_readme_is_a_product_page_and_links_resolve():
     for target in re.findall(r"\]\(([^)#]+)\)", text):
         assert os.path.exists(os.path.join(ROOT, target)), target
     assert os.path.exists(os.path.join(ROOT, "LICENSE")) and "MIT" in _read("LICENSE")
-    assert "## 0.2.0" in _read("CHANGELOG.md")
+    from ronin_cli import __version__
+
+    assert f'version = "{__version__}"' in _read("pyproject.toml")
+    assert f"## {__version__} (" in _read("CHANGELOG.md")   # every version says what changed
 
 
 @pytest.mark.parametrize("card", sorted(glob.glob(os.path.join(ROOT, "models", "*.md"))), ids=os.path.basename)

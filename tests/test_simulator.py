@@ -145,3 +145,45 @@ def test_train_on_an_empty_validation_list_says_which_list(tmp_path):
     result = CliRunner().invoke(cli, ["train", "--config", str(config)])
     assert result.exit_code == 1
     assert result.output.strip() == f"Error: {tmp_path / 'val.txt'}: the list names no sequences."
+
+
+def test_each_placement_pose_is_computed_only_where_it_is_seen(monkeypatch):
+    """Linear cost: a placement occurrence's pose covers its own dwell (plus warm-up and the next
+    blend), never the whole walk, so a walk twice as long costs twice as much."""
+    import ronin_cli.simulate.sequence as sequence
+    from ronin_cli.simulate import SimConfig, simulate_walk
+
+    lengths = []
+    original = sequence.placement_pose
+
+    def recording(name, rng, body_xy, *rest):
+        lengths.append(body_xy.shape[0])
+        return original(name, rng, body_xy, *rest)
+
+    monkeypatch.setattr(sequence, "placement_pose", recording)
+    config = SimConfig(duration_s=600.0, rate_hz=50.0, seed=5)
+    seq = simulate_walk(config)
+    longest = (config.placement_dwell_s[1] + sequence.POSE_WARMUP_S + sequence.BLEND_S) * config.rate_hz + 2
+    assert len(lengths) == len(seq.placement_schedule) >= 5
+    assert max(lengths) <= longest < seq.time_s.shape[0] / 4
+    assert sum(lengths) < 1.3 * seq.time_s.shape[0]
+    step = np.linalg.norm(np.diff(seq.phone_pos_m, axis=0), axis=1).max()
+    assert step < 0.2    # the pieces join: no jump in position between placements (m per 20 ms)
+
+
+def test_speed_range_sets_the_walking_speeds(tmp_path):
+    from click.testing import CliRunner
+
+    from ronin_cli.cli import cli
+    from ronin_cli.simulate import SimConfig, simulate_walk
+
+    fast = simulate_walk(SimConfig(duration_s=240.0, rate_hz=50.0, seed=4, speed_range_m_s=(1.5, 1.9)))
+    slow = simulate_walk(SimConfig(duration_s=240.0, rate_hz=50.0, seed=4, speed_range_m_s=(0.5, 0.7)))
+
+    def median_speed(seq):   # 1-second displacement of the body, while it moves
+        step = np.linalg.norm(seq.body_pos_m[50:, :2] - seq.body_pos_m[:-50, :2], axis=1)
+        return float(np.median(step[step > 0.3]))
+
+    assert median_speed(fast) > 1.3 > 0.8 > median_speed(slow)
+    result = CliRunner().invoke(cli, ["simulate", "-o", str(tmp_path / "w"), "--minutes", "1", "--speed-range", "2", "1"])
+    assert result.exit_code == 2 and "--speed-range" in result.output

@@ -22,7 +22,7 @@ from ronin_cli.errors import ConfigError
 from ronin_training.config import TrainConfig, load_config, read_tables
 
 TAKES = ("best", "last")
-SIMULATE_KEYS = ("out_dir", "subjects", "minutes", "seed", "rate_hz", "placements")
+SIMULATE_KEYS = ("out_dir", "subjects", "minutes", "seed", "rate_hz", "placements", "speed_range_m_s")
 EXPORT_KEYS = ("stride", "direction_span_s", "frame")
 
 
@@ -81,7 +81,8 @@ def write_simulated(simulate: dict, log: Callable[[str], None]) -> None:
     log(f"writing simulated walks to {out_dir}")
     simulate_dataset(out_dir, int(simulate.get("subjects", 10)), float(simulate.get("minutes", 30.0)),
                      int(simulate.get("seed", 0)), float(simulate.get("rate_hz", 100.0)),
-                     placements=tuple(simulate.get("placements", PLACEMENTS)))
+                     placements=tuple(simulate.get("placements", PLACEMENTS)),
+                     speed_range_m_s=simulate.get("speed_range_m_s"))
 
 
 def run_recipe(recipe: Recipe, train_stage: Callable[[TrainConfig, str | None], str],

@@ -27,9 +27,12 @@ from ronin_cli.errors import RoninError
               type=click.Choice(PLACEMENTS),
               help="Only these phone placements (repeatable; default: all five). The phone is still "
                    "re-gripped every 20-90 s, within the placements given.")
+@click.option("--speed-range", "speed_range", type=(float, float), default=None, metavar="LO HI",
+              help="Walking speeds (m/s) drawn per straight segment; default 0.5 1.6. Cadence and step "
+                   "length rise with speed as in a real walk.")
 @click.option("--overwrite", is_flag=True, help="Write into a folder that already holds files.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
-def simulate(out_dir, subjects, minutes, seed, rate_hz, name, placements, overwrite, quiet):
+def simulate(out_dir, subjects, minutes, seed, rate_hz, name, placements, speed_range, overwrite, quiet):
     """Write SYNTHETIC pedestrian IMU data with ground truth (RoNIN layout).
 
     A physical model in numpy: walks, turns, stops, sitting, backward/sideways steps, turns on
@@ -44,6 +47,10 @@ def simulate(out_dir, subjects, minutes, seed, rate_hz, name, placements, overwr
         raise click.BadParameter(f"must be between 0 and 1440 minutes, got {minutes}", param_hint="--minutes")
     if not (math.isfinite(rate_hz) and 20.0 <= rate_hz <= 2000.0):
         raise click.BadParameter(f"must be 20-2000 Hz, got {rate_hz}", param_hint="--rate")
+    if speed_range is not None and not (0.2 <= speed_range[0] < speed_range[1] <= 2.5):
+        raise click.BadParameter(f"needs 0.2 <= LO < HI <= 2.5 m/s, got {speed_range[0]:g} {speed_range[1]:g}",
+                                 param_hint="--speed-range")
+    speeds = {} if speed_range is None else {"speed_range_m_s": tuple(speed_range)}
     if subjects and minutes * 60.0 / subjects <= 30.0:
         raise click.BadParameter(f"{minutes:g} minutes over {subjects} subjects leaves each under 30 s (the "
                                  f"shortest sequence written)", param_hint="--minutes")
@@ -59,7 +66,7 @@ def simulate(out_dir, subjects, minutes, seed, rate_hz, name, placements, overwr
     allowed = tuple(dict.fromkeys(placements)) or PLACEMENTS
     if subjects == 0:
         sequence = simulate_walk(SimConfig(duration_s=minutes * 60.0, seed=seed, rate_hz=rate_hz,
-                                           placements=allowed))
+                                           placements=allowed, **speeds))
         for path in write_sequence(sequence, out_dir, name):
             click.echo(path)
         return
@@ -67,7 +74,7 @@ def simulate(out_dir, subjects, minutes, seed, rate_hz, name, placements, overwr
     with click.progressbar(length=int(minutes * 60), label="simulating", file=sys.stderr,
                            hidden=quiet, show_pos=True) as bar:
         split = simulate_dataset(out_dir, subjects, minutes, seed, rate_hz, placements=allowed,
-                                 on_progress=lambda _n, seconds: bar.update(int(seconds)))
+                                 speed_range_m_s=speed_range, on_progress=lambda _n, seconds: bar.update(int(seconds)))
     click.echo(f"{out_dir}: {len(split.train)} train, {len(split.val)} val, {len(split.test_seen)} "
                f"test_seen, {len(split.test_unseen)} test_unseen sequences")
     for note in split.notes:

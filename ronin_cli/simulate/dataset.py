@@ -63,13 +63,15 @@ class DatasetSplit:
 
 def simulate_dataset(out_dir: str, subjects: int, minutes: float, seed: int = 0, rate_hz: float = 200.0,
                      sequence_minutes: tuple[float, float] = (3.0, 8.0), unseen_fraction: float = 0.2,
-                     on_progress=None, placements: tuple[str, ...] = PLACEMENTS) -> DatasetSplit:
+                     on_progress=None, placements: tuple[str, ...] = PLACEMENTS,
+                     speed_range_m_s: tuple[float, float] | None = None) -> DatasetSplit:
     """Write a RoNIN-layout dataset: ``minutes`` of walking spread over ``subjects`` people.
 
     Each sequence is ``out_dir/<subject>_<k>/data.hdf5`` + ``info.json``. Split by subject as the
     paper does: about ``unseen_fraction`` of the subjects appear only in ``test_unseen.txt``; the
     sequences of the others go to ``train.txt`` / ``val.txt`` / ``test_seen.txt`` (~70/10/20).
-    ``placements``: the phone placements the sequences choose among (``config.PLACEMENTS``).
+    ``placements``: the phone placements the sequences choose among (``config.PLACEMENTS``);
+    ``speed_range_m_s``: the walking speeds drawn per straight segment (None: ``SimConfig``'s).
     """
     if subjects < 1:
         raise ValueError("subjects must be >= 1")
@@ -86,7 +88,8 @@ def simulate_dataset(out_dir: str, subjects: int, minutes: float, seed: int = 0,
             length = min(remaining, float(rng.uniform(*sequence_minutes)) * 60.0)
             name = f"{person.name}_{k:02d}"
             config = SimConfig(duration_s=length, rate_hz=rate_hz, seed=int(rng.integers(0, 2**31 - 1)),
-                               subject=person, placements=placements)
+                               subject=person, placements=placements,
+                               **({} if speed_range_m_s is None else {"speed_range_m_s": tuple(speed_range_m_s)}))
             write_sequence(simulate_walk(config), out_dir, name, csv=False)
             names.append(name)
             remaining -= length

@@ -46,15 +46,7 @@ def simulate_walk(config: SimConfig = DEFAULT_CONFIG) -> SimSequence:
                 + (subject.sway_m * gait * np.sin(phase / 2))[:, None] * left)
 
     schedule = placement_schedule(rng, n, rate, config)
-    # One pose per placement *occurrence*: the grip is drawn afresh whenever the phone is placed.
-    poses = [placement_pose(name, rng, chest_xy, chest_z, heading, phase, gait, subject, rate)
-             for _, name in schedule]
-    phone, device_quat = (a.copy() for a in poses[0])
-    blend = int(1.5 * rate)
-    for (start, _name), (pos_b, quat_b) in zip(schedule[1:], poses[1:]):
-        w = smoothstep((np.arange(n) - start) / blend)
-        phone = phone + w[:, None] * (pos_b - phone)
-        device_quat = nlerp(device_quat, quat_b, w)
+    phone, device_quat = _placed_phone(schedule, rng, chest_xy, chest_z, heading, phase, gait, subject, rate)
 
     true_gyro = body_angular_rate(t, device_quat)
     acc_world = np.gradient(np.gradient(phone, t, axis=0), t, axis=0)
@@ -84,3 +76,41 @@ def simulate_walk(config: SimConfig = DEFAULT_CONFIG) -> SimSequence:
         gyro_bias_rad_s=gyro_bias, acc_bias_m_s2=acc_bias, acc_scale=acc_scale,
         placement_schedule=tuple((start / rate, name) for start, name in schedule), motion=plan.motion,
     )
+
+
+# Seconds of walk a placement's pose is computed from before it begins: its lagging followers (a
+# bag trails the body by up to 0.8 s) settle from their start in 8 s, so the pose has no start-up.
+POSE_WARMUP_S = 8.0
+BLEND_S = 1.5   # a change of placement blends the old pose into the new one over this time
+
+
+def _placed_phone(schedule, rng, chest_xy, chest_z, heading, phase, gait, subject, rate):
+    """(N, 3) world position and (N, 4) device->world quaternion of the phone through the
+    placement ``schedule`` [(start sample, placement), ...]. One pose per placement occurrence
+    (the grip is drawn afresh whenever the phone is placed), computed only over the samples it
+    is seen in (from ``POSE_WARMUP_S`` before its start to the end of the next one's blend), so
+    time and memory grow linearly with the walk; each change blends over ``BLEND_S``."""
+    n = heading.shape[0]
+    blend = int(BLEND_S * rate)
+    warmup = int(POSE_WARMUP_S * rate)
+    phone = np.empty((n, 3))
+    quat = np.empty((n, 4))
+    for k, (start, name) in enumerate(schedule):
+        stop = min(n, schedule[k + 1][0] + blend) if k + 1 < len(schedule) else n
+        lo = max(0, start - warmup)
+        seen = slice(lo, stop)
+        pos_k, quat_k = placement_pose(name, rng, chest_xy[seen], chest_z[seen], heading[seen], phase[seen],
+                                       gait[seen], subject, rate)
+        pos_k, quat_k = pos_k[start - lo:], quat_k[start - lo:]
+        end = start if k == 0 else min(start + blend, stop)   # the blend from the previous pose
+        if end > start:
+            w = smoothstep(np.arange(end - start) / blend)
+            # one sign for the new pose's whole track, the one that holds half-way through the blend
+            middle = int(np.argmin(np.abs(w - 0.5)))
+            if float(np.sum(quat[start + middle] * quat_k[middle])) < 0:
+                quat_k = -quat_k
+            phone[start:end] += w[:, None] * (pos_k[:end - start] - phone[start:end])
+            quat[start:end] = nlerp(quat[start:end], quat_k[:end - start], w)
+        phone[end:stop] = pos_k[end - start:]
+        quat[end:stop] = quat_k[end - start:]
+    return phone, quat
