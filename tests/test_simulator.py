@@ -185,5 +185,6 @@ def test_speed_range_sets_the_walking_speeds(tmp_path):
         return float(np.median(step[step > 0.3]))
 
     assert median_speed(fast) > 1.3 > 0.8 > median_speed(slow)
-    result = CliRunner().invoke(cli, ["simulate", "-o", str(tmp_path / "w"), "--minutes", "1", "--speed-range", "2", "1"])
+    result = CliRunner().invoke(cli, ["simulate", "-o", str(tmp_path / "w"), "--minutes", "1",
+                                      "--speed-range", "2", "1"])
     assert result.exit_code == 2 and "--speed-range" in result.output
