@@ -133,12 +133,23 @@ def quantize_int8(fp32_path: str, output: str, windows: np.ndarray, method: str 
         entry = model.metadata_props.add()
         entry.key, entry.value = "ronin.quantization", description
         model.producer_name = fp32.producer_name or "ronin-inertial"
+        drop_unused_opsets(model)
         final = os.path.join(tmp, "final.onnx")
         onnx.save(model, final)
         from ronin_export.onnx_export import _publish
 
         _publish(final, output)
     return QuantReport(output, os.path.getsize(output), int(windows.shape[0]), tuple(exclude), description)
+
+
+def drop_unused_opsets(model) -> None:
+    """Keep only the opset imports of the domains ``model``'s nodes use. onnxruntime's
+    pre-processing stamps a dozen (ai.onnx.ml 5 among them) that no node needs, and older
+    onnxruntime releases refuse a model stamped with an opset newer than they know."""
+    used = {node.domain for node in model.graph.node}
+    kept = [opset for opset in model.opset_import if opset.domain in used or opset.domain in ("", "ai.onnx")]
+    del model.opset_import[:]
+    model.opset_import.extend(kept)
 
 
 def convert_to_ort(onnx_path: str) -> str:

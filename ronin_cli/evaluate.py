@@ -156,7 +156,12 @@ def evaluate_trajectory(name: str, traj_time_s: np.ndarray, pred_xy_m: np.ndarra
         # waypoints would invent a straight walk); the prediction is interpolated there.
         keep = (gt_time >= traj_time_s[0]) & (gt_time <= traj_time_s[-1])
         if keep.sum() < 2 or np.ptp(gt_time[keep]) < MIN_OVERLAP_S:
-            raise _no_overlap(traj_time_s, gt_time, name)
+            if min(traj_time_s[-1], gt_time[-1]) <= max(traj_time_s[0], gt_time[0]):
+                raise _no_overlap(traj_time_s, gt_time, name)
+            raise RoninError(f"only {int(keep.sum())} of the ground truth's {gt_time.shape[0]} fixes fall within "
+                             f"the trajectory ({traj_time_s[0]:.2f}-{traj_time_s[-1]:.2f} s); a score needs two, "
+                             f"at least {MIN_OVERLAP_S:g} s apart", path=name,
+                             hint="The walk is too short to score at its fixes")
         t = gt_time[keep]
         notes += _partial_overlap_note(float(np.ptp(t)), traj_span, gt_span)
         gt_xy = gt.pos_m[keep, :2]
@@ -242,9 +247,13 @@ def _no_overlap(traj_time_s: np.ndarray, gt_time: np.ndarray, name: str) -> Roni
         hint = (f"The {unix} is on UNIX time and the {zero} on a clock from 0, and both must use the IMU "
                 "log's clock: for an app's GPS, pass the whole export (folder or zip) as --gt so that its start "
                 "time is known (phyphox: meta/time.csv)")
-    return RoninError(
-        f"trajectory ({traj_time_s[0]:.2f}-{traj_time_s[-1]:.2f} s) and ground truth "
-        f"({gt_time[0]:.2f}-{gt_time[-1]:.2f} s) do not overlap in time", path=name, hint=hint)
+    spans = (f"trajectory ({traj_time_s[0]:.2f}-{traj_time_s[-1]:.2f} s) and ground truth "
+             f"({gt_time[0]:.2f}-{gt_time[-1]:.2f} s)")
+    overlap = min(traj_time_s[-1], gt_time[-1]) - max(traj_time_s[0], gt_time[0])
+    if overlap > 0:   # on one clock, but too short a walk to score
+        return RoninError(f"{spans} overlap for {overlap:.2f} s, under the {MIN_OVERLAP_S:g} s a score needs",
+                          path=name, hint="A sequence this short cannot be scored")
+    return RoninError(f"{spans} do not overlap in time", path=name, hint=hint)
 
 
 def _alignment_warnings(alignment: Alignment, aligned: np.ndarray, gt_xy: np.ndarray,

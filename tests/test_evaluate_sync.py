@@ -14,7 +14,7 @@ LAG_S = 3.0
 
 @pytest.fixture(scope="module")
 def lagging_sequence(tmp_path_factory):
-    seq = simulate_walk(SimConfig(duration_s=120.0, rate_hz=100.0, seed=11))
+    seq = simulate_walk(SimConfig(duration_s=120.0, rate_hz=100.0, seed=11, placements=("reading",)))
     out = tmp_path_factory.mktemp("lag")
     _, _, h5, _ = write_sequence(seq, str(out), "walk")
     k = int(LAG_S * 100)
@@ -29,11 +29,11 @@ def lagging_sequence(tmp_path_factory):
 
 def test_lag_is_reported_then_removed(lagging_sequence):
     config = PredictConfig(method="pdr", heading="off")
-    plain, _ = evaluate_log_path(lagging_sequence, config, "first5m")
+    plain, _ = evaluate_log_path(lagging_sequence, config, "full")   # one fit over the walk: the lag alone differs
     assert plain.gt_lag_s == pytest.approx(LAG_S, abs=0.05)
     assert not plain.gt_lag_removed
     assert any("--sync-gt" in n for n in plain.notes)
-    synced, _ = evaluate_log_path(lagging_sequence, config, "first5m", sync_gt=True)
+    synced, _ = evaluate_log_path(lagging_sequence, config, "full", sync_gt=True)
     assert synced.gt_lag_removed
     assert synced.metrics.ate_m < plain.metrics.ate_m
     assert synced.row()["gt_lag_s"] == pytest.approx(LAG_S, abs=0.05)
