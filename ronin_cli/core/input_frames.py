@@ -107,8 +107,8 @@ def span_yaw_rad(cumsum: np.ndarray, lo: np.ndarray, hi: np.ndarray, frame: str 
     return yaw_of_sums(cumsum[hi] - cumsum[lo], np.asarray(hi) - np.asarray(lo), frame)
 
 
-def yaw_of_sums(sums: np.ndarray, count: np.ndarray, frame: str = Frame.DEVICE_HEADING) -> np.ndarray:
-    """(K,) heading of (K, 3) summed :func:`heading_terms` over spans of (K,) frames each."""
+def yaw_of_sums(sums: np.ndarray, count: np.ndarray | int, frame: str = Frame.DEVICE_HEADING) -> np.ndarray:
+    """(K,) heading of (K, 3) summed :func:`heading_terms` over spans of (K,) frames each (or one count for all)."""
     if frame == Frame.DEVICE_HEADING_FLIP:
         down = sums[:, 2].real > FACE_DOWN_ABOVE * np.asarray(count)
         if down.any():

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 import os
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
@@ -88,8 +88,9 @@ def simulate_dataset(out_dir: str, subjects: int, minutes: float, seed: int = 0,
             length = min(remaining, float(rng.uniform(*sequence_minutes)) * 60.0)
             name = f"{person.name}_{k:02d}"
             config = SimConfig(duration_s=length, rate_hz=rate_hz, seed=int(rng.integers(0, 2**31 - 1)),
-                               subject=person, placements=placements,
-                               **({} if speed_range_m_s is None else {"speed_range_m_s": tuple(speed_range_m_s)}))
+                               subject=person, placements=placements)
+            if speed_range_m_s is not None:
+                config = replace(config, speed_range_m_s=(float(speed_range_m_s[0]), float(speed_range_m_s[1])))
             write_sequence(simulate_walk(config), out_dir, name, csv=False)
             names.append(name)
             remaining -= length
