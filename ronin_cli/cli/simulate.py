@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import os
 import sys
+from dataclasses import replace
 
 import click
 
@@ -50,7 +51,6 @@ def simulate(out_dir, subjects, minutes, seed, rate_hz, name, placements, speed_
     if speed_range is not None and not (0.2 <= speed_range[0] < speed_range[1] <= 2.5):
         raise click.BadParameter(f"needs 0.2 <= LO < HI <= 2.5 m/s, got {speed_range[0]:g} {speed_range[1]:g}",
                                  param_hint="--speed-range")
-    speeds = {} if speed_range is None else {"speed_range_m_s": tuple(speed_range)}
     if subjects and minutes * 60.0 / subjects <= 30.0:
         raise click.BadParameter(f"{minutes:g} minutes over {subjects} subjects leaves each under 30 s (the "
                                  f"shortest sequence written)", param_hint="--minutes")
@@ -65,8 +65,8 @@ def simulate(out_dir, subjects, minutes, seed, rate_hz, name, placements, speed_
                              hint="Choose an empty folder, or pass --overwrite")
     allowed = tuple(dict.fromkeys(placements)) or PLACEMENTS
     if subjects == 0:
-        sequence = simulate_walk(SimConfig(duration_s=minutes * 60.0, seed=seed, rate_hz=rate_hz,
-                                           placements=allowed, **speeds))
+        config = SimConfig(duration_s=minutes * 60.0, seed=seed, rate_hz=rate_hz, placements=allowed)
+        sequence = simulate_walk(config if speed_range is None else replace(config, speed_range_m_s=speed_range))
         for path in write_sequence(sequence, out_dir, name):
             click.echo(path)
         return
