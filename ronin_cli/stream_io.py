@@ -41,7 +41,8 @@ def _lines(handle: IO[str], follow: bool, idle_timeout_s: float | None):
 
 def run_stream(source: str, model: str | None, orientation: str | None, stride: int | None, follow: bool,
                idle_timeout_s: float | None, every_frame: bool, start_xy_m: tuple[float, float],
-               out: IO[str] | None = None, direction_span_s: float | None = None) -> int:
+               out: IO[str] | None = None, direction_span_s: float | None = None,
+               release_windows: int | None = None) -> int:
     """Stream ``source`` (a path, or '-' for stdin); returns the number of rows written."""
     from ronin_cli.streaming import StreamingPredictor
 
@@ -60,7 +61,7 @@ def run_stream(source: str, model: str | None, orientation: str | None, stride: 
         has_quat = "qw" in used
         index = [columns.index(c) for c in used]
         predictor = StreamingPredictor(model, orientation=mode, stride=stride, start_xy_m=start_xy_m,
-                                       direction_span_s=direction_span_s)
+                                       direction_span_s=direction_span_s, release_windows=release_windows)
         if predictor.info.speed_floor > 0:
             sys.stderr.write(f"note: the model records a speed floor ({predictor.info.speed_floor:g}); a stream "
                              "does not apply it (it needs the steps around each frame)\n")

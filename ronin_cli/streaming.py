@@ -13,7 +13,8 @@ a window); a per-frame model's frames once the window that ends with them has ru
 With a walking-direction span (``core.direction``; the model's own unless given) each frame's
 velocity is then held back until the second half of its span has come (the shipped ResNet: 5 s
 more latency), since its direction is the device heading plus the network's offset averaged
-around it (``StreamingDirection``).
+around it (``StreamingDirection``); the frames of ``release_windows`` windows (5 there, at most
+0.4 s more) are then placed, fused and integrated together, which costs less per velocity.
 
 Fed a whole log, the stream gives the trajectory ``ronin predict`` gives on that log (same
 resampling, features, windows, interpolation, direction fusion and trapezoidal integration), up
@@ -150,12 +151,18 @@ class StreamingPredictor:
     windows (the model's default); ``threads``: onnxruntime threads (1: a phone's core);
     ``block_frames``: the most frames resampled and rotated at once before the windows they
     complete run as one batch (a file read in blocks uses its block size: memory is then that
-    many frames, still independent of the stream's length).
+    many frames, still independent of the stream's length); ``direction_span_s``: the
+    walking-direction span (the model's own unless given; 0: off); ``release_windows``: windows
+    whose velocities are placed on the frames, fused and integrated together (each window's model
+    call still runs as soon as its samples are in). Default: ``RELEASE_WINDOWS_FUSED`` with the
+    direction fusion on, whose own hold (half its span, 5 s for the shipped models) dwarfs the
+    extra few tenths of a second and which costs less per velocity done a few windows at once;
+    1 without it. The frames and their bits are the same whatever it is.
     """
 
     def __init__(self, model: str | None = None, orientation: str = "device", stride: int | None = None,
                  threads: int | None = 1, start_xy_m: tuple[float, float] = (0.0, 0.0), block_frames: int = 0,
-                 direction_span_s: float | None = None):
+                 direction_span_s: float | None = None, release_windows: int | None = None):
         from ronin_cli.inference.model import load_model
         from ronin_cli.shipped import DEFAULT_MODEL, resolve_model
 
@@ -192,6 +199,16 @@ class StreamingPredictor:
         self._fusion = (StreamingDirection(span_frames(span, self.rate_hz), self.window,
                                            info.frame if self._heading else Frame.DEVICE_HEADING)
                         if span > 0 else None)
+        # a window-mean model in a heading frame with the direction fusion on: the fusion's heading
+        # of a window's centre frame is the heading of that window (the same span of phasors), so
+        # the window takes it from there instead of summing its own ring of phasors
+        self._heading_from_fusion = self._heading and self._window_mean and self._fusion is not None
+        if release_windows is not None and int(release_windows) < 1:
+            raise RoninError(f"release_windows must be at least 1, not {release_windows}")
+        self.release_windows = (int(release_windows) if release_windows is not None
+                                else RELEASE_WINDOWS_FUSED if self._fusion is not None else 1)
+        self._held: list[tuple[np.ndarray, np.ndarray]] = []   # windows run, not yet placed on frames
+        self._held_windows = 0
         self._raw = _RawBuffer()
         self._rows: list[tuple] = []             # single samples not yet in the raw buffer
         self._last_t = -np.inf                   # the newest raw sample's time
@@ -412,7 +429,7 @@ class StreamingPredictor:
                 parts[:, :4] = terms[:, 9:13]
                 parts[:, 4] = terms[:, 13]
                 parts[:, 5] = 0.0
-            if self._heading:
+            if self._heading and not self._heading_from_fusion:
                 self._phasors.extend(phasors)
             if self._fusion is not None:
                 self._fusion.add_phasors(phasors)
@@ -420,26 +437,34 @@ class StreamingPredictor:
     # --- windows ----------------------------------------------------------------------------
     def _windows(self, starts: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
         """(B, 6, W) model inputs of the windows at (B,) consecutive ``starts`` and their (B,)
-        headings (or None)."""
+        unit heading phasors e^(i yaw) (or None)."""
         w = self.window
         if starts.shape[0] == 1:   # a live stream: one window, without the batch bookkeeping
             first = int(starts[0])
             x = self._features.rows(first, w).T[None]
             if not self._heading:
                 return np.ascontiguousarray(x), None
+            if self._heading_from_fusion:
+                assert self._fusion is not None
+                turn = self._fusion.headings_of(first + w // 2)
+                return self._turn_one(x, np.float32(turn[0].real), np.float32(-turn[0].imag)), turn
             sums = self._phasors.rows(first, w).sum(axis=0)
             # yaw_of_sums for one window: the face-down test in Python, one np.angle
             column = 1 if (self._phasor_columns == 3 and sums[2].real > FACE_DOWN_ABOVE * w) else 0
             yaw = np.angle(sums[column:column + 1])
             c, s = np.float32(np.cos(-yaw[0])), np.float32(np.sin(-yaw[0]))
-            return self._turn_one(x, c, s), yaw
+            return self._turn_one(x, c, s), np.cos(yaw) + 1j * np.sin(yaw)
         # window by window, the expressions above: the same bits however the stream was chunked
         x = np.stack([self._features.rows(int(s), w).T for s in starts])
         if not self._heading:
             return x, None
+        if self._heading_from_fusion:
+            assert self._fusion is not None
+            turn = self._fusion.headings_of(starts + w // 2)
+            return _turn_by(x, turn.real.astype(np.float32), (-turn.imag).astype(np.float32)), turn
         sums = np.stack([self._phasors.rows(int(s), w).sum(axis=0) for s in starts])
         yaw = yaw_of_sums(sums, np.full(starts.shape[0], w), self.info.frame)
-        return rotate_windows_about_z(x, -yaw), yaw
+        return rotate_windows_about_z(x, -yaw), np.cos(yaw) + 1j * np.sin(yaw)
 
     def _turn_one(self, x: np.ndarray, c: np.float32, s: np.float32) -> np.ndarray:
         """(1, 6, W) window ``x`` turned about z by the angle of cosine ``c`` and sine ``s``:
@@ -455,7 +480,7 @@ class StreamingPredictor:
     def _run(self, starts: np.ndarray) -> np.ndarray:
         """Model outputs of the windows at ``starts``, one batched call, in the world frame."""
         tick = time.perf_counter()
-        x, yaw = self._windows(starts)
+        x, turn = self._windows(starts)
         names, input_name = self._run_args
         try:
             if self._one is not None and starts.shape[0] == 1:   # one window: bound buffers, no copies
@@ -469,8 +494,7 @@ class StreamingPredictor:
             raise RoninError(f"the model failed to run ({str(exc).splitlines()[0][:160]})", path=self.info.path,
                              hint="Re-export it with `ronin export`") from None
         out = out.astype(np.float64)
-        if yaw is not None:   # back from each window's heading frame to the world: (vx + i vy) e^(i yaw)
-            turn = np.cos(yaw) + 1j * np.sin(yaw)
+        if turn is not None:   # back from each window's heading frame to the world: (vx + i vy) e^(i yaw)
             out = (out.view(np.complex128) * (turn[:, None] if out.ndim == 2 else turn[:, None, None])).view(np.float64)
         total = out.sum()
         if total - total != 0:
@@ -486,11 +510,27 @@ class StreamingPredictor:
         outputs = []
         for begin in range(0, ready, 256):
             starts = self._next_window + self.stride * np.arange(begin, min(ready, begin + 256))
-            out = self._run(starts)
-            outputs.append(self._place_window_mean(starts, out) if self._window_mean
-                           else self._place_per_frame(starts, out))
+            self._held.append((starts, self._run(starts)))
+            self._held_windows += starts.shape[0]
+            if self._held_windows >= self.release_windows:
+                outputs.append(self._place_held())
         self._next_window += ready * self.stride
+        if not outputs:
+            return _EMPTY
         return outputs[0] if len(outputs) == 1 else _concat(outputs)
+
+    def _place_held(self) -> StreamOutput:
+        """Place the held windows' velocities on their frames and pass those on."""
+        if not self._held:
+            return _EMPTY
+        if len(self._held) == 1:
+            starts, out = self._held[0]
+        else:
+            starts = np.concatenate([h[0] for h in self._held])
+            out = np.concatenate([h[1] for h in self._held])
+        self._held.clear()
+        self._held_windows = 0
+        return self._place_window_mean(starts, out) if self._window_mean else self._place_per_frame(starts, out)
 
     def _place_window_mean(self, starts: np.ndarray, out: np.ndarray) -> StreamOutput:
         """The frames that (B,) new windows' (B, 2) mean velocities make final: those up to the
@@ -582,7 +622,7 @@ class StreamingPredictor:
         window centre; a per-frame model's tail from a window flush with the end)."""
         if self._deciding and self._t_first is not None:
             self._decide()
-        parts = [self._drain()]
+        parts = [self._drain(), self._place_held()]
         n = self._features.total
         if n < self.window:
             return parts[0]
@@ -619,6 +659,8 @@ def _slerp(a: np.ndarray, b: np.ndarray, frac: np.ndarray) -> np.ndarray:
     return a * np.cos(angle) + perp * (np.sin(angle) / np.maximum(s, 1e-300))
 
 
+# windows released together with the direction fusion on (StreamingPredictor's release_windows)
+RELEASE_WINDOWS_FUSED = 5
 _ONES4 = np.ones((4, 1))
 _LEFT_RIGHT = np.array([0, 1])
 _ZERO4 = (0.0, 0.0, 0.0, 0.0)
@@ -638,6 +680,18 @@ for _m, _terms in enumerate([
         _QUADRATIC_4x4[_k, _l, _m] += _c / 2
         _QUADRATIC_4x4[_l, _k, _m] += _c / 2
 _QUADRATIC = _QUADRATIC_4x4.reshape(16, 14)
+
+
+def _turn_by(windows: np.ndarray, c: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """(B, 6, W) windows turned about z by the angles of (B,) float32 cosines ``c`` and sines
+    ``s``: ``StreamingPredictor._turn_one``'s arithmetic, window by window."""
+    c, s = c[:, None, None], s[:, None, None]
+    x, y = windows[:, 0::3], windows[:, 1::3]
+    out = np.empty(windows.shape, dtype=np.float32)
+    out[:, 0::3] = c * x - s * y
+    out[:, 1::3] = s * x + c * y
+    out[:, 2::3] = windows[:, 2::3]
+    return out
 
 
 def _quadratic_terms(quat_wxyz: np.ndarray) -> np.ndarray:

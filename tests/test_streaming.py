@@ -91,6 +91,26 @@ def test_the_same_bits_however_the_stream_is_cut(walk):
     assert np.array_equal(outputs[0], outputs[1]) and np.array_equal(outputs[0], outputs[2])
 
 
+def test_windows_released_together_give_the_same_bits(walk):
+    # the direction fusion holds rows for seconds anyway: by default five windows' rows are made
+    # final together (cheaper per velocity), with the bits of releasing each window alone
+    t, seq, _ = walk
+    n = 1500
+    outputs, nonempty = [], []
+    for release in (1, None, 3):
+        predictor = StreamingPredictor("resnet_light", orientation="device", release_windows=release)
+        parts = [predictor.push(float(t[i]), seq.gyro_rad_s[i], seq.acc_m_s2[i], seq.game_rv_wxyz[i]) for i in range(n)]
+        nonempty.append(sum(len(p) > 0 for p in parts))
+        parts.append(predictor.finish())
+        outputs.append(np.concatenate([p.xy_m for p in parts] + [p.v_m_s for p in parts]))
+    assert StreamingPredictor("resnet_light", orientation="device").release_windows == 5
+    assert StreamingPredictor("resnet_light", orientation="device", direction_span_s=0).release_windows == 1
+    assert np.array_equal(outputs[0], outputs[1]) and np.array_equal(outputs[0], outputs[2])
+    assert nonempty[0] > 4 * nonempty[1] and nonempty[1] > 0 and nonempty[2] > nonempty[1]
+    with pytest.raises(RoninError, match="release_windows"):
+        StreamingPredictor("resnet_light", release_windows=0)
+
+
 def _jumping(quat_wxyz):
     """The orientation with its yaw jumping 30 deg at three moments (an iPhone attitude at turns)."""
     from scipy.spatial.transform import Rotation

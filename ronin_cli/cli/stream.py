@@ -25,7 +25,11 @@ from ronin_cli.cli.options import parse_start
 @click.option("--direction-span", "direction_span_s", type=click.FloatRange(min=0.0, max=3600.0), default=None,
               metavar="SECONDS", help="As `ronin predict --direction-span` (default: the model's own); a "
                                       "span holds each row back by half of it.")
-def stream(source, model, orientation, stride, follow, idle_timeout, every_frame, start, direction_span_s):
+@click.option("--release-windows", type=click.IntRange(min=1), default=None, metavar="N",
+              help="Windows whose rows are made final together (default: 5 with a direction span, "
+                   "which already holds rows for seconds; else 1). 1: a row as soon as it can be.")
+def stream(source, model, orientation, stride, follow, idle_timeout, every_frame, start, direction_span_s,
+           release_windows):
     """Trajectory of a live IMU stream: ronin CSV lines in, positions out as they are final.
 
     \b
@@ -40,5 +44,5 @@ def stream(source, model, orientation, stride, follow, idle_timeout, every_frame
     from ronin_cli.stream_io import run_stream
 
     run_stream(source, model, orientation, stride, follow, idle_timeout, every_frame, parse_start(start),
-               direction_span_s=direction_span_s)
+               direction_span_s=direction_span_s, release_windows=release_windows)
 

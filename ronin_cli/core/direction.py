@@ -184,6 +184,19 @@ class StreamingDirection:
         self._headings = np.concatenate([self._headings, np.exp(1j * yaw_of_sums(sums, count, self.frame))])
         self._c.drop_before(min(max(end - half, 0), total))   # the next frame's lo
 
+    def headings_of(self, frames: np.ndarray | int) -> np.ndarray:
+        """(K,) unit heading phasors e^(i yaw) of (K,) frames (or one frame) whose heading is made
+        and whose velocity is not yet released (a window's centre frame, while its window runs)."""
+        if isinstance(frames, int):   # one window of a live stream
+            index = frames - self._h_base
+            if not 0 <= index < self._headings.shape[0]:
+                raise IndexError(f"the heading of frame {frames} is not held")
+            return self._headings[index:index + 1]
+        index = frames - self._h_base
+        if index.min() < 0 or index.max() >= self._headings.shape[0]:
+            raise IndexError("a heading asked for is not held")
+        return self._headings[index]
+
     def add_velocity(self, time_s: np.ndarray, v: np.ndarray, last: np.ndarray):
         """Append the next frames' (K,) times, complex velocities and row flags; returns (times,
         fused velocities, flags) of the frames now final (possibly none)."""
