@@ -2,11 +2,12 @@
 
     python benchmarks/bench_scaling.py [--minutes 10,40,160] [--rate 200] [--out runs/bench_scaling.json]
 
-For each length: `ronin simulate -o DIR --minutes M` (one SYNTHETIC walk, ronin CSV + HDF5), then
-`ronin predict DIR/walk.csv -o traj.csv` with the shipped defaults (the ResNet and the
-body-heading network) and `--chunked` beside it (constant memory, no heading), each in a fresh
-process: wall time and peak RSS (the child's VmHWM). Prints the table, the time per minute of walk
-(flat when the cost is linear) and the memory added per minute.
+For each length: `ronin simulate -o DIR --minutes M` (one SYNTHETIC walk, ronin CSV + HDF5, made and
+written in 10-minute segments), then `ronin predict DIR/walk.csv -o traj.csv` with the shipped
+defaults (the ResNet and the body-heading network) on the whole log, and with `--chunked` (the same
+two networks, block by block), each in a fresh process: wall time and peak RSS (the child's VmHWM).
+Prints the table, the time per minute of walk (flat when the cost is linear) and the memory added per
+minute (about zero when it is bounded).
 """
 
 from __future__ import annotations
@@ -39,7 +40,7 @@ def main() -> None:
             runs = [("simulate", ["simulate", "-o", folder, "--minutes", f"{minutes:g}", "--rate", f"{args.rate:g}",
                                   "-q"]),
                     ("predict (heading on)", ["predict", log, "-o", os.path.join(tmp, "traj.csv"), "-q"]),
-                    ("predict --chunked", ["predict", log, "-o", os.path.join(tmp, "traj_chunked.csv"),
+                    ("predict --chunked (heading on)", ["predict", log, "-o", os.path.join(tmp, "traj_chunked.csv"),
                                            "--chunked", "-q"])]
             for label, command in runs:
                 seconds, rss = _run(command)

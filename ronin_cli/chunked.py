@@ -19,15 +19,18 @@ import numpy as np
 from ronin_cli.errors import RoninError
 from ronin_cli.io.ronin_csv import TRAJECTORY_COLUMNS, streamed_columns
 from ronin_cli.io.table import header_name
+from ronin_cli.streaming_heading import HeadingJoin, StreamingHeading
 
 CHUNK_ROWS = 50_000
 
 
 def predict_csv_chunked(path: str, output: str, model: str | None, orientation: str, stride: int | None = None,
                         threads: int | None = None, start_xy_m: tuple[float, float] = (0.0, 0.0),
-                        chunk_rows: int = CHUNK_ROWS, direction_span_s: float | None = None) -> dict:
-    """Predict the ronin CSV ``path`` into the trajectory CSV ``output`` block by block; returns
-    {"rows_in", "rows_out", "orientation", "orientation_note", "model", "notes"}."""
+                        chunk_rows: int = CHUNK_ROWS, direction_span_s: float | None = None,
+                        heading_model: str | None = None) -> dict:
+    """Predict the ronin CSV ``path`` into the trajectory CSV ``output`` block by block, with the
+    body heading of ``heading_model`` (a path; ``streaming_heading``) as ``heading_rad`` when given;
+    returns {"rows_in", "rows_out", "orientation", "orientation_note", "model", "notes"}."""
     import pandas as pd
 
     from ronin_cli.io.table import cut_short_cells, cut_short_note, require_file
@@ -45,9 +48,21 @@ def predict_csv_chunked(path: str, output: str, model: str | None, orientation: 
         raise RoninError(f"cannot parse as CSV ({str(exc).splitlines()[0]})", path=path) from None
     rows_in = rows_out = 0
     predictor = None
+    heading = None
+    join = HeadingJoin() if heading_model else None
     held = None     # the last row read, pushed with the next block (or dropped: cut short)
     with atomic_output(output) as handle:
-        handle.write(",".join(TRAJECTORY_COLUMNS) + "\n")
+        handle.write(",".join(TRAJECTORY_COLUMNS + (["heading_rad"] if join else [])) + "\n")
+
+        def frames(time_s: np.ndarray, vectors: np.ndarray, quat: np.ndarray) -> None:
+            assert heading is not None and join is not None
+            join.add_heading(*heading.push(time_s, vectors, quat))
+
+        def rows(result) -> int:
+            if join is None:
+                return _write(handle, result)
+            join.add_rows(result)
+            return _write_ready(handle, join, final=False)
 
         def push(values: np.ndarray) -> int:
             nonlocal rows_in
@@ -61,7 +76,7 @@ def predict_csv_chunked(path: str, output: str, model: str | None, orientation: 
                                  f"{rows_in - values.shape[0] + row + 1}", path=path,
                                  hint="Remove or repair that row (a logger dropout usually)")
             try:
-                return _write(handle, predictor.push(values[:, 0], values[:, 1:4], values[:, 4:7], quat))
+                return rows(predictor.push(values[:, 0], values[:, 1:4], values[:, 4:7], quat))
             except RoninError as exc:
                 raise RoninError(f"{exc.detail} (rows {rows_in - values.shape[0] + 2}-{rows_in + 1})",
                                  path=path, hint=exc.hint) from None
@@ -72,9 +87,12 @@ def predict_csv_chunked(path: str, output: str, model: str | None, orientation: 
                 if predictor is None:
                     used, mode = streamed_columns(list(block.columns), orientation, path)
                     has_quat = "qw" in used
+                    if heading_model:
+                        heading = StreamingHeading(heading_model, threads=threads, block_frames=chunk_rows)
                     predictor = StreamingPredictor(model, orientation=mode, stride=stride, threads=threads,
                                                    start_xy_m=start_xy_m, block_frames=chunk_rows,
-                                                   direction_span_s=direction_span_s)
+                                                   direction_span_s=direction_span_s,
+                                                   frame_sink=frames if heading_model else None)
                     if predictor.info.speed_floor > 0:
                         notes.append(f"the model records a speed floor ({predictor.info.speed_floor:g}); "
                                      "--chunked does not apply it")
@@ -99,7 +117,10 @@ def predict_csv_chunked(path: str, output: str, model: str | None, orientation: 
         tail = predictor.finish()
         if predictor.frames < predictor.window:
             raise RoninError(f"the log is shorter than one model window ({predictor.window} frames)", path=path)
-        rows_out += _write(handle, tail)
+        rows_out += rows(tail)
+        if heading is not None and join is not None:
+            join.add_heading(*heading.finish())
+            rows_out += _write_ready(handle, join, final=True)
     return {"rows_in": rows_in, "rows_out": rows_out, "orientation": predictor.orientation,
             "orientation_note": predictor.orientation_note, "model": predictor.info.path, "notes": notes}
 
@@ -118,10 +139,18 @@ def _non_numeric(block, rows_before: int, path: str) -> RoninError:
                       f"{rows_before + row + 1}", path=path, hint="Every cell must be a number")
 
 
-def _write(handle, result) -> int:
+def _write_ready(handle, join: HeadingJoin, final: bool) -> int:
+    ready = join.ready(final)
+    return 0 if ready is None else _write(handle, *ready)
+
+
+def _write(handle, result, heading_rad: np.ndarray | None = None) -> int:
     if not len(result):
         return 0
-    values = np.concatenate([result.time_s[:, None], result.xy_m, result.v_m_s], axis=1)
+    parts = [result.time_s[:, None], result.xy_m, result.v_m_s]
+    if heading_rad is not None:
+        parts.append(heading_rad[:, None])
+    values = np.concatenate(parts, axis=1)
     buffer = io.StringIO()
     np.savetxt(buffer, values, fmt="%.6f", delimiter=",")
     handle.write(buffer.getvalue())

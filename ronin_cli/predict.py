@@ -180,7 +180,7 @@ def _predict(log: ImuLog, config: PredictConfig, on_stage: Callable[[str], None]
     if not (np.isfinite(xy).all() and np.isfinite(velocity).all()):
         raise RoninError(f"the {method} trajectory has NaN/inf values", path=log.source,
                          hint="A corrupt stretch of the log; check it, or try --method pdr")
-    heading_path = _heading_model_path(config.heading)
+    heading_path = heading_model_path(config.heading)
     if heading_path is not None:
         on_stage("estimating the body heading")
         tick = time.perf_counter()
@@ -197,7 +197,9 @@ def _mean_angle(angles_rad: np.ndarray) -> float:
     return float(np.angle(np.exp(1j * np.asarray(angles_rad)).sum()))
 
 
-def _heading_model_path(choice: str | None) -> str | None:
+def heading_model_path(choice: str | None) -> str | None:
+    """The heading model a ``PredictConfig.heading`` choice names (``auto``: the shipped one when
+    present), or None for ``off``."""
     if choice in (None, "off"):
         return None
     if choice == "auto":

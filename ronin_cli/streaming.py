@@ -34,6 +34,7 @@ from __future__ import annotations
 import math
 import time
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -157,12 +158,17 @@ class StreamingPredictor:
     call still runs as soon as its samples are in). Default: ``RELEASE_WINDOWS_FUSED`` with the
     direction fusion on, whose own hold (half its span, 5 s for the shipped models) dwarfs the
     extra few tenths of a second and which costs less per velocity done a few windows at once;
-    1 without it. The frames and their bits are the same whatever it is.
+    1 without it. The frames and their bits are the same whatever it is. ``frame_sink``: called
+    with each new run of frames on the model's clock, ((K,) times s, (K, 6) device-frame gyro and
+    acceleration, (K, 4) the orientation used), before they are rotated (the body heading of
+    ``streaming_heading`` takes them so); ``batch_windows``: the most windows one model call runs.
     """
 
     def __init__(self, model: str | None = None, orientation: str = "device", stride: int | None = None,
                  threads: int | None = 1, start_xy_m: tuple[float, float] = (0.0, 0.0), block_frames: int = 0,
-                 direction_span_s: float | None = None, release_windows: int | None = None):
+                 direction_span_s: float | None = None, release_windows: int | None = None,
+                 frame_sink: Callable[[np.ndarray, np.ndarray, np.ndarray], None] | None = None,
+                 batch_windows: int = 256, _outputs: str = Task.VELOCITY):
         from ronin_cli.inference.model import load_model
         from ronin_cli.shipped import DEFAULT_MODEL, resolve_model
 
@@ -170,8 +176,14 @@ class StreamingPredictor:
             raise RoninError(f"a stream's orientation is 'device', 'ahrs' or 'auto', not {orientation!r}")
         self.model = load_model(resolve_model(model or DEFAULT_MODEL), threads=threads)
         info = self.model.info
-        if info.task != Task.VELOCITY:
-            raise RoninError(f"streaming takes a velocity model, not task '{info.task}'", path=info.path)
+        if info.task != _outputs:
+            raise RoninError(f"streaming takes a {_outputs} model, not task '{info.task}'", path=info.path)
+        # a heading model's per-frame (sin, cos) are passed on as they are: no fusion, no integration
+        self._raw_outputs = _outputs != Task.VELOCITY
+        if self._raw_outputs:
+            direction_span_s = 0.0
+        self._batch_windows = max(1, int(batch_windows))
+        self.frame_sink = frame_sink
         self.info = info
         self.rate_hz = info.sample_rate_hz
         self.window = info.window
@@ -380,6 +392,8 @@ class StreamingPredictor:
         self._next_grid = last + 1
         vectors, quat = self._resample(raw, grid)
         self._raw.keep_last()
+        if self.frame_sink is not None:
+            self.frame_sink(grid, vectors, quat)
         outputs = []
         for begin in range(0, grid.shape[0], self.block):   # windows run as their frames arrive
             end = begin + self.block
@@ -508,8 +522,9 @@ class StreamingPredictor:
         if ready <= 0:
             return _EMPTY
         outputs = []
-        for begin in range(0, ready, 256):
-            starts = self._next_window + self.stride * np.arange(begin, min(ready, begin + 256))
+        batch = self._batch_windows
+        for begin in range(0, ready, batch):
+            starts = self._next_window + self.stride * np.arange(begin, min(ready, begin + batch))
             self._held.append((starts, self._run(starts)))
             self._held_windows += starts.shape[0]
             if self._held_windows >= self.release_windows:
@@ -589,6 +604,8 @@ class StreamingPredictor:
         """The next frames' network velocities (vx + i vy): through the direction fusion (which
         holds each back until the second half of its span has come) to the integration."""
         self._produced += times.shape[0]
+        if self._raw_outputs:
+            return StreamOutput(times, v.view(np.float64).reshape(-1, 2), np.zeros((times.shape[0], 2)), last)
         if self._fusion is not None:
             times, v, last = self._fusion.add_velocity(times, v, last)
             if times.shape[0] == 0:

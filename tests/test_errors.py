@@ -301,7 +301,8 @@ def test_chunked_and_stream_drop_a_cut_short_last_row_as_predict_does(tmp_path):
         for chunk in (None, "halves"):
             out = tmp_path / f"{name}_{chunk}.csv"
             if chunk is None:
-                result = runner.invoke(cli, ["predict", str(path), "-o", str(out), "--chunked", *common])
+                result = runner.invoke(cli, ["predict", str(path), "-o", str(out), "--chunked", "--no-heading",
+                                             *common])
             else:   # blocks that end one row before the cut row: the held-back row crosses blocks
                 import ronin_cli.chunked as chunked_module
                 done = chunked_module.predict_csv_chunked(str(path), str(out), str(model), "device",

@@ -452,7 +452,7 @@ def test_a_folder_the_system_refuses_is_one_line(tmp_path, monkeypatch):
     def refuse(*_args, **_kwargs):
         raise PermissionError(13, "Permission denied", str(tmp_path / "ro" / "walk.csv"))
 
-    monkeypatch.setattr(simulate, "write_sequence", refuse)
+    monkeypatch.setattr(simulate, "write_walk", refuse)
     result = _invoke("simulate", "-o", tmp_path / "ro", "--minutes", "0.5")
     assert result.exit_code == 1
     assert result.output.strip().splitlines() == [f"Error: {tmp_path / 'ro' / 'walk.csv'}: Permission denied"]

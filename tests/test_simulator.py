@@ -188,3 +188,43 @@ def test_speed_range_sets_the_walking_speeds(tmp_path):
     result = CliRunner().invoke(cli, ["simulate", "-o", str(tmp_path / "w"), "--minutes", "1",
                                       "--speed-range", "2", "1"])
     assert result.exit_code == 2 and "--speed-range" in result.output
+
+
+def test_a_long_walk_is_made_in_segments_that_join(monkeypatch, tmp_path):
+    # segments of 60 s here (10 minutes in use): the pieces share one clock, the walker stands
+    # still at each join, the motion joins without a jump, and the walk written piece by piece is
+    # the walk joined whole
+    import ronin_cli.simulate.sequence as sequence
+    from ronin_cli.simulate import simulate_segments, write_sequence, write_walk
+
+    monkeypatch.setattr(sequence, "SEGMENT_S", 60.0)
+    config = SimConfig(duration_s=150.0, rate_hz=100.0, seed=5)
+    pieces = list(simulate_segments(config))
+    assert len(pieces) == 3
+    whole = simulate_walk(config)
+    assert whole.time_s.shape == (15001,) and np.allclose(np.diff(whole.time_s), 0.01)
+    starts = np.cumsum([p.time_s.shape[0] for p in pieces])[:-1]
+    speed = np.linalg.norm(np.gradient(whole.body_pos_m[:, :2], whole.time_s, axis=0), axis=1)
+    for j in starts:
+        assert speed[j - 100:j + 100].max() < 0.05                         # standing at the join
+        assert np.abs(whole.body_pos_m[j] - whole.body_pos_m[j - 1]).max() < 1e-3
+        assert np.abs(whole.phone_pos_m[j] - whole.phone_pos_m[j - 1]).max() < 1e-3
+        turn = Rotation.from_quat(whole.device_quat_wxyz[j], scalar_first=True).inv() * \
+            Rotation.from_quat(whole.device_quat_wxyz[j - 1], scalar_first=True)
+        assert np.degrees(turn.magnitude()) < 1.0
+        assert abs(np.angle(np.exp(1j * (whole.body_heading_rad[j] - whole.body_heading_rad[j - 1])))) < 1e-3
+    assert speed.max() > 0.5                                                # and walking between
+    assert np.linalg.norm(whole.true_gyro_rad_s, axis=1).max() < 20.0
+    write_walk(simulate_segments(config), str(tmp_path / "pieces"), "walk")
+    write_sequence(whole, str(tmp_path / "whole"), "walk")
+    for name in ("walk.csv", "walk_gt.csv", "walk/info.json"):
+        assert (tmp_path / "pieces" / name).read_text() == (tmp_path / "whole" / name).read_text(), name
+    log = read_log(str(tmp_path / "pieces" / "walk.csv"))
+    assert log.time_s.shape == (15001,)
+
+
+def test_walks_up_to_a_segment_are_one_piece():
+    from ronin_cli.simulate import SEGMENT_S, simulate_segments
+
+    assert len(list(simulate_segments(SimConfig(duration_s=SEGMENT_S, rate_hz=20.0, seed=1)))) == 1
+    assert len(list(simulate_segments(SimConfig(duration_s=SEGMENT_S + 1, rate_hz=20.0, seed=1)))) == 2

@@ -212,7 +212,8 @@ def test_predict_chunked_writes_the_same_trajectory(walk, tmp_path):
     whole, chunked = tmp_path / "whole.csv", tmp_path / "chunked.csv"
     a = CliRunner().invoke(cli, ["predict", str(path), "-o", str(whole), "--orientation", "device",
                                  "--no-heading", "-q"])
-    b = CliRunner().invoke(cli, ["predict", str(path), "-o", str(chunked), "--orientation", "device", "--chunked"])
+    b = CliRunner().invoke(cli, ["predict", str(path), "-o", str(chunked), "--orientation", "device", "--chunked",
+                                 "--no-heading"])
     assert a.exit_code == 0 and b.exit_code == 0, a.output + b.output
     x, y = np.loadtxt(whole, delimiter=",", skiprows=1), np.loadtxt(chunked, delimiter=",", skiprows=1)
     assert x.shape == y.shape and np.abs(x - y).max() <= 2e-6     # 6 decimals, rounding only
@@ -223,3 +224,34 @@ def test_predict_chunked_writes_the_same_trajectory(walk, tmp_path):
     assert np.abs(np.loadtxt(small, delimiter=",", skiprows=1) - y).max() <= 2e-6
     bad = CliRunner().invoke(cli, ["predict", str(path), "-o", str(tmp_path / "p.csv"), "--chunked", "--method", "pdr"])
     assert bad.exit_code != 0 and "--chunked" in bad.output
+
+
+@pytest.mark.parametrize("orientation, seconds", [("device", 30.0), ("ahrs", 30.0), ("device", 12.0)])
+def test_predict_chunked_writes_the_body_heading_as_predict_does(walk, tmp_path, orientation, seconds):
+    # the heading network on the trajectory's own frames, block by block, joined onto its rows
+    # (12 s: shorter than the heading window, run as one window of the log's length as predict does)
+    t, seq, _ = walk
+    n = int(seconds * 150)
+    path = tmp_path / "log.csv"
+    write_imu_csv(str(path), t[:n], seq.gyro_rad_s[:n], seq.acc_m_s2[:n], seq.game_rv_wxyz[:n])
+    whole, chunked = tmp_path / "whole.csv", tmp_path / "chunked.csv"
+    a = CliRunner().invoke(cli, ["predict", str(path), "-o", str(whole), "--orientation", orientation, "-q"])
+    b = CliRunner().invoke(cli, ["predict", str(path), "-o", str(chunked), "--orientation", orientation, "--chunked",
+                                 "-q"])
+    assert a.exit_code == 0 and b.exit_code == 0, a.output + b.output
+    assert whole.read_text().splitlines()[0] == chunked.read_text().splitlines()[0].strip()
+    assert chunked.read_text().splitlines()[0].endswith(",heading_rad")
+    x, y = np.loadtxt(whole, delimiter=",", skiprows=1), np.loadtxt(chunked, delimiter=",", skiprows=1)
+    assert x.shape == y.shape
+    assert np.abs(x[:, :5] - y[:, :5]).max() <= 2e-6
+    turn = np.angle(np.exp(1j * (x[:, 5] - y[:, 5])))
+    assert np.abs(turn).max() <= 2e-6
+    assert np.ptp(np.unwrap(x[:, 5])) > 0.1      # a heading that moves: the comparison has teeth
+    import ronin_cli.chunked as chunked_module
+    from ronin_cli.shipped import HEADING_MODEL, shipped_model_path
+
+    small = tmp_path / "small_blocks.csv"
+    chunked_module.predict_csv_chunked(str(path), str(small), None, orientation, chunk_rows=333,
+                                       heading_model=shipped_model_path(HEADING_MODEL))
+    z = np.loadtxt(small, delimiter=",", skiprows=1)
+    assert z.shape == y.shape and np.abs(np.angle(np.exp(1j * (z[:, 5] - y[:, 5])))).max() <= 2e-6

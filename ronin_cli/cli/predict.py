@@ -33,7 +33,7 @@ from ronin_cli.errors import RoninError
 @click.option("--plot", "plot_path", type=click.Path(), default=None, help="Also draw the trajectory (PNG).")
 @click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors.")
 @click.option("--chunked", is_flag=True,
-              help="Constant memory for a ronin CSV of any length (a model, no heading).")
+              help="Constant memory for a ronin CSV of any length (a model; the body heading as without it).")
 @executor_options
 @predict_options
 def predict(logs, output, output_format, origin, start, plot_path, quiet, chunked, jobs, scheduler, model, methods,
@@ -63,7 +63,7 @@ def predict(logs, output, output_format, origin, start, plot_path, quiet, chunke
         return
     log = logs[0]
     if chunked:
-        _predict_chunked(log, output, output_format, plot_path, quiet, config, fmt, heading_flag)
+        _predict_chunked(log, output, output_format, plot_path, quiet, config, fmt)
         return
     from ronin_cli.io import read_log
     from ronin_cli.io.writers import check_output_path, write_trajectory_csv, write_tum
@@ -83,6 +83,10 @@ def predict(logs, output, output_format, origin, start, plot_path, quiet, chunke
     show = _progress_line(quiet)
     show(f"reading {log}")
     imu = read_log(log, fmt, max_gap_s=max_gap_s)
+    if not quiet and imu.format == "ronin-csv" and config.method == "model" and \
+            imu.time_s[-1] - imu.time_s[0] > LONG_LOG_S:
+        click.echo(f"note: a {(imu.time_s[-1] - imu.time_s[0]) / 60:.0f}-minute log is held whole here (memory grows "
+                   "with it); --chunked reads it block by block in flat memory", err=True)
     traj = run_predict(imu, config, on_stage=show)
     show("")
     kind = output_format or output_kind(output)
@@ -132,21 +136,28 @@ def _write_map(output, kind, log, imu, traj, origin, quiet) -> None:
         click.echo(f"  map: {anchor.how}", err=True)
 
 
-def _predict_chunked(log, output, output_format, plot_path, quiet, config, fmt, heading_flag) -> None:
+# a whole-log predict of a ronin CSV longer than this suggests --chunked (160 min: ~870 MB against ~350)
+LONG_LOG_S = 3600.0
+
+
+def _predict_chunked(log, output, output_format, plot_path, quiet, config, fmt) -> None:
     from ronin_cli.chunked import predict_csv_chunked
     from ronin_cli.io.writers import check_output_path
 
     if config.method != "model":
         raise click.BadParameter("--chunked runs a model (it streams windows)", param_hint="--chunked")
-    if plot_path or heading_flag or output == "-" or output_format == "tum" or (fmt and fmt != "ronin-csv"):
+    if plot_path or output == "-" or output_format == "tum" or (fmt and fmt != "ronin-csv"):
         raise click.BadParameter("--chunked writes a trajectory CSV file from a ronin CSV log (no --plot, "
-                                 "--heading, stdout or TUM)", param_hint="--chunked")
+                                 "stdout or TUM)", param_hint="--chunked")
     if config.speed_floor:
         raise click.BadParameter("--chunked does not apply the speed floor (it needs the steps around "
                                  "each frame); leave --speed-floor out", param_hint="--speed-floor")
     check_output_path(output, (log,))
+    from ronin_cli.predict import heading_model_path
+
     done = predict_csv_chunked(log, output, config.model, config.orientation, config.stride,
-                               config.threads, config.start_xy_m, direction_span_s=config.direction_span_s)
+                               config.threads, config.start_xy_m, direction_span_s=config.direction_span_s,
+                               heading_model=heading_model_path(config.heading))
     if not quiet:
         click.echo(f"{log}: {done['rows_in']:,} samples -> {done['rows_out']:,} trajectory rows ({done['model']}, "
                    f"orientation {done['orientation']}, chunked) -> {output}\n"

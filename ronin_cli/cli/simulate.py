@@ -42,7 +42,7 @@ def simulate(out_dir, subjects, minutes, seed, rate_hz, name, placements, speed_
     a game rotation vector with yaw drift. Useful to try the tools and to train the heading
     network; it is not real data.
     """
-    from ronin_cli.simulate import SimConfig, simulate_dataset, simulate_walk, write_sequence
+    from ronin_cli.simulate import SEGMENT_S, SimConfig, simulate_dataset, simulate_segments, write_walk
 
     if not (math.isfinite(minutes) and 0 < minutes <= 24 * 60):
         raise click.BadParameter(f"must be between 0 and 1440 minutes, got {minutes}", param_hint="--minutes")
@@ -64,10 +64,15 @@ def simulate(out_dir, subjects, minutes, seed, rate_hz, name, placements, speed_
                              f"{' ...' if len(taken) > 3 else ''}", path=out_dir,
                              hint="Choose an empty folder, or pass --overwrite")
     allowed = tuple(dict.fromkeys(placements)) or PLACEMENTS
-    if subjects == 0:
+    if subjects == 0:   # one walk, written segment by segment (memory: one segment's)
         config = SimConfig(duration_s=minutes * 60.0, seed=seed, rate_hz=rate_hz, placements=allowed)
-        sequence = simulate_walk(config if speed_range is None else replace(config, speed_range_m_s=speed_range))
-        for path in write_sequence(sequence, out_dir, name):
+        if speed_range is not None:
+            config = replace(config, speed_range_m_s=speed_range)
+        with click.progressbar(length=int(minutes * 60), label="simulating", file=sys.stderr,
+                               hidden=quiet or minutes * 60 <= SEGMENT_S, show_pos=True) as bar:
+            paths = write_walk(simulate_segments(config), out_dir, name,
+                               on_piece=lambda piece: bar.update(int(round(piece.time_s.shape[0] / rate_hz))))
+        for path in paths:
             click.echo(path)
         return
     os.makedirs(out_dir, exist_ok=True)

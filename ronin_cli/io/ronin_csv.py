@@ -21,6 +21,7 @@ from ronin_cli.io.validate import check_finite, check_time, check_time_units
 
 IMU_COLUMNS = ["time_s", "gyro_x", "gyro_y", "gyro_z", "acc_x", "acc_y", "acc_z"]
 QUAT_COLUMNS = ["qw", "qx", "qy", "qz"]
+GROUND_TRUTH_COLUMNS = ["time_s", "x_m", "y_m", "z_m"]
 MAG_COLUMNS = ["mag_x", "mag_y", "mag_z"]
 GT_COLUMNS = ["time_s", "x_m", "y_m"]
 TRAJECTORY_COLUMNS = ["time_s", "x_m", "y_m", "vx_m_s", "vy_m_s"]
@@ -139,5 +140,5 @@ def write_ground_truth_csv(path: str, time_s: np.ndarray, pos_m: np.ndarray, fmt
 
     with atomic_output(path) as handle:
         np.savetxt(handle, np.concatenate([time_s[:, None], pos_m], 1), fmt=fmt, delimiter=",",
-                   header="time_s,x_m,y_m,z_m", comments="")
+                   header=",".join(GROUND_TRUTH_COLUMNS), comments="")
     return path

@@ -214,30 +214,59 @@ def write_ronin_hdf5(path: str, time_s: np.ndarray, gyro_uncalib_rad_s: np.ndarr
                      tango_pos_m: np.ndarray | None = None, tango_ori_wxyz: np.ndarray | None = None,
                      body_heading_rad: np.ndarray | None = None) -> str:
     """Write ``data.hdf5`` in the RoNIN layout, through a temp file renamed into place."""
-    import h5py
-
-    folder = os.path.dirname(os.path.abspath(path))
-    tmp = os.path.join(folder, "." + os.path.basename(path) + ".tmp")
-    try:
-        with h5py.File(tmp, "w") as f:
-            synced = f.create_group("synced")
-            synced["time"] = time_s
-            synced["gyro_uncalib"] = gyro_uncalib_rad_s
-            if gyro_rad_s is not None:
-                synced["gyro"] = gyro_rad_s
-            synced["acce"] = acce_m_s2
-            if game_rv_wxyz is not None:
-                synced["game_rv"] = game_rv_wxyz
-            if tango_pos_m is not None:
-                pose = f.create_group("pose")
-                pose["tango_pos"] = tango_pos_m
-                if tango_ori_wxyz is not None:
-                    pose["tango_ori"] = tango_ori_wxyz
-                if body_heading_rad is not None:
-                    pose["body_heading"] = body_heading_rad
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with RoninHdf5Writer(path) as writer:
+        writer.append(time_s, gyro_uncalib_rad_s, acce_m_s2, game_rv_wxyz, gyro_rad_s, tango_pos_m, tango_ori_wxyz,
+                      body_heading_rad)
     return path
+
+
+class RoninHdf5Writer:
+    """``data.hdf5`` in the RoNIN layout written piece by piece (``append`` the consecutive rows
+    of each dataset; the datasets a first piece gives are the file's), through a temp file renamed
+    into place when the ``with`` block ends without an error (removed otherwise)."""
+
+    _LAYOUT = (("synced", "time"), ("synced", "gyro_uncalib"), ("synced", "acce"), ("synced", "game_rv"),
+               ("synced", "gyro"), ("pose", "tango_pos"), ("pose", "tango_ori"), ("pose", "body_heading"))
+
+    def __init__(self, path: str):
+        self.path = path
+        folder = os.path.dirname(os.path.abspath(path))
+        self._tmp = os.path.join(folder, "." + os.path.basename(path) + ".tmp")
+        self._file = None
+
+    def __enter__(self) -> RoninHdf5Writer:
+        import h5py
+
+        self._file = h5py.File(self._tmp, "w")
+        return self
+
+    def append(self, time_s: np.ndarray, gyro_uncalib_rad_s: np.ndarray, acce_m_s2: np.ndarray,
+               game_rv_wxyz: np.ndarray | None = None, gyro_rad_s: np.ndarray | None = None,
+               tango_pos_m: np.ndarray | None = None, tango_ori_wxyz: np.ndarray | None = None,
+               body_heading_rad: np.ndarray | None = None) -> None:
+        """The next (K,) times and their rows, as ``write_ronin_hdf5`` takes them."""
+        f = self._file
+        assert f is not None, "append inside the with block"
+        pose = (tango_pos_m, tango_ori_wxyz, body_heading_rad) if tango_pos_m is not None else (None, None, None)
+        values = (time_s, gyro_uncalib_rad_s, acce_m_s2, game_rv_wxyz, gyro_rad_s) + pose
+        for (group, name), array in zip(self._LAYOUT, values):
+            if array is None:
+                continue
+            array = np.asarray(array)
+            key = f"{group}/{name}"
+            if key not in f:
+                f.create_dataset(key, data=array, maxshape=(None,) + array.shape[1:],
+                                 chunks=(min(max(array.shape[0], 1), 65536),) + array.shape[1:])
+                continue
+            dataset = f[key]
+            start = dataset.shape[0]
+            dataset.resize(start + array.shape[0], axis=0)
+            dataset[start:] = array
+
+    def __exit__(self, kind, error, trace) -> None:
+        assert self._file is not None
+        self._file.close()
+        if kind is None:
+            os.replace(self._tmp, self.path)
+        elif os.path.exists(self._tmp):
+            os.unlink(self._tmp)

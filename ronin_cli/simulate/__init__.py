@@ -22,20 +22,25 @@ Model, in order:
    from the exact motion, with per-device scale error, bias, gyro bias random walk and white
    noise; a game-rotation-vector orientation with an arbitrary yaw origin and a slow yaw drift
    (10-20 deg over 10 minutes, the paper's figure for Android's game rotation vector).
-5. Ground truth as the RoNIN dataset has it: the body-mounted tracker's position and orientation
+5. A walk longer than ``SEGMENT_S`` (10 minutes) is made as consecutive segments, each made,
+   written and dropped in turn (``simulate_segments``, ``write_walk``): memory stays one
+   segment's. The walker stands still for 3 s on either side of a join, where position,
+   direction, sensor biases and drifts carry on and the phone is re-gripped with the usual blend.
+6. Ground truth as the RoNIN dataset has it: the body-mounted tracker's position and orientation
    (``pose/tango_pos``, ``pose/tango_ori``, tracker mounted with a small yaw to the body), the
    body heading (``pose/body_heading``), and ``info.json`` with the calibration (gyro bias and
    accelerometer bias/scale, as measured, i.e. with small errors) and the alignments.
 
 The package: ``config`` (Subject, SimConfig, SimSequence), ``walk`` (the plan), ``placements``
 (the phone's pose per placement), ``sequence`` (``simulate_walk``: sensors and ground truth),
-``dataset`` (writers), ``rotations`` (scipy ``Rotation`` helpers), ``signals`` (smoothing).
+``dataset`` (writers, whole or piece by piece), ``rotations`` (scipy ``Rotation`` helpers), ``signals`` (smoothing).
 """
 
 from ronin_cli.simulate.config import MOTIONS, PLACEMENTS, SimConfig, SimSequence, Subject
-from ronin_cli.simulate.dataset import DatasetSplit, simulate_dataset, write_sequence
+from ronin_cli.simulate.dataset import DatasetSplit, simulate_dataset, write_sequence, write_walk
 from ronin_cli.simulate.rotations import body_angular_rate
-from ronin_cli.simulate.sequence import simulate_walk
+from ronin_cli.simulate.sequence import SEGMENT_S, simulate_segments, simulate_walk
 
-__all__ = ["MOTIONS", "PLACEMENTS", "DatasetSplit", "SimConfig", "SimSequence", "Subject", "body_angular_rate",
-           "simulate_dataset", "simulate_walk", "write_sequence"]
+__all__ = ["MOTIONS", "PLACEMENTS", "SEGMENT_S", "DatasetSplit", "SimConfig", "SimSequence", "Subject",
+           "body_angular_rate", "simulate_dataset", "simulate_segments", "simulate_walk", "write_sequence",
+           "write_walk"]

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
+from collections.abc import Callable, Iterable
 from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
@@ -15,41 +17,73 @@ from ronin_cli.simulate.sequence import simulate_walk
 def write_sequence(seq: SimSequence, out_dir: str, name: str = "walk", *, csv: bool = True) -> list[str]:
     """Write ``NAME/data.hdf5`` + ``NAME/info.json`` (RoNIN layout) and, with ``csv``,
     ``NAME.csv`` (ronin CSV) and ``NAME_gt.csv``. Returns the paths written."""
-    from ronin_cli.io.ronin_csv import write_ground_truth_csv, write_imu_csv
-    from ronin_cli.io.ronin_hdf5 import write_ronin_hdf5
+    return write_walk([seq], out_dir, name, csv=csv)
+
+
+def write_walk(pieces: Iterable[SimSequence], out_dir: str, name: str = "walk", *, csv: bool = True,
+               on_piece: Callable[[SimSequence], None] | None = None) -> list[str]:
+    """``write_sequence`` of a walk given as consecutive pieces (``simulate_segments``), each
+    written as it comes, so that memory is one piece's however long the walk. ``on_piece`` is
+    called after each. Every file goes through a temp file renamed into place: Ctrl-C leaves no
+    short walk."""
+    from ronin_cli.io.ronin_csv import GROUND_TRUTH_COLUMNS, IMU_COLUMNS, QUAT_COLUMNS
+    from ronin_cli.io.ronin_hdf5 import RoninHdf5Writer
     from ronin_cli.io.writers import atomic_output
 
     os.makedirs(out_dir, exist_ok=True)
-    paths = []
-    if csv:  # every file through a temp file renamed into place: Ctrl-C leaves no short walk
-        imu_path = write_imu_csv(os.path.join(out_dir, f"{name}.csv"), seq.time_s, seq.gyro_rad_s, seq.acc_m_s2,
-                                 seq.game_rv_wxyz, fmt=["%.4f"] + ["%.6f"] * 6 + ["%.7f"] * 4)
-        gt_path = write_ground_truth_csv(os.path.join(out_dir, f"{name}_gt.csv"), seq.time_s, seq.body_pos_m)
-        paths += [imu_path, gt_path]
     folder = os.path.join(out_dir, name)
     os.makedirs(folder, exist_ok=True)
+    imu_path, gt_path = os.path.join(out_dir, f"{name}.csv"), os.path.join(out_dir, f"{name}_gt.csv")
     h5_path = os.path.join(folder, "data.hdf5")
-    rng = np.random.default_rng(seq.config.seed + 7919)
-    err = seq.config.calibration_error
-    measured_gyro_bias = seq.gyro_bias_rad_s + rng.normal(0, err * seq.config.gyro_bias_rad_s, 3)
-    measured_acc_bias = seq.acc_bias_m_s2 + rng.normal(0, err * seq.config.acc_bias_m_s2, 3)
-    measured_scale = 1.0 / seq.acc_scale + rng.normal(0, err * seq.config.scale_error, 3)
-    write_ronin_hdf5(h5_path, seq.time_s, seq.gyro_rad_s, seq.acc_m_s2, seq.game_rv_wxyz,
-                     gyro_rad_s=seq.gyro_rad_s - measured_gyro_bias, tango_pos_m=seq.body_pos_m,
-                     tango_ori_wxyz=seq.body_quat_wxyz, body_heading_rad=seq.body_heading_rad)
-    info = {
-        "synthetic": True, "simulator": "ronin_cli.simulate", "subject": asdict(seq.subject),
-        "config": {k: v for k, v in asdict(seq.config).items() if k != "subject"},
-        "imu_init_gyro_bias": measured_gyro_bias.tolist(),
-        "imu_acce_bias": measured_acc_bias.tolist(), "imu_acce_scale": measured_scale.tolist(),
-        "yaw_offset_rad": seq.yaw_offset_rad,
-        "tango_to_body_yaw_rad": -seq.tracker_yaw_rad,
-        "placements": [{"start_s": s, "placement": p} for s, p in seq.placement_schedule],
-    }
+    info: dict | None = None           # from the first piece (no piece is held past its turn)
+    placements: list[tuple[float, str]] = []
+    with contextlib.ExitStack() as stack:
+        if csv:
+            imu = stack.enter_context(atomic_output(imu_path))
+            gt = stack.enter_context(atomic_output(gt_path))
+            imu.write(",".join(IMU_COLUMNS + QUAT_COLUMNS) + "\n")
+            gt.write(",".join(GROUND_TRUTH_COLUMNS) + "\n")
+        h5 = stack.enter_context(RoninHdf5Writer(h5_path))
+        for seq in pieces:
+            if info is None:
+                calibration = _measured_calibration(seq)
+                info = {
+                    "synthetic": True, "simulator": "ronin_cli.simulate", "subject": asdict(seq.subject),
+                    "config": {k: v for k, v in asdict(seq.config).items() if k != "subject"},
+                    "imu_init_gyro_bias": calibration[0].tolist(),
+                    "imu_acce_bias": calibration[1].tolist(), "imu_acce_scale": calibration[2].tolist(),
+                    "yaw_offset_rad": seq.yaw_offset_rad,
+                    "tango_to_body_yaw_rad": -seq.tracker_yaw_rad,
+                }
+            if csv:
+                rows = np.concatenate([seq.time_s[:, None], seq.gyro_rad_s, seq.acc_m_s2, seq.game_rv_wxyz], 1)
+                np.savetxt(imu, rows, fmt=["%.4f"] + ["%.6f"] * 6 + ["%.7f"] * 4, delimiter=",")
+                np.savetxt(gt, np.concatenate([seq.time_s[:, None], seq.body_pos_m], 1), fmt="%.4f", delimiter=",")
+            h5.append(seq.time_s, seq.gyro_rad_s, seq.acc_m_s2, seq.game_rv_wxyz,
+                      gyro_rad_s=seq.gyro_rad_s - calibration[0], tango_pos_m=seq.body_pos_m,
+                      tango_ori_wxyz=seq.body_quat_wxyz, body_heading_rad=seq.body_heading_rad)
+            placements += seq.placement_schedule
+            if on_piece is not None:
+                on_piece(seq)
+            del seq   # before the next piece is made
+        if info is None:
+            raise ValueError("a walk of no pieces")
+    info["placements"] = [{"start_s": s, "placement": p} for s, p in placements]
     info_path = os.path.join(folder, "info.json")
     with atomic_output(info_path) as handle:
         json.dump(info, handle, indent=2)
-    return paths + [h5_path, info_path]
+    return ([imu_path, gt_path] if csv else []) + [h5_path, info_path]
+
+
+def _measured_calibration(seq: SimSequence) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(gyro bias, accelerometer bias, accelerometer scale) as a calibration would have measured
+    them: the true ones with small errors (``SimConfig.calibration_error``)."""
+    rng = np.random.default_rng(seq.config.seed + 7919)
+    err = seq.config.calibration_error
+    gyro_bias = seq.gyro_bias_rad_s + rng.normal(0, err * seq.config.gyro_bias_rad_s, 3)
+    acc_bias = seq.acc_bias_m_s2 + rng.normal(0, err * seq.config.acc_bias_m_s2, 3)
+    acc_scale = 1.0 / seq.acc_scale + rng.normal(0, err * seq.config.scale_error, 3)
+    return gyro_bias, acc_bias, acc_scale
 
 
 @dataclass(frozen=True)

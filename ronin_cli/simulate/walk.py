@@ -20,7 +20,9 @@ class Plan:
     motion: np.ndarray      # (N,) int index into MOTIONS
 
 
-def walk_plan(rng: np.random.Generator, n: int, rate: float, config: SimConfig) -> Plan:
+def walk_plan(rng: np.random.Generator, n: int, rate: float, config: SimConfig, end_standing_s: float = 0.0) -> Plan:
+    """The plan of ``n`` samples: standing for ``config.start_standing_s``, then motions drawn
+    by ``config.motion_weights``, and standing again for the last ``end_standing_s``."""
     speed, turn, offset = np.zeros(n), np.zeros(n), np.zeros(n)
     sit, running, motion = np.zeros(n), np.zeros(n), np.full(n, MOTIONS.index("stand"))
     weights = np.asarray(config.motion_weights, dtype=float)
@@ -60,6 +62,11 @@ def walk_plan(rng: np.random.Generator, n: int, rate: float, config: SimConfig) 
             running[i:i + length] = 1.0
         motion[i:i + length] = MOTIONS.index(kind)
         i += length
+    if end_standing_s > 0:   # a segment that another joins: the walker ends standing still
+        tail = slice(max(0, n - int(end_standing_s * rate)), n)
+        for values in (speed, turn, offset, sit, running):
+            values[tail] = 0.0
+        motion[tail] = MOTIONS.index("stand")
     return Plan(speed=smooth(speed, 0.5 * rate), turn=smooth(turn, 0.25 * rate),
                  offset=smooth(offset, 0.4 * rate), sit=smooth(sit, 0.6 * rate),
                  running=smooth(running, 0.5 * rate), motion=motion)
