@@ -60,7 +60,8 @@ def run_job(job: PredictJob) -> PredictOutcome:
         if job.kind == "tum":
             write_tum(job.output, traj.time_s, traj.xy_m, traj.heading_rad)
         else:
-            write_trajectory_csv(job.output, traj.time_s, traj.xy_m, traj.v_m_s, traj.heading_rad)
+            write_trajectory_csv(job.output, traj.time_s, traj.xy_m, traj.v_m_s, traj.heading_rad,
+                                 sigma_v_m_s=traj.sigma_v_m_s, sigma_xy_m=traj.sigma_xy_m)
         return PredictOutcome(job.log, job.output, None,
                               f"{traj.method}, {traj.time_s[-1] - traj.time_s[0]:.1f} s, "
                               f"{path_length(traj.xy_m):.1f} m")

@@ -12,6 +12,7 @@ from ronin_cli.core.align import Alignment, align_trajectory
 from ronin_cli.core.metrics import PositionMetrics, heading_errors, path_length, position_metrics
 from ronin_cli.core.resample import interp_angle, slerp_quats_wxyz
 from ronin_cli.core.sync import ClockOffset, estimate_clock_offset, yaw_rate_from_quats, yaw_rate_from_travel
+from ronin_cli.core.uncertainty import UncertaintyMetrics, uncertainty_metrics
 from ronin_cli.errors import RoninError
 from ronin_cli.imulog import UNIX_AFTER_S, GroundTruth, ImuLog
 from ronin_cli.io import read_log
@@ -82,6 +83,7 @@ class SequenceResult:
     length_ratio: float | None = None    # predicted / true path length, like for like (``length_ratio``)
     gt_lag_s: float | None = None       # measured delay of the ground truth (reliable measurements only)
     gt_lag_removed: bool = False
+    uncertainty: UncertaintyMetrics | None = None   # a trajectory with learned sigmas, dense ground truth
 
     def row(self) -> dict:
         """The JSON row of the ``--json`` report."""
@@ -98,6 +100,8 @@ class SequenceResult:
             row.update({"heading_mse": h.mse, "heading_mae_deg": h.mae_deg,
                         "baseline_heading_mse": h.baseline_mse, "baseline_heading_mae_deg": h.baseline_mae_deg,
                         "heading_alignment": h.alignment})
+        if self.uncertainty is not None:
+            row.update(asdict(self.uncertainty))
         return row
 
 
@@ -108,7 +112,8 @@ class DatasetResult:
 
     def mean(self) -> dict:
         keys = ("ate_m", "rte_m", "ate_dist_m", "rte_dist_m", "duration_s", "length_m", "pred_length_m", "heading_mse",
-                "heading_mae_deg", "baseline_heading_mse", "baseline_heading_mae_deg")
+                "heading_mae_deg", "baseline_heading_mse", "baseline_heading_mae_deg", "v_inside_1_sigma",
+                "v_inside_2_sigma", "position_nees", "position_inside_2_sigma")
         rows = [r.row() for r in self.results]
         out = {}
         for k in keys:
@@ -338,7 +343,13 @@ def evaluate_log(log: ImuLog, name: str, config: PredictConfig, align: str,
                       f"{offset.correlation:.2f}); --sync-gt removes it",)
     result = evaluate_trajectory(name, traj.time_s, traj.xy_m, log.t0_s, gt, align,
                                  traj.method, notes, traj.heading_rad, traj.device_heading_rad)
-    return replace(result, gt_lag_s=lag, gt_lag_removed=removed), traj
+    uncertainty = None
+    dense = not is_sparse(traj.time_s, log.t0_s + gt.time_s)
+    if traj.sigma_v_m_s is not None and traj.sigma_xy_m is not None and traj.window_s and dense:
+        uncertainty = uncertainty_metrics(traj.time_s, traj.v_m_s, traj.sigma_v_m_s, traj.xy_m, traj.sigma_xy_m,
+                                          log.t0_s + gt.time_s, gt.pos_m[:, :2],
+                                          np.radians(result.alignment.rotation_deg), traj.window_s)
+    return replace(result, gt_lag_s=lag, gt_lag_removed=removed, uncertainty=uncertainty), traj
 
 
 def _no_ground_truth(log, where: str) -> RoninError:

@@ -134,7 +134,7 @@ def _stages(model_path: str, log, max_windows: int) -> dict:
     features = features_in_frame(inputs, info.frame)
     starts = window_starts(features.shape[0], info.window, info.stride)[:max_windows]
     windows = model_windows(features, starts, info.window, info.frame, inputs.quat_wxyz)
-    outputs = _run(model, windows)
+    outputs = _run(model, windows)[0]
     task_config = PredictConfig(method="model", model=model_path, orientation="device", heading="off", threads=1,
                                  direction_span_s=0.0)
     if info.task == "heading":

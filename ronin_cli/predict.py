@@ -78,6 +78,10 @@ class Trajectory:
     rate_hz: float
     notes: tuple[str, ...]
     timings_s: dict[str, float]
+    # a model with a covariance output: (N, 2) standard deviations of vx, vy (m/s) and of x, y (m)
+    sigma_v_m_s: np.ndarray | None = None
+    sigma_xy_m: np.ndarray | None = None
+    window_s: float | None = None        # the model's window (s): what its velocity is a mean over
 
 
 def default_method() -> str:
@@ -124,6 +128,7 @@ def _predict(log: ImuLog, config: PredictConfig, on_stage: Callable[[str], None]
     tick = time.perf_counter()
     t = uniform.time_s
     heading = None
+    sigma_v = sigma_xy = None
     if model is not None:
         from ronin_cli.inference.runner import predict_per_frame
 
@@ -141,9 +146,20 @@ def _predict(log: ImuLog, config: PredictConfig, on_stage: Callable[[str], None]
                                         batch_size=config.batch_size)
             notes.append("polar model (IONet): raw device-frame IMU, walking direction integrated "
                          "from its turns, started along the device heading")
+        elif model.info.covariance_name is not None:
+            from ronin_cli.core.uncertainty import position_sigma_m
+            from ronin_cli.inference.runner import predict_covariance_per_frame
+
+            velocity, v_cov = predict_covariance_per_frame(model, t, features, stride=config.stride,
+                                                           batch_size=config.batch_size, quat_wxyz=quat)
+            sigma_v = np.sqrt(np.stack([v_cov[:, 0, 0], v_cov[:, 1, 1]], axis=1))
+            sigma_xy = position_sigma_m(t, v_cov, model.info.window / rate)
+            notes.append("uncertainty: the model's learned velocity covariance; positions' standard deviation "
+                         f"with the velocity errors correlated over one window ({model.info.window / rate:g} s)")
         else:
             velocity = predict_per_frame(model, t, features, stride=config.stride,
                                          batch_size=config.batch_size, quat_wxyz=quat)
+        if model.info.task != Task.POLAR:
             span = model.info.direction_span_s if config.direction_span_s is None else config.direction_span_s
             if span > 0:
                 frame = model.info.frame if model.info.frame in HEADING_FRAMES else Frame.DEVICE_HEADING
@@ -190,7 +206,9 @@ def _predict(log: ImuLog, config: PredictConfig, on_stage: Callable[[str], None]
     return Trajectory(time_s=uniform.t0_s + t, xy_m=xy, v_m_s=velocity, heading_rad=heading,
                       device_heading_rad=device_heading_rad(quat),
                       yaw_rate_rad_s=to_world(uniform.gyro_rad_s, quat)[:, 2], method=method, rate_hz=rate,
-                      notes=tuple(notes), timings_s=timings)
+                      notes=tuple(notes), timings_s=timings,
+                      sigma_v_m_s=sigma_v, sigma_xy_m=sigma_xy,
+                      window_s=None if model is None else model.info.window / model.info.sample_rate_hz)
 
 
 def _mean_angle(angles_rad: np.ndarray) -> float:

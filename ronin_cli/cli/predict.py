@@ -95,7 +95,8 @@ def predict(logs, output, output_format, origin, start, plot_path, quiet, chunke
     elif kind in ("geojson", "gpx"):
         _write_map(output, kind, log, imu, traj, origin, quiet)
     else:
-        write_trajectory_csv(output, traj.time_s, traj.xy_m, traj.v_m_s, traj.heading_rad)
+        write_trajectory_csv(output, traj.time_s, traj.xy_m, traj.v_m_s, traj.heading_rad,
+                             sigma_v_m_s=traj.sigma_v_m_s, sigma_xy_m=traj.sigma_xy_m)
     if plot_path:
         from ronin_cli.report import plot_trajectory
 

@@ -46,6 +46,9 @@ class ModelMetadata:
     direction_span_s: float | None = None
     # The step-counting speed floor (``core.speed_floor``: a fraction of the step speed; None or 0: off).
     speed_floor: float | None = None
+    # ``log_var``: the graph has a second output ``velocity_log_var`` (B, 2), each velocity
+    # component's log-variance (m/s)^2 in the output frame (``ronin_export.covariance_head``).
+    covariance: str = ""
     extra: tuple[tuple[str, str], ...] = ()   # any other ronin.* key, kept as read
 
     def to_props(self) -> dict[str, str]:
@@ -94,6 +97,11 @@ class ModelMetadata:
             raise ValueError("task 'polar' goes with frame 'device', and only it")
         if meta["task"] == "polar" and meta["output_timing"] != "window_mean":
             raise ValueError("a polar model gives one output per window (output_timing 'window_mean')")
+        covariance = meta.get("covariance", "")
+        if covariance not in ("", "log_var"):
+            raise ValueError(f"covariance '{covariance}' (supported: log_var)")
+        if covariance and (meta["task"] != "velocity" or meta["output_timing"] != "window_mean"):
+            raise ValueError("a covariance output is defined for window-mean velocity models only")
         span = _velocity_setting(meta, "direction_span_s", MAX_DIRECTION_SPAN_S, " s")
         floor = _velocity_setting(meta, "speed_floor", MAX_SPEED_FLOOR, "")
         known = {f.name for f in fields(cls)}
@@ -105,7 +113,7 @@ class ModelMetadata:
             channel_units=tuple(c.strip() for c in meta.get("channel_units", ",".join(CHANNEL_UNITS)).split(",")),
             output_units=meta.get("output_units", ""),
             parameters=int(parameters) if parameters and parameters.isdigit() else None,
-            orientation=meta.get("orientation", ""), direction_span_s=span, speed_floor=floor,
+            orientation=meta.get("orientation", ""), direction_span_s=span, speed_floor=floor, covariance=covariance,
             extra=tuple(sorted((k, v) for k, v in meta.items() if k not in known)))
 
 

@@ -21,6 +21,8 @@ output_timing      ``window_mean``: output (B, 2) is the window's mean velocity,
                    ``per_frame``: output (B, window, 2) is one vector per frame
 version            the model's version
 training_data      what it was trained on
+covariance         optional: ``log_var``, a second output ``velocity_log_var`` (B, 2) with each
+                   velocity component's log-variance, (m/s)^2, in the output frame
 =================  ==========================================================================
 
 Input ``imu`` float32 (batch, 6, window); output ``velocity`` (or ``heading``) float32.
@@ -34,6 +36,8 @@ from typing import Any
 
 from ronin_cli.errors import ModelError, RoninError
 from ronin_cli.inference.metadata import PREFIX, ModelMetadata
+
+COVARIANCE_OUTPUT = "velocity_log_var"   # ronin_export.covariance_head writes it
 
 
 @dataclass(frozen=True)
@@ -56,6 +60,7 @@ class ModelInfo:
     fixed_batch: int | None = None  # the graph's batch size when it is not symbolic
     direction_span_s: float = 0.0  # the walking-direction fusion the model recommends (0: its own)
     speed_floor: float = 0.0       # the step-counting speed floor it records (0: off)
+    covariance_name: str | None = None   # the (B, 2) log-variance output, when the model has one
 
 
 @dataclass
@@ -108,6 +113,13 @@ def _parse_info(path: str, props: dict[str, str], session) -> ModelInfo:
     if isinstance(shape[2], int) and shape[2] != window:
         raise _not_ronin(path, f"metadata window {window} differs from the graph's input length {shape[2]}")
     fixed_batch = shape[0] if isinstance(shape[0], int) and shape[0] > 0 else None
+    covariance_name = None
+    if meta.covariance:
+        named = [o.name for o in outputs if o.name == COVARIANCE_OUTPUT]
+        if not named:
+            raise _not_ronin(path, f"metadata says covariance '{meta.covariance}' but the graph has no "
+                                   f"'{COVARIANCE_OUTPUT}' output")
+        covariance_name = named[0]
     return ModelInfo(
         path=path, task=meta.task, architecture=meta.architecture, sample_rate_hz=meta.sample_rate_hz,
         window=window, stride=meta.stride, channels=meta.channels, frame=meta.frame,
@@ -116,4 +128,5 @@ def _parse_info(path: str, props: dict[str, str], session) -> ModelInfo:
         metadata={k: v for k, v in props.items() if k.startswith(PREFIX)},
         dynamic_length=not isinstance(shape[2], int), fixed_batch=fixed_batch,
         direction_span_s=meta.direction_span_s or 0.0, speed_floor=meta.speed_floor or 0.0,
+        covariance_name=covariance_name,
     )

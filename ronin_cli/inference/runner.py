@@ -52,6 +52,30 @@ def iter_window_outputs(model: LoadedModel, features: np.ndarray, starts: np.nda
     heading (from the (N, 4) ``quat_wxyz`` the features were rotated with) on the way in and its
     outputs back on the way out.
     """
+    for begin, out, _cov in _window_outputs(model, features, starts, batch_size, quat_wxyz, False):
+        yield begin, out
+
+
+def run_windows_with_covariance(model: LoadedModel, features: np.ndarray, starts: np.ndarray,
+                                batch_size: int = DEFAULT_BATCH, quat_wxyz: np.ndarray | None = None
+                                ) -> tuple[np.ndarray, np.ndarray]:
+    """``run_windows`` of a window-mean model with a covariance output: (K, 2) velocities and
+    (K, 2, 2) their covariances, (m/s)^2, both in the features' (world) frame (a heading-frame
+    model's diagonal covariance turned with its velocity: R diag(s) R^T)."""
+    if model.info.covariance_name is None:
+        raise RoninError("the model has no covariance output", path=model.info.path,
+                         hint="Fit one with `python -m ronin_training.covariance`")
+    outs, covs = [], []
+    for _begin, out, cov in _window_outputs(model, features, starts, batch_size, quat_wxyz, True):
+        assert cov is not None
+        outs.append(out)
+        covs.append(cov)
+    return np.concatenate(outs, axis=0), np.concatenate(covs, axis=0)
+
+
+def _window_outputs(model: LoadedModel, features: np.ndarray, starts: np.ndarray, batch_size: int,
+                    quat_wxyz: np.ndarray | None, with_covariance: bool
+                    ) -> Iterator[tuple[int, np.ndarray, np.ndarray | None]]:
     info = model.info
     yaw = None
     if info.frame in HEADING_FRAMES:
@@ -68,29 +92,74 @@ def iter_window_outputs(model: LoadedModel, features: np.ndarray, starts: np.nda
             batch = rotate_windows_about_z(batch, -yaw[begin:begin + count])
         if info.fixed_batch is not None and batch.shape[0] < info.fixed_batch:  # pad the last batch
             batch = np.concatenate([batch, np.repeat(batch[-1:], info.fixed_batch - batch.shape[0], 0)])
-        out = _run(model, batch)[:count].astype(np.float64)
-        if yaw is not None:
-            part = yaw[begin:begin + count]
+        results = _run(model, batch, with_covariance)
+        out = results[0][:count].astype(np.float64)
+        part = yaw[begin:begin + count] if yaw is not None else None
+        if part is not None:
             out = rotate_about_z(out, part if out.ndim == 2 else part[:, None])
         expected = (count, 2) if info.output_timing == "window_mean" else (count, info.window, 2)
         if out.shape != expected:
             raise RoninError(f"model output has shape {out.shape}, expected {expected} for "
                              f"output_timing={info.output_timing}", path=info.path)
+        cov = None
+        if with_covariance:
+            cov = _world_covariance(results[1][:count].astype(np.float64), part)
+            out = np.concatenate([out, cov.reshape(count, 4)], axis=1)   # one finiteness check for both
         bad = ~np.isfinite(out)
         if bad.any():
             raise RoninError(f"the model produced NaN/inf for {int(bad.reshape(count, -1).any(1).sum())} of the "
                              f"{count} windows from frame {int(starts[begin])}", path=info.path,
                              hint="The model is broken, or the inputs are far outside what it was trained on")
-        yield begin, out
+        yield begin, out[:, :2] if with_covariance else out, cov
 
 
-def _run(model: LoadedModel, batch: np.ndarray) -> np.ndarray:
+def _world_covariance(log_var: np.ndarray, yaw: np.ndarray | None) -> np.ndarray:
+    """(K, 2, 2) covariances from (K, 2) log-variances in the output frame turned by (K,) yaw."""
+    variance = np.exp(np.clip(log_var, -30.0, 30.0))
+    if yaw is None:
+        cov = np.zeros((variance.shape[0], 2, 2))
+        cov[:, 0, 0], cov[:, 1, 1] = variance[:, 0], variance[:, 1]
+        return cov
+    c, s = np.cos(yaw), np.sin(yaw)
+    a, b = variance[:, 0], variance[:, 1]
+    cov = np.empty((variance.shape[0], 2, 2))
+    cov[:, 0, 0] = c * c * a + s * s * b
+    cov[:, 1, 1] = s * s * a + c * c * b
+    cov[:, 0, 1] = cov[:, 1, 0] = c * s * (a - b)
+    return cov
+
+
+def _run(model: LoadedModel, batch: np.ndarray, with_covariance: bool = False) -> list[np.ndarray]:
     info = model.info
+    names = [info.output_name] + ([info.covariance_name] if with_covariance and info.covariance_name else [])
     try:
-        return model.session.run([info.output_name], {info.input_name: batch})[0]
+        return model.session.run(names, {info.input_name: batch})
     except Exception as exc:  # onnxruntime raises its own types for a graph that fails to run
         raise RoninError(f"the model failed to run ({str(exc).splitlines()[0][:160]})", path=info.path,
                          hint="Re-export it with `ronin export`") from None
+
+
+def predict_covariance_per_frame(model: LoadedModel, time_s: np.ndarray, features: np.ndarray,
+                                 stride: int | None = None, batch_size: int = DEFAULT_BATCH,
+                                 quat_wxyz: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """``predict_per_frame`` of a window-mean model with a covariance output: (N, 2) velocities
+    and (N, 2, 2) their world-frame covariances, (m/s)^2, both interpolated between window
+    centres (held at the ends)."""
+    info = model.info
+    stride = int(stride or info.stride)
+    if not 1 <= stride <= info.window:
+        raise RoninError(f"stride must be between 1 and the model's window ({info.window} frames), got {stride}",
+                         path=info.path, hint="Use a smaller --stride")
+    starts = window_starts(features.shape[0], info.window, stride)
+    out, cov = run_windows_with_covariance(model, features, starts, batch_size, quat_wxyz)
+    centre_s = 0.5 * (time_s[starts] + time_s[starts + info.window - 1])
+    velocity = np.stack([np.interp(time_s, centre_s, out[:, c]) for c in range(2)], axis=1)
+    parts = {key: np.interp(time_s, centre_s, cov[:, i, j]) for key, (i, j) in
+             {"xx": (0, 0), "yy": (1, 1), "xy": (0, 1)}.items()}
+    per_frame = np.empty((time_s.shape[0], 2, 2))
+    per_frame[:, 0, 0], per_frame[:, 1, 1] = parts["xx"], parts["yy"]
+    per_frame[:, 0, 1] = per_frame[:, 1, 0] = parts["xy"]
+    return velocity, per_frame
 
 
 def predict_per_frame(model: LoadedModel, time_s: np.ndarray, features: np.ndarray,
@@ -116,7 +185,7 @@ def predict_per_frame(model: LoadedModel, time_s: np.ndarray, features: np.ndarr
             raise RoninError(f"the log has {n} frames, shorter than the model's window ({info.window})",
                              path=info.path)
         whole = np.ascontiguousarray(features.T[None], dtype=np.float32)  # (1, 6, N)
-        out = _run(model, whole)[0].astype(np.float64)
+        out = _run(model, whole)[0][0].astype(np.float64)
         if not np.isfinite(out).all():
             raise RoninError("the model produced NaN/inf", path=info.path)
         return out

@@ -25,6 +25,7 @@ GROUND_TRUTH_COLUMNS = ["time_s", "x_m", "y_m", "z_m"]
 MAG_COLUMNS = ["mag_x", "mag_y", "mag_z"]
 GT_COLUMNS = ["time_s", "x_m", "y_m"]
 TRAJECTORY_COLUMNS = ["time_s", "x_m", "y_m", "vx_m_s", "vy_m_s"]
+SIGMA_COLUMNS = ["sigma_vx_m_s", "sigma_vy_m_s", "sigma_x_m", "sigma_y_m"]   # a model with a covariance
 
 
 def streamed_columns(columns: list[str], orientation: str | None, path: str) -> tuple[list[str], str]:

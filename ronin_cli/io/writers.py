@@ -15,7 +15,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ronin_cli.errors import RoninError
-from ronin_cli.io.ronin_csv import TRAJECTORY_COLUMNS
+from ronin_cli.io.ronin_csv import SIGMA_COLUMNS, TRAJECTORY_COLUMNS
 
 
 def _umask() -> int:
@@ -107,13 +107,18 @@ def _format_table(columns: list[str], values: np.ndarray, fmt: str) -> str:
 
 
 def write_trajectory_csv(path: str, time_s: np.ndarray, xy_m: np.ndarray, v_m_s: np.ndarray,
-                         heading_rad: np.ndarray | None = None) -> None:
-    """``time_s,x_m,y_m,vx_m_s,vy_m_s[,heading_rad]``, one row per frame."""
+                         heading_rad: np.ndarray | None = None, sigma_v_m_s: np.ndarray | None = None,
+                         sigma_xy_m: np.ndarray | None = None) -> None:
+    """``time_s,x_m,y_m,vx_m_s,vy_m_s[,heading_rad][,sigma_vx_m_s,sigma_vy_m_s,sigma_x_m,sigma_y_m]``,
+    one row per frame (the sigmas where the model has a covariance output)."""
     columns = list(TRAJECTORY_COLUMNS)
     parts = [time_s[:, None], xy_m, v_m_s]
     if heading_rad is not None:
         columns.append("heading_rad")
         parts.append(heading_rad[:, None])
+    if sigma_v_m_s is not None and sigma_xy_m is not None:
+        columns += list(SIGMA_COLUMNS)
+        parts += [sigma_v_m_s, sigma_xy_m]
     values = np.concatenate(parts, axis=1)
     text = _format_table(columns, values, "%.6f")
     with atomic_output(path) as handle:

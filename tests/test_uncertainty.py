@@ -1,0 +1,156 @@
+"""Learned velocity covariance: the head grafted into the ONNX file, the runtime's sigmas, and the
+calibration figures (coverage, NEES)."""
+
+import math
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from ronin_cli.cli import cli
+from ronin_cli.core.uncertainty import position_covariance, uncertainty_metrics
+from ronin_cli.inference.metadata import PREFIX, ModelMetadata
+
+
+def _hidden_layer_model(path, window=50, units=8, seed=0):
+    """A tiny velocity model ending as the ResNet does: hidden Gemm + Relu, then the velocity Gemm."""
+    import onnx
+    from onnx import TensorProto, helper, numpy_helper
+
+    rng = np.random.default_rng(seed)
+    w_h = rng.normal(0, 0.05, (units, 6 * window)).astype(np.float32)
+    w_o = rng.normal(0, 0.3, (2, units)).astype(np.float32)
+    nodes = [helper.make_node("Flatten", ["imu"], ["flat"]),
+             helper.make_node("Gemm", ["flat", "w_h", "b_h"], ["hidden_pre"], transB=1),
+             helper.make_node("Relu", ["hidden_pre"], ["hidden"]),
+             helper.make_node("Gemm", ["hidden", "w_o", "b_o"], ["velocity"], transB=1)]
+    inits = [numpy_helper.from_array(w_h, "w_h"), numpy_helper.from_array(np.full(units, 0.1, np.float32), "b_h"),
+             numpy_helper.from_array(w_o, "w_o"), numpy_helper.from_array(np.zeros(2, np.float32), "b_o")]
+    graph = helper.make_graph(nodes, "hidden", [helper.make_tensor_value_info("imu", TensorProto.FLOAT,
+                                                                               ["batch", 6, window])],
+                              [helper.make_tensor_value_info("velocity", TensorProto.FLOAT, ["batch", 2])],
+                              initializer=inits)
+    model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)])
+    props = ModelMetadata(task="velocity", architecture="test-hidden", sample_rate_hz=100.0, window=window,
+                          stride=5, frame="hacf", output_timing="window_mean", version="0",
+                          training_data="none (test)").to_props()
+    for key, value in props.items():
+        model.metadata_props.add(key=key, value=value)
+    onnx.save(model, str(path))
+    return str(path)
+
+
+def _head(units_in=8, units=4, seed=1):
+    from ronin_export.covariance_head import CovarianceHead
+
+    rng = np.random.default_rng(seed)
+    return CovarianceHead(w1=rng.normal(0, 0.5, (units, units_in)), b1=rng.normal(0, 0.1, units),
+                          w2=rng.normal(0, 0.5, (2, units)), b2=np.array([-3.0, -2.0]))
+
+
+def test_a_grafted_head_leaves_the_velocity_bits_and_adds_its_log_variance(tmp_path):
+    import onnxruntime as ort
+
+    from ronin_cli.inference.model import load_model
+    from ronin_export.covariance_head import graft_covariance_head, with_hidden_output
+    from ronin_training.covariance import head_log_var
+
+    plain = _hidden_layer_model(tmp_path / "plain.onnx")
+    head = _head()
+    withcov = str(tmp_path / "cov.onnx")
+    graft_covariance_head(plain, head, withcov, note="test head")
+    x = np.random.default_rng(2).normal(0, 1, (7, 6, 50)).astype(np.float32)
+    a = ort.InferenceSession(plain, providers=["CPUExecutionProvider"]).run(None, {"imu": x})[0]
+    b, log_var = ort.InferenceSession(withcov, providers=["CPUExecutionProvider"]).run(None, {"imu": x})
+    assert np.array_equal(a, b)
+    serialized, name = with_hidden_output(plain)
+    hidden = ort.InferenceSession(serialized, providers=["CPUExecutionProvider"]).run([name], {"imu": x})[0]
+    assert np.allclose(log_var, head_log_var(head, hidden), atol=1e-5)
+    info = load_model(withcov).info
+    assert info.covariance_name == "velocity_log_var" and load_model(plain).info.covariance_name is None
+    graft_covariance_head(withcov, head, withcov)   # refitted in place: one head, not two
+    assert len([o for o in __import__("onnx").load(withcov).graph.output]) == 2
+
+
+def test_the_covariance_key_is_checked():
+    props = ModelMetadata(task="velocity", architecture="x", sample_rate_hz=100.0, window=10, stride=5,
+                          frame="hacf", output_timing="window_mean", version="0", training_data="t").to_props()
+    assert ModelMetadata.from_props({**props, PREFIX + "covariance": "log_var"}).covariance == "log_var"
+    with pytest.raises(ValueError, match="covariance 'full'"):
+        ModelMetadata.from_props({**props, PREFIX + "covariance": "full"})
+    with pytest.raises(ValueError, match="window-mean velocity models only"):
+        ModelMetadata.from_props({**props, PREFIX + "covariance": "log_var", PREFIX + "output_timing": "per_frame"})
+
+
+def test_a_heading_frame_covariance_turns_with_its_velocity():
+    from ronin_cli.inference.runner import _world_covariance
+
+    log_var = np.log(np.array([[4.0, 1.0], [0.25, 9.0]]))
+    yaw = np.array([0.3, -2.0])
+    cov = _world_covariance(log_var, yaw)
+    for k in range(2):
+        r = np.array([[math.cos(yaw[k]), -math.sin(yaw[k])], [math.sin(yaw[k]), math.cos(yaw[k])]])
+        assert np.allclose(cov[k], r @ np.diag(np.exp(log_var[k])) @ r.T)
+
+
+def test_predict_writes_sigmas_that_grow_with_time(tmp_path, sim_files):
+    from ronin_export.covariance_head import graft_covariance_head
+
+    model = str(tmp_path / "cov.onnx")
+    graft_covariance_head(_hidden_layer_model(tmp_path / "plain.onnx"), _head(), model)
+    out = tmp_path / "traj.csv"
+    result = CliRunner().invoke(cli, ["predict", sim_files["csv"], "-o", str(out), "--model", model,
+                                      "--orientation", "device", "--no-heading"])
+    assert result.exit_code == 0, result.output
+    assert "uncertainty: the model's learned velocity covariance" in result.output
+    header = out.read_text().splitlines()[0].split(",")
+    assert header[-4:] == ["sigma_vx_m_s", "sigma_vy_m_s", "sigma_x_m", "sigma_y_m"]
+    rows = np.loadtxt(out, delimiter=",", skiprows=1)
+    assert (rows[:, 5:7] > 0).all() and rows[0, 7] == 0.0
+    assert np.all(np.diff(rows[:, 7]) >= 0) and rows[-1, 7] > rows[len(rows) // 4, 7]
+    plain = tmp_path / "plain_traj.csv"
+    CliRunner().invoke(cli, ["predict", sim_files["csv"], "-o", str(plain), "--model", str(tmp_path / "plain.onnx"),
+                             "--orientation", "device", "--no-heading", "-q"])
+    assert np.array_equal(np.loadtxt(plain, delimiter=",", skiprows=1), rows[:, :5])   # the mean is untouched
+
+
+def test_position_variance_adds_the_velocity_variance_times_its_correlation_time():
+    t = np.arange(0, 10.01, 0.01)
+    cov = np.zeros((t.shape[0], 2, 2))
+    cov[:, 0, 0], cov[:, 1, 1] = 0.04, 0.01
+    p = position_covariance(t, cov, correlation_s=2.0)
+    assert p[-1, 0, 0] == pytest.approx(0.04 * 2.0 * 10.0) and p[-1, 1, 1] == pytest.approx(0.01 * 2.0 * 10.0)
+
+
+def test_calibration_figures_are_ideal_for_errors_drawn_from_the_predicted_gaussian():
+    rng = np.random.default_rng(3)
+    t = np.arange(0, 600, 0.1)
+    gt = np.stack([np.cos(0.01 * t) * 50, np.sin(0.01 * t) * 50], axis=1)
+    window = 2.0
+    v_true = np.stack([np.interp(t + 1, t, gt[:, c]) - np.interp(t - 1, t, gt[:, c]) for c in range(2)], 1) / window
+    sigma_v = np.full((t.shape[0], 2), 0.1)
+    v = v_true + rng.normal(0, 0.1, v_true.shape)
+    sigma_xy = np.repeat(0.2 * np.sqrt(t)[:, None], 2, axis=1)   # zero at the start, as a walk's
+    xy = gt + rng.normal(0, 1.0, gt.shape) * sigma_xy
+    m = uncertainty_metrics(t, v, sigma_v, xy, sigma_xy, t, gt, 0.0, window)
+    assert m is not None
+    assert m.v_inside_1_sigma == pytest.approx(0.393, abs=0.03) and m.v_inside_2_sigma == pytest.approx(0.865, abs=0.03)
+    assert m.position_nees == pytest.approx(2.0, rel=0.1)
+    overconfident = uncertainty_metrics(t, v, sigma_v / 3, xy, sigma_xy / 3, t, gt, 0.0, window)
+    assert overconfident is not None and overconfident.v_inside_1_sigma < 0.15 and overconfident.position_nees > 10
+
+
+def test_a_fitted_head_follows_the_residuals_spread():
+    pytest.importorskip("torch")
+    from ronin_training.covariance import coverage, fit_head, head_log_var
+
+    rng = np.random.default_rng(4)
+    hidden = rng.uniform(0, 1, (4000, 6)).astype(np.float32)
+    sigma = 0.02 + 0.3 * hidden[:, :1]                        # the spread grows with the first feature
+    residual = rng.normal(0, 1, (4000, 2)) * sigma
+    head = fit_head(hidden[:3000], residual[:3000], epochs=400)
+    log_var = head_log_var(head, hidden[3000:])
+    one, two = coverage(log_var, residual[3000:])
+    assert one == pytest.approx(0.393, abs=0.05) and two == pytest.approx(0.865, abs=0.05)
+    predicted = np.exp(0.5 * log_var[:, 0])
+    assert np.corrcoef(predicted, sigma[3000:, 0])[0, 1] > 0.9
