@@ -17,7 +17,7 @@ import io
 import numpy as np
 
 from ronin_cli.errors import RoninError
-from ronin_cli.io.ronin_csv import TRAJECTORY_COLUMNS, streamed_columns
+from ronin_cli.io.ronin_csv import SIGMA_COLUMNS, TRAJECTORY_COLUMNS, streamed_columns
 from ronin_cli.io.table import header_name
 from ronin_cli.streaming_heading import HeadingJoin, StreamingHeading
 
@@ -52,7 +52,6 @@ def predict_csv_chunked(path: str, output: str, model: str | None, orientation: 
     join = HeadingJoin() if heading_model else None
     held = None     # the last row read, pushed with the next block (or dropped: cut short)
     with atomic_output(output) as handle:
-        handle.write(",".join(TRAJECTORY_COLUMNS + (["heading_rad"] if join else [])) + "\n")
 
         def frames(time_s: np.ndarray, vectors: np.ndarray, quat: np.ndarray) -> None:
             assert heading is not None and join is not None
@@ -93,6 +92,9 @@ def predict_csv_chunked(path: str, output: str, model: str | None, orientation: 
                                                    start_xy_m=start_xy_m, block_frames=chunk_rows,
                                                    direction_span_s=direction_span_s,
                                                    frame_sink=frames if heading_model else None)
+                    sigmas = predictor.info.covariance_name is not None
+                    handle.write(",".join(TRAJECTORY_COLUMNS + (["heading_rad"] if join else [])
+                                          + (SIGMA_COLUMNS if sigmas else [])) + "\n")
                     if predictor.info.speed_floor > 0:
                         notes.append(f"the model records a speed floor ({predictor.info.speed_floor:g}); "
                                      "--chunked does not apply it")
@@ -150,6 +152,8 @@ def _write(handle, result, heading_rad: np.ndarray | None = None) -> int:
     parts = [result.time_s[:, None], result.xy_m, result.v_m_s]
     if heading_rad is not None:
         parts.append(heading_rad[:, None])
+    if result.sigma_v_m_s is not None and result.sigma_xy_m is not None:
+        parts += [result.sigma_v_m_s, result.sigma_xy_m]
     values = np.concatenate(parts, axis=1)
     buffer = io.StringIO()
     np.savetxt(buffer, values, fmt="%.6f", delimiter=",")

@@ -10,7 +10,7 @@ from typing import IO
 import numpy as np
 
 from ronin_cli.errors import RoninError
-from ronin_cli.io.ronin_csv import streamed_columns
+from ronin_cli.io.ronin_csv import SIGMA_COLUMNS, TRAJECTORY_COLUMNS, streamed_columns
 from ronin_cli.io.table import header_name
 
 BATCH_LINES = 64        # lines parsed per push when they are already there (a file, a pipe burst)
@@ -65,7 +65,8 @@ def run_stream(source: str, model: str | None, orientation: str | None, stride: 
         if predictor.info.speed_floor > 0:
             sys.stderr.write(f"note: the model records a speed floor ({predictor.info.speed_floor:g}); a stream "
                              "does not apply it (it needs the steps around each frame)\n")
-        out.write("time_s,x_m,y_m,vx_m_s,vy_m_s\n")
+        sigmas = predictor.info.covariance_name is not None
+        out.write(",".join(TRAJECTORY_COLUMNS + (SIGMA_COLUMNS if sigmas else [])) + "\n")
         out.flush()
         rows = 0
         batch: list[list[float]] = []
@@ -131,8 +132,10 @@ def _write(result, out: IO[str], every_frame: bool) -> int:
     if not len(result):
         return 0
     keep = slice(None) if every_frame else result.window_last
-    t, xy, v = result.time_s[keep], result.xy_m[keep], result.v_m_s[keep]
-    out.write("".join(f"{a:.6f},{b:.6f},{c:.6f},{d:.6f},{e:.6f}\n"
-                      for a, b, c, d, e in zip(t, xy[:, 0], xy[:, 1], v[:, 0], v[:, 1])))
+    parts = [result.time_s[keep][:, None], result.xy_m[keep], result.v_m_s[keep]]
+    if result.sigma_v_m_s is not None and result.sigma_xy_m is not None:
+        parts += [result.sigma_v_m_s[keep], result.sigma_xy_m[keep]]
+    values = np.concatenate(parts, axis=1)
+    out.write("".join(",".join(f"{x:.6f}" for x in row) + "\n" for row in values.tolist()))
     out.flush()
-    return int(t.shape[0])
+    return int(values.shape[0])

@@ -63,9 +63,19 @@ class StreamOutput:
     v_m_s: np.ndarray
     xy_m: np.ndarray
     window_last: np.ndarray
+    # a model with a covariance output: (K, 2) standard deviations of vx, vy (m/s) and x, y (m)
+    sigma_v_m_s: np.ndarray | None = None
+    sigma_xy_m: np.ndarray | None = None
 
     def __len__(self) -> int:
         return int(self.time_s.shape[0])
+
+    def rows(self, begin: int, end: int) -> StreamOutput:
+        """The frames ``begin`` .. ``end - 1``."""
+        return StreamOutput(self.time_s[begin:end], self.v_m_s[begin:end], self.xy_m[begin:end],
+                            self.window_last[begin:end],
+                            None if self.sigma_v_m_s is None else self.sigma_v_m_s[begin:end],
+                            None if self.sigma_xy_m is None else self.sigma_xy_m[begin:end])
 
 
 class _Ring:
@@ -198,7 +208,12 @@ class StreamingPredictor:
         self._ahrs = _Ahrs(self.rate_hz) if orientation == "ahrs" else None
         self._heading = info.frame in HEADING_FRAMES
         self._window_mean = info.output_timing == OutputTiming.WINDOW_MEAN
-        self._run_args = ([info.output_name], info.input_name)
+        # a covariance output: each window's (xx + i yy, xy) world covariance rides with its velocity
+        self._cov = info.covariance_name is not None and self._window_mean and not self._raw_outputs
+        self._correlation_s = info.window / info.sample_rate_hz   # core.uncertainty's correlation time
+        self._pvar = np.zeros(2)                                  # position variance so far, m^2
+        names = [info.output_name] + ([info.covariance_name] if self._cov and info.covariance_name else [])
+        self._run_args = (names, info.input_name)
         self._one = self._bind_one_window()
         self.block = max(self.stride, int(block_frames))
         capacity = 2 * self.window + self.block
@@ -219,7 +234,8 @@ class StreamingPredictor:
             raise RoninError(f"release_windows must be at least 1, not {release_windows}")
         self.release_windows = (int(release_windows) if release_windows is not None
                                 else RELEASE_WINDOWS_FUSED if self._fusion is not None else 1)
-        self._held: list[tuple[np.ndarray, np.ndarray]] = []   # windows run, not yet placed on frames
+        # windows run, not yet placed on frames: (starts, outputs, covariances or None)
+        self._held: list[tuple[np.ndarray, np.ndarray, np.ndarray | None]] = []
         self._held_windows = 0
         self._raw = _RawBuffer()
         self._rows: list[tuple] = []             # single samples not yet in the raw buffer
@@ -234,7 +250,8 @@ class StreamingPredictor:
         self._emitted = 0
         self._v_last: complex | None = None            # as vx + i vy
         self._xy = complex(start_xy_m[0], start_xy_m[1])
-        self._centre: tuple[float, complex] | None = None   # window-mean: the last centre, vx + i vy
+        # window-mean: the last centre, vx + i vy (and its complex covariance, with one)
+        self._centre: tuple[float, complex, np.ndarray | None] | None = None
         # compute time of the latest windows, s (bounded: constant memory however long the stream)
         self.window_latency_s: deque[float] = deque(maxlen=4096)
 
@@ -250,6 +267,10 @@ class StreamingPredictor:
             binding = self.model.session.io_binding()
             binding.bind_ortvalue_input(self.info.input_name, ort.OrtValue.ortvalue_from_numpy(x))
             binding.bind_output(self.info.output_name, "cpu", 0, np.float32, list(shape), y.ctypes.data)
+            if self._cov:
+                self._log_var_one = np.zeros((1, 2), dtype=np.float32)
+                binding.bind_output(self.info.covariance_name, "cpu", 0, np.float32, [1, 2],
+                                    self._log_var_one.ctypes.data)
             self.model.session.run_with_iobinding(binding)    # the shapes hold
         except Exception:  # onnxruntime raises its own types; the unbound path works for every model
             return None
@@ -400,7 +421,7 @@ class StreamingPredictor:
             self._add_frames(vectors[begin:end], quat[begin:end])
             outputs.append(self._run_ready_windows())
         self._due_t = self._t_first + (self._next_window + self.window - 1) / self.rate_hz
-        return outputs[0] if len(outputs) == 1 else _concat(outputs)
+        return outputs[0] if len(outputs) == 1 else concat_outputs(outputs)
 
     def _resample(self, raw: np.ndarray, grid: np.ndarray):
         """(K, 6) gyro + acceleration and (K, 4) quats at the (K,) grid times, from the raw
@@ -491,19 +512,26 @@ class StreamingPredictor:
         turned[0, 2::3] = x[0, 2::3]
         return turned
 
-    def _run(self, starts: np.ndarray) -> np.ndarray:
-        """Model outputs of the windows at ``starts``, one batched call, in the world frame."""
+    def _run(self, starts: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """Model outputs of the windows at ``starts``, one batched call, in the world frame, and
+        with a covariance output their (B, 2) complex world covariances (xx + i yy, xy)."""
         tick = time.perf_counter()
         x, turn = self._windows(starts)
         names, input_name = self._run_args
+        log_var = None
         try:
             if self._one is not None and starts.shape[0] == 1:   # one window: bound buffers, no copies
                 x_one, out, binding = self._one
                 if x is not x_one:
                     x_one[...] = x
                 self.model.session.run_with_iobinding(binding)
+                if self._cov:
+                    log_var = self._log_var_one
             else:
-                out = self.model.session.run(names, {input_name: x})[0]
+                results = self.model.session.run(names, {input_name: x})
+                out = results[0]
+                if self._cov:
+                    log_var = results[1]
         except Exception as exc:  # onnxruntime raises its own types for a graph that fails to run
             raise RoninError(f"the model failed to run ({str(exc).splitlines()[0][:160]})", path=self.info.path,
                              hint="Re-export it with `ronin export`") from None
@@ -511,11 +539,15 @@ class StreamingPredictor:
         if turn is not None:   # back from each window's heading frame to the world: (vx + i vy) e^(i yaw)
             out = (out.view(np.complex128) * (turn[:, None] if out.ndim == 2 else turn[:, None, None])).view(np.float64)
         total = out.sum()
+        cov = None
+        if log_var is not None:
+            cov = _world_covariance(log_var.astype(np.float64), turn)
+            total += cov.view(np.float64).sum()
         if total - total != 0:
             raise RoninError("the model produced NaN/inf", path=self.info.path)
         per_window = (time.perf_counter() - tick) / starts.shape[0]
         self.window_latency_s.extend([per_window] * starts.shape[0])
-        return out
+        return out, cov
 
     def _run_ready_windows(self) -> StreamOutput:
         ready = (self._features.total - self.window - self._next_window) // self.stride + 1
@@ -525,31 +557,33 @@ class StreamingPredictor:
         batch = self._batch_windows
         for begin in range(0, ready, batch):
             starts = self._next_window + self.stride * np.arange(begin, min(ready, begin + batch))
-            self._held.append((starts, self._run(starts)))
+            self._held.append((starts, *self._run(starts)))
             self._held_windows += starts.shape[0]
             if self._held_windows >= self.release_windows:
                 outputs.append(self._place_held())
         self._next_window += ready * self.stride
         if not outputs:
             return _EMPTY
-        return outputs[0] if len(outputs) == 1 else _concat(outputs)
+        return outputs[0] if len(outputs) == 1 else concat_outputs(outputs)
 
     def _place_held(self) -> StreamOutput:
         """Place the held windows' velocities on their frames and pass those on."""
         if not self._held:
             return _EMPTY
         if len(self._held) == 1:
-            starts, out = self._held[0]
+            starts, out, cov = self._held[0]
         else:
             starts = np.concatenate([h[0] for h in self._held])
             out = np.concatenate([h[1] for h in self._held])
+            cov = None if self._held[0][2] is None else np.concatenate([h[2] for h in self._held])
         self._held.clear()
         self._held_windows = 0
-        return self._place_window_mean(starts, out) if self._window_mean else self._place_per_frame(starts, out)
+        return self._place_window_mean(starts, out, cov) if self._window_mean else self._place_per_frame(starts, out)
 
-    def _place_window_mean(self, starts: np.ndarray, out: np.ndarray) -> StreamOutput:
-        """The frames that (B,) new windows' (B, 2) mean velocities make final: those up to the
-        newest window centre, interpolated between centres (held before the first)."""
+    def _place_window_mean(self, starts: np.ndarray, out: np.ndarray, cov: np.ndarray | None = None) -> StreamOutput:
+        """The frames that (B,) new windows' (B, 2) mean velocities (and (B, 2) complex world
+        covariances) make final: those up to the newest window centre, interpolated between
+        centres (held before the first)."""
         w, t_first, rate, total = self.window, self._t_first, self.rate_hz, self._features.total
         assert t_first is not None
         velocity = out.view(np.complex128)[:, 0]      # vx + i vy: both axes in one interpolation
@@ -557,30 +591,41 @@ class StreamingPredictor:
         if starts.shape[0] == 1:    # a live stream: one window, in Python scalars
             start = int(starts[0])
             centre = 0.5 * ((t_first + start / rate) + (t_first + (start + (w - 1)) / rate))
-            self._centre = (centre, complex(velocity[0]))
+            self._centre = (centre, complex(velocity[0]), None if cov is None else cov[0].copy())
             end = min(math.floor((centre - t_first) * rate + 1e-9) + 1, total)
             if end <= self._produced:
                 return _EMPTY
             times = t_first + np.arange(self._produced, end) / rate
             v: np.ndarray = (np.full(times.shape[0], self._centre[1]) if previous is None
                              else np.asarray(np.interp(times, (previous[0], centre), (previous[1], self._centre[1]))))
+            frame_cov = None
+            if cov is not None:
+                if previous is None or previous[2] is None:
+                    frame_cov = np.repeat(cov[:1], times.shape[0], axis=0)
+                else:
+                    held_t, held = previous[0], previous[2]
+                    frame_cov = np.stack([np.interp(times, (held_t, centre), (held[j], cov[0, j])) for j in range(2)],
+                                         axis=1)
             last = np.zeros(times.shape[0], dtype=bool)
             last[-1] = True
-            return self._deliver(times, v, last)
+            return self._deliver(times, v, last, frame_cov)
         centres = 0.5 * ((t_first + starts / rate) + (t_first + (starts + (w - 1)) / rate))
         ends = np.minimum(np.floor((centres - t_first) * rate + 1e-9).astype(np.int64) + 1, total)
         if previous is not None:
             centres = np.concatenate([[previous[0]], centres])
             velocity = np.concatenate([[previous[1]], velocity])
-        self._centre = (float(centres[-1]), complex(velocity[-1]))
+            if cov is not None and previous[2] is not None:
+                cov = np.concatenate([previous[2][None], cov])
+        self._centre = (float(centres[-1]), complex(velocity[-1]), None if cov is None else cov[-1].copy())
         end = int(ends[-1])
         if end <= self._produced:
             return _EMPTY
         times = t_first + np.arange(self._produced, end) / rate
         v = np.interp(times, centres, velocity)
+        frame_cov = None if cov is None else np.stack([np.interp(times, centres, cov[:, j]) for j in range(2)], axis=1)
         last = np.zeros(times.shape[0], dtype=bool)
         last[ends[ends > self._produced] - self._produced - 1] = True   # the newest frame each window made final
-        return self._deliver(times, v, last)
+        return self._deliver(times, v, last, frame_cov)
 
     def _place_per_frame(self, starts: np.ndarray, out: np.ndarray) -> StreamOutput:
         """Per-frame models: the first window gives all its frames, every later one its last
@@ -600,22 +645,25 @@ class StreamingPredictor:
         last[np.cumsum(lasts) - 1] = True
         return self._deliver(times, np.ascontiguousarray(v).view(np.complex128)[:, 0], last)
 
-    def _deliver(self, times: np.ndarray, v: np.ndarray, last: np.ndarray) -> StreamOutput:
+    def _deliver(self, times: np.ndarray, v: np.ndarray, last: np.ndarray,
+                 cov: np.ndarray | None = None) -> StreamOutput:
         """The next frames' network velocities (vx + i vy): through the direction fusion (which
         holds each back until the second half of its span has come) to the integration."""
         self._produced += times.shape[0]
         if self._raw_outputs:
             return StreamOutput(times, v.view(np.float64).reshape(-1, 2), np.zeros((times.shape[0], 2)), last)
         if self._fusion is not None:
-            times, v, last = self._fusion.add_velocity(times, v, last)
+            times, v, last, cov = self._fusion.add_velocity(times, v, last, cov)
             if times.shape[0] == 0:
                 return _EMPTY
-        return self._integrate(times, v, last)
+        return self._integrate(times, v, last, cov)
 
-    def _integrate(self, times: np.ndarray, v: np.ndarray, last: np.ndarray) -> StreamOutput:
+    def _integrate(self, times: np.ndarray, v: np.ndarray, last: np.ndarray,
+                   cov: np.ndarray | None = None) -> StreamOutput:
         """Trapezoidal positions of the next frames (``core.integrate.integrate_velocity``) from
         their (K,) velocities vx + i vy (one operation for both axes), accumulated step by step
-        from the last position (the same sums however the stream was chunked)."""
+        from the last position (the same sums however the stream was chunked); with (K, 2)
+        complex covariances (xx + i yy, xy), the sigmas (``core.uncertainty``)."""
         n = times.shape[0]
         both = np.empty(n + 1, dtype=np.complex128)    # the previous frame's velocity, then these
         both[1:] = v
@@ -632,7 +680,17 @@ class StreamingPredictor:
         xy = np.cumsum(steps)[1:]
         self._xy, self._v_last = xy[-1], both[-1]
         self._emitted += n
-        return StreamOutput(times, both[1:].view(np.float64).reshape(-1, 2), xy.view(np.float64).reshape(-1, 2), last)
+        sigma_v = sigma_xy = None
+        if cov is not None:
+            variance = np.stack([cov[:, 0].real, cov[:, 0].imag], axis=1)     # (xx, yy)
+            added = np.empty((n + 1, 2))
+            added[0] = self._pvar
+            added[1:] = variance * (self._correlation_s * dt)[:, None]
+            pvar = np.cumsum(added, axis=0)[1:]
+            self._pvar = pvar[-1]
+            sigma_v, sigma_xy = np.sqrt(variance), np.sqrt(pvar)
+        return StreamOutput(times, both[1:].view(np.float64).reshape(-1, 2), xy.view(np.float64).reshape(-1, 2), last,
+                            sigma_v, sigma_xy)
 
     def finish(self) -> StreamOutput:
         """The stream has ended: emit the frames still waiting (held velocity after the last
@@ -645,20 +703,23 @@ class StreamingPredictor:
             return parts[0]
         if self._produced < n:
             times = self._frame_time(np.arange(self._produced, n))
+            cov = None
             if self._window_mean:
                 assert self._centre is not None
                 v = np.full(times.shape[0], self._centre[1])
+                if self._centre[2] is not None:
+                    cov = np.repeat(self._centre[2][None], times.shape[0], axis=0)
             else:
-                out = self._run(np.array([n - self.window]))[0]
+                out = self._run(np.array([n - self.window]))[0][0]
                 v = np.ascontiguousarray(out[self.window - (n - self._produced):]).view(np.complex128)[:, 0]
             last = np.zeros(times.shape[0], dtype=bool)
             last[-1] = True
-            parts.append(self._deliver(times, v, last))
+            parts.append(self._deliver(times, v, last, cov))
         if self._fusion is not None:
-            times, v, last = self._fusion.finish(n)
+            times, v, last, cov = self._fusion.finish(n)
             if times.shape[0]:
-                parts.append(self._integrate(times, v, last))
-        return _concat(parts)
+                parts.append(self._integrate(times, v, last, cov))
+        return concat_outputs(parts)
 
 
 def _slerp(a: np.ndarray, b: np.ndarray, frac: np.ndarray) -> np.ndarray:
@@ -734,9 +795,28 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 _EMPTY = StreamOutput(np.empty(0), np.empty((0, 2)), np.empty((0, 2)), np.empty(0, dtype=bool))
 
 
-def _concat(parts: list[StreamOutput]) -> StreamOutput:
+def concat_outputs(parts: list[StreamOutput]) -> StreamOutput:
     parts = [p for p in parts if len(p)]
     if not parts:
         return _EMPTY
+    sigma = parts[0].sigma_v_m_s is not None
     return StreamOutput(np.concatenate([p.time_s for p in parts]), np.concatenate([p.v_m_s for p in parts]),
-                        np.concatenate([p.xy_m for p in parts]), np.concatenate([p.window_last for p in parts]))
+                        np.concatenate([p.xy_m for p in parts]), np.concatenate([p.window_last for p in parts]),
+                        np.concatenate([p.sigma_v_m_s for p in parts]) if sigma else None,
+                        np.concatenate([p.sigma_xy_m for p in parts]) if sigma else None)
+
+
+def _world_covariance(log_var: np.ndarray, turn: np.ndarray | None) -> np.ndarray:
+    """(B, 2) complex (xx + i yy, xy) world covariances, (m/s)^2, from (B, 2) log-variances in the
+    output frame turned by (B,) unit phasors ``turn`` (``inference.runner``'s R diag R^T)."""
+    variance = np.exp(np.clip(log_var, -30.0, 30.0))
+    a, b = variance[:, 0], variance[:, 1]
+    out = np.empty((variance.shape[0], 2), dtype=np.complex128)
+    if turn is None:
+        out[:, 0] = a + 1j * b
+        out[:, 1] = 0.0
+        return out
+    c, s = turn.real, turn.imag
+    out[:, 0] = (c * c * a + s * s * b) + 1j * (s * s * a + c * c * b)
+    out[:, 1] = c * s * (a - b)
+    return out

@@ -17,7 +17,7 @@ import numpy as np
 
 from ronin_cli.choices import Task
 from ronin_cli.errors import RoninError
-from ronin_cli.streaming import StreamingPredictor, StreamOutput
+from ronin_cli.streaming import StreamingPredictor, StreamOutput, concat_outputs
 
 # windows of the heading LSTM per model call: as the whole-log heading pass (predict.HEADING_BATCH)
 HEADING_BATCH = 8
@@ -86,14 +86,14 @@ class HeadingJoin:
         ``final``), or None."""
         if not self._rows or self._t.shape[0] == 0:
             return None
-        rows = self._rows[0] if len(self._rows) == 1 else _concat(self._rows)
+        rows = self._rows[0] if len(self._rows) == 1 else concat_outputs(self._rows)
         count = rows.time_s.shape[0] if final else int(np.searchsorted(rows.time_s, self._t[-1], side="right"))
         if count == 0:
             self._rows = [rows]
             return None
-        done = StreamOutput(rows.time_s[:count], rows.v_m_s[:count], rows.xy_m[:count], rows.window_last[:count])
+        done = rows.rows(0, count)
         heading = np.angle(np.exp(1j * np.interp(done.time_s, self._t, self._u)))
-        rest = StreamOutput(rows.time_s[count:], rows.v_m_s[count:], rows.xy_m[count:], rows.window_last[count:])
+        rest = rows.rows(count, len(rows))
         self._rows = [rest] if len(rest) else []
         # keep the heading frames from the one at or before the next row's time on (rows still to
         # come are later than the last one done)
@@ -101,8 +101,3 @@ class HeadingJoin:
         keep = max(int(np.searchsorted(self._t, after, side="right")) - 1, 0)
         self._t, self._u = self._t[keep:], self._u[keep:]
         return done, heading
-
-
-def _concat(parts: list[StreamOutput]) -> StreamOutput:
-    return StreamOutput(np.concatenate([p.time_s for p in parts]), np.concatenate([p.v_m_s for p in parts]),
-                        np.concatenate([p.xy_m for p in parts]), np.concatenate([p.window_last for p in parts]))

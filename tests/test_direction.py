@@ -132,7 +132,7 @@ def test_streamed_fusion_is_the_whole_log_fusion(n, frame):
         if i > 50 or i == n:
             m = int(rng.integers(1, 90))
             top = min(j + m, i)
-            times, fused, _ = stream.add_velocity(np.arange(j, top) / 100.0, v[j:top], np.zeros(top - j, bool))
+            times, fused, _, _ = stream.add_velocity(np.arange(j, top) / 100.0, v[j:top], np.zeros(top - j, bool))
             out.append(fused)
             j = top
     out.append(stream.finish(n)[1])

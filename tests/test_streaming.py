@@ -240,10 +240,12 @@ def test_predict_chunked_writes_the_body_heading_as_predict_does(walk, tmp_path,
                                  "-q"])
     assert a.exit_code == 0 and b.exit_code == 0, a.output + b.output
     assert whole.read_text().splitlines()[0] == chunked.read_text().splitlines()[0].strip()
-    assert chunked.read_text().splitlines()[0].endswith(",heading_rad")
+    header = chunked.read_text().splitlines()[0].strip().split(",")
+    assert header[5] == "heading_rad"
     x, y = np.loadtxt(whole, delimiter=",", skiprows=1), np.loadtxt(chunked, delimiter=",", skiprows=1)
     assert x.shape == y.shape
-    assert np.abs(x[:, :5] - y[:, :5]).max() <= 2e-6
+    others = [k for k in range(len(header)) if k != 5]     # positions, velocities (and sigmas)
+    assert np.abs(x[:, others] - y[:, others]).max() <= 2e-6
     turn = np.angle(np.exp(1j * (x[:, 5] - y[:, 5])))
     assert np.abs(turn).max() <= 2e-6
     assert np.ptp(np.unwrap(x[:, 5])) > 0.1      # a heading that moves: the comparison has teeth

@@ -154,3 +154,34 @@ def test_a_fitted_head_follows_the_residuals_spread():
     assert one == pytest.approx(0.393, abs=0.05) and two == pytest.approx(0.865, abs=0.05)
     predicted = np.exp(0.5 * log_var[:, 0])
     assert np.corrcoef(predicted, sigma[3000:, 0])[0, 1] > 0.9
+
+
+@pytest.mark.parametrize("span_s", [0.0, 3.0])   # without and with the direction fusion holding rows back
+def test_stream_and_chunked_give_the_sigmas_predict_gives(tmp_path, sim_files, span_s):
+    import ronin_cli.chunked as chunked_module
+    from ronin_cli.io import read_log
+    from ronin_cli.predict import PredictConfig, predict
+    from ronin_cli.streaming import StreamingPredictor
+    from ronin_export.covariance_head import graft_covariance_head
+
+    model = str(tmp_path / "cov.onnx")
+    graft_covariance_head(_hidden_layer_model(tmp_path / "plain.onnx"), _head(), model)
+    log = read_log(sim_files["csv"])
+    traj = predict(log, PredictConfig(method="model", model=model, orientation="device", heading="off", threads=1,
+                                      direction_span_s=span_s))
+    stream = StreamingPredictor(model, orientation="device", direction_span_s=span_s)
+    t = log.t0_s + log.time_s
+    parts = [stream.push(t[i:i + 37], log.gyro_rad_s[i:i + 37], log.acc_m_s2[i:i + 37], log.quat_wxyz[i:i + 37])
+             for i in range(0, t.shape[0], 37)] + [stream.finish()]
+    parts = [p for p in parts if len(p)]
+    sigma_v = np.concatenate([p.sigma_v_m_s for p in parts])
+    sigma_xy = np.concatenate([p.sigma_xy_m for p in parts])
+    assert sigma_v.shape == traj.sigma_v_m_s.shape
+    assert np.abs(sigma_v - traj.sigma_v_m_s).max() < 1e-9 and np.abs(sigma_xy - traj.sigma_xy_m).max() < 1e-9
+    out = tmp_path / "chunked.csv"
+    chunked_module.predict_csv_chunked(sim_files["csv"], str(out), model, "device", chunk_rows=500,
+                                       direction_span_s=span_s)
+    assert out.read_text().splitlines()[0].endswith("sigma_vx_m_s,sigma_vy_m_s,sigma_x_m,sigma_y_m")
+    rows = np.loadtxt(out, delimiter=",", skiprows=1)
+    assert np.abs(rows[:, 5:7] - traj.sigma_v_m_s).max() <= 2e-6
+    assert np.abs(rows[:, 7:9] - traj.sigma_xy_m).max() <= 2e-6

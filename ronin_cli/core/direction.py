@@ -143,6 +143,7 @@ class StreamingDirection:
         self._v = np.zeros(0, dtype=np.complex128)             # pending velocities, frames v_base..
         self._times = np.zeros(0)
         self._last = np.zeros(0, dtype=bool)
+        self._extra: np.ndarray | None = None                   # values travelling with the velocities
         self._v_base = 0
 
     @property
@@ -197,16 +198,19 @@ class StreamingDirection:
             raise IndexError("a heading asked for is not held")
         return self._headings[index]
 
-    def add_velocity(self, time_s: np.ndarray, v: np.ndarray, last: np.ndarray):
-        """Append the next frames' (K,) times, complex velocities and row flags; returns (times,
-        fused velocities, flags) of the frames now final (possibly none)."""
+    def add_velocity(self, time_s: np.ndarray, v: np.ndarray, last: np.ndarray, extra: np.ndarray | None = None):
+        """Append the next frames' (K,) times, complex velocities and row flags (and (K, C) values
+        that travel with them: a velocity covariance); returns (times, fused velocities, flags,
+        extra or None) of the frames now final (possibly none)."""
         self._v = np.concatenate([self._v, v])
         self._times = np.concatenate([self._times, time_s])
         self._last = np.concatenate([self._last, last])
+        if extra is not None:
+            self._extra = extra if self._extra is None else np.concatenate([self._extra, extra])
         return self._release(None)
 
     def finish(self, total: int):
-        """The stream ended at ``total`` frames: (times, fused velocities, flags) of the rest."""
+        """The stream ended at ``total`` frames: (times, fused velocities, flags, extra) of the rest."""
         self._add_headings(total, total)
         return self._release(total)
 
@@ -220,7 +224,7 @@ class StreamingDirection:
         ahead = self.span - self.span // 2
         end = self._offset_end if total is not None else self._offset_end - ahead + 1
         if end <= self._v_base:
-            return self._times[:0], self._v[:0], self._last[:0]
+            return self._times[:0], self._v[:0], self._last[:0], None if self._extra is None else self._extra[:0]
         limit = total if total is not None else self._offset_end
         count = end - self._v_base
         first_lo = self._v_base - self.span // 2
@@ -234,8 +238,10 @@ class StreamingDirection:
             hi = np.minimum(np.maximum(frames + ahead, 0), limit)
             mean = (o[hi - self._o.base] - o[lo - self._o.base]) / (hi - lo)
         fused = _along_offset(self._v[:count], self._headings[self._v_base - self._h_base: end - self._h_base], mean)
-        out = (self._times[:count], fused, self._last[:count])
+        out = (self._times[:count], fused, self._last[:count], None if self._extra is None else self._extra[:count])
         self._v, self._times, self._last = self._v[count:], self._times[count:], self._last[count:]
+        if self._extra is not None:
+            self._extra = self._extra[count:]
         self._v_base = end
         drop = end - self._h_base
         self._headings, self._h_base = self._headings[drop:], end
