@@ -35,6 +35,7 @@ class GroundTruth:
     phone_world_yaw_rad: float | None = None
     notes: tuple[str, ...] = ()      # how it was read (GPS accuracy, waypoints...), for reports
     origin_latlon: tuple[float, float] | None = None   # (lat, lon) deg of pos_m's origin, for GPS
+    sigma_m: np.ndarray | None = None   # (M,) standard deviation per horizontal axis, m (GPS: from its accuracy)
 
 
 # A reader that finds the ground truth beside a log unusable keeps the log (``predict`` needs only

@@ -32,12 +32,16 @@ from ronin_cli.errors import RoninError
 @click.option("--start", default="0,0", show_default=True, help="First position X,Y in metres.")
 @click.option("--plot", "plot_path", type=click.Path(), default=None, help="Also draw the trajectory (PNG).")
 @click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors.")
+@click.option("--fuse", "fuse_sources", multiple=True, metavar="gps|FILE",
+              help="Correct with fixes (repeatable): gps, a CSV time_s,x_m,y_m,sigma_m or a ground truth; "
+                   "positions then in their frame (docs/uncertainty.md).")
 @click.option("--chunked", is_flag=True,
               help="Constant memory for a ronin CSV of any length (a model; the body heading as without it).")
 @executor_options
 @predict_options
-def predict(logs, output, output_format, origin, start, plot_path, quiet, chunked, jobs, scheduler, model, methods,
-            fmt, orientation, stride, threads, max_gap_s, heading_flag, heading_model, direction_span_s, speed_floor):
+def predict(logs, output, output_format, origin, start, plot_path, quiet, fuse_sources, chunked, jobs, scheduler, model,
+            methods, fmt, orientation, stride, threads, max_gap_s, heading_flag, heading_model, direction_span_s,
+            speed_floor):
     """Predict the trajectory of each IMU log in LOGS (a phone app's export, a ronin CSV, a
     RoNIN HDF5, an OxIOD sequence, or any CSV by --columns; docs/formats.md).
 
@@ -62,6 +66,8 @@ def predict(logs, output, output_format, origin, start, plot_path, quiet, chunke
         _predict_many(list(logs), output, output_format, plot_path, quiet, config, fmt, max_gap_s, executor)
         return
     log = logs[0]
+    if fuse_sources and (chunked or len(logs) > 1 or map_output):
+        raise click.BadParameter("--fuse corrects one whole log, written as CSV or TUM", param_hint="--fuse")
     if chunked:
         _predict_chunked(log, output, output_format, plot_path, quiet, config, fmt)
         return
@@ -88,6 +94,8 @@ def predict(logs, output, output_format, origin, start, plot_path, quiet, chunke
         click.echo(f"note: a {(imu.time_s[-1] - imu.time_s[0]) / 60:.0f}-minute log is held whole here (memory grows "
                    "with it); --chunked reads it block by block in flat memory", err=True)
     traj = run_predict(imu, config, on_stage=show)
+    if fuse_sources:
+        traj = _fused(traj, fuse_sources, log, show)
     show("")
     kind = output_format or output_kind(output)
     if kind == "tum":
@@ -135,6 +143,31 @@ def _write_map(output, kind, log, imu, traj, origin, quiet) -> None:
         write_gpx(output, times, latlon, f"{os.path.basename(log)} ({traj.method})")
     if not quiet:
         click.echo(f"  map: {anchor.how}", err=True)
+
+
+def _fused(traj, sources, log, show):
+    """The trajectory corrected with the fixes of ``sources`` (``--fuse``), filter and smoother."""
+    from dataclasses import replace
+
+    import numpy as np
+
+    from ronin_cli.core.fusion import Fixes, FusionConfig, fuse
+    from ronin_cli.io.fixes import read_fixes
+
+    show("fusing the fixes")
+    parts = [read_fixes(source, log) for source in sources]
+    order = np.argsort(np.concatenate([p.time_s for p in parts]), kind="stable")
+    fixes = Fixes(np.concatenate([p.time_s for p in parts])[order], np.concatenate([p.xy_m for p in parts])[order],
+                  np.concatenate([p.sigma_m for p in parts])[order], ", ".join(p.source for p in parts))
+    config = FusionConfig(correlation_s=traj.window_s or FusionConfig.correlation_s)
+    fused = fuse(traj.time_s, traj.xy_m, traj.v_m_s, fixes, traj.sigma_v_m_s, config)
+    note = (f"fused with {fused.used} fixes ({fixes.source}; {fused.rejected} rejected as outliers) by a filter "
+            f"and smoother: positions in the fixes' frame; speed scale {np.median(fused.speed_scale):.2f} (median)")
+    # without a learned covariance the filter assumed one velocity sigma: that is what is written
+    sigma_v = (traj.sigma_v_m_s if traj.sigma_v_m_s is not None
+               else np.full_like(traj.v_m_s, config.velocity_sigma_m_s))
+    return replace(traj, xy_m=fused.xy_m, v_m_s=fused.v_m_s, sigma_v_m_s=sigma_v, sigma_xy_m=fused.sigma_xy_m,
+                   notes=traj.notes + (note,))
 
 
 # a whole-log predict of a ronin CSV longer than this suggests --chunked (160 min: ~870 MB against ~350)

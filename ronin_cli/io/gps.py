@@ -16,6 +16,7 @@ import re
 import numpy as np
 import pandas as pd
 
+from ronin_cli.core.fusion import ACCURACY_TO_SIGMA
 from ronin_cli.errors import RoninError
 from ronin_cli.imulog import GroundTruth
 
@@ -111,10 +112,12 @@ def fixes_to_ground_truth(path: str, t: np.ndarray, lat_deg: np.ndarray, lon_deg
                          hint="Record outdoors for longer, or raise --gps-max-accuracy")
     order = np.argsort(t[keep], kind="stable")
     t, la, lo = t[keep][order], lat_deg[keep][order], lon_deg[keep][order]
+    acc_kept = accuracy_m[keep][order] if accuracy_m is not None else None
     unique = np.concatenate([[True], np.diff(t) > 0])
     t, la, lo = t[unique], la[unique], lo[unique]
+    sigma = None if acc_kept is None else acc_kept[unique] * ACCURACY_TO_SIGMA
     en = latlon_to_east_north_m(la, lo)
     pos = np.column_stack([en, np.zeros(en.shape[0])])
     notes.append(f"GPS: {t.shape[0]} fixes, east-north metres around {la[0]:.6f}, {lo[0]:.6f}")
     return float(t[0]), GroundTruth(time_s=t - t[0], pos_m=pos, notes=tuple(notes),
-                                    origin_latlon=(float(la[0]), float(lo[0])))
+                                    origin_latlon=(float(la[0]), float(lo[0])), sigma_m=sigma)
