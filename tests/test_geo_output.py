@@ -74,3 +74,29 @@ def test_predict_writes_gpx_at_an_origin_and_refuses_without_an_anchor(tmp_path)
     assert float(points[0].get("lat")) == pytest.approx(48.85) and float(points[0].get("lon")) == pytest.approx(2.35)
     wrong = CliRunner().invoke(cli, ["predict", walk, "-o", str(tmp_path / "t.csv"), "--origin", "1,2"])
     assert wrong.exit_code != 0 and "map output" in wrong.output
+
+
+def test_a_walk_fused_with_its_gps_goes_on_the_map_with_its_sigmas(tmp_path):
+    zip_path = os.path.join(EXAMPLES, "sensor_logger_android.zip")
+    out, csv = tmp_path / "walk.geojson", tmp_path / "walk.csv"
+    runner = CliRunner()
+    result = runner.invoke(cli, ["predict", zip_path, "-o", str(out), "--no-heading", "--fuse", "gps"])
+    assert result.exit_code == 0, result.output
+    assert "fused with the recording's GPS" in result.output and "fused with" in result.output
+    features = json.loads(out.read_text())["features"]
+    line, points = features[0], features[1:]
+    assert line["geometry"]["type"] == "LineString" and points and points[0]["geometry"]["type"] == "Point"
+    assert all(p["properties"]["sigma_east_m"] > 0 and p["properties"]["sigma_north_m"] > 0 for p in points[1:])
+    from ronin_cli.io import read_ground_truth
+
+    _t0, gps = read_ground_truth(zip_path)
+    lat0, lon0 = gps.origin_latlon
+    coords = np.asarray(line["geometry"]["coordinates"])
+    track = latlon_to_east_north_m(coords[:, 1], coords[:, 0], lat0, lon0)
+    gaps = [np.min(np.linalg.norm(track - p, axis=1)) for p in gps.pos_m[:, :2]]
+    assert np.median(gaps) < 5.0                                      # on the fixes it was fused with
+    refused = runner.invoke(cli, ["predict", zip_path, "-o", str(tmp_path / "x.geojson"), "--fuse", "gps",
+                                  "--origin", "51.5,-0.1"])
+    assert refused.exit_code != 0 and "--fuse gps alone" in refused.output
+    plain = runner.invoke(cli, ["predict", zip_path, "-o", str(csv), "--no-heading", "--fuse", "gps", "-q"])
+    assert plain.exit_code == 0

@@ -66,8 +66,11 @@ def predict(logs, output, output_format, origin, start, plot_path, quiet, fuse_s
         _predict_many(list(logs), output, output_format, plot_path, quiet, config, fmt, max_gap_s, executor)
         return
     log = logs[0]
-    if fuse_sources and (chunked or len(logs) > 1 or map_output):
-        raise click.BadParameter("--fuse corrects one whole log, written as CSV or TUM", param_hint="--fuse")
+    if fuse_sources and (chunked or len(logs) > 1):
+        raise click.BadParameter("--fuse corrects one whole log (not --chunked)", param_hint="--fuse")
+    if fuse_sources and map_output and (set(fuse_sources) != {"gps"} or origin):
+        raise click.BadParameter("a fused map output takes its place on the Earth from --fuse gps alone",
+                                 param_hint="--fuse")
     if chunked:
         _predict_chunked(log, output, output_format, plot_path, quiet, config, fmt)
         return
@@ -94,14 +97,15 @@ def predict(logs, output, output_format, origin, start, plot_path, quiet, fuse_s
         click.echo(f"note: a {(imu.time_s[-1] - imu.time_s[0]) / 60:.0f}-minute log is held whole here (memory grows "
                    "with it); --chunked reads it block by block in flat memory", err=True)
     traj = run_predict(imu, config, on_stage=show)
+    fused_origin = None
     if fuse_sources:
-        traj = _fused(traj, fuse_sources, log, show)
+        traj, fused_origin = _fused(traj, fuse_sources, log, show)
     show("")
     kind = output_format or output_kind(output)
     if kind == "tum":
         write_tum(output, traj.time_s, traj.xy_m, traj.heading_rad)
     elif kind in ("geojson", "gpx"):
-        _write_map(output, kind, log, imu, traj, origin, quiet)
+        _write_map(output, kind, log, imu, traj, origin, quiet, fused_origin)
     else:
         write_trajectory_csv(output, traj.time_s, traj.xy_m, traj.v_m_s, traj.heading_rad,
                              sigma_v_m_s=traj.sigma_v_m_s, sigma_xy_m=traj.sigma_xy_m)
@@ -131,14 +135,24 @@ def _progress_line(quiet: bool):
     return show
 
 
-def _write_map(output, kind, log, imu, traj, origin, quiet) -> None:
-    from ronin_cli.io.geo import anchor_for, geo_track, write_geojson, write_gpx
+def _write_map(output, kind, log, imu, traj, origin, quiet, fused_origin=None) -> None:
+    import numpy as np
 
-    anchor = anchor_for(log, imu.format, traj.time_s, traj.xy_m, imu.t0_s, origin)
+    from ronin_cli.io.geo import Anchor, anchor_for, geo_track, write_geojson, write_gpx
+
+    if fused_origin is not None:   # fused with GPS: the positions are already east-north metres
+        anchor = Anchor(fused_origin[0], fused_origin[1], np.eye(2), np.zeros(2), "fused with the recording's GPS")
+    else:
+        anchor = anchor_for(log, imu.format, traj.time_s, traj.xy_m, imu.t0_s, origin)
     times, latlon = geo_track(traj.time_s, traj.xy_m, anchor)
     if kind == "geojson":
+        sigma = None
+        if traj.sigma_xy_m is not None:   # the positions' standard deviations, east and north, m
+            sigma = np.stack([np.interp(times, traj.time_s, traj.sigma_xy_m[:, c]) for c in range(2)], axis=1)
+            if fused_origin is None:        # turned into east-north by the anchor: keep the larger
+                sigma = np.repeat(sigma.max(axis=1, keepdims=True), 2, axis=1)
         write_geojson(output, times, latlon, {"source": os.path.basename(log), "method": traj.method,
-                                              "anchor": anchor.how})
+                                              "anchor": anchor.how}, sigma_en_m=sigma)
     else:
         write_gpx(output, times, latlon, f"{os.path.basename(log)} ({traj.method})")
     if not quiet:
@@ -146,7 +160,8 @@ def _write_map(output, kind, log, imu, traj, origin, quiet) -> None:
 
 
 def _fused(traj, sources, log, show):
-    """The trajectory corrected with the fixes of ``sources`` (``--fuse``), filter and smoother."""
+    """The trajectory corrected with the fixes of ``sources`` (``--fuse``), filter and smoother, and
+    where its metres start on the Earth (fused with GPS), else None."""
     from dataclasses import replace
 
     import numpy as np
@@ -166,8 +181,9 @@ def _fused(traj, sources, log, show):
     # without a learned covariance the filter assumed one velocity sigma: that is what is written
     sigma_v = (traj.sigma_v_m_s if traj.sigma_v_m_s is not None
                else np.full_like(traj.v_m_s, config.velocity_sigma_m_s))
+    origin = parts[0].origin_latlon if all(p.origin_latlon is not None for p in parts) else None
     return replace(traj, xy_m=fused.xy_m, v_m_s=fused.v_m_s, sigma_v_m_s=sigma_v, sigma_xy_m=fused.sigma_xy_m,
-                   notes=traj.notes + (note,))
+                   notes=traj.notes + (note,)), origin
 
 
 # a whole-log predict of a ronin CSV longer than this suggests --chunked (160 min: ~870 MB against ~350)

@@ -40,6 +40,7 @@ class Fixes:
     xy_m: np.ndarray
     sigma_m: np.ndarray
     source: str = "fixes"
+    origin_latlon: tuple[float, float] | None = None   # GPS: where the east-north metres start
 
 
 @dataclass(frozen=True)

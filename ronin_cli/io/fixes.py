@@ -33,7 +33,7 @@ def read_fixes(source: str, log_path: str) -> Fixes:
         if gt.origin_latlon is None:
             raise RoninError("--fuse gps: the recording's positions are not GPS fixes", path=log_path)
         sigma = gt.sigma_m if gt.sigma_m is not None else np.full(gt.time_s.shape[0], GPS_SIGMA_M)
-        return Fixes(t0 + gt.time_s, gt.pos_m[:, :2], sigma, f"GPS of {log_path}")
+        return Fixes(t0 + gt.time_s, gt.pos_m[:, :2], sigma, f"GPS of {log_path}", gt.origin_latlon)
     with_sigma = _waypoint_csv(source)
     if with_sigma is not None:
         return with_sigma

@@ -118,19 +118,32 @@ def _iso(t: float) -> str:
     return datetime.fromtimestamp(t, tz=timezone.utc).isoformat(timespec="milliseconds").replace("+00:00", "Z")
 
 
-def write_geojson(path: str, time_s: np.ndarray, latlon: np.ndarray, properties: dict) -> None:
-    """A FeatureCollection with the walk as one LineString ([lon, lat] pairs, RFC 7946)."""
+def write_geojson(path: str, time_s: np.ndarray, latlon: np.ndarray, properties: dict,
+                  sigma_en_m: np.ndarray | None = None) -> None:
+    """A FeatureCollection with the walk as one LineString ([lon, lat] pairs, RFC 7946); with
+    (M, 2) ``sigma_en_m``, also a Point every ``SIGMA_EVERY`` positions whose properties give the
+    position's standard deviation east and north (m: the axes of its 1-sigma ellipse) and time."""
     from ronin_cli.io.writers import atomic_output
 
     props = dict(properties)
     if time_s[0] > UNIX_AFTER_S:
         props["start_time"], props["end_time"] = _iso(float(time_s[0])), _iso(float(time_s[-1]))
-    feature = {"type": "Feature", "properties": props,
-               "geometry": {"type": "LineString",
-                            "coordinates": [[round(float(lo), 7), round(float(la), 7)] for la, lo in latlon]}}
+    features = [{"type": "Feature", "properties": props,
+                 "geometry": {"type": "LineString",
+                              "coordinates": [[round(float(lo), 7), round(float(la), 7)] for la, lo in latlon]}}]
+    if sigma_en_m is not None:
+        for k in range(0, latlon.shape[0], SIGMA_EVERY):
+            point = {"time_s": round(float(time_s[k]), 3), "sigma_east_m": round(float(sigma_en_m[k, 0]), 3),
+                     "sigma_north_m": round(float(sigma_en_m[k, 1]), 3)}
+            features.append({"type": "Feature", "properties": point,
+                             "geometry": {"type": "Point", "coordinates": [round(float(latlon[k, 1]), 7),
+                                                                           round(float(latlon[k, 0]), 7)]}})
     with atomic_output(path) as handle:
-        json.dump({"type": "FeatureCollection", "features": [feature]}, handle)
+        json.dump({"type": "FeatureCollection", "features": features}, handle)
         handle.write("\n")
+
+
+SIGMA_EVERY = 10   # positions (1 s apart) between the uncertainty points of a GeoJSON
 
 
 def write_gpx(path: str, time_s: np.ndarray, latlon: np.ndarray, name: str) -> None:
