@@ -171,6 +171,7 @@ class BenchmarkResult:
     protocol: dict
     skipped: int = 0                                     # rows taken from an earlier run (--resume)
     summary: dict = field(default_factory=dict)
+    outage: list[dict] = field(default_factory=list)     # ronin_cli.outage's summary (--outage)
 
     def row(self, method: str, sequence: str) -> dict | None:
         for r in self.rows:
@@ -211,10 +212,13 @@ def summarise(result: BenchmarkResult) -> dict:
 def run_benchmark(root: str, groups: dict[str, list[str]], methods: list[MethodSpec], out_dir: str,
                   align: str = "first5m", executor: Executor = SERIAL, resume: bool = False,
                   sync_gt: bool = False, on_done: Callable[[dict], None] | None = None,
-                  on_start: Callable[[int, int], None] | None = None) -> BenchmarkResult:
+                  on_start: Callable[[int, int], None] | None = None,
+                  outage_every_s: list[float] | None = None) -> BenchmarkResult:
     """Run every (method, sequence) task not already finished (with ``resume``), longest walks
     first (better packing on many workers), and write ``results.json``, ``table.md`` and
-    ``report.html`` into ``out_dir``."""
+    ``report.html`` into ``out_dir``. With ``outage_every_s``, also the outage protocol
+    (``ronin_cli.outage``: fixes from the ground truth every N seconds, fused) for every method but
+    NDI on every sequence, into ``outage.json``, the table and the report."""
     if not groups:
         raise RoninError("no groups: give at least one --group NAME=LIST")
     os.makedirs(out_dir, exist_ok=True)
@@ -251,6 +255,18 @@ def run_benchmark(root: str, groups: dict[str, list[str]], methods: list[MethodS
                              rows=[done[i] for i in range(len(tasks))], protocol=protocol,
                              skipped=len(tasks) - len(todo))
     result.summary = summarise(result)
+    if outage_every_s:
+        from ronin_cli.outage import outage_rows, outage_summary
+
+        rows = []
+        for method in methods:
+            if method.config.method == "ndi":
+                continue
+            for k, seq in enumerate(sequences):
+                rows += outage_rows(os.path.join(root, seq), method.config, method.name, outage_every_s, seed=k)
+        result.outage = outage_summary(rows)
+        _atomic_text(os.path.join(out_dir, "outage.json"),
+                     json.dumps({"rows": rows, "summary": result.outage}, indent=1, default=_jsonable))
     write_outputs(result, out_dir)
     return result
 
@@ -309,6 +325,12 @@ def table_markdown(result: BenchmarkResult) -> str:
     if failures:
         lines += ["", "Failed (not in the means; n/N marks a method that scored fewer sequences):", ""]
         lines += [f"- {r['method']} / {r['sequence']}: {r['error']}" for r in failures]
+    if result.outage:
+        from ronin_cli.outage import outage_markdown
+
+        lines += ["", "Outages: fixes from the ground truth every N seconds (0.3 m of noise), fused (filter and "
+                  "smoother), scored on every frame more than 1 s from a fix; RMS position error (m), mean over "
+                  "the sequences.", "", outage_markdown(result.outage).rstrip()]
     heading = table3_rows(result)
     if heading:
         lines += ["", "Table 3: body heading against the ground truth's (mean over sequences): the body-heading "

@@ -134,6 +134,47 @@ def threshold_svg(title: str, thresholds: np.ndarray, curves: dict[str, np.ndarr
     return "".join(parts)
 
 
+def outage_svg(summary: list[dict], labels: dict[str, str], width: int = 460, height: int = 300) -> str:
+    """RMS error (y, m) against the seconds between fixes (x), one line per fused method (dashed:
+    the method unfused)."""
+    left, bottom, top, right = 44, 36, 24, 12
+    w, h = width - left - right, height - top - bottom
+    methods = list(dict.fromkeys(s["method"] for s in summary))
+    xmax = max(s["every_s"] for s in summary)
+    ymax = max(max(s["fused_rms_m"], s["unfused_rms_m"]) for s in summary) * 1.1
+
+    def sx(v):
+        return left + w * v / xmax
+
+    def sy(v):
+        return top + h * (1 - v / ymax)
+
+    parts = [f'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 {width} {height}" width="{width}" '
+             f'height="{height}" role="img" aria-label="outage">',
+             f'<rect width="{width}" height="{height}" fill="#fff"/>',
+             f'<text x="{width / 2}" y="15" text-anchor="middle" font-size="13">Position error between fixes</text>']
+    for tick in np.linspace(0, ymax, 5):
+        parts.append(f'<line x1="{left}" x2="{left + w}" y1="{sy(tick):.1f}" y2="{sy(tick):.1f}" stroke="#ddd"/>'
+                     f'<text x="{left - 6}" y="{sy(tick) + 4:.1f}" text-anchor="end" font-size="10">{tick:.2g}</text>')
+    for every in sorted({s["every_s"] for s in summary}):
+        parts.append(f'<text x="{sx(every):.1f}" y="{top + h + 14}" text-anchor="middle" font-size="10">'
+                     f'{every:g}</text>')
+    parts.append(f'<text x="{left + w / 2}" y="{height - 4}" text-anchor="middle" font-size="11">'
+                 f'seconds between fixes</text>')
+    for i, method in enumerate(methods):
+        mine = sorted((s for s in summary if s["method"] == method), key=lambda s: s["every_s"])
+        fused = " ".join(f"{sx(s['every_s']):.1f},{sy(s['fused_rms_m']):.1f}" for s in mine)
+        alone = " ".join(f"{sx(s['every_s']):.1f},{sy(s['unfused_rms_m']):.1f}" for s in mine)
+        parts.append(f'<polyline fill="none" stroke="{_color(i)}" stroke-width="1.8" points="{fused}"/>'
+                     f'<polyline fill="none" stroke="{_color(i)}" stroke-width="1" stroke-dasharray="4 3" '
+                     f'points="{alone}"/>')
+        parts.append(f'<rect x="{left + 8}" y="{top + 6 + 14 * i}" width="12" height="3" fill="{_color(i)}"/>'
+                     f'<text x="{left + 24}" y="{top + 10 + 14 * i}" font-size="10">'
+                     f'{html.escape(labels.get(method, method))} + fusion</text>')
+    parts.append(f'<rect x="{left}" y="{top}" width="{w}" height="{h}" fill="none" stroke="#444"/></svg>')
+    return "".join(parts)
+
+
 _CSS = """
 body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;margin:24px;color:#111;max-width:1200px}
 table{border-collapse:collapse;margin:8px 0 20px}th,td{border:1px solid #ccc;padding:3px 8px;font-size:13px}
@@ -212,6 +253,14 @@ def write_report(result, out_dir: str) -> str:
             handle.write(svg)
         figs.append(svg)
     body.append("<h2>Fraction of sequences under each error</h2><div class=\"figs\">" + "".join(figs) + "</div>")
+    if result.outage:
+        svg = outage_svg(result.outage, labels)
+        with open(os.path.join(plots, "outage.svg"), "w", encoding="utf-8") as handle:
+            handle.write(svg)
+        body.append("<h2>Outages: error against the time between fixes</h2><p>Fixes taken from the ground truth "
+                    "every N seconds (0.3 m of noise) and fused (filter and smoother); the RMS position error on "
+                    "the frames more than 1 s from a fix, mean over the sequences; dashed: the same method unfused, "
+                    "aligned on its first 5 m.</p><div class=\"figs\">" + svg + "</div>")
     body.append("<h2>Trajectories</h2><p>Aligned predictions and the ground truth (black). Wheel to zoom, "
                 "drag to pan, double-click to reset; click a legend entry to hide a method.</p>")
     sequences = list(dict.fromkeys(n for names in result.groups.values() for n in names))

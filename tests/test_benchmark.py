@@ -229,3 +229,18 @@ def test_trajectory_plot_is_framed_on_the_truth_and_clips_a_diverging_method():
     gt_points = re.search(r'data-series="ground truth"[^>]*points="([^"]+)"', svg).group(1).split()
     assert all(len(p.split(",")[0].split(".")[1]) == 2 for p in gt_points[:5])   # centimetres
     assert f"NDI leaves the frame (up to {far:,.0f} m away)" in svg
+
+
+def test_benchmark_outage_table_and_plot(dataset, tmp_path):
+    out = tmp_path / "outage"
+    result = CliRunner().invoke(cli, ["benchmark", "--gt", str(dataset), "--group", "a=walk0,walk1",
+                                      "--method", "pdr", "--method", "ndi", "--outage", "10,20", "-o", str(out), "-q"])
+    assert result.exit_code == 0, result.output
+    assert "Outages: fixes from the ground truth every N seconds" in result.output
+    summary = json.loads((out / "outage.json").read_text())["summary"]
+    assert [(s["method"], s["every_s"]) for s in summary] == [("pdr", 10.0), ("pdr", 20.0)]   # NDI left out
+    assert all(s["fused_rms_m"] < s["unfused_rms_m"] for s in summary)
+    assert (out / "plots" / "outage.svg").exists() and "Outages" in (out / "report.html").read_text()
+    bad = CliRunner().invoke(cli, ["benchmark", "--gt", str(dataset), "--group", "a=walk0", "--method", "pdr",
+                                   "--outage", "ten", "-o", str(out)])
+    assert bad.exit_code != 0 and "--outage" in bad.output

@@ -28,9 +28,11 @@ from ronin_cli.cli.options import executor_options, make_executor
               help="Device orientation for the methods that use one (not IONet).")
 @click.option("--sync-gt", is_flag=True, help="Remove a measured ground-truth clock lag (see `ronin evaluate`).")
 @click.option("--resume", is_flag=True, help="Keep the rows of tasks an earlier run of this folder finished.")
+@click.option("--outage", default=None, metavar="S,S,...",
+              help="Also fuse fixes from the ground truth every S seconds and score the rest (e.g. 10,30,60,120).")
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
 @executor_options
-def benchmark(gt_root, groups, methods, out_dir, align, orientation, sync_gt, resume, quiet, jobs, scheduler):
+def benchmark(gt_root, groups, methods, out_dir, align, orientation, sync_gt, resume, outage, quiet, jobs, scheduler):
     """The paper's Table 2 on any dataset: every method on every sequence of each group.
 
     \b
@@ -45,6 +47,12 @@ def benchmark(gt_root, groups, methods, out_dir, align, orientation, sync_gt, re
     from ronin_cli.benchmark import default_methods, method_spec, parse_group, run_benchmark
 
     executor = make_executor(jobs, scheduler)
+    try:
+        outage_every = [float(x) for x in outage.split(",")] if outage else None
+    except ValueError:
+        raise click.BadParameter(f"expected seconds like 10,30,60, got {outage!r}", param_hint="--outage") from None
+    if outage_every and not all(0 < e <= 3600 for e in outage_every):
+        raise click.BadParameter("each interval between 0 and 3600 s", param_hint="--outage")
     parsed = dict(parse_group(g, gt_root) for g in groups)
     specs = [method_spec(m, orientation) for m in (methods or default_methods())]
     names = [s.name for s in specs]
@@ -64,7 +72,7 @@ def benchmark(gt_root, groups, methods, out_dir, align, orientation, sync_gt, re
 
     with bar:
         result = run_benchmark(gt_root, parsed, specs, out_dir, align, executor, resume, sync_gt,
-                               on_done=finished, on_start=start)
+                               on_done=finished, on_start=start, outage_every_s=outage_every)
     with open(os.path.join(out_dir, "table.md"), encoding="utf-8") as handle:
         click.echo(handle.read())
     for row in result.failures():
