@@ -82,7 +82,9 @@ def fuse(time_s: np.ndarray, xy_m: np.ndarray, v_m_s: np.ndarray, fixes: Fixes,
     (``smooth=False``), or filter and smoother."""
     inside = (fixes.time_s >= time_s[0]) & (fixes.time_s <= time_s[-1])
     if inside.sum() < 1:
-        raise RoninError("no fix falls within the trajectory's time", hint="Are the fixes on the log's clock?")
+        raise RoninError(f"no fix falls within the trajectory's time ({time_s[0]:.3f}-{time_s[-1]:.3f} s; the fixes "
+                         f"span {fixes.time_s.min():.3f}-{fixes.time_s.max():.3f} s)", path=fixes.source,
+                         hint="Give the fixes' times on the log's own clock")
     f_t, f_xy, f_sigma = fixes.time_s[inside], fixes.xy_m[inside], fixes.sigma_m[inside]
     grid = np.arange(time_s[0], time_s[-1] + 0.5 * config.step_s, config.step_s)
     grid[-1] = min(grid[-1], time_s[-1])
