@@ -20,6 +20,15 @@ from ronin_cli.inference.model import LoadedModel
 DEFAULT_BATCH = 512
 
 
+def checked_stride(info, stride: int | None) -> int:
+    """``stride`` (or the model's own when None) frames between windows, refused unless 1..window."""
+    stride = int(stride or info.stride)
+    if not 1 <= stride <= info.window:
+        raise RoninError(f"stride must be between 1 and the model's window ({info.window} frames), got {stride}",
+                         path=info.path, hint="Use a smaller --stride")
+    return stride
+
+
 def window_starts(n_frames: int, window: int, stride: int) -> np.ndarray:
     """Start frames of the windows ``[s, s + window)`` that fit, every ``stride`` frames."""
     if n_frames < window:
@@ -146,10 +155,7 @@ def predict_covariance_per_frame(model: LoadedModel, time_s: np.ndarray, feature
     and (N, 2, 2) their world-frame covariances, (m/s)^2, both interpolated between window
     centres (held at the ends)."""
     info = model.info
-    stride = int(stride or info.stride)
-    if not 1 <= stride <= info.window:
-        raise RoninError(f"stride must be between 1 and the model's window ({info.window} frames), got {stride}",
-                         path=info.path, hint="Use a smaller --stride")
+    stride = checked_stride(info, stride)
     starts = window_starts(features.shape[0], info.window, stride)
     out, cov = run_windows_with_covariance(model, features, starts, batch_size, quat_wxyz)
     centre_s = 0.5 * (time_s[starts] + time_s[starts + info.window - 1])
@@ -175,10 +181,7 @@ def predict_per_frame(model: LoadedModel, time_s: np.ndarray, features: np.ndarr
     a log shorter than its window as one window of the log's own length.
     """
     info = model.info
-    stride = int(stride or info.stride)
-    if not 1 <= stride <= info.window:
-        raise RoninError(f"stride must be between 1 and the model's window ({info.window} frames), got {stride}",
-                         path=info.path, hint="Use a smaller --stride")
+    stride = checked_stride(info, stride)
     n = features.shape[0]
     if info.output_timing == "per_frame" and info.dynamic_length and 0 < n < info.window:
         if info.frame in HEADING_FRAMES:
@@ -231,10 +234,7 @@ def predict_polar(model: LoadedModel, time_s: np.ndarray, features_device: np.nd
     from ronin_cli.core.polar import polar_velocity
 
     info = model.info
-    stride = int(stride or info.stride)
-    if not 1 <= stride <= info.window:
-        raise RoninError(f"stride must be between 1 and the model's window ({info.window} frames), got {stride}",
-                         path=info.path, hint="Use a smaller --stride")
+    stride = checked_stride(info, stride)
     starts = window_starts(features_device.shape[0], info.window, stride)
     out = run_windows(model, features_device, starts, batch_size)
     centre_s = 0.5 * (time_s[starts] + time_s[starts + info.window - 1])
