@@ -45,9 +45,11 @@ from ronin_cli.core.input_frames import (
     FACE_DOWN_ABOVE,
     HEADING_FRAMES,
     rotate_windows_about_z,
+    turn_windows_about_z,
     yaw_of_sums,
 )
 from ronin_cli.core.orientation import STREAM_EVIDENCE_S, ahrs_note
+from ronin_cli.core.uncertainty import turned_variances
 from ronin_cli.errors import RoninError
 from ronin_cli.imulog import GRAVITY_M_S2
 
@@ -496,7 +498,7 @@ class StreamingPredictor:
         if self._heading_from_fusion:
             assert self._fusion is not None
             turn = self._fusion.headings_of(starts + w // 2)
-            return _turn_by(x, turn.real.astype(np.float32), (-turn.imag).astype(np.float32)), turn
+            return turn_windows_about_z(x, turn.real.astype(np.float32), (-turn.imag).astype(np.float32)), turn
         sums = np.stack([self._phasors.rows(int(s), w).sum(axis=0) for s in starts])
         yaw = yaw_of_sums(sums, np.full(starts.shape[0], w), self.info.frame)
         return rotate_windows_about_z(x, -yaw), np.cos(yaw) + 1j * np.sin(yaw)
@@ -760,18 +762,6 @@ for _m, _terms in enumerate([
 _QUADRATIC = _QUADRATIC_4x4.reshape(16, 14)
 
 
-def _turn_by(windows: np.ndarray, c: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """(B, 6, W) windows turned about z by the angles of (B,) float32 cosines ``c`` and sines
-    ``s``: ``StreamingPredictor._turn_one``'s arithmetic, window by window."""
-    c, s = c[:, None, None], s[:, None, None]
-    x, y = windows[:, 0::3], windows[:, 1::3]
-    out = np.empty(windows.shape, dtype=np.float32)
-    out[:, 0::3] = c * x - s * y
-    out[:, 1::3] = s * x + c * y
-    out[:, 2::3] = windows[:, 2::3]
-    return out
-
-
 def _quadratic_terms(quat_wxyz: np.ndarray) -> np.ndarray:
     """(K, 14): the (K, 4) unit quaternions' rotation matrices (9), then the real and imaginary
     parts of (w + i z)^2 and of (x + i y)^2, then x^2 + y^2."""
@@ -808,15 +798,9 @@ def concat_outputs(parts: list[StreamOutput]) -> StreamOutput:
 
 def _world_covariance(log_var: np.ndarray, turn: np.ndarray | None) -> np.ndarray:
     """(B, 2) complex (xx + i yy, xy) world covariances, (m/s)^2, from (B, 2) log-variances in the
-    output frame turned by (B,) unit phasors ``turn`` (``inference.runner``'s R diag R^T)."""
-    variance = np.exp(np.clip(log_var, -30.0, 30.0))
-    a, b = variance[:, 0], variance[:, 1]
-    out = np.empty((variance.shape[0], 2), dtype=np.complex128)
-    if turn is None:
-        out[:, 0] = a + 1j * b
-        out[:, 1] = 0.0
-        return out
-    c, s = turn.real, turn.imag
-    out[:, 0] = (c * c * a + s * s * b) + 1j * (s * s * a + c * c * b)
-    out[:, 1] = c * s * (a - b)
+    output frame turned by (B,) unit phasors ``turn`` (``core.uncertainty.turned_variances``)."""
+    xx, yy, xy = turned_variances(log_var, None if turn is None else turn.real, None if turn is None else turn.imag)
+    out = np.empty((log_var.shape[0], 2), dtype=np.complex128)
+    out[:, 0] = xx + 1j * yy
+    out[:, 1] = xy
     return out

@@ -99,7 +99,10 @@ def predict(logs, output, output_format, origin, start, plot_path, quiet, fuse_s
     traj = run_predict(imu, config, on_stage=show)
     fused_origin = None
     if fuse_sources:
-        traj, fused_origin = _fused(traj, fuse_sources, log, show)
+        from ronin_cli.fused_trajectory import fuse_trajectory
+
+        show("fusing the fixes")
+        traj, fused_origin = fuse_trajectory(traj, fuse_sources, log)
     show("")
     kind = output_format or output_kind(output)
     if kind == "tum":
@@ -157,33 +160,6 @@ def _write_map(output, kind, log, imu, traj, origin, quiet, fused_origin=None) -
         write_gpx(output, times, latlon, f"{os.path.basename(log)} ({traj.method})")
     if not quiet:
         click.echo(f"  map: {anchor.how}", err=True)
-
-
-def _fused(traj, sources, log, show):
-    """The trajectory corrected with the fixes of ``sources`` (``--fuse``), filter and smoother, and
-    where its metres start on the Earth (fused with GPS), else None."""
-    from dataclasses import replace
-
-    import numpy as np
-
-    from ronin_cli.core.fusion import Fixes, FusionConfig, fuse
-    from ronin_cli.io.fixes import read_fixes
-
-    show("fusing the fixes")
-    parts = [read_fixes(source, log) for source in sources]
-    order = np.argsort(np.concatenate([p.time_s for p in parts]), kind="stable")
-    fixes = Fixes(np.concatenate([p.time_s for p in parts])[order], np.concatenate([p.xy_m for p in parts])[order],
-                  np.concatenate([p.sigma_m for p in parts])[order], ", ".join(p.source for p in parts))
-    config = FusionConfig(correlation_s=traj.window_s or FusionConfig.correlation_s)
-    fused = fuse(traj.time_s, traj.xy_m, traj.v_m_s, fixes, traj.sigma_v_m_s, config)
-    note = (f"fused with {fused.used} fixes ({fixes.source}; {fused.rejected} rejected as outliers) by a filter "
-            f"and smoother: positions in the fixes' frame; speed scale {np.median(fused.speed_scale):.2f} (median)")
-    # without a learned covariance the filter assumed one velocity sigma: that is what is written
-    sigma_v = (traj.sigma_v_m_s if traj.sigma_v_m_s is not None
-               else np.full_like(traj.v_m_s, config.velocity_sigma_m_s))
-    origin = parts[0].origin_latlon if all(p.origin_latlon is not None for p in parts) else None
-    return replace(traj, xy_m=fused.xy_m, v_m_s=fused.v_m_s, sigma_v_m_s=sigma_v, sigma_xy_m=fused.sigma_xy_m,
-                   notes=traj.notes + (note,)), origin
 
 
 # a whole-log predict of a ronin CSV longer than this suggests --chunked (160 min: ~870 MB against ~350)

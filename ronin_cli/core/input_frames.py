@@ -142,8 +142,12 @@ def model_windows(features: np.ndarray, starts: np.ndarray, window: int, frame: 
 def rotate_windows_about_z(windows: np.ndarray, angle_rad: np.ndarray) -> np.ndarray:
     """(B, 6, W) windows of gyro + acceleration rotated about z by (B,) angles (counter-clockwise);
     returns a new float32 array."""
-    c = np.cos(angle_rad).astype(np.float32)[:, None, None]
-    s = np.sin(angle_rad).astype(np.float32)[:, None, None]
+    return turn_windows_about_z(windows, np.cos(angle_rad).astype(np.float32), np.sin(angle_rad).astype(np.float32))
+
+
+def turn_windows_about_z(windows: np.ndarray, cos: np.ndarray, sin: np.ndarray) -> np.ndarray:
+    """``rotate_windows_about_z`` by the angles of (B,) float32 cosines and sines."""
+    c, s = cos[:, None, None], sin[:, None, None]
     x, y = windows[:, 0::3], windows[:, 1::3]     # (B, 2, W): the x and y rows of gyro and acc
     out = np.empty(windows.shape, dtype=np.float32)
     out[:, 0::3] = c * x - s * y

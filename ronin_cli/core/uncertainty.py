@@ -16,6 +16,18 @@ from dataclasses import dataclass
 import numpy as np
 
 
+def turned_variances(log_var: np.ndarray, cos: np.ndarray | None, sin: np.ndarray | None
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(xx, yy, xy), each (B,), (m/s)^2: the covariance R diag(e^log_var) R^T of (B, 2) log-variances
+    in a model's output frame turned by the (B,) angles of cosines ``cos`` and sines ``sin`` (None:
+    not turned)."""
+    variance = np.exp(np.clip(log_var, -30.0, 30.0))
+    a, b = variance[:, 0], variance[:, 1]
+    if cos is None or sin is None:
+        return a, b, np.zeros_like(a)
+    return cos * cos * a + sin * sin * b, sin * sin * a + cos * cos * b, cos * sin * (a - b)
+
+
 def position_covariance(time_s: np.ndarray, velocity_cov: np.ndarray, correlation_s: float) -> np.ndarray:
     """(N, 2, 2) position covariance, m^2, from the start (zero there): the (N, 2, 2) velocity
     covariances, (m/s)^2, on the (N,) clock ``time_s``, errors correlated over ``correlation_s``."""

@@ -124,17 +124,12 @@ def _window_outputs(model: LoadedModel, features: np.ndarray, starts: np.ndarray
 
 def _world_covariance(log_var: np.ndarray, yaw: np.ndarray | None) -> np.ndarray:
     """(K, 2, 2) covariances from (K, 2) log-variances in the output frame turned by (K,) yaw."""
-    variance = np.exp(np.clip(log_var, -30.0, 30.0))
-    if yaw is None:
-        cov = np.zeros((variance.shape[0], 2, 2))
-        cov[:, 0, 0], cov[:, 1, 1] = variance[:, 0], variance[:, 1]
-        return cov
-    c, s = np.cos(yaw), np.sin(yaw)
-    a, b = variance[:, 0], variance[:, 1]
-    cov = np.empty((variance.shape[0], 2, 2))
-    cov[:, 0, 0] = c * c * a + s * s * b
-    cov[:, 1, 1] = s * s * a + c * c * b
-    cov[:, 0, 1] = cov[:, 1, 0] = c * s * (a - b)
+    from ronin_cli.core.uncertainty import turned_variances
+
+    xx, yy, xy = turned_variances(log_var, None if yaw is None else np.cos(yaw), None if yaw is None else np.sin(yaw))
+    cov = np.empty((log_var.shape[0], 2, 2))
+    cov[:, 0, 0], cov[:, 1, 1] = xx, yy
+    cov[:, 0, 1] = cov[:, 1, 0] = xy
     return cov
 
 
