@@ -105,3 +105,21 @@ def test_sparse_position_walks_are_folded_by_floor_and_scored_on_their_own(tmp_p
     assert summary["all sparse-position walks"]["ate_m"]["n"] == len(traces)
     assert summary["all"]["ate_m"]["n"] == len(OXIOD)
     assert {"site1_F1", "site1_F2", "site2_B1"} <= set(summary)
+
+
+def test_sequences_no_method_scored_are_counted_not_compared():
+    from ronin_training.crossval import compare, summarise, table
+
+    rows = [{"sequence": f"site1_F1_{k:024x}", "method": m, "ate_m": a, "rte_m": a, "fold": k % 2,
+             "category": "site1_F1", "dataset": "sparse"} for k in range(4) for m, a in (("model", 3.0), ("pdr", 2.0))]
+    rows += [{"sequence": f"large_scale_floor1_seq{k}", "method": m, "ate_m": a, "rte_m": a, "fold": k % 2,
+              "category": "office floors", "dataset": "dense"}
+             for k in range(4) for m, a in (("model", 1.0), ("pdr", 2.0))]
+    rows.append({"sequence": "site1_F1_" + "f" * 24, "method": "failed", "ate_m": float("nan"), "rte_m": float("nan"),
+                 "fold": 0, "category": "site1_F1", "dataset": "sparse", "error": "too short"})
+    summary = summarise(rows, 2)
+    assert summary["failed"]["site1_F1"]["count"] == 1 and summary["failed"]["all sparse-position walks"]["count"] == 1
+    results = {"config": "c.toml", "overrides": [], "folds": [[], []], "summary": summary}
+    text = table(results)
+    assert "| site1_F1 | 1 | 3.00" in text and "| office floors | - | 1.00" in text and "nan" not in text
+    assert "model" in compare(results, results)[0]     # the network, never the failed pseudo-method

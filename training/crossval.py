@@ -48,6 +48,7 @@ OXIOD_CATEGORIES = (
 TRACE = re.compile(r"^(site[^_]+_[^_]+)_[0-9a-f]+(\.txt)?$")
 INNER_VAL_EVERY = 7
 ALL = {"dense": "all", "sparse": "all sparse-position walks"}   # the summary's whole-dataset rows
+FAILED = "failed"   # the pseudo-method of a sequence no method could score
 
 
 def group_of(name: str) -> str:
@@ -184,7 +185,14 @@ def summarise(rows: list[dict], folds: int) -> dict:
     length ratio; per method overall: the same, plus the standard error of the mean over folds
     (the std of the fold means / sqrt K)."""
     out: dict[str, dict] = {}
-    for method in sorted({r["method"] for r in rows}):
+    failed = [r for r in rows if r["method"] == FAILED]
+    if failed:   # sequences no method could score: counted per category, never averaged
+        out[FAILED] = {c: {"count": sum(r["category"] == c for r in failed)}
+                       for c in sorted({r["category"] for r in failed})}
+        for r in failed:
+            label = ALL[r.get("dataset", "dense")]
+            out[FAILED].setdefault(label, {"count": 0})["count"] += 1
+    for method in sorted({r["method"] for r in rows} - {FAILED}):
         mine = [r for r in rows if r["method"] == method]
         cats: dict[str, dict] = {}
         for category in sorted({r["category"] for r in mine}):
@@ -209,15 +217,17 @@ def summarise(rows: list[dict], folds: int) -> dict:
 def table(results: dict) -> str:
     """Markdown: per category and method, ATE / RTE mean +- std (n) and the median length ratio."""
     summary = results["summary"]
-    methods = sorted(summary)
+    methods = sorted(m for m in summary if m != FAILED)
+    failed = summary.get(FAILED, {})
     alls = [a for a in ALL.values() if any(a in summary[m] for m in methods)]
     categories = sorted({c for m in methods for c in summary[m] if c not in alls}) + alls
     lines = [f"Cross-validation of `{results['config']}` over {len(results['folds'])} folds "
              f"({', '.join(results['overrides']) or 'the recipe as written'}); ATE / RTE in metres, "
-             "mean +- std over the sequences, and the median ratio of predicted to true path length.", "",
-             "| category | " + " | ".join(methods) + " |", "| --- |" + " ---: |" * len(methods)]
+             "mean +- std over the sequences, and the median ratio of predicted to true path length; failed: "
+             "sequences no method could score (too short to score at their fixes, unreadable).", "",
+             "| category | failed | " + " | ".join(methods) + " |", "| --- | ---: |" + " ---: |" * len(methods)]
     for category in categories:
-        cells = []
+        cells = [str(failed[category]["count"]) if category in failed else "-"]
         for m in methods:
             s = summary[m].get(category)
             if not s or not s["ate_m"].get("n"):
@@ -244,8 +254,8 @@ def compare(a: dict, b: dict, method_a: str | None = None, method_b: str | None 
     B minus A, and overall the fold-paired difference with its standard error."""
     if a["folds"] != b["folds"]:
         raise ConfigError("the two runs do not share their folds")
-    ma = method_a or next(x for x in sorted(a["summary"]) if x != "pdr")
-    mb = method_b or next(x for x in sorted(b["summary"]) if x != "pdr")
+    ma = method_a or next(x for x in sorted(a["summary"]) if x not in ("pdr", FAILED))
+    mb = method_b or next(x for x in sorted(b["summary"]) if x not in ("pdr", FAILED))
     out = [f"B ({b['config']}, {mb}) minus A ({a['config']}, {ma}); negative is better for B"]
     for category in sorted(set(a["summary"][ma]) & set(b["summary"][mb])):
         sa, sb = a["summary"][ma][category], b["summary"][mb][category]
@@ -276,7 +286,7 @@ def evaluation_rows(model_path: str, root: str, names: list[str], threads: int |
                      "length_m": row.get("length_m"), "pred_length_m": row.get("pred_length_m"),
                      "length_ratio": row.get("length_ratio")})
     for name, error in done.failures:
-        rows.append({"sequence": name, "method": "failed", "ate_m": float("nan"), "rte_m": float("nan"),
+        rows.append({"sequence": name, "method": FAILED, "ate_m": float("nan"), "rte_m": float("nan"),
                      "error": error})
     return rows
 
