@@ -115,8 +115,8 @@ def test_sequences_no_method_scored_are_counted_not_compared():
     rows += [{"sequence": f"large_scale_floor1_seq{k}", "method": m, "ate_m": a, "rte_m": a, "fold": k % 2,
               "category": "office floors", "dataset": "dense"}
              for k in range(4) for m, a in (("model", 1.0), ("pdr", 2.0))]
-    rows.append({"sequence": "site1_F1_" + "f" * 24, "method": "failed", "ate_m": float("nan"), "rte_m": float("nan"),
-                 "fold": 0, "category": "site1_F1", "dataset": "sparse", "error": "too short"})
+    rows += [{"sequence": "site1_F1_" + "f" * 24, "method": "failed", "ate_m": float("nan"), "rte_m": float("nan"),
+              "fold": 0, "category": "site1_F1", "dataset": "sparse", "error": "too short"}] * 2   # model and PDR
     summary = summarise(rows, 2)
     assert summary["failed"]["site1_F1"]["count"] == 1 and summary["failed"]["all sparse-position walks"]["count"] == 1
     results = {"config": "c.toml", "overrides": [], "folds": [[], []], "summary": summary}

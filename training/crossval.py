@@ -185,8 +185,8 @@ def summarise(rows: list[dict], folds: int) -> dict:
     length ratio; per method overall: the same, plus the standard error of the mean over folds
     (the std of the fold means / sqrt K)."""
     out: dict[str, dict] = {}
-    failed = [r for r in rows if r["method"] == FAILED]
-    if failed:   # sequences no method could score: counted per category, never averaged
+    failed = list({r["sequence"]: r for r in rows if r["method"] == FAILED}.values())   # once per sequence
+    if failed:   # sequences that could not be scored: counted per category, never averaged
         out[FAILED] = {c: {"count": sum(r["category"] == c for r in failed)}
                        for c in sorted({r["category"] for r in failed})}
         for r in failed:
