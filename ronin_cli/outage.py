@@ -90,3 +90,39 @@ def outage_markdown(summary: list[dict]) -> str:
                      f"{s['unfused_rms_m']:.2f} | {s['unfused_full_fit_rms_m']:.2f} | "
                      f"{s['fused_rms_m'] / s['unfused_rms_m']:.2f} | {s['nees']:.1f} |")
     return "\n".join(lines) + "\n"
+
+
+def alternate_fix_rows(path: str, config, label: str, sigma_m: float = 1.0,
+                       fusion: FusionConfig | None = None) -> list[dict]:
+    """The protocol for a walk whose ground truth is a few fixes (surveyed waypoints, GPS): every
+    other fix (the 1st, 3rd, ...) is fused, the rest score the result (error at their times, m).
+    Beside it, the unfused trajectory fitted rigidly to the same fused fixes and scored at the same
+    others: both use the same information. One row, or none when the walk has under 4 fixes in it."""
+    from ronin_cli.io import read_log
+    from ronin_cli.predict import predict
+
+    log = read_log(path)
+    gt = log.ground_truth
+    if gt is None:
+        return []
+    traj = predict(log, replace(config, heading="off"))
+    gt_t = log.t0_s + gt.time_s
+    inside = (gt_t >= traj.time_s[0]) & (gt_t <= traj.time_s[-1])
+    t, xy_gt = gt_t[inside], gt.pos_m[inside, :2]
+    if t.shape[0] < 4:
+        return []
+    used, scored = np.arange(0, t.shape[0], 2), np.arange(1, t.shape[0], 2)
+    base = fusion or FusionConfig()
+    fusion_config = replace(base, correlation_s=traj.window_s or base.correlation_s)
+    fixes = Fixes(t[used], xy_gt[used], np.full(used.shape[0], sigma_m))
+    fused = fuse(traj.time_s, traj.xy_m, traj.v_m_s, fixes, traj.sigma_v_m_s, fusion_config)
+
+    def at(times, xy):
+        return np.stack([np.interp(times, traj.time_s, xy[:, c]) for c in range(2)], axis=1)
+
+    fused_err = np.linalg.norm(at(t[scored], fused.xy_m) - xy_gt[scored], axis=1)
+    rot, shift = fit_rigid_2d(at(t[used], traj.xy_m), xy_gt[used])
+    plain_err = np.linalg.norm(at(t[scored], traj.xy_m) @ rot.T + shift - xy_gt[scored], axis=1)
+    return [{"walk": os.path.basename(path), "method": label, "fixes": int(used.shape[0]),
+             "scored": int(scored.shape[0]), "fused_mean_m": float(fused_err.mean()),
+             "unfused_fitted_mean_m": float(plain_err.mean())}]

@@ -150,3 +150,17 @@ def test_prepare_copies_traces_lists_maps_and_floor_folds(walk, tmp_path, layout
 def test_prepare_refuses_a_folder_without_traces(tmp_path):
     run = CliRunner().invoke(cli, ["prepare", "indoor-location", str(tmp_path), "-o", str(tmp_path / "o")])
     assert run.exit_code != 0 and "path_data_files" in run.output
+
+
+def test_alternate_waypoints_fused_score_at_the_others(walk, tmp_path):
+    # every other waypoint fused, the rest scoring it: the protocol for sparse ground truths
+    from ronin_cli.outage import alternate_fix_rows
+
+    path = tmp_path / "trace.txt"
+    _trace(walk, path, every_s=4.0)
+    rows = alternate_fix_rows(str(path), PredictConfig(method="pdr"), "pdr")
+    assert len(rows) == 1 and rows[0]["fixes"] >= 2 and rows[0]["scored"] >= 2
+    assert 0 <= rows[0]["fused_mean_m"] < rows[0]["unfused_fitted_mean_m"]
+    short = tmp_path / "short.txt"
+    _trace(walk, short, every_s=15.0)                      # fewer than 4 waypoints: no row
+    assert alternate_fix_rows(str(short), PredictConfig(method="pdr"), "pdr") == []
