@@ -95,7 +95,7 @@ def fuse(time_s: np.ndarray, xy_m: np.ndarray, v_m_s: np.ndarray, fixes: Fixes,
     var_at = np.stack([np.interp(grid, time_s, var_v[:, c]) for c in range(2)], axis=1)
     dt = np.diff(grid)
     disp_var = 0.5 * (var_at[1:] + var_at[:-1]) * (config.correlation_s * dt)[:, None]
-    theta0, p0, how = _initial_turn(time_s, xy_m, f_t, f_xy, config)
+    theta0, p0 = _initial_turn(time_s, xy_m, f_t, f_xy, config)
     step_of = np.clip(np.round((f_t - grid[0]) / config.step_s).astype(int), 0, grid.shape[0] - 1)
     x = np.array([p0[0], p0[1], theta0, 1.0])
     # before the first fix the start is only as good as the fit: its sigma, and the turn's
@@ -151,7 +151,7 @@ def fuse(time_s: np.ndarray, xy_m: np.ndarray, v_m_s: np.ndarray, fixes: Fixes,
     return _on_frames(time_s, xy_m, v_m_s, grid, at, xs, Ps, used, rejected)
 
 
-def _initial_turn(time_s, xy_m, f_t, f_xy, config: FusionConfig) -> tuple[float, np.ndarray, str]:
+def _initial_turn(time_s, xy_m, f_t, f_xy, config: FusionConfig) -> tuple[float, np.ndarray]:
     """theta0 and the start position (fixes' frame) from the rigid fit of the trajectory to its
     first fixes spanning ``init_travel_m`` (all of them when none do)."""
     from ronin_cli.core.align import fit_rigid_2d
@@ -161,10 +161,10 @@ def _initial_turn(time_s, xy_m, f_t, f_xy, config: FusionConfig) -> tuple[float,
     far = np.nonzero(travel >= config.init_travel_m)[0]
     last = int(far[0]) if far.size else f_t.shape[0] - 1
     if last == 0:   # one fix: it places the start; the turn is unknown (0)
-        return 0.0, f_xy[0] - (at[0] - xy_m[0]), "one fix"
+        return 0.0, f_xy[0] - (at[0] - xy_m[0])
     rot, shift = fit_rigid_2d(at[:last + 1], f_xy[:last + 1])
     theta = math.atan2(rot[1, 0], rot[0, 0])
-    return theta, rot @ xy_m[0] + shift, f"fitted on {last + 1} fixes"
+    return theta, rot @ xy_m[0] + shift
 
 
 def _on_frames(time_s, xy_m, v_m_s, grid, at, xs, Ps, used, rejected) -> FusedTrajectory:
