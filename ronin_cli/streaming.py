@@ -293,6 +293,13 @@ class StreamingPredictor:
         """Model windows run so far: one velocity each (the direction fusion only delays it)."""
         return self._next_window // self.stride
 
+    def held_frames(self) -> tuple[np.ndarray, np.ndarray]:
+        """((K,) times s, (K, 6) float32 model-frame features) of the frames still held: every frame
+        of a stream shorter than two windows (a short log run as one window of its own length)."""
+        k = min(self._features.total, self._features.length)
+        first = self._features.total - k
+        return self._frame_time(np.arange(first, first + k)), self._features.rows(first, k)
+
     def _frame_time(self, index):
         assert self._t_first is not None
         return self._t_first + np.asarray(index) / self.rate_hz

@@ -44,11 +44,11 @@ class StreamingHeading:
             if not p.info.dynamic_length:
                 raise RoninError(f"the log is shorter than the heading model's window ({p.window} frames)",
                                  path=p.info.path)
-            x = np.ascontiguousarray(p._features.rows(0, n).T[None], dtype=np.float32)
+            times, features = p.held_frames()
+            x = np.ascontiguousarray(features.T[None], dtype=np.float32)
             sin_cos = p.model.session.run([p.info.output_name], {p.info.input_name: x})[0][0].astype(np.float64)
             if not np.isfinite(sin_cos).all():
                 raise RoninError("the heading model produced NaN/inf", path=p.info.path)
-            times = p._frame_time(np.arange(n))
             return times, np.arctan2(sin_cos[:, 0], sin_cos[:, 1])
         return _heading(out)
 
