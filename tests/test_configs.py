@@ -91,3 +91,69 @@ def test_a_stage_with_an_unknown_table_or_take_is_refused(tmp_path):
     with pytest.raises(ConfigError, match="unknown table"):
         load_recipe(str(bad))
     assert isinstance(Stage("a", "best", load_config(None)), Stage)
+
+
+def _two_stage_recipe(tmp_path, lr_b: str = "1e-5") -> str:
+    path = tmp_path / "two.toml"
+    path.write_text(f'[run]\nout_dir = "{tmp_path / "r"}"\n[data]\nroot = "{tmp_path}"\ntrain_list = "t.txt"\n'
+                    f'val_list = "v.txt"\n[model]\narch = "resnet"\n[optim]\nthreads = 1\n'
+                    f'[[stage]]\nname = "a"\noptim = {{ epochs = 2 }}\n'
+                    f'[[stage]]\nname = "b"\noptim = {{ epochs = 3, lr = {lr_b} }}\n')
+    return str(path)
+
+
+def _fake_training(calls):
+    """A stand-in for training.train.train that writes the checkpoints a real run writes."""
+    import torch
+
+    from ronin_training.train import TrainResult, save_checkpoint
+
+    def fake_train(config, resume=None, log=print, init=None, resume_overrides=(), progress=None, command=None):
+        calls.append((os.path.basename(config.out_dir), "resume" if resume else "init", resume or init))
+        os.makedirs(config.out_dir, exist_ok=True)
+        model = torch.nn.Linear(2, 2)
+        opt = torch.optim.Adam(model.parameters())
+        sched = torch.optim.lr_scheduler.ReduceLROnPlateau(opt)
+        for name in ("latest.pt", "best.pt"):
+            save_checkpoint(os.path.join(config.out_dir, name), model, opt, sched, config,
+                            config.optim.epochs, 0, 1, 0.1)
+        return TrainResult(os.path.join(config.out_dir, "best.pt"), model, config.optim.epochs)
+
+    return fake_train
+
+
+def test_a_rerun_recipe_keeps_finished_stages_and_resumes_the_interrupted_one(tmp_path, monkeypatch):
+    import torch
+
+    from ronin_training import train as train_module
+    from ronin_training.stages import stage_progress, train_config_or_recipe
+    from ronin_training.train import save_checkpoint
+
+    calls: list = []
+    monkeypatch.setattr(train_module, "train", _fake_training(calls))
+    path = _two_stage_recipe(tmp_path)
+    train_config_or_recipe(path, (), log=lambda _m: None)
+    assert [c[:2] for c in calls] == [("a", "init"), ("b", "init")]
+    recipe = load_recipe(path)
+    assert recipe is not None
+    stage_a, stage_b = (s.config for s in recipe.stages)
+    assert stage_progress(stage_a).done and stage_progress(stage_b).done
+
+    # stage b stopped one epoch in, mid-batch: a rerun keeps a and resumes b from its checkpoint
+    model = torch.nn.Linear(2, 2)
+    opt = torch.optim.Adam(model.parameters())
+    save_checkpoint(os.path.join(stage_b.out_dir, "latest.pt"), model, opt,
+                    torch.optim.lr_scheduler.ReduceLROnPlateau(opt), stage_b, 1, 40, 1, 0.1)
+    progress = stage_progress(stage_b)
+    assert progress is not None and not progress.done and (progress.epoch, progress.batch_index) == (1, 40)
+    calls.clear()
+    train_config_or_recipe(path, ("optim.threads=2",), log=lambda _m: None)   # threads may change
+    assert calls == [("b", "resume", os.path.join(stage_b.out_dir, "latest.pt"))]
+
+    # a stage whose settings changed trains afresh, and so does every stage after a fresh one
+    calls.clear()
+    train_config_or_recipe(_two_stage_recipe(tmp_path, lr_b="2e-5"), (), log=lambda _m: None)
+    assert [c[:2] for c in calls] == [("b", "init")]
+    calls.clear()
+    train_config_or_recipe(path, ("optim.batch_size=64",), log=lambda _m: None)
+    assert [c[:2] for c in calls] == [("a", "init"), ("b", "init")]

@@ -158,7 +158,58 @@ def train_config_or_recipe(config_path: str, overrides: tuple[str, ...], log: Ca
         return train(config, log=log, init=init, command=command).best_checkpoint
     from ronin_training.train import train
 
+    trained_afresh = False   # once a stage trains from the start, the stages after it cannot be kept
+
     def one_stage(config: TrainConfig, weights: str | None) -> str:
+        nonlocal trained_afresh
+        progress = None if trained_afresh else stage_progress(config)
+        if progress is not None and progress.done:
+            log(f"  kept: {config.out_dir} already holds its {progress.epoch} epochs (delete it to retrain)")
+            return os.path.join(config.out_dir, "best.pt")
+        if progress is not None:
+            log(f"  resuming {progress.path} at epoch {progress.epoch} batch {progress.batch_index}")
+            restart = tuple(f"optim.{key}={getattr(config.optim, key)}" for key in _RESTART_FREE)
+            return train(config, resume=progress.path, log=log, resume_overrides=restart,
+                         command=command).best_checkpoint
+        trained_afresh = True
         return train(config, log=log, init=weights, command=command).best_checkpoint
 
     return run_recipe(recipe, one_stage, log, from_stage=from_stage, init=init)
+
+
+@dataclass(frozen=True)
+class StageProgress:
+    path: str          # the stage's latest.pt
+    epoch: int         # epochs finished (the checkpoint's epoch)
+    batch_index: int   # batches into the next epoch
+    done: bool         # every epoch of the stage is finished
+
+
+# keys that may change between an interrupted run and its restart without changing what it trains
+_RESTART_FREE = ("max_minutes", "threads", "checkpoint_minutes")
+
+
+def stage_progress(config: TrainConfig) -> StageProgress | None:
+    """How far an earlier run of this very stage got: its ``latest.pt`` when that checkpoint was
+    written with the same config (data, model and optimiser settings; the time limit and thread
+    count may differ), else None (the stage trains from the start)."""
+    from ronin_training.config import config_to_dict
+    from ronin_training.train import load_checkpoint
+
+    path = os.path.join(config.out_dir, "latest.pt")
+    if not os.path.exists(path):
+        return None
+    try:
+        state = load_checkpoint(path)
+    except Exception:   # a torn or foreign file: train afresh rather than fail
+        return None
+    saved, wanted = state.get("config"), config_to_dict(config)
+    if not isinstance(saved, dict):
+        return None
+    for values in (saved, wanted):
+        for key in _RESTART_FREE:
+            values.get("optim", {}).pop(key, None)
+    if saved != wanted:
+        return None
+    epoch, batch_index = int(state["epoch"]), int(state["batch_index"])
+    return StageProgress(path, epoch, batch_index, done=epoch >= config.optim.epochs and batch_index == 0)
