@@ -33,10 +33,21 @@ def _save(fig, path: str) -> None:
             os.unlink(tmp)
 
 
-def plot_trajectory(path: str, xy_m: np.ndarray, title: str, gt_xy_m: np.ndarray | None = None) -> None:
-    """Top view of a trajectory (and its ground truth), equal axes, metres."""
+def plot_trajectory(path: str, xy_m: np.ndarray, title: str, gt_xy_m: np.ndarray | None = None,
+                    floor_grid=None) -> None:
+    """Top view of a trajectory (and its ground truth), equal axes, metres; over the floor plan's
+    ``io.floorplan.OccupancyGrid`` when given (rooms light, outside the floor dark)."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6, 6))
+    if floor_grid is not None:
+        from ronin_cli.floorplan_trajectory import plan_background
+
+        image, extent = plan_background(floor_grid)
+        ax.imshow(image, origin="lower", extent=extent, cmap="Greys", vmin=0, vmax=4, interpolation="nearest")
+        pts = xy_m if gt_xy_m is None else np.concatenate([xy_m, gt_xy_m])
+        lo, hi = pts.min(axis=0) - 10.0, pts.max(axis=0) + 10.0
+        ax.set_xlim(lo[0], hi[0])
+        ax.set_ylim(lo[1], hi[1])
     if gt_xy_m is not None:
         ax.plot(gt_xy_m[:, 0], gt_xy_m[:, 1], color="0.3", lw=1.5, label="ground truth")
     ax.plot(xy_m[:, 0], xy_m[:, 1], color="tab:red", lw=1.2, label="predicted")

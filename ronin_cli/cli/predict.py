@@ -25,21 +25,25 @@ from ronin_cli.errors import RoninError
 @click.option("-o", "--output", required=True, type=click.Path(),
               help="Trajectory file ('-': stdout); with several LOGS a folder, one file per log.")
 @click.option("--output-format", type=click.Choice(["csv", "tum", "geojson", "gpx"]), default=None,
-              help="csv; tum ('t x y z qx qy qz qw', for evo); geojson or gpx (on a map: needs the log's GPS "
-                   "or --origin). Default: from the suffix.")
+              help="csv, tum (for evo), geojson or gpx (a map: the log's GPS or --origin); "
+                   "default: the suffix.")
 @click.option("--origin", default=None, metavar="LAT,LON[,HEADING_DEG]",
               help="Map outputs: the start on the Earth (deg), and the compass bearing of the first 5 m.")
-@click.option("--start", default="0,0", show_default=True, help="First position X,Y in metres.")
+@click.option("--start", default="0,0", help="First position X,Y in metres (default 0,0).")
 @click.option("--plot", "plot_path", type=click.Path(), default=None, help="Also draw the trajectory (PNG).")
 @click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors.")
 @click.option("--fuse", "fuse_sources", multiple=True, metavar="gps|FILE",
-              help="Correct with fixes (repeatable): gps, a CSV time_s,x_m,y_m,sigma_m or a ground truth; "
-                   "positions then in their frame (docs/uncertainty.md).")
+              help="Correct with fixes (repeatable): gps, a CSV time_s,x_m,y_m,sigma_m, a ground truth.")
+@click.option("--floorplan", "floorplan", type=click.Path(), default=None, metavar="PLAN",
+              help="Keep the walk out of a GeoJSON plan's walls from --start (docs/floorplans.md).")
+@click.option("--bearing", type=float, default=None, metavar="DEG",
+              help="--floorplan: the first 3 m's bearing, deg clockwise from +y.")
 @click.option("--chunked", is_flag=True,
-              help="Constant memory for a ronin CSV of any length (a model; the body heading as without it).")
+              help="Flat memory for a ronin CSV of any length.")
 @executor_options
 @predict_options
-def predict(logs, output, output_format, origin, start, plot_path, quiet, fuse_sources, chunked, jobs, scheduler, model,
+def predict(logs, output, output_format, origin, start, plot_path, quiet, fuse_sources, floorplan, bearing, chunked,
+            jobs, scheduler, model,
             methods, fmt, orientation, stride, threads, max_gap_s, heading_flag, heading_model, direction_span_s,
             speed_floor):
     """Predict the trajectory of each IMU log in LOGS (a phone app's export, a ronin CSV, a
@@ -71,6 +75,13 @@ def predict(logs, output, output_format, origin, start, plot_path, quiet, fuse_s
     if fuse_sources and map_output and (set(fuse_sources) != {"gps"} or origin):
         raise click.BadParameter("a fused map output takes its place on the Earth from --fuse gps alone",
                                  param_hint="--fuse")
+    if bearing is not None and not floorplan:
+        raise click.BadParameter("the start's direction on a floor plan: give --floorplan too", param_hint="--bearing")
+    if floorplan and (chunked or fuse_sources or map_output):
+        raise click.BadParameter("a floor plan constrains one whole log in the plan's metres (not with "
+                                 "--chunked, --fuse or a map output)", param_hint="--floorplan")
+    if floorplan and not os.path.isfile(floorplan):
+        raise click.BadParameter(f"no such file: {floorplan}", param_hint="--floorplan")
     if chunked:
         _predict_chunked(log, output, output_format, plot_path, quiet, config, fmt)
         return
@@ -103,6 +114,12 @@ def predict(logs, output, output_format, origin, start, plot_path, quiet, fuse_s
 
         show("fusing the fixes")
         traj, fused_origin = fuse_trajectory(traj, fuse_sources, log)
+    grid = None
+    if floorplan:
+        from ronin_cli.floorplan_trajectory import constrain_trajectory
+
+        show("keeping the walk on the floor plan")
+        traj, grid = constrain_trajectory(traj, floorplan, config.start_xy_m, bearing)
     show("")
     kind = output_format or output_kind(output)
     if kind == "tum":
@@ -115,7 +132,7 @@ def predict(logs, output, output_format, origin, start, plot_path, quiet, fuse_s
     if plot_path:
         from ronin_cli.report import plot_trajectory
 
-        plot_trajectory(plot_path, traj.xy_m, f"{os.path.basename(log)} ({traj.method})")
+        plot_trajectory(plot_path, traj.xy_m, f"{os.path.basename(log)} ({traj.method})", floor_grid=grid)
     if not quiet:
         from ronin_cli.core.metrics import path_length
 

@@ -1,0 +1,45 @@
+"""A predicted trajectory kept on a floor plan (``ronin predict --floorplan``): the plan read and
+rasterised (``io.floorplan``), the walk filtered on it from a known start (``core.map_filter``), the
+trajectory rewritten in the plan's metres."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from ronin_cli.core.map_filter import MapFilterConfig, Start, inside_walls_fraction, map_filter
+from ronin_cli.floorplan_protocol import dead_reckoned
+from ronin_cli.io.floorplan import OccupancyGrid, rasterise, read_floorplan
+from ronin_cli.predict import Trajectory
+
+
+def constrain_trajectory(traj: Trajectory, plan_path: str, start_xy_m: tuple[float, float],
+                         bearing_deg: float | None = None,
+                         config: MapFilterConfig = MapFilterConfig()) -> tuple[Trajectory, OccupancyGrid]:
+    """``traj`` filtered on the floor plan at ``plan_path`` from ``start_xy_m`` (plan metres),
+    its first metres along ``bearing_deg`` (clockwise from the plan's north; None: unknown), in plan
+    metres with the particle cloud's position sigmas; and the plan's grid (for plots)."""
+    grid = rasterise(read_floorplan(plan_path))
+    start = Start(xy_m=start_xy_m, bearing_deg=bearing_deg)
+    filtered = map_filter(traj.time_s, traj.xy_m, traj.v_m_s, grid, start, traj.sigma_v_m_s, config)
+    notes = [f"kept on the floor plan {plan_path} by a particle filter ({config.particles} particles) from "
+             f"({start_xy_m[0]:g}, {start_xy_m[1]:g}) m"
+             + (f", bearing {bearing_deg:g} deg" if bearing_deg is not None else ", bearing unknown")
+             + f": positions in the plan's metres; {100 * filtered.inside_walls_fraction:.1f} % of frames in "
+             f"rooms or outside the floor"]
+    if bearing_deg is not None:
+        plain = dead_reckoned(traj.time_s, traj.xy_m, start, config.start_travel_m)
+        notes[0] += f" ({100 * inside_walls_fraction(plain, grid):.1f} % without the plan)"
+    if filtered.blocked_fraction > 0.2:
+        notes.append(f"the plan and the walk disagree: on {100 * filtered.blocked_fraction:.0f} % of the steps "
+                     "every particle met a wall (is the start right, and the plan the walk's floor?)")
+    return replace(traj, xy_m=filtered.xy_m, v_m_s=filtered.v_m_s, sigma_xy_m=filtered.sigma_xy_m,
+                   notes=traj.notes + tuple(notes)), grid
+
+
+def plan_background(grid: OccupancyGrid) -> tuple[np.ndarray, list[float]]:
+    """The grid as an image (``imshow(image, origin="lower", extent=extent)``) and its extent, m."""
+    x0, y0 = grid.origin_xy_m
+    h, w = grid.cells.shape
+    return grid.cells, [x0, x0 + w * grid.cell_m, y0, y0 + h * grid.cell_m]
