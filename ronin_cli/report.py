@@ -34,11 +34,22 @@ def _save(fig, path: str) -> None:
 
 
 def plot_trajectory(path: str, xy_m: np.ndarray, title: str, gt_xy_m: np.ndarray | None = None,
-                    floor_grid=None) -> None:
+                    floor_grid=None, time_s: np.ndarray | None = None, sigma_xy_m: np.ndarray | None = None,
+                    ellipse_every_s: float = 10.0) -> None:
     """Top view of a trajectory (and its ground truth), equal axes, metres; over the floor plan's
-    ``io.floorplan.OccupancyGrid`` when given (rooms light, outside the floor dark)."""
+    ``io.floorplan.OccupancyGrid`` when given (rooms light, outside the floor dark); with the
+    2-sigma ellipses of ``sigma_xy_m`` (N, 2) every ``ellipse_every_s`` of ``time_s`` (N,) when given."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6, 6))
+    if sigma_xy_m is not None and time_s is not None and time_s.shape[0] > 1:
+        from matplotlib.patches import Ellipse
+
+        marks = np.searchsorted(time_s, np.arange(time_s[0], time_s[-1], ellipse_every_s))
+        for n, k in enumerate(marks):
+            ax.add_patch(Ellipse((float(xy_m[k, 0]), float(xy_m[k, 1])), 4.0 * float(sigma_xy_m[k, 0]),
+                                 4.0 * float(sigma_xy_m[k, 1]), facecolor="tab:red", alpha=0.15,
+                                 edgecolor="tab:red", lw=0.5,
+                                 label=f"2 sigma, every {ellipse_every_s:g} s" if n == 0 else None))
     if floor_grid is not None:
         from ronin_cli.floorplan_trajectory import plan_background
 

@@ -613,8 +613,9 @@ class StreamingPredictor:
                     frame_cov = np.repeat(cov[:1], times.shape[0], axis=0)
                 else:
                     held_t, held = previous[0], previous[2]
-                    frame_cov = np.stack([np.interp(times, (held_t, centre), (held[j], cov[0, j])) for j in range(2)],
-                                         axis=1)
+                    frame_cov = np.empty((times.shape[0], 2), dtype=np.complex128)
+                    frame_cov[:, 0] = np.interp(times, (held_t, centre), (held[0], cov[0, 0]))
+                    frame_cov[:, 1] = np.interp(times, (held_t, centre), (held[1], cov[0, 1]))
             last = np.zeros(times.shape[0], dtype=bool)
             last[-1] = True
             return self._deliver(times, v, last, frame_cov)
@@ -631,7 +632,11 @@ class StreamingPredictor:
             return _EMPTY
         times = t_first + np.arange(self._produced, end) / rate
         v = np.interp(times, centres, velocity)
-        frame_cov = None if cov is None else np.stack([np.interp(times, centres, cov[:, j]) for j in range(2)], axis=1)
+        frame_cov = None
+        if cov is not None:   # filled column by column (np.stack costs more than the interpolation)
+            frame_cov = np.empty((times.shape[0], 2), dtype=np.complex128)
+            frame_cov[:, 0] = np.interp(times, centres, cov[:, 0])
+            frame_cov[:, 1] = np.interp(times, centres, cov[:, 1])
         last = np.zeros(times.shape[0], dtype=bool)
         last[ends[ends > self._produced] - self._produced - 1] = True   # the newest frame each window made final
         return self._deliver(times, v, last, frame_cov)
@@ -691,7 +696,7 @@ class StreamingPredictor:
         self._emitted += n
         sigma_v = sigma_xy = None
         if cov is not None:
-            variance = np.stack([cov[:, 0].real, cov[:, 0].imag], axis=1)     # (xx, yy)
+            variance = np.ascontiguousarray(cov).view(np.float64)[:, 0:2]     # (xx, yy) of (xx + i yy, xy)
             added = np.empty((n + 1, 2))
             added[0] = self._pvar
             added[1:] = variance * (self._correlation_s * dt)[:, None]
@@ -806,6 +811,17 @@ def concat_outputs(parts: list[StreamOutput]) -> StreamOutput:
 def _world_covariance(log_var: np.ndarray, turn: np.ndarray | None) -> np.ndarray:
     """(B, 2) complex (xx + i yy, xy) world covariances, (m/s)^2, from (B, 2) log-variances in the
     output frame turned by (B,) unit phasors ``turn`` (``core.uncertainty.turned_variances``)."""
+    if log_var.shape[0] == 1:   # a live stream's one window: the same operations on Python floats
+        lo, hi = log_var[0].tolist()
+        a, b = np.exp(np.array([min(max(lo, -30.0), 30.0), min(max(hi, -30.0), 30.0)])).tolist()
+        one = np.empty((1, 2), dtype=np.complex128)
+        if turn is None:
+            one[0, 0], one[0, 1] = complex(a, b), 0.0
+        else:
+            phasor = complex(turn[0])
+            c, s = phasor.real, phasor.imag
+            one[0, 0], one[0, 1] = complex(c * c * a + s * s * b, s * s * a + c * c * b), c * s * (a - b)
+        return one
     xx, yy, xy = turned_variances(log_var, None if turn is None else turn.real, None if turn is None else turn.imag)
     out = np.empty((log_var.shape[0], 2), dtype=np.complex128)
     out[:, 0] = xx + 1j * yy

@@ -132,7 +132,8 @@ def predict(logs, output, output_format, origin, start, plot_path, quiet, fuse_s
     if plot_path:
         from ronin_cli.report import plot_trajectory
 
-        plot_trajectory(plot_path, traj.xy_m, f"{os.path.basename(log)} ({traj.method})", floor_grid=grid)
+        plot_trajectory(plot_path, traj.xy_m, f"{os.path.basename(log)} ({traj.method})", floor_grid=grid,
+                        time_s=traj.time_s, sigma_xy_m=traj.sigma_xy_m)
     if not quiet:
         from ronin_cli.core.metrics import path_length
 
