@@ -1,6 +1,7 @@
 """Per-window inference of every shipped model and precision, against PyTorch eager, same run.
 
     python benchmarks/bench_inference.py [--models resnet,resnet_int8,...] [--out runs/bench_inference.json]
+    python benchmarks/bench_inference.py --streaming-only [--fuse-every 30]
 
 For each model: file size; throughput (windows/s, batch 512, onnxruntime on all cores); batch-1
 latency (median and p99 over --latency-runs calls, one thread); the same architecture in
@@ -116,14 +117,18 @@ def _sgemm_gflops(threads: int) -> float:
     return best
 
 
-def _streaming_ms(name: str, seconds: float = 120.0, repeats: int = 5) -> tuple[float, float, float] | None:
+def _streaming_ms(name: str, seconds: float = 120.0, repeats: int = 5,
+                  fuse_every_s: float | None = None) -> tuple[float, float, float] | None:
     """StreamingPredictor fed one sample at a time (one thread), ``repeats`` fresh streams of
     ``seconds``: the median and p99 time, ms, from the arrival of a sample that completes a
     window to the return of what it makes final (resampling, rotation, the window's model call,
     interpolation, direction fusion and integration), and the compute per velocity: the time of
     every push (those that only buffer a sample included) over the windows run (each window is
     one velocity; the direction fusion only delays it), the least of the repeats (these machines
-    are shared: the least is the one least disturbed)."""
+    are shared: the least is the one least disturbed). With ``fuse_every_s``, every push's rows also
+    go through the forward filter (``core.fusion.StreamingFusion``, as ``ronin stream --fuse`` runs
+    it) with fixes from the walk's truth that often."""
+    from ronin_cli.core.fusion import Fixes, FusionConfig, StreamingFusion
     from ronin_cli.errors import RoninError
     from ronin_cli.simulate import SimConfig, simulate_walk
     from ronin_cli.streaming import StreamingPredictor
@@ -136,11 +141,18 @@ def _streaming_ms(name: str, seconds: float = 120.0, repeats: int = 5) -> tuple[
     for repeat in range(repeats):
         predictor = StreamingPredictor(name, orientation="device", threads=1)
         seq = simulate_walk(SimConfig(duration_s=seconds, rate_hz=predictor.rate_hz, seed=2 + repeat))
+        fusion = None
+        if fuse_every_s:
+            at = np.arange(0, seq.time_s.shape[0], int(round(fuse_every_s * predictor.rate_hz)))
+            fusion = StreamingFusion(Fixes(seq.time_s[at], seq.body_pos_m[at, :2], np.full(at.shape[0], 1.0)),
+                                     FusionConfig(correlation_s=predictor.window / predictor.rate_hz))
         total, windows = 0.0, 0
         for i in range(seq.time_s.shape[0]):   # one sample at a time, as a phone delivers them
             before = predictor.windows_run
             tick = time.perf_counter()
-            predictor.push(seq.time_s[i], seq.gyro_rad_s[i], seq.acc_m_s2[i], seq.game_rv_wxyz[i])
+            out = predictor.push(seq.time_s[i], seq.gyro_rad_s[i], seq.acc_m_s2[i], seq.game_rv_wxyz[i])
+            if fusion is not None and len(out):
+                fusion.push(out.time_s, out.xy_m, out.v_m_s, out.window_last, out.sigma_v_m_s)
             elapsed = time.perf_counter() - tick
             total += elapsed
             if predictor.windows_run != before:
@@ -161,13 +173,15 @@ def main() -> None:
     ap.add_argument("--out", default="runs/bench_inference.json")
     ap.add_argument("--streaming-only", action="store_true",
                     help="only the streaming figures (single-thread; fair beside a job on another core)")
+    ap.add_argument("--fuse-every", type=float, default=None, metavar="S",
+                    help="streaming: also run the forward filter with fixes every S seconds (ronin stream --fuse)")
     args = ap.parse_args()
     if args.streaming_only:
         print(f"CPU: {cpu_description()}")
         print("| model | stream latency ms (median / p99) | stream ms per velocity |\n| --- | ---: | ---: |")
         found = {}
         for name in args.models.split(","):
-            stream = _streaming_ms(name)
+            stream = _streaming_ms(name, fuse_every_s=args.fuse_every)
             if stream:
                 found[name] = dict(zip(("stream_ms_median", "stream_ms_p99", "stream_ms_per_velocity"), stream))
                 print(f"| {name} | {stream[0]:.2f} / {stream[1]:.2f} | {stream[2]:.2f} |", flush=True)

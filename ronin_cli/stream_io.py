@@ -42,8 +42,10 @@ def _lines(handle: IO[str], follow: bool, idle_timeout_s: float | None):
 def run_stream(source: str, model: str | None, orientation: str | None, stride: int | None, follow: bool,
                idle_timeout_s: float | None, every_frame: bool, start_xy_m: tuple[float, float],
                out: IO[str] | None = None, direction_span_s: float | None = None,
-               release_windows: int | None = None) -> int:
-    """Stream ``source`` (a path, or '-' for stdin); returns the number of rows written."""
+               release_windows: int | None = None, fixes=None) -> int:
+    """Stream ``source`` (a path, or '-' for stdin); returns the number of rows written. With
+    ``fixes`` (``core.fusion.Fixes``) the rows are corrected by the forward filter
+    (``core.fusion.StreamingFusion``), in the fixes' frame, with its position sigmas."""
     from ronin_cli.streaming import StreamingPredictor
 
     out = out or sys.stdout
@@ -65,7 +67,12 @@ def run_stream(source: str, model: str | None, orientation: str | None, stride: 
         if predictor.info.speed_floor > 0:
             sys.stderr.write(f"note: the model records a speed floor ({predictor.info.speed_floor:g}); a stream "
                              "does not apply it (it needs the steps around each frame)\n")
-        sigmas = predictor.info.covariance_name is not None
+        fusion = None
+        if fixes is not None:
+            from ronin_cli.core.fusion import FusionConfig, StreamingFusion
+
+            fusion = StreamingFusion(fixes, FusionConfig(correlation_s=predictor.window / predictor.rate_hz))
+        sigmas = predictor.info.covariance_name is not None or fusion is not None
         out.write(",".join(TRAJECTORY_COLUMNS + (SIGMA_COLUMNS if sigmas else [])) + "\n")
         out.flush()
         rows = 0
@@ -91,7 +98,7 @@ def run_stream(source: str, model: str | None, orientation: str | None, stride: 
                 first = number - values.shape[0] + 1
                 where = f"line {number}" if first == number else f"lines {first}-{number}"
                 raise RoninError(f"{exc.detail} ({where})", path=source, hint=exc.hint) from None
-            written = _write(result, out, every_frame)
+            written = _write(_fused(fusion, result), out, every_frame)
             announce()
             return written
 
@@ -120,12 +127,45 @@ def run_stream(source: str, model: str | None, orientation: str | None, stride: 
         if short is not None:    # a logger stopped mid-write: dropped, as the whole-log reader does
             sys.stderr.write(f"dropped line {short[0]}: cut short ({len(short[1].strip().split(','))} of "
                              f"{len(columns)} cells), as when a logger stops mid-write\n")
-        rows += _write(predictor.finish(), out, every_frame)
+        rows += _write(_fused(fusion, predictor.finish()), out, every_frame)
+        if fusion is not None:
+            rows += _write(_fused(fusion, None), out, every_frame)
+            sys.stderr.write(f"fused with {fusion.used} fixes ({fusion.fixes.source}; {fusion.rejected} rejected as "
+                             "outliers) by a forward filter: positions in the fixes' frame\n")
         announce()
         return rows
     finally:
         if handle is not sys.stdin:
             handle.close()
+
+
+def read_stream_fixes(paths) -> object:
+    """The fixes of the files ``paths`` (``io.fixes.read_fixes``: waypoint CSVs, ground truths), in
+    time order, as one ``core.fusion.Fixes``."""
+    from ronin_cli.core.fusion import Fixes
+    from ronin_cli.io.fixes import read_fixes
+
+    parts = [read_fixes(path, path) for path in paths]
+    order = np.argsort(np.concatenate([p.time_s for p in parts]), kind="stable")
+    return Fixes(np.concatenate([p.time_s for p in parts])[order], np.concatenate([p.xy_m for p in parts])[order],
+                 np.concatenate([p.sigma_m for p in parts])[order], ", ".join(p.source for p in parts))
+
+
+def _fused(fusion, result):
+    """``result`` (a ``StreamOutput``) through the forward filter (``None``: the stream's end);
+    without one, ``result`` itself."""
+    from ronin_cli.streaming import StreamOutput
+
+    if fusion is None:
+        return result
+    if result is None:
+        rows = fusion.finish()
+    elif not len(result):
+        return result
+    else:
+        rows = fusion.push(result.time_s, result.xy_m, result.v_m_s, result.window_last, result.sigma_v_m_s)
+    t, xy, v, flags, sigma_v, sigma_xy = rows
+    return StreamOutput(t, v, xy, flags, sigma_v, sigma_xy)
 
 
 def _write(result, out: IO[str], every_frame: bool) -> int:

@@ -117,3 +117,94 @@ def test_a_waypoint_csv_is_checked(tmp_path):
     path.write_text("time_s,x_m,y_m,sigma_m\n2,1,0,2\n1,0,0,1\n")
     fixes = read_fixes(str(path), "log.csv")
     assert fixes.time_s.tolist() == [1.0, 2.0] and fixes.sigma_m.tolist() == [1.0, 2.0]
+
+
+def _push_in(fusion, t, xy, v, sizes, sigma_v=None):
+    out, i = [], 0
+    for k in sizes:
+        s = slice(i, min(i + int(k), t.shape[0]))
+        if s.start >= t.shape[0]:
+            break
+        out.append(fusion.push(t[s], xy[s], v[s], np.ones(s.stop - s.start, bool),
+                               None if sigma_v is None else sigma_v[s]))
+        i = s.stop
+    if i < t.shape[0]:
+        out.append(fusion.push(t[i:], xy[i:], v[i:], np.ones(t.shape[0] - i, bool),
+                               None if sigma_v is None else sigma_v[i:]))
+    out.append(fusion.finish())
+    return [np.concatenate([o[c] for o in out]) for c in range(6)]
+
+
+@pytest.mark.parametrize("end_s", [300.0, 300.04, 300.06, 300.1])
+def test_the_streaming_filter_is_the_whole_log_filter_however_the_stream_is_cut(end_s):
+    from ronin_cli.core.fusion import StreamingFusion
+
+    rng = np.random.default_rng(1)
+    t = 1000.0 + np.arange(0.0, end_s, 0.01)
+    v = np.stack([np.cos((t - 1000) / 20), np.sin((t - 1000) / 30)], 1) * 1.1 + rng.normal(0, 0.05, (t.shape[0], 2))
+    xy = np.cumsum(v * 0.01, axis=0)
+    sigma_v = np.abs(rng.normal(0.1, 0.03, v.shape))
+    f_t = 1000.0 + np.arange(-5.0, end_s + 20.0, 15.0)   # fixes before the start and after the end too
+    f_xy = (np.stack([np.interp(f_t, t, xy[:, c]) for c in range(2)], 1) @ np.array([[0.8, -0.6], [0.6, 0.8]])
+            + rng.normal(0, 1.0, (f_t.shape[0], 2)))
+    f_xy[5] += 50.0                                        # an outlier
+    fixes = Fixes(f_t, f_xy, np.full(f_t.shape[0], 1.0))
+    whole = fuse(t, xy, v, fixes, sigma_v, smooth=False)
+    for sizes in ([t.shape[0]], [1] * t.shape[0], rng.integers(1, 300, 500)):
+        ft, fxy, fv, _, fsv, fsxy = _push_in(StreamingFusion(fixes), t, xy, v, sizes, sigma_v)
+        assert np.array_equal(ft, t)
+        assert np.array_equal(fxy, whole.xy_m) and np.array_equal(fv, whole.v_m_s)
+        assert np.array_equal(fsxy, whole.sigma_xy_m) and np.allclose(fsv, sigma_v, rtol=1e-12)
+
+
+def test_the_streaming_filter_waits_for_the_fixes_that_set_its_turn():
+    from ronin_cli.core.fusion import StreamingFusion
+
+    t = np.arange(0.0, 60.0, 0.1)
+    xy = np.stack([t, np.zeros_like(t)], 1)            # 1 m/s east, in its own world
+    v = np.tile([1.0, 0.0], (t.shape[0], 1))
+    fixes = Fixes(np.array([2.0, 20.0, 40.0]), np.array([[0.0, 2.0], [0.0, 20.0], [0.0, 40.0]]), np.full(3, 0.5))
+    fusion = StreamingFusion(fixes)
+    early = fusion.push(t[:150], xy[:150], v[:150], np.ones(150, bool))
+    assert early[0].shape[0] == 0 and not fusion.started        # the second fix (18 m on) is at 20 s
+    later = fusion.push(t[150:250], xy[150:250], v[150:250], np.ones(100, bool))
+    assert fusion.started and later[0].shape[0] == 249            # all held frames, but the newest
+    rest = fusion.finish()
+    out = np.concatenate([later[1], rest[1]])
+    assert np.abs(out[-1] - [0.0, 24.9]).max() < 0.5               # turned north, on the fixes
+    with pytest.raises(Exception, match="no fix falls"):
+        lone = StreamingFusion(Fixes(np.array([100.0]), np.zeros((1, 2)), np.ones(1)))
+        lone.push(t, xy, v, np.ones(t.shape[0], bool))
+        lone.finish()
+
+
+def test_stream_fuse_is_the_whole_log_forward_filter_of_its_rows(tmp_path):
+    from ronin_cli.io.ronin_csv import write_imu_csv
+    from ronin_cli.simulate import SimConfig, simulate_walk
+
+    seq = simulate_walk(SimConfig(duration_s=90.0, rate_hz=100.0, seed=5))
+    t = seq.time_s + 50.0
+    log = tmp_path / "walk.csv"
+    write_imu_csv(str(log), t, seq.gyro_rad_s, seq.acc_m_s2, seq.game_rv_wxyz)
+    idx = np.arange(0, t.shape[0], 1500)
+    waypoints = tmp_path / "waypoints.csv"
+    rows = np.column_stack([t[idx], seq.body_pos_m[idx, :2], np.full(idx.shape[0], 1.0)])
+    np.savetxt(waypoints, rows, delimiter=",", header="time_s,x_m,y_m,sigma_m", comments="", fmt="%.6f")
+    runner = CliRunner()
+    plain = runner.invoke(cli, ["stream", str(log), "--every-frame"])
+    fused = runner.invoke(cli, ["stream", str(log), "--every-frame", "--fuse", str(waypoints)])
+    assert plain.exit_code == 0 and fused.exit_code == 0, plain.output + fused.output
+    assert f"fused with {idx.shape[0]} fixes" in fused.stderr
+    a = np.loadtxt(plain.stdout.splitlines()[1:], delimiter=",")
+    b = np.loadtxt(fused.stdout.splitlines()[1:], delimiter=",")
+    assert fused.stdout.splitlines()[0].endswith("sigma_x_m,sigma_y_m") and a.shape[0] == b.shape[0]
+    from ronin_cli.core.fusion import FusionConfig
+    from ronin_cli.io.fixes import read_fixes
+
+    sigma_v = a[:, 5:7] if a.shape[1] > 5 else None
+    whole = fuse(a[:, 0], a[:, 1:3], a[:, 3:5], read_fixes(str(waypoints), str(waypoints)), sigma_v,
+                 FusionConfig(correlation_s=2.0), smooth=False)
+    assert np.abs(b[:, 1:3] - whole.xy_m).max() < 1e-4            # the CSV's six decimals
+    truth = np.stack([np.interp(b[:, 0], t, seq.body_pos_m[:, c]) for c in range(2)], 1)
+    rot, shift = fit_rigid_2d(a[:, 1:3], truth)
+    assert _rms(b[:, 1:3], truth) < _rms(a[:, 1:3] @ rot.T + shift, truth)

@@ -28,8 +28,11 @@ from ronin_cli.cli.options import parse_start
 @click.option("--release-windows", type=click.IntRange(min=1), default=None, metavar="N",
               help="Windows whose rows are made final together (default: 5 with a direction span, "
                    "which already holds rows for seconds; else 1). 1: a row as soon as it can be.")
+@click.option("--fuse", "fuse_files", multiple=True, type=click.Path(exists=True, dir_okay=False), metavar="FILE",
+              help="Correct with fixes (repeatable): a CSV time_s,x_m,y_m,sigma_m on the stream's clock or a "
+                   "ground truth; a forward filter, positions in their frame (docs/uncertainty.md).")
 def stream(source, model, orientation, stride, follow, idle_timeout, every_frame, start, direction_span_s,
-           release_windows):
+           release_windows, fuse_files):
     """Trajectory of a live IMU stream: ronin CSV lines in, positions out as they are final.
 
     \b
@@ -41,8 +44,9 @@ def stream(source, model, orientation, stride, follow, idle_timeout, every_frame
     walking-direction span (the shipped ResNet records 10 s) a row comes half the span (5 s)
     after its sample, since the offset is averaged over the seconds around it.
     """
-    from ronin_cli.stream_io import run_stream
+    from ronin_cli.stream_io import read_stream_fixes, run_stream
 
+    fixes = read_stream_fixes(fuse_files) if fuse_files else None
     run_stream(source, model, orientation, stride, follow, idle_timeout, every_frame, parse_start(start),
-               direction_span_s=direction_span_s, release_windows=release_windows)
+               direction_span_s=direction_span_s, release_windows=release_windows, fixes=fixes)
 
