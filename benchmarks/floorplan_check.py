@@ -38,7 +38,8 @@ def _trajectory(path: str, cache: str, model: str) -> dict:
     if os.path.exists(cached):
         return dict(np.load(cached))
     log = read_log(path)
-    traj = predict(log, PredictConfig(model=model, heading="off"))
+    config = PredictConfig(method="pdr", heading="off") if model == "pdr" else PredictConfig(model=model, heading="off")
+    traj = predict(log, config)
     gt = log.ground_truth
     assert gt is not None
     out = {"time_s": traj.time_s - log.t0_s, "xy_m": traj.xy_m, "v_m_s": traj.v_m_s,
@@ -54,7 +55,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--root", required=True, help="a prepared Indoor Location folder")
     ap.add_argument("--floors", required=True, help="comma-separated floors (site1_B1,...)")
-    ap.add_argument("--model", default="resnet")
+    ap.add_argument("--model", default="resnet", help="a shipped model or .onnx, or pdr (step counting)")
     ap.add_argument("--traces-per-floor", type=int, default=0, help="0: every trace")
     ap.add_argument("--particles", type=int, default=MapFilterConfig.particles)
     ap.add_argument("--room-likelihood", type=float, default=MapFilterConfig.room_likelihood)
