@@ -15,6 +15,7 @@ log is a shorter log). Prints one line per case and the count; exits 1 if any ca
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import random
 import shutil
@@ -73,6 +74,20 @@ def main() -> None:
         "**{f'w{a}': np.degrees(f[f'gyro_{a}']) for a in 'xyz'}, **{f'a{a}': -f[f'acc_{a}'] / 9.80665 for a in 'xyz'}"
         "}).to_csv(sys.argv[2], sep=';', decimal=',', index=False)"), walk, exports["@columns"]], check=True)
     columns = ["--columns", "time=t:ms; gyro=wx,wy,wz:deg/s; acc=-ax,-ay,-az:g"]
+    # a floor plan in degrees: an outline, rooms and a wall line
+    exports["@floorplan"] = os.path.join(out, "floorplan.geojson")
+    square = lambda x0, y0, x1, y1: [[x0, y0], [x1, y0], [x1, y1], [x0, y1], [x0, y0]]  # noqa: E731
+    with open(exports["@floorplan"], "w", encoding="utf-8") as handle:
+        json.dump({"type": "FeatureCollection", "features": [
+            {"type": "Feature", "properties": {"type": "floor"},
+             "geometry": {"type": "MultiPolygon", "coordinates": [[square(-1.2601, 51.7519, -1.2589, 51.7529)]]}},
+            *({"type": "Feature", "properties": {"name": f"room {k}"},
+               "geometry": {"type": "Polygon", "coordinates": [square(-1.2600 + 0.0002 * k, 51.7520,
+                                                                       -1.2599 + 0.0002 * k, 51.7521)]}}
+              for k in range(5)),
+            {"type": "Feature", "properties": {}, "geometry": {"type": "LineString",
+                                                              "coordinates": [[-1.2595, 51.7522], [-1.2595, 51.7527]]}},
+        ]}, handle)
     # (example, how to run a damaged copy P of it)
     cases = [
         ("synthetic_walk.csv", lambda p: [["predict", p, "-o", "o.csv", *pdr],
@@ -93,6 +108,7 @@ def main() -> None:
         ("synthetic_walk_gt.csv", lambda p: [["evaluate", traj, "--gt", p]]),
         ("@traj", lambda p: [["evaluate", p, "--gt", gt]]),
         ("@model", lambda p: [["info", p], ["predict", walk, "-o", "o.csv", "--model", p, "--no-heading", "-q"]]),
+        ("@floorplan", lambda p: [["predict", walk, "-o", "o.csv", *pdr, "--floorplan", p, "--start", "40,40"]]),
     ]
     failed = total = 0
     for name, commands in cases:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 
@@ -75,6 +76,8 @@ def predict(logs, output, output_format, origin, start, plot_path, quiet, fuse_s
     if fuse_sources and map_output and (set(fuse_sources) != {"gps"} or origin):
         raise click.BadParameter("a fused map output takes its place on the Earth from --fuse gps alone",
                                  param_hint="--fuse")
+    if bearing is not None and not math.isfinite(bearing):
+        raise click.BadParameter(f"expected a finite bearing in degrees, got {bearing}", param_hint="--bearing")
     if bearing is not None and not floorplan:
         raise click.BadParameter("the start's direction on a floor plan: give --floorplan too", param_hint="--bearing")
     if floorplan and (chunked or fuse_sources or map_output):

@@ -185,10 +185,11 @@ def rasterise(plan: FloorPlan, cell_m: float = 0.2, margin_m: float = 5.0) -> Oc
     every = np.concatenate([r for p in plan.outline + plan.rooms for r in p] + list(plan.walls))
     lo = every.min(axis=0) - margin_m
     extent = every.max(axis=0) + margin_m - lo
-    shape = (int(np.ceil(extent[1] / cell_m)), int(np.ceil(extent[0] / cell_m)))
-    if shape[0] * shape[1] > 50_000_000:
-        raise DataError(f"the floor plan spans {shape[1] * cell_m:.0f} x {shape[0] * cell_m:.0f} m: too large "
-                        f"for a {cell_m:g} m grid", path=plan.source, hint="Is it in metres? Set \"units\"")
+    cells_xy = np.ceil(extent / cell_m)
+    if not np.all(np.isfinite(cells_xy)) or float(cells_xy[0]) * float(cells_xy[1]) > 50_000_000:
+        raise DataError(f"the floor plan spans {extent[0]:.4g} x {extent[1]:.4g} m: too large for a {cell_m:g} m "
+                        "grid", path=plan.source, hint="Is it in metres? Set \"units\"")
+    shape = (int(cells_xy[1]), int(cells_xy[0]))
     cells = np.zeros(shape, dtype=np.uint8)
     if plan.outline:
         floor = np.zeros(shape, dtype=bool)
