@@ -156,3 +156,21 @@ def test_predict_on_a_floor_plan(tmp_path, sim_files):
                        (["--floorplan", str(tmp_path / "none.json")], "no such file")):
         bad = runner.invoke(cli, ["predict", sim_files["csv"], "-o", str(tmp_path / "b.csv"), *args])
         assert bad.exit_code != 0 and hint in bad.output, bad.output
+
+
+def test_a_wall_line_is_passed_through_its_door(tmp_path):
+    outline = {"type": "Polygon", "coordinates": [_square(0, 0, 40, 10)]}
+    walls = [{"type": "LineString", "coordinates": [[20, 0], [20, 4]]},
+             {"type": "LineString", "coordinates": [[20, 6], [20, 10]]}]
+    grid = rasterise(read_floorplan(_write(tmp_path / "door.json", [outline, *walls], units="m")), cell_m=0.2)
+    t = np.arange(0.0, 30.0, 0.1)
+    # the walker goes east through the door at y = 5; dead reckoning turns north, 1 deg/s
+    drift = np.radians(1.0) * t
+    v = 1.2 * np.stack([np.cos(drift), np.sin(drift)], 1)
+    own = np.concatenate([[[0.0, 0.0]], np.cumsum(0.5 * (v[1:] + v[:-1]) * 0.1, axis=0)])
+    result = map_filter(t, own, v, grid, Start(xy_m=(2.0, 5.0), bearing_deg=90.0, bearing_sigma_deg=10.0),
+                        None, MapFilterConfig(particles=1000, seed=2, start_travel_m=0.5))
+    at_wall = result.xy_m[np.argmin(np.abs(result.xy_m[:, 0] - 20.0))]
+    assert 4.0 < at_wall[1] < 6.0
+    plain = dead_reckoned(t, own, Start(xy_m=(2.0, 5.0), bearing_deg=90.0), 0.5)
+    assert grid.lookup(plain).tolist().count(WALL) > 0 and grid.lookup(result.xy_m).tolist().count(WALL) == 0

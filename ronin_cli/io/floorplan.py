@@ -176,8 +176,11 @@ def _draw_lines(cells: np.ndarray, line: np.ndarray, origin: np.ndarray, cell_m:
         pts = a + np.linspace(0.0, 1.0, n + 1)[:, None] * (b - a)
         j = np.floor((pts[:, 0] - origin[0]) / cell_m).astype(np.int64)
         i = np.floor((pts[:, 1] - origin[1]) / cell_m).astype(np.int64)
-        ok = (i >= 0) & (i < h) & (j >= 0) & (j < w)
-        cells[i[ok], j[ok]] = WALL
+        # two cells thick: a step checked a cell apart along its length cannot slip through diagonally
+        for di, dj in ((0, 0), (1, 0), (0, 1), (1, 1)):
+            ii, jj = i + di, j + dj
+            ok = (ii >= 0) & (ii < h) & (jj >= 0) & (jj < w)
+            cells[ii[ok], jj[ok]] = WALL
 
 
 def rasterise(plan: FloorPlan, cell_m: float = 0.2, margin_m: float = 5.0) -> OccupancyGrid:
