@@ -22,7 +22,8 @@ def constrain_trajectory(traj: Trajectory, plan_path: str, start_xy_m: tuple[flo
     metres with the particle cloud's position sigmas; and the plan's grid (for plots)."""
     grid = rasterise(read_floorplan(plan_path))
     start = Start(xy_m=start_xy_m, bearing_deg=bearing_deg)
-    filtered = map_filter(traj.time_s, traj.xy_m, traj.v_m_s, grid, start, traj.sigma_v_m_s, config)
+    network_sigma = traj.sigma_v_net_m_s if traj.sigma_v_net_m_s is not None else traj.sigma_v_m_s
+    filtered = map_filter(traj.time_s, traj.xy_m, traj.v_m_s, grid, start, network_sigma, config)
     notes = [f"kept on the floor plan {plan_path} by a particle filter ({config.particles} particles) from "
              f"({start_xy_m[0]:g}, {start_xy_m[1]:g}) m"
              + (f", bearing {bearing_deg:g} deg" if bearing_deg is not None else ", bearing unknown")
@@ -34,8 +35,9 @@ def constrain_trajectory(traj: Trajectory, plan_path: str, start_xy_m: tuple[flo
     if filtered.blocked_fraction > 0.2:
         notes.append(f"the plan and the walk disagree: on {100 * filtered.blocked_fraction:.0f} % of the steps "
                      "every particle met a wall (is the start right, and the plan the walk's floor?)")
-    return replace(traj, xy_m=filtered.xy_m, v_m_s=filtered.v_m_s, sigma_xy_m=filtered.sigma_xy_m,
-                   notes=traj.notes + tuple(notes)), grid
+    # the filter carries the heading: the velocity sigmas written are the network's own
+    return replace(traj, xy_m=filtered.xy_m, v_m_s=filtered.v_m_s, sigma_v_m_s=network_sigma,
+                   sigma_xy_m=filtered.sigma_xy_m, notes=traj.notes + tuple(notes)), grid
 
 
 def plan_background(grid: OccupancyGrid) -> tuple[np.ndarray, list[float]]:

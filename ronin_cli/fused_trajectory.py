@@ -23,12 +23,13 @@ def fuse_trajectory(traj: Trajectory, sources: tuple[str, ...] | list[str], log_
                   np.concatenate([p.sigma_m for p in parts])[order], ", ".join(p.source for p in parts))
     base = config or FusionConfig()
     config = replace(base, correlation_s=traj.window_s or base.correlation_s)
-    fused = fuse(traj.time_s, traj.xy_m, traj.v_m_s, fixes, traj.sigma_v_m_s, config)
+    network_sigma = traj.sigma_v_net_m_s if traj.sigma_v_net_m_s is not None else traj.sigma_v_m_s
+    fused = fuse(traj.time_s, traj.xy_m, traj.v_m_s, fixes, network_sigma, config)
     note = (f"fused with {fused.used} fixes ({fixes.source}; {fused.rejected} rejected as outliers) by a filter "
             f"and smoother: positions in the fixes' frame; speed scale {np.median(fused.speed_scale):.2f} (median)")
     # without a learned covariance the filter assumed one velocity sigma: that is what is written
-    sigma_v = (traj.sigma_v_m_s if traj.sigma_v_m_s is not None
+    sigma_v = (network_sigma if network_sigma is not None
                else np.full_like(traj.v_m_s, config.velocity_sigma_m_s))
     origin = parts[0].origin_latlon if all(p.origin_latlon is not None for p in parts) else None
-    return replace(traj, xy_m=fused.xy_m, v_m_s=fused.v_m_s, sigma_v_m_s=sigma_v, sigma_xy_m=fused.sigma_xy_m,
-                   notes=traj.notes + (note,)), origin
+    return replace(traj, xy_m=fused.xy_m, v_m_s=fused.v_m_s, sigma_v_m_s=sigma_v, sigma_v_net_m_s=sigma_v,
+                   sigma_xy_m=fused.sigma_xy_m, notes=traj.notes + (note,)), origin

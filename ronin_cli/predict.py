@@ -81,6 +81,9 @@ class Trajectory:
     # a model with a covariance output: (N, 2) standard deviations of vx, vy (m/s) and of x, y (m)
     sigma_v_m_s: np.ndarray | None = None
     sigma_xy_m: np.ndarray | None = None
+    # the network's own velocity sigmas, without the heading's drift: what a filter with a heading
+    # state of its own (core.fusion, core.map_filter) takes
+    sigma_v_net_m_s: np.ndarray | None = None
     window_s: float | None = None        # the model's window (s): what its velocity is a mean over
 
 
@@ -196,6 +199,14 @@ def _predict(log: ImuLog, config: PredictConfig, on_stage: Callable[[str], None]
     if not (np.isfinite(xy).all() and np.isfinite(velocity).all()):
         raise RoninError(f"the {method} trajectory has NaN/inf values", path=log.source,
                          hint="A corrupt stretch of the log; check it, or try --method pdr")
+    sigma_v_net = sigma_v
+    if sigma_v is not None and sigma_xy is not None:   # the walking direction's own drift, on top
+        from ronin_cli.core.uncertainty import heading_variances
+
+        add_v, add_xy = heading_variances(t, xy, velocity)
+        sigma_v, sigma_xy = np.sqrt(sigma_v ** 2 + add_v), np.sqrt(sigma_xy ** 2 + add_xy)
+        notes.append("uncertainty: with the walking direction's drift from its first metres (5 deg, growing "
+                     "by 5e-4 rad^2/s)")
     heading_path = heading_model_path(config.heading)
     if heading_path is not None:
         on_stage("estimating the body heading")
@@ -207,7 +218,7 @@ def _predict(log: ImuLog, config: PredictConfig, on_stage: Callable[[str], None]
                       device_heading_rad=device_heading_rad(quat),
                       yaw_rate_rad_s=to_world(uniform.gyro_rad_s, quat)[:, 2], method=method, rate_hz=rate,
                       notes=tuple(notes), timings_s=timings,
-                      sigma_v_m_s=sigma_v, sigma_xy_m=sigma_xy,
+                      sigma_v_m_s=sigma_v, sigma_xy_m=sigma_xy, sigma_v_net_m_s=sigma_v_net,
                       window_s=None if model is None else model.info.window / model.info.sample_rate_hz)
 
 

@@ -49,7 +49,7 @@ from ronin_cli.core.input_frames import (
     yaw_of_sums,
 )
 from ronin_cli.core.orientation import STREAM_EVIDENCE_S, ahrs_note
-from ronin_cli.core.uncertainty import turned_variances
+from ronin_cli.core.uncertainty import HeadingDrift, turned_variances
 from ronin_cli.errors import RoninError
 from ronin_cli.imulog import GRAVITY_M_S2
 
@@ -65,9 +65,12 @@ class StreamOutput:
     v_m_s: np.ndarray
     xy_m: np.ndarray
     window_last: np.ndarray
-    # a model with a covariance output: (K, 2) standard deviations of vx, vy (m/s) and x, y (m)
+    # a model with a covariance output: (K, 2) standard deviations of vx, vy (m/s) and x, y (m),
+    # the walking direction's drift included (core.uncertainty.heading_variances), and the
+    # network's own velocity sigmas without it (what a filter with a heading state takes)
     sigma_v_m_s: np.ndarray | None = None
     sigma_xy_m: np.ndarray | None = None
+    sigma_v_net_m_s: np.ndarray | None = None
 
     def __len__(self) -> int:
         return int(self.time_s.shape[0])
@@ -77,7 +80,8 @@ class StreamOutput:
         return StreamOutput(self.time_s[begin:end], self.v_m_s[begin:end], self.xy_m[begin:end],
                             self.window_last[begin:end],
                             None if self.sigma_v_m_s is None else self.sigma_v_m_s[begin:end],
-                            None if self.sigma_xy_m is None else self.sigma_xy_m[begin:end])
+                            None if self.sigma_xy_m is None else self.sigma_xy_m[begin:end],
+                            None if self.sigma_v_net_m_s is None else self.sigma_v_net_m_s[begin:end])
 
 
 class _Ring:
@@ -214,6 +218,7 @@ class StreamingPredictor:
         self._cov = info.covariance_name is not None and self._window_mean and not self._raw_outputs
         self._correlation_s = info.window / info.sample_rate_hz   # core.uncertainty's correlation time
         self._pvar = np.zeros(2)                                  # position variance so far, m^2
+        self._drift = HeadingDrift()                              # the walking direction's own
         names = [info.output_name] + ([info.covariance_name] if self._cov and info.covariance_name else [])
         self._run_args = (names, info.input_name)
         self._one = self._bind_one_window()
@@ -702,7 +707,11 @@ class StreamingPredictor:
             added[1:] = variance * (self._correlation_s * dt)[:, None]
             pvar = np.cumsum(added, axis=0)[1:]
             self._pvar = pvar[-1]
-            sigma_v, sigma_xy = np.sqrt(variance), np.sqrt(pvar)
+            v_out, xy_out = both[1:].view(np.float64).reshape(-1, 2), xy.view(np.float64).reshape(-1, 2)
+            add_v, add_xy = self._drift.add(times, xy_out, v_out)
+            sigma_net = np.sqrt(variance)
+            return StreamOutput(times, v_out, xy_out, last, np.sqrt(variance + add_v), np.sqrt(pvar + add_xy),
+                                sigma_net)
         return StreamOutput(times, both[1:].view(np.float64).reshape(-1, 2), xy.view(np.float64).reshape(-1, 2), last,
                             sigma_v, sigma_xy)
 
@@ -805,7 +814,8 @@ def concat_outputs(parts: list[StreamOutput]) -> StreamOutput:
     return StreamOutput(np.concatenate([p.time_s for p in parts]), np.concatenate([p.v_m_s for p in parts]),
                         np.concatenate([p.xy_m for p in parts]), np.concatenate([p.window_last for p in parts]),
                         np.concatenate([p.sigma_v_m_s for p in parts]) if sigma else None,
-                        np.concatenate([p.sigma_xy_m for p in parts]) if sigma else None)
+                        np.concatenate([p.sigma_xy_m for p in parts]) if sigma else None,
+                        np.concatenate([p.sigma_v_net_m_s for p in parts]) if sigma else None)
 
 
 def _world_covariance(log_var: np.ndarray, turn: np.ndarray | None) -> np.ndarray:

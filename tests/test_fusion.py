@@ -201,7 +201,10 @@ def test_stream_fuse_is_the_whole_log_forward_filter_of_its_rows(tmp_path):
     from ronin_cli.core.fusion import FusionConfig
     from ronin_cli.io.fixes import read_fixes
 
-    sigma_v = a[:, 5:7] if a.shape[1] > 5 else None
+    from ronin_cli.core.uncertainty import heading_variances
+
+    # the filter takes the network's own sigmas: the written ones less the heading's drift
+    sigma_v = np.sqrt(np.maximum(a[:, 5:7] ** 2 - heading_variances(a[:, 0], a[:, 1:3], a[:, 3:5])[0], 0.0))
     whole = fuse(a[:, 0], a[:, 1:3], a[:, 3:5], read_fixes(str(waypoints), str(waypoints)), sigma_v,
                  FusionConfig(correlation_s=2.0), smooth=False)
     assert np.abs(b[:, 1:3] - whole.xy_m).max() < 1e-4            # the CSV's six decimals

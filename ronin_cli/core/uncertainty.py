@@ -7,10 +7,15 @@ variance s^2 correlated over ``tau`` seconds adds about ``s^2 tau dt`` to the po
 ``sum s_k^2 tau dt_k``, not with the sum of ``s^2 dt^2`` a white error would give (which, at 100 Hz,
 would understate it a hundredfold). Whether this holds is measured, not assumed: ``ronin evaluate``
 reports the position NEES (mean of e^T P^-1 e, ideal 2 for 2-D) against the ground truth.
+
+The walking direction has an error of its own that no velocity covariance in the model's frame
+holds: the phone orientation drifts, and the first metres' direction is itself uncertain. It turns
+the whole path: ``heading_variances`` adds its share to the velocity and position variances.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,6 +31,64 @@ def turned_variances(log_var: np.ndarray, cos: np.ndarray | None, sin: np.ndarra
     if cos is None or sin is None:
         return a, b, np.zeros_like(a)
     return cos * cos * a + sin * sin * b, sin * sin * a + cos * cos * b, cos * sin * (a - b)
+
+
+# The walking direction's own error, which a velocity covariance in the model's frame does not see:
+# the phone orientation's drift and the error of the first metres' direction (what `ronin evaluate`
+# aligns on). Measured on 20 OxIOD training walks with the shipped ResNet (the direction of 5-s
+# displacements against the ground truth's after the first-5 m alignment; robust sd 5.8 deg in the
+# first 40 s, 8.9, 12.6 and 15.8 deg in the next 40-s spans): sd^2 = (5 deg)^2 + 5e-4 rad^2/s * t.
+HEADING_SIGMA0_RAD = math.radians(5.0)
+HEADING_WALK_RAD2_PER_S = 5e-4
+
+
+def heading_variances(time_s: np.ndarray, xy_m: np.ndarray, v_m_s: np.ndarray,
+                      sigma0_rad: float = HEADING_SIGMA0_RAD, walk_rad2_per_s: float = HEADING_WALK_RAD2_PER_S
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """(N, 2) variances, (m/s)^2 and m^2, that a heading error adds to the x and y of the (N,)
+    / (N, 2) trajectory's velocities and positions: an error of ``sigma0_rad`` at the start plus a
+    random walk of ``walk_rad2_per_s`` (``HeadingDrift`` carries the same sums through a stream).
+
+    A turn ``d`` of the path moves its velocity by ``d J v`` and its position by ``d J (p - p0)``
+    (``J``: a quarter turn). For the random walk ``W`` the position error is
+    ``int_0^t W(s) J v(s) ds = int_0^t dW(r) (S(t) - S(r))`` with ``S = J (p - p0)``, whose variance
+    is ``q (t S^2 - 2 S A1 + A2)``, ``A1 = int S``, ``A2 = int S^2`` (per axis)."""
+    drift = HeadingDrift(sigma0_rad, walk_rad2_per_s)
+    return drift.add(time_s, xy_m, v_m_s)
+
+
+class HeadingDrift:
+    """``heading_variances`` frame block by frame block: the start, ``A1`` and ``A2`` carried."""
+
+    def __init__(self, sigma0_rad: float = HEADING_SIGMA0_RAD, walk_rad2_per_s: float = HEADING_WALK_RAD2_PER_S):
+        self.sigma0_rad, self.walk = sigma0_rad, walk_rad2_per_s
+        self._t0: float | None = None
+        self._p0 = np.zeros(2)
+        self._t_last = 0.0
+        self._a1 = np.zeros(2)
+        self._a2 = np.zeros(2)
+
+    def add(self, time_s: np.ndarray, xy_m: np.ndarray, v_m_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The next (K,) frames' added velocity and position variances, (K, 2) each."""
+        n = time_s.shape[0]
+        if n == 0:
+            return np.zeros((0, 2)), np.zeros((0, 2))
+        if self._t0 is None:
+            self._t0, self._p0, self._t_last = float(time_s[0]), xy_m[0].copy(), float(time_s[0])
+        t = time_s - self._t0
+        d = xy_m - self._p0
+        s = np.empty((n, 2))
+        s[:, 0], s[:, 1] = -d[:, 1], d[:, 0]
+        dt = np.empty(n)
+        dt[0] = time_s[0] - self._t_last
+        np.subtract(time_s[1:], time_s[:-1], out=dt[1:])
+        a1 = np.cumsum(np.concatenate([self._a1[None], s * dt[:, None]]), axis=0)[1:]
+        a2 = np.cumsum(np.concatenate([self._a2[None], s * s * dt[:, None]]), axis=0)[1:]
+        self._a1, self._a2, self._t_last = a1[-1], a2[-1], float(time_s[-1])
+        q, s0 = self.walk, self.sigma0_rad ** 2
+        position = s0 * s * s + q * (t[:, None] * s * s - 2.0 * s * a1 + a2)
+        velocity = (s0 + q * t)[:, None] * (v_m_s[:, ::-1] ** 2)
+        return velocity, np.maximum(position, 0.0)
 
 
 def position_covariance(time_s: np.ndarray, velocity_cov: np.ndarray, correlation_s: float) -> np.ndarray:
