@@ -66,19 +66,26 @@ def test_an_outlying_fix_is_rejected(drifting):
     assert _rms(fused.xy_m, gt) < 5.0
 
 
-def test_predict_fuse_with_a_waypoint_csv(tmp_path):
+def _walk_with_waypoints(tmp_path, duration_s: float, t_offset_s: float, every: int):
+    """A simulated walk written as a ronin CSV on a clock starting at ``t_offset_s``, and a waypoint
+    CSV of its truth every ``every`` frames (1 m sigma): (seq, times, log path, waypoint path, idx)."""
     from ronin_cli.io.ronin_csv import write_imu_csv
     from ronin_cli.simulate import SimConfig, simulate_walk
 
-    seq = simulate_walk(SimConfig(duration_s=240.0, rate_hz=100.0, seed=5))
-    t = seq.time_s + 1000.0
+    seq = simulate_walk(SimConfig(duration_s=duration_s, rate_hz=100.0, seed=5))
+    t = seq.time_s + t_offset_s
     log = tmp_path / "walk.csv"
     write_imu_csv(str(log), t, seq.gyro_rad_s, seq.acc_m_s2, seq.game_rv_wxyz)
-    idx = np.arange(0, t.shape[0], 3000)
-    gt = seq.body_pos_m[:, :2]
+    idx = np.arange(0, t.shape[0], every)
     waypoints = tmp_path / "waypoints.csv"
-    rows = np.column_stack([t[idx], gt[idx], np.full(idx.shape[0], 1.0)])
-    np.savetxt(waypoints, rows, delimiter=",", header="time_s,x_m,y_m,sigma_m", comments="", fmt="%.4f")
+    rows = np.column_stack([t[idx], seq.body_pos_m[idx, :2], np.full(idx.shape[0], 1.0)])
+    np.savetxt(waypoints, rows, delimiter=",", header="time_s,x_m,y_m,sigma_m", comments="", fmt="%.6f")
+    return seq, t, log, waypoints, idx
+
+
+def test_predict_fuse_with_a_waypoint_csv(tmp_path):
+    seq, t, log, waypoints, idx = _walk_with_waypoints(tmp_path, 240.0, 1000.0, 3000)
+    gt = seq.body_pos_m[:, :2]
     plain, fused = tmp_path / "plain.csv", tmp_path / "fused.csv"
     runner = CliRunner()
     a = runner.invoke(cli, ["predict", str(log), "-o", str(plain), "--no-heading", "-q"])
@@ -179,17 +186,7 @@ def test_the_streaming_filter_waits_for_the_fixes_that_set_its_turn():
 
 
 def test_stream_fuse_is_the_whole_log_forward_filter_of_its_rows(tmp_path):
-    from ronin_cli.io.ronin_csv import write_imu_csv
-    from ronin_cli.simulate import SimConfig, simulate_walk
-
-    seq = simulate_walk(SimConfig(duration_s=90.0, rate_hz=100.0, seed=5))
-    t = seq.time_s + 50.0
-    log = tmp_path / "walk.csv"
-    write_imu_csv(str(log), t, seq.gyro_rad_s, seq.acc_m_s2, seq.game_rv_wxyz)
-    idx = np.arange(0, t.shape[0], 1500)
-    waypoints = tmp_path / "waypoints.csv"
-    rows = np.column_stack([t[idx], seq.body_pos_m[idx, :2], np.full(idx.shape[0], 1.0)])
-    np.savetxt(waypoints, rows, delimiter=",", header="time_s,x_m,y_m,sigma_m", comments="", fmt="%.6f")
+    seq, t, log, waypoints, idx = _walk_with_waypoints(tmp_path, 90.0, 50.0, 1500)
     runner = CliRunner()
     plain = runner.invoke(cli, ["stream", str(log), "--every-frame"])
     fused = runner.invoke(cli, ["stream", str(log), "--every-frame", "--fuse", str(waypoints)])
@@ -199,9 +196,8 @@ def test_stream_fuse_is_the_whole_log_forward_filter_of_its_rows(tmp_path):
     b = np.loadtxt(fused.stdout.splitlines()[1:], delimiter=",")
     assert fused.stdout.splitlines()[0].endswith("sigma_x_m,sigma_y_m") and a.shape[0] == b.shape[0]
     from ronin_cli.core.fusion import FusionConfig
-    from ronin_cli.io.fixes import read_fixes
-
     from ronin_cli.core.uncertainty import heading_variances
+    from ronin_cli.io.fixes import read_fixes
 
     # the filter takes the network's own sigmas: the written ones less the heading's drift
     sigma_v = np.sqrt(np.maximum(a[:, 5:7] ** 2 - heading_variances(a[:, 0], a[:, 1:3], a[:, 3:5])[0], 0.0))
