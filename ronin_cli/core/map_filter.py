@@ -46,8 +46,9 @@ class Start:
 class MapFilterConfig:
     particles: int = 1000
     step_s: float = 0.5                      # filter step
-    # The noise and likelihoods below: the least waypoint error on 39 Indoor Location traces of two
-    # floors (site1_F1, site2_F1; benchmarks/floorplan_check.py), scored on the other floors.
+    # The heading walk, start scale, velocity sigma and room likelihood: the least waypoint error on
+    # 39 Indoor Location traces of two floors (site1_F1, site2_F1; benchmarks/floorplan_check.py) in a
+    # grid of 36, scored on the other floors; the scale's walk was set with them, not searched.
     heading_walk_rad2_per_s: float = 4e-3    # theta's random walk
     scale_sigma0: float = 0.02               # log s at the start: a free scale shrinks the path (short
     scale_walk_per_s: float = 1e-5           # steps meet fewer walls), so it stays near the network's
@@ -93,14 +94,13 @@ def _initial_direction(time_s: np.ndarray, xy_m: np.ndarray, travel_m: float) ->
 
 def _blocking(grid: OccupancyGrid, a: np.ndarray, b: np.ndarray, config: MapFilterConfig) -> np.ndarray:
     """(P,) the likelihood of each step ``a`` -> ``b`` (P, 2) on the plan: the worst cell on it."""
+    table = np.ones(4)   # by cell: FREE, ROOM, OUTSIDE, WALL
+    table[ROOM], table[OUTSIDE], table[WALL] = config.room_likelihood, config.outside_likelihood, config.wall_likelihood
     length = np.hypot(*(b - a).T)
     n = max(int(np.ceil(float(length.max(initial=0.0)) / grid.cell_m)), 1)
     like = np.ones(a.shape[0])
     for f in np.arange(1, n + 1) / n:
-        cells = grid.lookup(a + f * (b - a))
-        like = np.minimum(like, np.where(cells == ROOM, config.room_likelihood,
-                                         np.where(cells == OUTSIDE, config.outside_likelihood,
-                                                  np.where(cells == WALL, config.wall_likelihood, 1.0))))
+        np.minimum(like, table[grid.lookup(a + f * (b - a))], out=like)
     return like
 
 
