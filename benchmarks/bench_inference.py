@@ -1,7 +1,7 @@
 """Per-window inference of every shipped model and precision, against PyTorch eager, same run.
 
     python benchmarks/bench_inference.py [--models resnet,resnet_int8,...] [--out runs/bench_inference.json]
-    python benchmarks/bench_inference.py --streaming-only [--fuse-every 30]
+    python benchmarks/bench_inference.py --streaming-only [--fuse-every 30] [--no-sigmas]
 
 For each model: file size; throughput (windows/s, batch 512, onnxruntime on all cores); batch-1
 latency (median and p99 over --latency-runs calls, one thread); the same architecture in
@@ -118,7 +118,7 @@ def _sgemm_gflops(threads: int) -> float:
 
 
 def _streaming_ms(name: str, seconds: float = 120.0, repeats: int = 5,
-                  fuse_every_s: float | None = None) -> tuple[float, float, float] | None:
+                  fuse_every_s: float | None = None, sigmas: bool = True) -> tuple[float, float, float] | None:
     """StreamingPredictor fed one sample at a time (one thread), ``repeats`` fresh streams of
     ``seconds``: the median and p99 time, ms, from the arrival of a sample that completes a
     window to the return of what it makes final (resampling, rotation, the window's model call,
@@ -139,7 +139,7 @@ def _streaming_ms(name: str, seconds: float = 120.0, repeats: int = 5,
         return None
     emitting, per_velocity = [], []
     for repeat in range(repeats):
-        predictor = StreamingPredictor(name, orientation="device", threads=1)
+        predictor = StreamingPredictor(name, orientation="device", threads=1, sigmas=sigmas)
         seq = simulate_walk(SimConfig(duration_s=seconds, rate_hz=predictor.rate_hz, seed=2 + repeat))
         fusion = None
         if fuse_every_s:
@@ -173,6 +173,7 @@ def main() -> None:
     ap.add_argument("--out", default="runs/bench_inference.json")
     ap.add_argument("--streaming-only", action="store_true",
                     help="only the streaming figures (single-thread; fair beside a job on another core)")
+    ap.add_argument("--no-sigmas", action="store_true", help="streaming: without the sigmas (ronin stream --no-sigmas)")
     ap.add_argument("--fuse-every", type=float, default=None, metavar="S",
                     help="streaming: also run the forward filter with fixes every S seconds (ronin stream --fuse)")
     args = ap.parse_args()
@@ -181,7 +182,7 @@ def main() -> None:
         print("| model | stream latency ms (median / p99) | stream ms per velocity |\n| --- | ---: | ---: |")
         found = {}
         for name in args.models.split(","):
-            stream = _streaming_ms(name, fuse_every_s=args.fuse_every)
+            stream = _streaming_ms(name, fuse_every_s=args.fuse_every, sigmas=not args.no_sigmas)
             if stream:
                 found[name] = dict(zip(("stream_ms_median", "stream_ms_p99", "stream_ms_per_velocity"), stream))
                 print(f"| {name} | {stream[0]:.2f} / {stream[1]:.2f} | {stream[2]:.2f} |", flush=True)

@@ -92,7 +92,7 @@ def predict_csv_chunked(path: str, output: str, model: str | None, orientation: 
                                                    start_xy_m=start_xy_m, block_frames=chunk_rows,
                                                    direction_span_s=direction_span_s,
                                                    frame_sink=frames if heading_model else None)
-                    sigmas = predictor.info.covariance_name is not None
+                    sigmas = predictor.sigmas
                     handle.write(",".join(TRAJECTORY_COLUMNS + (["heading_rad"] if join else [])
                                           + (SIGMA_COLUMNS if sigmas else [])) + "\n")
                     if predictor.info.speed_floor > 0:

@@ -42,7 +42,7 @@ def _lines(handle: IO[str], follow: bool, idle_timeout_s: float | None):
 def run_stream(source: str, model: str | None, orientation: str | None, stride: int | None, follow: bool,
                idle_timeout_s: float | None, every_frame: bool, start_xy_m: tuple[float, float],
                out: IO[str] | None = None, direction_span_s: float | None = None,
-               release_windows: int | None = None, fixes=None) -> int:
+               release_windows: int | None = None, fixes=None, sigmas: bool = True) -> int:
     """Stream ``source`` (a path, or '-' for stdin); returns the number of rows written. With
     ``fixes`` (``core.fusion.Fixes``) the rows are corrected by the forward filter
     (``core.fusion.StreamingFusion``), in the fixes' frame, with its position sigmas."""
@@ -63,7 +63,8 @@ def run_stream(source: str, model: str | None, orientation: str | None, stride: 
         has_quat = "qw" in used
         index = [columns.index(c) for c in used]
         predictor = StreamingPredictor(model, orientation=mode, stride=stride, start_xy_m=start_xy_m,
-                                       direction_span_s=direction_span_s, release_windows=release_windows)
+                                       direction_span_s=direction_span_s, release_windows=release_windows,
+                                       sigmas=sigmas)
         if predictor.info.speed_floor > 0:
             sys.stderr.write(f"note: the model records a speed floor ({predictor.info.speed_floor:g}); a stream "
                              "does not apply it (it needs the steps around each frame)\n")
@@ -72,7 +73,7 @@ def run_stream(source: str, model: str | None, orientation: str | None, stride: 
             from ronin_cli.core.fusion import FusionConfig, StreamingFusion
 
             fusion = StreamingFusion(fixes, FusionConfig(correlation_s=predictor.window / predictor.rate_hz))
-        sigmas = predictor.info.covariance_name is not None or fusion is not None
+        sigmas = predictor.sigmas or fusion is not None
         out.write(",".join(TRAJECTORY_COLUMNS + (SIGMA_COLUMNS if sigmas else [])) + "\n")
         out.flush()
         rows = 0

@@ -177,14 +177,21 @@ class StreamingPredictor:
     1 without it. The frames and their bits are the same whatever it is. ``frame_sink``: called
     with each new run of frames on the model's clock, ((K,) times s, (K, 6) device-frame gyro and
     acceleration, (K, 4) the orientation used), before they are rotated (the body heading of
-    ``streaming_heading`` takes them so); ``batch_windows``: the most windows one model call runs.
+    ``streaming_heading`` takes them so); ``batch_windows``: the most windows one model call runs;
+    ``sigmas``: carry a covariance model's sigmas (False: leave them out, a little less work per
+    velocity).
     """
+
+    @property
+    def sigmas(self) -> bool:
+        """Whether the output carries the sigmas (a model with a covariance output, not turned off)."""
+        return self._cov
 
     def __init__(self, model: str | None = None, orientation: str = "device", stride: int | None = None,
                  threads: int | None = 1, start_xy_m: tuple[float, float] = (0.0, 0.0), block_frames: int = 0,
                  direction_span_s: float | None = None, release_windows: int | None = None,
                  frame_sink: Callable[[np.ndarray, np.ndarray, np.ndarray], None] | None = None,
-                 batch_windows: int = 256, _outputs: str = Task.VELOCITY):
+                 batch_windows: int = 256, sigmas: bool = True, _outputs: str = Task.VELOCITY):
         from ronin_cli.inference.model import load_model
         from ronin_cli.shipped import DEFAULT_MODEL, resolve_model
 
@@ -215,7 +222,7 @@ class StreamingPredictor:
         self._heading = info.frame in HEADING_FRAMES
         self._window_mean = info.output_timing == OutputTiming.WINDOW_MEAN
         # a covariance output: each window's (xx + i yy, xy) world covariance rides with its velocity
-        self._cov = info.covariance_name is not None and self._window_mean and not self._raw_outputs
+        self._cov = info.covariance_name is not None and self._window_mean and not self._raw_outputs and sigmas
         self._correlation_s = info.window / info.sample_rate_hz   # core.uncertainty's correlation time
         self._pvar = np.zeros(2)                                  # position variance so far, m^2
         self._drift = HeadingDrift()                              # the walking direction's own

@@ -185,3 +185,40 @@ def test_stream_and_chunked_give_the_sigmas_predict_gives(tmp_path, sim_files, s
     rows = np.loadtxt(out, delimiter=",", skiprows=1)
     assert np.abs(rows[:, 5:7] - traj.sigma_v_m_s).max() <= 2e-6
     assert np.abs(rows[:, 7:9] - traj.sigma_xy_m).max() <= 2e-6
+
+
+def test_stream_without_sigmas_writes_the_same_rows_less_their_columns(sim_files):
+    from click.testing import CliRunner
+
+    from ronin_cli.cli import cli
+
+    runner = CliRunner()
+    with_sigmas = runner.invoke(cli, ["stream", sim_files["csv"], "--orientation", "device"])
+    without = runner.invoke(cli, ["stream", sim_files["csv"], "--orientation", "device", "--no-sigmas"])
+    assert with_sigmas.exit_code == 0 and without.exit_code == 0, with_sigmas.output + without.output
+    a, b = with_sigmas.stdout.splitlines(), without.stdout.splitlines()
+    assert a[0].endswith("sigma_x_m,sigma_y_m") and b[0] == "time_s,x_m,y_m,vx_m_s,vy_m_s"
+    assert len(a) == len(b) and all(x.split(",")[:5] == y.split(",") for x, y in zip(a[1:], b[1:]))
+
+
+def test_the_heading_drift_streams_as_it_sums_whole():
+    from ronin_cli.core.uncertainty import HeadingDrift, heading_variances
+
+    rng = np.random.default_rng(4)
+    t = np.arange(0.0, 120.0, 0.01)
+    v = np.stack([np.cos(t / 15), np.sin(t / 25)], 1) + rng.normal(0, 0.1, (t.shape[0], 2))
+    xy = np.cumsum(v * 0.01, axis=0)
+    whole_v, whole_xy = heading_variances(t, xy, v)
+    drift, parts, i = HeadingDrift(), [], 0
+    for k in rng.integers(1, 700, 100):
+        parts.append(drift.add(t[i:i + k], xy[i:i + k], v[i:i + k]))
+        i += k
+    parts.append(drift.add(t[i:], xy[i:], v[i:]))
+    assert np.allclose(np.concatenate([p[0] for p in parts]), whole_v, rtol=1e-12, atol=0)
+    assert np.allclose(np.concatenate([p[1] for p in parts]), whole_xy, rtol=1e-9, atol=1e-12)
+    # a straight walk at 1 m/s: the random walk's share grows as q t^3 / 3 sideways, none along it
+    line_t = np.arange(0.0, 100.0, 0.01)
+    line = np.stack([line_t, np.zeros_like(line_t)], 1)
+    _, pos = heading_variances(line_t, line, np.tile([1.0, 0.0], (line_t.shape[0], 1)), sigma0_rad=0.0,
+                               walk_rad2_per_s=1e-3)
+    assert pos[-1, 0] == pytest.approx(0.0, abs=1e-9) and pos[-1, 1] == pytest.approx(1e-3 * 100.0 ** 3 / 3, rel=1e-3)

@@ -31,8 +31,10 @@ from ronin_cli.cli.options import parse_start
 @click.option("--fuse", "fuse_files", multiple=True, type=click.Path(exists=True, dir_okay=False), metavar="FILE",
               help="Correct with fixes (repeatable): a CSV time_s,x_m,y_m,sigma_m on the stream's clock or a "
                    "ground truth; a forward filter, positions in their frame (docs/uncertainty.md).")
+@click.option("--sigmas/--no-sigmas", default=True,
+              help="Write a covariance model's sigma columns (default); --no-sigmas saves a little per row.")
 def stream(source, model, orientation, stride, follow, idle_timeout, every_frame, start, direction_span_s,
-           release_windows, fuse_files):
+           release_windows, fuse_files, sigmas):
     """Trajectory of a live IMU stream: ronin CSV lines in, positions out as they are final.
 
     \b
@@ -48,5 +50,5 @@ def stream(source, model, orientation, stride, follow, idle_timeout, every_frame
 
     fixes = read_stream_fixes(fuse_files) if fuse_files else None
     run_stream(source, model, orientation, stride, follow, idle_timeout, every_frame, parse_start(start),
-               direction_span_s=direction_span_s, release_windows=release_windows, fixes=fixes)
+               direction_span_s=direction_span_s, release_windows=release_windows, fixes=fixes, sigmas=sigmas)
 
