@@ -207,3 +207,18 @@ def test_stream_fuse_is_the_whole_log_forward_filter_of_its_rows(tmp_path):
     truth = np.stack([np.interp(b[:, 0], t, seq.body_pos_m[:, c]) for c in range(2)], 1)
     rot, shift = fit_rigid_2d(a[:, 1:3], truth)
     assert _rms(b[:, 1:3], truth) < _rms(a[:, 1:3] @ rot.T + shift, truth)
+
+
+def test_the_streaming_filter_starts_from_the_fixes_so_far_after_its_longest_wait():
+    from ronin_cli.core.fusion import StreamingFusion
+
+    t = np.arange(0.0, 400.0, 0.1)
+    xy = np.stack([0.05 * t, np.zeros_like(t)], 1)          # 0.05 m/s: the fixes never span 10 m soon
+    v = np.tile([0.05, 0.0], (t.shape[0], 1))
+    fixes = Fixes(np.array([5.0, 60.0, 300.0]), np.array([[0.0, 0.25], [0.0, 3.0], [0.0, 15.0]]), np.full(3, 0.2))
+    fusion = StreamingFusion(fixes, max_wait_s=120.0)
+    before = fusion.push(t[:1200], xy[:1200], v[:1200], np.ones(1200, bool))
+    assert before[0].shape[0] == 0 and not fusion.started          # 115 s after the first fix: still waiting
+    after = fusion.push(t[1200:1300], xy[1200:1300], v[1200:1300], np.ones(100, bool))
+    assert fusion.started and after[0].shape[0] == 1299             # started from the two fixes it has
+    assert np.abs(after[1][600] - [0.0, 3.0]).max() < 1.0           # turned north onto them

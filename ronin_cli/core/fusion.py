@@ -202,10 +202,13 @@ class StreamingFusion:
 
     The fixes are known from the start (a file on the stream's clock). The initial turn needs the
     trajectory up to the first fix ``init_travel_m`` (10 m) from the first, so frames are held until
-    the stream reaches it; after that a frame waits at most one filter step (0.1 s). The newest
-    frame is always held: at the stream's end it may fall to a last, shorter step."""
+    the stream reaches it, or until ``max_wait_s`` after the first fix, when the fixes so far set it
+    (then the rows differ from the whole-log filter's, which would have waited for that fix); after
+    that a frame waits at most one filter step (0.1 s). The newest frame is always held: at the
+    stream's end it may fall to a last, shorter step."""
 
-    def __init__(self, fixes: Fixes, config: FusionConfig = FusionConfig()):
+    def __init__(self, fixes: Fixes, config: FusionConfig = FusionConfig(), max_wait_s: float = 120.0):
+        self.max_wait_s = max_wait_s             # after the first fix, the longest rows wait for the start
         order = np.argsort(fixes.time_s, kind="stable")
         self.fixes = Fixes(fixes.time_s[order], fixes.xy_m[order], fixes.sigma_m[order], fixes.source)
         self.config = config
@@ -274,6 +277,12 @@ class StreamingFusion:
         first = int(np.argmax(inside))
         f_t, f_xy = f.time_s[inside], f.xy_m[inside]
         far = np.nonzero(np.linalg.norm(f_xy - f_xy[0], axis=1) >= self.config.init_travel_m)[0]
+        if not final and latest - f_t[0] >= self.max_wait_s and (far.size == 0 or f_t[far[0]] > latest):
+            # the fixes so far never span the distance: start from them rather than hold every row
+            keep = f_t <= latest
+            f_t, f_xy = f_t[keep], f_xy[keep]
+            far = np.nonzero(np.linalg.norm(f_xy - f_xy[0], axis=1) >= self.config.init_travel_m)[0]
+            final = True
         if far.size == 0 and not final:
             return False
         last = int(far[0]) if far.size else f_t.shape[0] - 1
