@@ -74,7 +74,13 @@ def test_crossval_trains_each_fold_without_its_held_out_walks_and_resumes(tmp_pa
     again = run_crossval(str(config), (), 3, train_fold, evaluate_fold, log=lambda _m: None)
     assert len(trained) == 3 and again["summary"] == summary          # every fold was done: nothing trains
     lines = compare(results, json.loads(json.dumps(again)))
-    assert "+0.000" in lines[-1] and "not shown better" in lines[-1]
+    paired = next(line for line in lines if line.startswith("  all: fold-paired ATE"))
+    assert "+0.000" in paired and "no difference shown" in paired and "(3 folds)" in paired
+    worse = json.loads(json.dumps(again))
+    worse["summary"]["model"]["all"]["fold_ate_m"] = [x + 0.5 + 0.01 * k for k, x in
+                                                     enumerate(worse["summary"]["model"]["all"]["fold_ate_m"])]
+    assert "worse by more than its standard error" in next(
+        line for line in compare(results, worse) if line.startswith("  all: fold-paired ATE"))
 
 
 def test_sparse_position_walks_are_folded_by_floor_and_scored_on_their_own(tmp_path):

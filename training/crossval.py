@@ -262,11 +262,19 @@ def compare(a: dict, b: dict, method_a: str | None = None, method_b: str | None 
         if sa["ate_m"].get("n") and sb["ate_m"].get("n"):
             out.append(f"  {category:<16} ATE {sb['ate_m']['mean'] - sa['ate_m']['mean']:+.3f}  "
                        f"RTE {sb['rte_m']['mean'] - sa['rte_m']['mean']:+.3f}")
-    da = np.asarray(b["summary"][mb]["all"]["fold_ate_m"]) - np.asarray(a["summary"][ma]["all"]["fold_ate_m"])
-    # (the dense dataset's folds; a sparse-position dataset's are in "all sparse-position walks")
-    se = float(np.std(da, ddof=1) / math.sqrt(da.size)) if da.size > 1 else float("nan")
-    verdict = "B is better by more than its standard error" if da.mean() < -se else "not shown better"
-    out.append(f"  fold-paired ATE difference {da.mean():+.3f} m, standard error {se:.3f} m: {verdict}")
+    for label in ALL.values():   # each dataset's fold means, paired fold by fold
+        if label not in a["summary"][ma] or label not in b["summary"][mb]:
+            continue
+        for key, name in (("fold_ate_m", "ATE"), ("fold_rte_m", "RTE")):
+            fa, fb = np.asarray(a["summary"][ma][label][key]), np.asarray(b["summary"][mb][label][key])
+            if fa.size != fb.size or fa.size == 0:
+                continue
+            da = fb - fa
+            se = float(np.std(da, ddof=1) / math.sqrt(da.size)) if da.size > 1 else float("nan")
+            verdict = ("B is better by more than its standard error" if da.mean() < -se else
+                       "B is worse by more than its standard error" if da.mean() > se else "no difference shown")
+            out.append(f"  {label}: fold-paired {name} difference {da.mean():+.3f} m, standard error {se:.3f} m "
+                       f"({da.size} folds): {verdict}")
     return out
 
 
