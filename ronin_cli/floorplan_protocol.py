@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from ronin_cli.core.map_filter import MapFilterConfig, Start, _initial_direction, inside_walls_fraction, map_filter
+from ronin_cli.core.map_filter import MapFilterConfig, Start, initial_direction, inside_walls_fraction, map_filter
 from ronin_cli.io.floorplan import OccupancyGrid
 
 
@@ -30,7 +30,7 @@ def start_from_waypoints(time_s: np.ndarray, xy_m: np.ndarray, travel_m: float,
     the bearing of the straight lines between them over their first ``travel_m`` metres."""
     dense_t = np.linspace(time_s[0], time_s[-1], max(int((time_s[-1] - time_s[0]) * 20), 2))
     path = np.stack([np.interp(dense_t, time_s, xy_m[:, c]) for c in range(2)], axis=1)
-    angle = _initial_direction(dense_t, path, travel_m)
+    angle = initial_direction(path, travel_m)
     return Start(xy_m=(float(xy_m[0, 0]), float(xy_m[0, 1])), sigma_m=sigma_m,
                  bearing_deg=90.0 - math.degrees(angle), bearing_sigma_deg=bearing_sigma_deg)
 
@@ -39,7 +39,7 @@ def dead_reckoned(time_s: np.ndarray, xy_m: np.ndarray, start: Start, travel_m: 
     """(N, 2) the trajectory turned so its first ``travel_m`` point along ``start``'s bearing and
     moved to begin at its position."""
     assert start.bearing_deg is not None
-    turn = math.radians(90.0 - start.bearing_deg) - _initial_direction(time_s, xy_m, travel_m)
+    turn = math.radians(90.0 - start.bearing_deg) - initial_direction(xy_m, travel_m)
     c, s = math.cos(turn), math.sin(turn)
     d = xy_m - xy_m[0]
     return np.asarray(start.xy_m) + np.stack([c * d[:, 0] - s * d[:, 1], s * d[:, 0] + c * d[:, 1]], axis=1)

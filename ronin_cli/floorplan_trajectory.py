@@ -22,7 +22,7 @@ def constrain_trajectory(traj: Trajectory, plan_path: str, start_xy_m: tuple[flo
     metres with the particle cloud's position sigmas; and the plan's grid (for plots)."""
     grid = rasterise(read_floorplan(plan_path))
     start = Start(xy_m=start_xy_m, bearing_deg=bearing_deg)
-    network_sigma = traj.sigma_v_net_m_s if traj.sigma_v_net_m_s is not None else traj.sigma_v_m_s
+    network_sigma = traj.network_sigma_v_m_s
     filtered = map_filter(traj.time_s, traj.xy_m, traj.v_m_s, grid, start, network_sigma, config)
     notes = [f"kept on the floor plan {plan_path} by a particle filter ({config.particles} particles) from "
              f"({start_xy_m[0]:g}, {start_xy_m[1]:g}) m"

@@ -23,7 +23,7 @@ def fuse_trajectory(traj: Trajectory, sources: tuple[str, ...] | list[str], log_
                   np.concatenate([p.sigma_m for p in parts])[order], ", ".join(p.source for p in parts))
     base = config or FusionConfig()
     config = replace(base, correlation_s=traj.window_s or base.correlation_s)
-    network_sigma = traj.sigma_v_net_m_s if traj.sigma_v_net_m_s is not None else traj.sigma_v_m_s
+    network_sigma = traj.network_sigma_v_m_s
     fused = fuse(traj.time_s, traj.xy_m, traj.v_m_s, fixes, network_sigma, config)
     note = (f"fused with {fused.used} fixes ({fixes.source}; {fused.rejected} rejected as outliers) by a filter "
             f"and smoother: positions in the fixes' frame; speed scale {np.median(fused.speed_scale):.2f} (median)")

@@ -42,7 +42,7 @@ def outage_rows(path: str, config, label: str, every_s: list[float], sigma_m: fl
     t = traj.time_s[inside]
     truth = np.stack([np.interp(t, gt_t, gt.pos_m[:, c]) for c in range(2)], axis=1)
     xy, v = traj.xy_m[inside], traj.v_m_s[inside]
-    network_sigma = traj.sigma_v_net_m_s if traj.sigma_v_net_m_s is not None else traj.sigma_v_m_s
+    network_sigma = traj.network_sigma_v_m_s
     sigma_v = network_sigma[inside] if network_sigma is not None else None
     rot, shift = fit_rigid_2d(xy, truth)
     unfused_full = float(np.sqrt(np.mean(np.sum((xy @ rot.T + shift - truth) ** 2, axis=1))))
@@ -116,8 +116,7 @@ def alternate_fix_rows(path: str, config, label: str, sigma_m: float = 1.0,
     base = fusion or FusionConfig()
     fusion_config = replace(base, correlation_s=traj.window_s or base.correlation_s)
     fixes = Fixes(t[used], xy_gt[used], np.full(used.shape[0], sigma_m))
-    network_sigma = traj.sigma_v_net_m_s if traj.sigma_v_net_m_s is not None else traj.sigma_v_m_s
-    fused = fuse(traj.time_s, traj.xy_m, traj.v_m_s, fixes, network_sigma, fusion_config)
+    fused = fuse(traj.time_s, traj.xy_m, traj.v_m_s, fixes, traj.network_sigma_v_m_s, fusion_config)
 
     def at(times, xy):
         return np.stack([np.interp(times, traj.time_s, xy[:, c]) for c in range(2)], axis=1)

@@ -164,8 +164,7 @@ def _fused(fusion, result):
     elif not len(result):
         return result
     else:
-        network_sigma = result.sigma_v_net_m_s if result.sigma_v_net_m_s is not None else result.sigma_v_m_s
-        rows = fusion.push(result.time_s, result.xy_m, result.v_m_s, result.window_last, network_sigma)
+        rows = fusion.push(result.time_s, result.xy_m, result.v_m_s, result.window_last, result.network_sigma_v_m_s)
     t, xy, v, flags, sigma_v, sigma_xy = rows
     return StreamOutput(t, v, xy, flags, sigma_v, sigma_xy)
 

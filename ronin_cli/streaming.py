@@ -72,6 +72,11 @@ class StreamOutput:
     sigma_xy_m: np.ndarray | None = None
     sigma_v_net_m_s: np.ndarray | None = None
 
+    @property
+    def network_sigma_v_m_s(self) -> np.ndarray | None:
+        """(K, 2) the network's own velocity sigmas, m/s (the written ones where it has no others), or None."""
+        return self.sigma_v_net_m_s if self.sigma_v_net_m_s is not None else self.sigma_v_m_s
+
     def __len__(self) -> int:
         return int(self.time_s.shape[0])
 

@@ -82,8 +82,8 @@ class MapFiltered:
     inside_walls_fraction: float
 
 
-def _initial_direction(time_s: np.ndarray, xy_m: np.ndarray, travel_m: float) -> float:
-    """The direction (rad, counter-clockwise from +x) of the trajectory's first ``travel_m`` of
+def initial_direction(xy_m: np.ndarray, travel_m: float) -> float:
+    """The direction (rad, counter-clockwise from +x) of the path ``xy_m``'s (N, 2) first ``travel_m`` of
     displacement from its start (its whole extent when it never gets that far)."""
     dist = np.hypot(*(xy_m - xy_m[0]).T)
     far = np.nonzero(dist >= travel_m)[0]
@@ -122,7 +122,7 @@ def map_filter(time_s: np.ndarray, xy_m: np.ndarray, v_m_s: np.ndarray, grid: Oc
                else np.full((n, 2), config.velocity_sigma_m_s))
     var_v = np.stack([np.interp(steps, time_s, sigma_v[:, c] ** 2) for c in range(2)], axis=1)
 
-    walk_dir = _initial_direction(time_s, xy_m, config.start_travel_m)
+    walk_dir = initial_direction(xy_m, config.start_travel_m)
     if start.bearing_deg is None:
         theta = rng.uniform(-math.pi, math.pi, count)
     else:
