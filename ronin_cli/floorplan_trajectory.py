@@ -9,8 +9,9 @@ from dataclasses import replace
 import numpy as np
 
 from ronin_cli.core.map_filter import MapFilterConfig, Start, inside_walls_fraction, map_filter
+from ronin_cli.errors import DataError
 from ronin_cli.floorplan_protocol import dead_reckoned
-from ronin_cli.io.floorplan import OccupancyGrid, rasterise, read_floorplan
+from ronin_cli.io.floorplan import OUTSIDE, WALL, OccupancyGrid, rasterise, read_floorplan
 from ronin_cli.predict import Trajectory
 
 
@@ -21,6 +22,12 @@ def constrain_trajectory(traj: Trajectory, plan_path: str, start_xy_m: tuple[flo
     its first metres along ``bearing_deg`` (clockwise from the plan's north; None: unknown), in plan
     metres with the particle cloud's position sigmas; and the plan's grid (for plots)."""
     grid = rasterise(read_floorplan(plan_path))
+    where = int(grid.lookup(np.asarray([start_xy_m], dtype=np.float64))[0])
+    if where in (OUTSIDE, WALL):
+        place = "outside the floor" if where == OUTSIDE else "on a wall"
+        raise DataError(f"the start ({start_xy_m[0]:g}, {start_xy_m[1]:g}) m is {place} of the plan", path=plan_path,
+                        hint="--start is in the plan's metres, east and north of its south-west corner "
+                             "(docs/floorplans.md)")
     start = Start(xy_m=start_xy_m, bearing_deg=bearing_deg)
     network_sigma = traj.network_sigma_v_m_s
     filtered = map_filter(traj.time_s, traj.xy_m, traj.v_m_s, grid, start, network_sigma, config)

@@ -152,8 +152,11 @@ def test_predict_on_a_floor_plan(tmp_path, sim_files):
     bearing = math.degrees(math.atan2(first[1] - rows[0, 1], first[2] - rows[0, 2]))
     assert abs((bearing - 45.0 + 180.0) % 360.0 - 180.0) < 30.0
     assert plot.stat().st_size > 0
-    for args, hint in ((["--bearing", "10"], "--bearing"), (["--floorplan", plan, "--chunked"], "--floorplan"),
-                       (["--floorplan", str(tmp_path / "none.json")], "no such file")):
+    for args, hint in ((["--bearing", "10"], "--bearing"), (["--floorplan", plan, "--chunked", "--start", "3,4"],
+                                                          "--floorplan"),
+                       (["--floorplan", str(tmp_path / "none.json"), "--start", "3,4"], "no such file"),
+                       (["--floorplan", plan], "--start"),
+                       (["--floorplan", plan, "--start", "500,4"], "outside the floor")):
         bad = runner.invoke(cli, ["predict", sim_files["csv"], "-o", str(tmp_path / "b.csv"), *args])
         assert bad.exit_code != 0 and hint in bad.output, bad.output
 

@@ -30,7 +30,7 @@ from ronin_cli.errors import RoninError
                    "default: the suffix.")
 @click.option("--origin", default=None, metavar="LAT,LON[,HEADING_DEG]",
               help="Map outputs: the start on the Earth (deg), and the compass bearing of the first 5 m.")
-@click.option("--start", default="0,0", help="First position X,Y in metres (default 0,0).")
+@click.option("--start", default=None, help="First position X,Y in metres (default 0,0).")
 @click.option("--plot", "plot_path", type=click.Path(), default=None, help="Also draw the trajectory (PNG).")
 @click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors.")
 @click.option("--fuse", "fuse_sources", multiple=True, metavar="gps|FILE",
@@ -59,7 +59,10 @@ def predict(logs, output, output_format, origin, start, plot_path, quiet, fuse_s
         raise click.BadParameter("predict takes one --method", param_hint="--method")
     check_max_gap(max_gap_s)
     executor = make_executor(jobs, scheduler)
-    config = predict_configs(model, methods, orientation, stride, threads, parse_start(start),
+    if floorplan and start is None:
+        raise click.BadParameter("where the walk starts on the plan: give --start X,Y in the plan's metres",
+                                 param_hint="--start")
+    config = predict_configs(model, methods, orientation, stride, threads, parse_start(start or "0,0"),
                      heading_choice(heading_flag, heading_model), direction_span_s, speed_floor)[0]
     map_output = (output_format or output_kind(output)) in ("geojson", "gpx")
     if (len(logs) > 1 or chunked) and map_output:
