@@ -7,8 +7,8 @@ from dataclasses import replace
 
 import numpy as np
 
-from ronin_cli.core.fusion import Fixes, FusionConfig, fuse
-from ronin_cli.io.fixes import read_fixes
+from ronin_cli.core.fusion import FusionConfig, fuse
+from ronin_cli.io.fixes import read_all_fixes
 from ronin_cli.predict import Trajectory
 
 
@@ -17,10 +17,7 @@ def fuse_trajectory(traj: Trajectory, sources: tuple[str, ...] | list[str], log_
     """``traj`` corrected with the fixes of ``sources`` (``gps`` or files, all in one frame; see
     ``io.fixes.read_fixes``), in that frame, with the filter's position sigmas; and where its metres
     start on the Earth when every source is GPS, else None."""
-    parts = [read_fixes(source, log_path) for source in sources]
-    order = np.argsort(np.concatenate([p.time_s for p in parts]), kind="stable")
-    fixes = Fixes(np.concatenate([p.time_s for p in parts])[order], np.concatenate([p.xy_m for p in parts])[order],
-                  np.concatenate([p.sigma_m for p in parts])[order], ", ".join(p.source for p in parts))
+    fixes = read_all_fixes(sources, log_path)
     base = config or FusionConfig()
     config = replace(base, correlation_s=traj.window_s or base.correlation_s)
     network_sigma = traj.network_sigma_v_m_s
@@ -30,6 +27,5 @@ def fuse_trajectory(traj: Trajectory, sources: tuple[str, ...] | list[str], log_
     # without a learned covariance the filter assumed one velocity sigma: that is what is written
     sigma_v = (network_sigma if network_sigma is not None
                else np.full_like(traj.v_m_s, config.velocity_sigma_m_s))
-    origin = parts[0].origin_latlon if all(p.origin_latlon is not None for p in parts) else None
     return replace(traj, xy_m=fused.xy_m, v_m_s=fused.v_m_s, sigma_v_m_s=sigma_v, sigma_v_net_m_s=sigma_v,
-                   sigma_xy_m=fused.sigma_xy_m, notes=traj.notes + (note,)), origin
+                   sigma_xy_m=fused.sigma_xy_m, notes=traj.notes + (note,)), fixes.origin_latlon

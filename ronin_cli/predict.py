@@ -84,12 +84,12 @@ class Trajectory:
     # the network's own velocity sigmas, without the heading's drift: what a filter with a heading
     # state of its own (core.fusion, core.map_filter) takes
     sigma_v_net_m_s: np.ndarray | None = None
+    window_s: float | None = None        # the model's window (s): what its velocity is a mean over
 
     @property
     def network_sigma_v_m_s(self) -> np.ndarray | None:
         """(N, 2) the network's own velocity sigmas, m/s (the written ones where it has no others), or None."""
         return self.sigma_v_net_m_s if self.sigma_v_net_m_s is not None else self.sigma_v_m_s
-    window_s: float | None = None        # the model's window (s): what its velocity is a mean over
 
 
 def default_method() -> str:

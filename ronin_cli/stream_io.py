@@ -140,18 +140,6 @@ def run_stream(source: str, model: str | None, orientation: str | None, stride: 
             handle.close()
 
 
-def read_stream_fixes(paths) -> object:
-    """The fixes of the files ``paths`` (``io.fixes.read_fixes``: waypoint CSVs, ground truths), in
-    time order, as one ``core.fusion.Fixes``."""
-    from ronin_cli.core.fusion import Fixes
-    from ronin_cli.io.fixes import read_fixes
-
-    parts = [read_fixes(path, path) for path in paths]
-    order = np.argsort(np.concatenate([p.time_s for p in parts]), kind="stable")
-    return Fixes(np.concatenate([p.time_s for p in parts])[order], np.concatenate([p.xy_m for p in parts])[order],
-                 np.concatenate([p.sigma_m for p in parts])[order], ", ".join(p.source for p in parts))
-
-
 def _fused(fusion, result):
     """``result`` (a ``StreamOutput``) through the forward filter (``None``: the stream's end);
     without one, ``result`` itself."""

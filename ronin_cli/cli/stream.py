@@ -46,9 +46,10 @@ def stream(source, model, orientation, stride, follow, idle_timeout, every_frame
     walking-direction span (the shipped ResNet records 10 s) a row comes half the span (5 s)
     after its sample, since the offset is averaged over the seconds around it.
     """
-    from ronin_cli.stream_io import read_stream_fixes, run_stream
+    from ronin_cli.io.fixes import read_all_fixes
+    from ronin_cli.stream_io import run_stream
 
-    fixes = read_stream_fixes(fuse_files) if fuse_files else None
+    fixes = read_all_fixes(fuse_files, source) if fuse_files else None
     run_stream(source, model, orientation, stride, follow, idle_timeout, every_frame, parse_start(start),
                direction_span_s=direction_span_s, release_windows=release_windows, fixes=fixes, sigmas=sigmas)
 

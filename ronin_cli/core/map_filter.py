@@ -201,9 +201,9 @@ def _on_frames(time_s, xy_m, v_m_s, steps, at, mean_pos, sigma_pos, mean_theta, 
     xy = mean_pos[k] + mean_scale[k, None] * np.stack([c * d[:, 0] - s * d[:, 1], s * d[:, 0] + c * d[:, 1]], axis=1)
     v = mean_scale[k, None] * np.stack([c * v_m_s[:, 0] - s * v_m_s[:, 1], s * v_m_s[:, 0] + c * v_m_s[:, 1]], axis=1)
     sigma = np.stack([np.interp(time_s, steps, sigma_pos[:, c]) for c in range(2)], axis=1)
-    inside = float(np.mean(grid.lookup(xy) != 0))
     return MapFiltered(time_s=time_s, xy_m=xy, v_m_s=v, sigma_xy_m=sigma, heading_offset_rad=theta[k],
-                       speed_scale=mean_scale[k], blocked_fraction=blocked_fraction, inside_walls_fraction=inside)
+                       speed_scale=mean_scale[k], blocked_fraction=blocked_fraction,
+                       inside_walls_fraction=inside_walls_fraction(xy, grid))
 
 
 def inside_walls_fraction(xy_m: np.ndarray, grid: OccupancyGrid) -> float:

@@ -19,6 +19,16 @@ DEFAULT_SIGMA_M = 1.0   # a surveyed waypoint or a ground truth
 GPS_SIGMA_M = 5.0       # a GPS fix that does not say how good it is
 
 
+def read_all_fixes(sources, log_path: str) -> Fixes:
+    """The fixes of every one of ``sources`` (``read_fixes`` each, all in one frame) in time order,
+    as one ``Fixes``; on the Earth (``origin_latlon``) when every source is GPS."""
+    parts = [read_fixes(source, log_path) for source in sources]
+    order = np.argsort(np.concatenate([p.time_s for p in parts]), kind="stable")
+    origin = parts[0].origin_latlon if all(p.origin_latlon is not None for p in parts) else None
+    return Fixes(np.concatenate([p.time_s for p in parts])[order], np.concatenate([p.xy_m for p in parts])[order],
+                 np.concatenate([p.sigma_m for p in parts])[order], ", ".join(p.source for p in parts), origin)
+
+
 def read_fixes(source: str, log_path: str) -> Fixes:
     """The fixes ``source`` names: ``gps`` (the recording ``log_path``'s own location fixes) or a
     file (a waypoint CSV with ``sigma_m``, or any ground truth)."""
