@@ -74,6 +74,26 @@ def test_loss_is_zero_for_the_true_walk_in_any_map_yaw_and_learns_the_speed():
     assert part.dur_s.shape == (1,) and part.windows.shape[0] <= k
 
 
+def test_the_length_loss_keeps_the_speed_where_the_directions_scatter():
+    k = 60
+    weights = integration_weights(np.arange(0, 31.0, 0.01), np.linspace(0.5, 30.0, k),
+                                  np.array([1.0, 6.0, 11.0, 16.0, 21.0]))
+    east = (weights @ np.tile([1.2, 0.0], (k, 1))).astype(np.float32)
+    angles = np.radians([0.0, 60.0, -60.0, 0.0])                     # each interval's heading error
+    c, s = np.cos(angles), np.sin(angles)
+    scattered = np.stack([c * east[:, 0] - s * east[:, 1], s * east[:, 0] + c * east[:, 1]], axis=1)
+    trace = SparseTrace("t", np.zeros((k, 6, 10), np.float32), np.zeros(k, np.float32), weights,
+                        scattered.astype(np.float32), np.full(4, 5.0, np.float32))
+
+    def best_speed(kind):
+        speeds = np.linspace(0.6, 1.6, 101)
+        losses = [float(sparse_loss(_Constant([v, 0.0]), [trace], kind).detach()) for v in speeds]
+        return speeds[int(np.argmin(losses))]
+
+    assert best_speed("length") == pytest.approx(1.2, abs=0.011)
+    assert best_speed("displacement") < 1.05                     # 1.2 x the mean cosine, 0.75: too slow
+
+
 def test_a_trace_prepares_windows_weights_and_displacements(sim_files, tmp_path):
     walk = read_log(sim_files["hdf5_dir"])
     path = tmp_path / "site1_F1_5dda14979191710006b5720e.txt"

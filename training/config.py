@@ -122,6 +122,9 @@ class OptimConfig:
     # sparse_traces random crops of up to sparse_intervals waypoint intervals per step, with
     # windows every sparse_stride frames. 0 = off.
     sparse_weight: float = 0.0
+    # "displacement": |R d_j - D_j|^2 / T_j^2 with one fitted yaw per crop; "length": (|d_j| -
+    # |D_j|)^2 / T_j^2, blind to the heading (training/sparse.py says why it keeps the speed).
+    sparse_loss: str = "displacement"
     sparse_traces: int = 4
     sparse_intervals: int = 3
     sparse_stride: int = 50
@@ -142,6 +145,7 @@ ARCH_DEFAULTS = {name: {"model": a.model_defaults, "optim": a.optim_defaults}
 
 RUN_KEYS = ("out_dir", "init")
 PRECISIONS = ("fp32", "bf16")
+SPARSE_LOSSES = ("displacement", "length")
 
 
 def _typed(value, default, key: str, where: str):
@@ -274,6 +278,9 @@ def load_config(path: str | None = None, overrides: tuple[str, ...] = (), arch: 
     )
     check_frame(config.model)
     check_latent_parts(config)
+    if config.optim.sparse_loss not in SPARSE_LOSSES:
+        raise ConfigError(f"[optim] sparse_loss must be one of {', '.join(SPARSE_LOSSES)}, "
+                          f"got {config.optim.sparse_loss!r}")
     if config.optim.precision not in PRECISIONS:
         raise ConfigError(f"[optim] precision must be one of {', '.join(PRECISIONS)}, got {config.optim.precision!r}")
     if config.optim.speed_augment > 1.0 and not ARCHITECTURES[config.model.arch].speed_augment:

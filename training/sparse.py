@@ -11,6 +11,13 @@ the phone's orientation source), so the loss first turns the predicted displacem
 that best fits the true ones (Procrustes, not differentiated) and then takes the mean squared error
 of each interval's mean velocity: ``|R d_j - D_j|^2 / T_j^2`` (m/s)^2, comparable to the dense
 velocity loss. With a single interval only the speed is learnt.
+
+That loss shrinks the speed wherever the predicted directions scatter about the true ones: the
+scale that minimises it is the mean cosine of their angles, not 1. On the indoor traces they
+scatter widely (with the shipped ResNet, the median interval is 16 deg off after the trace's best
+yaw and a quarter are off by more than 85 deg: the rotation vector's magnetometer in a mall), so
+the ``"length"`` loss compares lengths instead: ``(|d_j| - |D_j|)^2 / T_j^2``, blind to any heading
+error, learns the speed alone and leaves the direction to the dense labels.
 """
 
 from __future__ import annotations
@@ -127,8 +134,9 @@ def fitted_yaw(pred_disp, true_disp):
     return torch.atan2(cross, dot)
 
 
-def sparse_loss(net, traces: list[SparseTrace]):
-    """Mean over the traces' intervals of ``|R d_j - D_j|^2 / T_j^2`` (see the module docstring)."""
+def sparse_loss(net, traces: list[SparseTrace], kind: str = "displacement"):
+    """Mean over the traces' intervals of ``|R d_j - D_j|^2 / T_j^2`` (``kind`` "displacement") or
+    of ``(|d_j| - |D_j|)^2 / T_j^2`` ("length"), (m/s)^2; see the module docstring."""
     import torch
 
     windows = torch.from_numpy(np.concatenate([t.windows for t in traces]))
@@ -144,6 +152,10 @@ def sparse_loss(net, traces: list[SparseTrace]):
         d = torch.from_numpy(t.weights) @ v[at:at + k]
         at += k
         true = torch.from_numpy(t.disp_m)
+        if kind == "length":
+            length = torch.sqrt((d ** 2).sum(dim=1) + 1e-8)
+            losses.append((length - true.norm(dim=1)) ** 2 / torch.from_numpy(t.dur_s) ** 2)
+            continue
         theta = fitted_yaw(d.detach(), true)
         ct, st = torch.cos(theta), torch.sin(theta)
         turned = torch.stack([ct * d[:, 0] - st * d[:, 1], st * d[:, 0] + ct * d[:, 1]], dim=1)
@@ -163,7 +175,7 @@ def sample_crops(traces: list[SparseTrace], count: int, intervals: int, rng: np.
     return out
 
 
-def sparse_validation(model, traces: list[SparseTrace], batch: int = 16) -> float:
+def sparse_validation(model, traces: list[SparseTrace], batch: int = 16, kind: str = "displacement") -> float:
     """The displacement loss over every interval of ``traces`` (no crops), without gradients."""
     import torch
 
@@ -173,7 +185,7 @@ def sparse_validation(model, traces: list[SparseTrace], batch: int = 16) -> floa
         for i in range(0, len(traces), batch):
             part = traces[i:i + batch]
             n = sum(t.dur_s.shape[0] for t in part)
-            total += float(sparse_loss(model, part)) * n
+            total += float(sparse_loss(model, part, kind)) * n
             count += n
     model.train()
     return total / max(count, 1)

@@ -456,7 +456,7 @@ def _run_epoch(run: TrainingRun, epoch: int, progress) -> tuple[float, float, in
                 from ronin_training.sparse import sample_crops, sparse_loss
 
                 crops = sample_crops(run.sparse_train, config.optim.sparse_traces, config.optim.sparse_intervals, rng)
-                loss = loss + config.optim.sparse_weight * sparse_loss(run.net, crops)
+                loss = loss + config.optim.sparse_weight * sparse_loss(run.net, crops, config.optim.sparse_loss)
         run.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         if config.optim.grad_clip > 0:
@@ -488,7 +488,7 @@ def _end_epoch(run: TrainingRun, epoch: int, train_loss: float, seconds: float, 
     if run.sparse_val:
         from ronin_training.sparse import sparse_validation
 
-        sparse_val = sparse_validation(run.model, run.sparse_val)
+        sparse_val = sparse_validation(run.model, run.sparse_val, kind=config.optim.sparse_loss)
         say(f"  validation: dense {val_loss:.4f}, sparse positions {sparse_val:.4f} (m/s)^2")
         val_loss = val_loss + config.optim.sparse_weight * sparse_val
     run.scheduler.step(val_loss)
