@@ -84,6 +84,15 @@ class SequenceResult:
     gt_lag_s: float | None = None       # measured delay of the ground truth (reliable measurements only)
     gt_lag_removed: bool = False
     uncertainty: UncertaintyMetrics | None = None   # a trajectory with learned sigmas, dense ground truth
+    # sparse ground truth: the whole aligned trajectory over the scored span (pred_xy_m holds it
+    # at the fixes' times only); None where pred_xy_m is the whole track
+    track_xy_m: np.ndarray | None = None
+    floorplan: dict | None = None   # ``floorplan_shares`` of the track and of the truth on a plan
+
+    @property
+    def aligned_track_m(self) -> np.ndarray:
+        """(M, 2) the aligned prediction at every frame of the scored span (m)."""
+        return self.pred_xy_m if self.track_xy_m is None else self.track_xy_m
 
     def row(self) -> dict:
         """The JSON row of the ``--json`` report."""
@@ -102,6 +111,8 @@ class SequenceResult:
                         "heading_alignment": h.alignment})
         if self.uncertainty is not None:
             row.update(asdict(self.uncertainty))
+        if self.floorplan is not None:
+            row.update(self.floorplan)
         return row
 
 
@@ -113,7 +124,8 @@ class DatasetResult:
     def mean(self) -> dict:
         keys = ("ate_m", "rte_m", "ate_dist_m", "rte_dist_m", "duration_s", "length_m", "pred_length_m", "heading_mse",
                 "heading_mae_deg", "baseline_heading_mse", "baseline_heading_mae_deg", "v_inside_1_sigma",
-                "v_inside_2_sigma", "position_nees", "position_inside_2_sigma")
+                "v_inside_2_sigma", "position_nees", "position_inside_2_sigma", "floorplan_pred_blocked",
+                "floorplan_gt_blocked")
         rows = [r.row() for r in self.results]
         out = {}
         for k in keys:
@@ -176,9 +188,11 @@ def evaluate_trajectory(name: str, traj_time_s: np.ndarray, pred_xy_m: np.ndarra
         aligned, alignment = align_trajectory(t, pred_at, gt_xy, align)
         metrics = position_metrics(t, aligned, gt_xy)
         notes += _alignment_warnings(alignment, aligned, gt_xy, t)
+        scored = (traj_time_s >= t[0]) & (traj_time_s <= t[-1])
         return SequenceResult(sequence=name, method=method, metrics=metrics, alignment=alignment, time_s=t,
                               pred_xy_m=aligned, gt_xy_m=gt_xy, notes=notes,
-                              pred_length_m=path_length(pred_xy_m[(traj_time_s >= t[0]) & (traj_time_s <= t[-1])]),
+                              track_xy_m=alignment.apply(pred_xy_m[scored]),
+                              pred_length_m=path_length(pred_xy_m[scored]),
                               length_ratio=length_ratio(aligned, gt_xy))
     inside = (traj_time_s >= gt_time[0]) & (traj_time_s <= gt_time[-1])
     if inside.sum() < 2 or np.ptp(traj_time_s[inside]) < MIN_OVERLAP_S:
@@ -204,6 +218,23 @@ def evaluate_trajectory(name: str, traj_time_s: np.ndarray, pred_xy_m: np.ndarra
     return SequenceResult(sequence=name, method=method, metrics=metrics, alignment=alignment,
                           time_s=t, pred_xy_m=aligned, gt_xy_m=gt_xy, notes=notes, heading=heading,
                           pred_length_m=path_length(aligned), length_ratio=length_ratio(*on_grid))
+
+
+def floorplan_shares(result: SequenceResult, grid) -> dict:
+    """Where on the ``io.floorplan.OccupancyGrid`` the aligned prediction's frames and the ground
+    truth's points fall: the fractions in rooms, outside the floor and on wall lines, each
+    ``floorplan_pred_*`` / ``floorplan_gt_*``, and ``floorplan_pred_blocked`` (their sum: the
+    positions a walker could not be at, as ``predict --floorplan`` counts them). Only meaningful
+    where the ground truth is in the plan's metres (the indoor-location traces' waypoints are)."""
+    from ronin_cli.io.floorplan import FREE, OUTSIDE, ROOM, WALL
+
+    out = {}
+    for who, xy in (("pred", result.aligned_track_m), ("gt", result.gt_xy_m)):
+        cells = grid.lookup(np.asarray(xy, dtype=np.float64))
+        for name, code in (("room", ROOM), ("outside", OUTSIDE), ("wall", WALL)):
+            out[f"floorplan_{who}_{name}"] = float(np.mean(cells == code)) if cells.size else 0.0
+        out[f"floorplan_{who}_blocked"] = float(np.mean(cells != FREE)) if cells.size else 0.0
+    return out
 
 
 LENGTH_STEP_S = 1.0   # path lengths for the ratio: positions a second apart (the sway within a step aside)

@@ -73,14 +73,26 @@ def plot_trajectory(path: str, xy_m: np.ndarray, title: str, gt_xy_m: np.ndarray
     plt.close(fig)
 
 
-def plot_sequence(path: str, result) -> None:
-    """Trajectory over ground truth, and position error over time, for a ``SequenceResult``."""
+def plot_sequence(path: str, result, floor_grid=None) -> None:
+    """Trajectory over ground truth, and position error over time, for a ``SequenceResult``; over
+    the floor plan's ``io.floorplan.OccupancyGrid`` when given."""
     plt = _pyplot()
     m = result.metrics
     fig, (top, bottom) = plt.subplots(1, 2, figsize=(12, 5.5), gridspec_kw={"width_ratios": [1, 1.3]})
-    top.plot(result.gt_xy_m[:, 0], result.gt_xy_m[:, 1], color="0.3", lw=1.5, label="ground truth")
-    top.plot(result.pred_xy_m[:, 0], result.pred_xy_m[:, 1], color="tab:red", lw=1.2,
-             label=result.method)
+    track = result.aligned_track_m
+    if floor_grid is not None:
+        from ronin_cli.floorplan_trajectory import plan_background
+
+        image, extent = plan_background(floor_grid)
+        top.imshow(image, origin="lower", extent=extent, cmap="Greys", vmin=0, vmax=4, interpolation="nearest")
+        pts = np.concatenate([track, result.gt_xy_m])
+        lo, hi = pts.min(axis=0) - 10.0, pts.max(axis=0) + 10.0
+        top.set_xlim(lo[0], hi[0])
+        top.set_ylim(lo[1], hi[1])
+    sparse = result.track_xy_m is not None
+    top.plot(result.gt_xy_m[:, 0], result.gt_xy_m[:, 1], color="0.3", lw=1.5, marker="o" if sparse else None,
+             ms=4, label="ground truth" + (" (its fixes)" if sparse else ""))
+    top.plot(track[:, 0], track[:, 1], color="tab:red", lw=1.2, label=result.method)
     top.set_aspect("equal", adjustable="datalim")
     top.set_xlabel("x (m)")
     top.set_ylabel("y (m)")

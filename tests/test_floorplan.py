@@ -177,3 +177,50 @@ def test_a_wall_line_is_passed_through_its_door(tmp_path):
     assert 4.0 < at_wall[1] < 6.0
     plain = dead_reckoned(t, own, Start(xy_m=(2.0, 5.0), bearing_deg=90.0), 0.5)
     assert grid.lookup(plain).tolist().count(WALL) > 0 and grid.lookup(result.xy_m).tolist().count(WALL) == 0
+
+
+def test_evaluate_reports_where_the_aligned_walk_falls_on_a_plan(tmp_path, sim_files):
+    from click.testing import CliRunner
+
+    from ronin_cli.cli import cli
+    from ronin_cli.io import read_log
+    from ronin_cli.io.indoor_location import write_indoor_location
+
+    walk = read_log(sim_files["hdf5_dir"])
+    trace = tmp_path / "site1_F1_5dda14979191710006b5720e.txt"
+    write_indoor_location(walk, str(trace), waypoints_s=np.arange(2.0, walk.time_s[-1] - 2.0, 5.0))
+    gt_xy = read_log(str(trace)).ground_truth.pos_m[:, :2]
+    lo, hi = gt_xy.min(axis=0), gt_xy.max(axis=0)
+    # the floor holds the walk with 30 m to spare; a room covers the half of it east of the truth's middle
+    mid = 0.5 * (lo[0] + hi[0])
+    outline = {"type": "Polygon", "coordinates": [_square(lo[0] - 30, lo[1] - 30, hi[0] + 30, hi[1] + 30)]}
+    room = {"type": "Polygon", "coordinates": [_square(mid, lo[1] - 20, hi[0] + 20, hi[1] + 20)]}
+    plan = _write(tmp_path / "plan.json", [outline, room], units="m")
+    out = tmp_path / "e.json"
+    ran = CliRunner().invoke(cli, ["evaluate", "--gt", str(trace), "--method", "pdr", "--floorplan", plan,
+                                   "--json", str(out)])
+    assert ran.exit_code == 0, ran.output
+    assert "floor plan: sequence" in ran.output and "blocked %" in ran.output
+    row = json.loads(out.read_text())["sequences"][0]
+    # the truth's scored points (those inside the IMU's span) that lie in the room east of mid
+    assert abs(row["floorplan_gt_room"] - float(np.mean(gt_xy[:, 0] >= mid))) < 0.2
+    assert row["floorplan_gt_outside"] == 0.0 and row["floorplan_pred_outside"] == 0.0
+    assert 0.0 < row["floorplan_pred_room"] < 1.0 and row["floorplan_pred_blocked"] == row["floorplan_pred_room"]
+
+
+def test_a_sparse_result_keeps_the_whole_aligned_track():
+    from ronin_cli.evaluate import evaluate_trajectory
+    from ronin_cli.imulog import GroundTruth
+
+    t = np.arange(0.0, 60.0, 0.01)
+    xy = np.stack([1.1 * t, 3.0 * np.sin(t / 9.0)], axis=1)
+    marks = np.arange(1.0, 59.0, 5.5)
+    truth = np.stack([np.interp(marks, t, xy[:, c]) for c in range(2)], axis=1) @ np.array([[0, -1], [1, 0]]).T + 7.0
+    gt = GroundTruth(time_s=marks, pos_m=np.column_stack([truth, np.zeros(marks.shape[0])]))
+    result = evaluate_trajectory("w", t, xy, 0.0, gt, "full", "model")
+    track = result.aligned_track_m
+    assert track.shape[0] > 50 * result.pred_xy_m.shape[0]
+    scored = t[(t >= marks[0]) & (t <= marks[-1])]
+    at_marks = np.stack([np.interp(marks, scored, track[:, c]) for c in range(2)], axis=1)
+    np.testing.assert_allclose(at_marks, result.pred_xy_m, atol=1e-6)
+    np.testing.assert_allclose(result.pred_xy_m, truth, atol=1e-6)

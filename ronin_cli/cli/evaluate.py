@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import os
 import sys
+from dataclasses import replace
 
 import click
+import numpy as np
 
 from ronin_cli.choices import ALIGN_MODES
 from ronin_cli.cli.options import (
@@ -62,6 +64,26 @@ def _format_means(by_method: dict) -> str:
     return "\n".join(lines)
 
 
+def _format_floorplan(by_method: dict) -> str:
+    """The floor-plan table: per sequence and method, the shares (%) of the aligned walk's frames
+    in rooms, outside the floor, on walls and in any of them, and of the truth's points in any."""
+    cols = (("rooms %", "floorplan_pred_room"), ("outside %", "floorplan_pred_outside"),
+            ("walls %", "floorplan_pred_wall"), ("blocked %", "floorplan_pred_blocked"),
+            ("truth %", "floorplan_gt_blocked"))
+    header = f"{'floor plan: sequence':<32} {'method':<14}" + "".join(f" {c:>9}" for c, _ in cols)
+    lines = [header, "-" * len(header)]
+    for method, results in by_method.items():
+        rows = [(r.sequence, r.floorplan) for r in results]
+        if len(results) > 1:
+            rows.append((f"mean ({len(results)} seq)", {k: float(np.mean([r.floorplan[k] for r in results]))
+                                                        for _, k in cols}))
+        for name, shares in rows:
+            lines.append(f"{name[:32]:<32} {method[:14]:<14}" + "".join(f" {100 * shares[k]:9.1f}" for _, k in cols))
+    lines.append("blocked: in a room, outside the floor or on a wall; truth: the ground truth's own points there "
+                 "(near 0 when the plan and the truth share a frame)")
+    return "\n".join(lines)
+
+
 @click.command()
 @click.argument("pred", required=False, type=click.Path())
 @click.option("--gt", "gt_path", required=True, type=click.Path(),
@@ -73,6 +95,8 @@ def _format_means(by_method: dict) -> str:
 @click.option("--json", "json_path", type=click.Path(), default=None, help="Write the metrics as JSON.")
 @click.option("--report", "report_dir", type=click.Path(), default=None,
               help="Write plots to this folder (per sequence, and the threshold ratios).")
+@click.option("--floorplan", "floorplan", type=click.Path(), default=None, metavar="PLAN",
+              help="GeoJSON plan in the truth's metres: the aligned walk's share in rooms, on walls.")
 @click.option("--sync-gt", is_flag=True,
               help="Remove a ground-truth clock lag of 0.5 s or more, measured from the turns.")
 @click.option("--gps-max-accuracy", type=click.FloatRange(min=0, min_open=True), default=20.0,
@@ -80,7 +104,7 @@ def _format_means(by_method: dict) -> str:
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
 @executor_options
 @predict_options
-def evaluate(pred, gt_path, list_path, align, json_path, report_dir, sync_gt, gps_max_accuracy, quiet, jobs,
+def evaluate(pred, gt_path, list_path, align, json_path, report_dir, floorplan, sync_gt, gps_max_accuracy, quiet, jobs,
              scheduler, model, methods, fmt, orientation, stride, threads, max_gap_s, heading_flag, heading_model,
              direction_span_s, speed_floor):
     """Score trajectories against ground truth with the paper's metrics (docs/metrics.md).
@@ -104,6 +128,13 @@ def evaluate(pred, gt_path, list_path, align, json_path, report_dir, sync_gt, gp
         if os.path.realpath(report_dir) in {os.path.realpath(p) for p in inputs}:
             raise RoninError("the report folder is an input", path=report_dir)
         require_matplotlib()
+    grid = None
+    if floorplan:
+        from ronin_cli.io.floorplan import rasterise, read_floorplan
+
+        if not os.path.isfile(floorplan):
+            raise RoninError("no such floor plan", path=floorplan)
+        grid = rasterise(read_floorplan(floorplan))
     configs = predict_configs(model, methods, orientation, stride, threads,
                       heading=heading_choice(heading_flag, heading_model), direction_span_s=direction_span_s,
                       speed_floor=speed_floor)
@@ -125,6 +156,9 @@ def evaluate(pred, gt_path, list_path, align, json_path, report_dir, sync_gt, gp
         done = ev.evaluate_methods(configs, gt_path, align, pred=pred, names=names, fmt=fmt, max_gap_s=max_gap_s,
                                    sync_gt=sync_gt, gps_max_accuracy_m=gps_max_accuracy, executor=executor,
                                    on_progress=lambda _name: bar.update(1))
+    if grid is not None:
+        done.by_method = {m: [replace(r, floorplan=ev.floorplan_shares(r, grid)) for r in rs]
+                          for m, rs in done.by_method.items()}
     by_method, failures = done.by_method, done.failures
     results = [r for rs in by_method.values() for r in rs]
     to_stderr = json_path == "-"   # stdout carries the JSON alone
@@ -141,6 +175,8 @@ def evaluate(pred, gt_path, list_path, align, json_path, report_dir, sync_gt, gp
                    + (" (removed)" if removed else " (not removed; --sync-gt re-pairs it)"), err=True)
     if len(results) > 1:
         click.echo(_format_means(by_method), err=to_stderr)
+    if grid is not None:
+        click.echo(_format_floorplan(by_method), err=to_stderr)
     for name, message in failures:
         click.echo(f"FAILED {name}: {message}", err=True)
     if json_path:
@@ -148,18 +184,18 @@ def evaluate(pred, gt_path, list_path, align, json_path, report_dir, sync_gt, gp
 
         write_json(json_path, done.to_json())
     if report_dir:
-        _write_report(report_dir, by_method)
+        _write_report(report_dir, by_method, grid)
     if failures:
         raise click.ClickException(f"{len(failures)} sequence(s) failed (see above)")
 
 
-def _write_report(report_dir: str, by_method: dict) -> None:
+def _write_report(report_dir: str, by_method: dict, grid=None) -> None:
     from ronin_cli.report import plot_sequence, plot_threshold_ratio
 
     os.makedirs(report_dir, exist_ok=True)
     for method, results in by_method.items():
         for r in results:
-            plot_sequence(os.path.join(report_dir, f"{r.sequence}_{method}.png"), r)
+            plot_sequence(os.path.join(report_dir, f"{r.sequence}_{method}.png"), r, grid)
     plot_threshold_ratio(os.path.join(report_dir, "threshold_ratio.png"), by_method)
     click.echo(f"report written to {report_dir}", err=True)
 

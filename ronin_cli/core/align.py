@@ -25,6 +25,12 @@ class Alignment:
     segment_s: float       # duration of the segment the fit used
     segment_m: float       # ground-truth travel along that segment
 
+    def apply(self, xy_m: np.ndarray) -> np.ndarray:
+        """(N, 2) positions moved as the aligned prediction was: turned, then shifted (m)."""
+        a = np.radians(self.rotation_deg)
+        rot = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+        return np.asarray(xy_m, dtype=np.float64) @ rot.T + np.asarray(self.translation_m)
+
     def describe(self) -> str:
         if self.mode == "none":
             return "none (start moved to ground-truth start)"
