@@ -84,13 +84,28 @@ def test_a_walk_fused_with_its_gps_goes_on_the_map_with_its_sigmas(tmp_path):
     assert result.exit_code == 0, result.output
     assert "fused with the recording's GPS" in result.output and "fused with" in result.output
     features = json.loads(out.read_text())["features"]
-    line, points = features[0], features[1:]
-    assert line["geometry"]["type"] == "LineString" and points and points[0]["geometry"]["type"] == "Point"
-    assert all(p["properties"]["sigma_east_m"] > 0 and p["properties"]["sigma_north_m"] > 0 for p in points[1:])
+    line, ellipses = features[0], features[1:]
+    assert line["geometry"]["type"] == "LineString" and ellipses
+    assert all(e["geometry"]["type"] == "Polygon" for e in ellipses)
+    assert all(e["properties"]["sigma_east_m"] > 0 and e["properties"]["sigma_north_m"] > 0 for e in ellipses[1:])
     from ronin_cli.io import read_ground_truth
 
     _t0, gps = read_ground_truth(zip_path)
     lat0, lon0 = gps.origin_latlon
+    last = ellipses[-1]
+    ring = latlon_to_east_north_m(np.asarray(last["geometry"]["coordinates"][0])[:, 1],
+                                  np.asarray(last["geometry"]["coordinates"][0])[:, 0], lat0, lon0)
+    half = 0.5 * (ring.max(axis=0) - ring.min(axis=0))        # the ellipse's semi-axes: 2 sigma east, north
+    want = 2 * np.array([last["properties"]["sigma_east_m"], last["properties"]["sigma_north_m"]])
+    np.testing.assert_allclose(half, want, rtol=0.02, atol=0.002)
+    assert ring[0].tolist() == ring[-1].tolist()
+    last = ellipses[-1]
+    ring = latlon_to_east_north_m(np.asarray(last["geometry"]["coordinates"][0])[:, 1],
+                                  np.asarray(last["geometry"]["coordinates"][0])[:, 0], lat0, lon0)
+    half = 0.5 * (ring.max(axis=0) - ring.min(axis=0))        # the ellipse's semi-axes: 2 sigma east, north
+    want = 2 * np.array([last["properties"]["sigma_east_m"], last["properties"]["sigma_north_m"]])
+    np.testing.assert_allclose(half, want, rtol=0.02, atol=0.002)
+    assert ring[0].tolist() == ring[-1].tolist()
     coords = np.asarray(line["geometry"]["coordinates"])
     track = latlon_to_east_north_m(coords[:, 1], coords[:, 0], lat0, lon0)
     gaps = [np.min(np.linalg.norm(track - p, axis=1)) for p in gps.pos_m[:, :2]]

@@ -121,8 +121,9 @@ def _iso(t: float) -> str:
 def write_geojson(path: str, time_s: np.ndarray, latlon: np.ndarray, properties: dict,
                   sigma_en_m: np.ndarray | None = None) -> None:
     """A FeatureCollection with the walk as one LineString ([lon, lat] pairs, RFC 7946); with
-    (M, 2) ``sigma_en_m``, also a Point every ``SIGMA_EVERY`` positions whose properties give the
-    position's standard deviation east and north (m: the axes of its 1-sigma ellipse) and time."""
+    (M, 2) ``sigma_en_m``, also every ``SIGMA_EVERY`` positions the ``ELLIPSE_SIGMAS``-sigma ellipse
+    of the position as a Polygon (axes east and north), its properties the time and the standard
+    deviations east and north (m)."""
     from ronin_cli.io.writers import atomic_output
 
     props = dict(properties)
@@ -132,17 +133,33 @@ def write_geojson(path: str, time_s: np.ndarray, latlon: np.ndarray, properties:
                  "geometry": {"type": "LineString",
                               "coordinates": [[round(float(lo), 7), round(float(la), 7)] for la, lo in latlon]}}]
     if sigma_en_m is not None:
-        for k in range(0, latlon.shape[0], SIGMA_EVERY):
+        keep = np.arange(0, latlon.shape[0], SIGMA_EVERY)
+        rings = ellipse_rings(latlon[keep], ELLIPSE_SIGMAS * sigma_en_m[keep])
+        for k, ring in zip(keep, rings):
             point = {"time_s": round(float(time_s[k]), 3), "sigma_east_m": round(float(sigma_en_m[k, 0]), 3),
-                     "sigma_north_m": round(float(sigma_en_m[k, 1]), 3)}
+                     "sigma_north_m": round(float(sigma_en_m[k, 1]), 3), "ellipse_sigmas": ELLIPSE_SIGMAS}
             features.append({"type": "Feature", "properties": point,
-                             "geometry": {"type": "Point", "coordinates": [round(float(latlon[k, 1]), 7),
-                                                                           round(float(latlon[k, 0]), 7)]}})
+                             "geometry": {"type": "Polygon",
+                                          "coordinates": [[[round(float(lo), 8), round(float(la), 8)]
+                                                           for la, lo in ring]]}})
     with atomic_output(path) as handle:
         json.dump({"type": "FeatureCollection", "features": features}, handle)
         handle.write("\n")
 
 
+def ellipse_rings(centre_latlon: np.ndarray, axes_en_m: np.ndarray, vertices: int = 24) -> np.ndarray:
+    """(K, vertices + 1, 2) closed lat/lon rings (counter-clockwise, as RFC 7946 asks) of the
+    ellipses with semi-axes (K, 2) ``axes_en_m`` east and north (m) about (K, 2) centres (deg)."""
+    angle = np.linspace(0.0, 2.0 * np.pi, vertices + 1)
+    angle[-1] = 0.0                          # the ring closes on its first vertex exactly
+    out = np.empty((centre_latlon.shape[0], vertices + 1, 2))
+    for k, ((lat, lon), (a, b)) in enumerate(zip(centre_latlon, axes_en_m)):
+        offsets = np.column_stack([a * np.cos(angle), b * np.sin(angle)])
+        out[k] = east_north_to_latlon(offsets, float(lat), float(lon))
+    return out
+
+
+ELLIPSE_SIGMAS = 2   # the GeoJSON's uncertainty ellipses: 2 sigma (86 % of a 2-D Gaussian)
 SIGMA_EVERY = 10   # positions (1 s apart) between the uncertainty points of a GeoJSON
 
 
