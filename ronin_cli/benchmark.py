@@ -91,13 +91,17 @@ def run_task(task: BenchTask) -> dict:
     row: dict = {"format": RESULT_FORMAT, "sequence": task.sequence, "method": task.method.name,
                  "model_id": model_id(task.method)}
     try:
-        result, _ = evaluate_log_path(os.path.join(task.root, task.sequence), task.method.config, task.align,
-                                      sync_gt=task.sync_gt)
+        result, traj = evaluate_log_path(os.path.join(task.root, task.sequence), task.method.config, task.align,
+                                         sync_gt=task.sync_gt)
         row.update(result.row())
         row["method"] = task.method.name
         row["error"] = None
         arrays: dict[str, np.ndarray] | None = {"time_s": result.time_s, "pred_xy_m": result.pred_xy_m,
                                                 "gt_xy_m": result.gt_xy_m}
+        if traj.sigma_xy_m is not None:   # the position sigmas (trajectory frame) and the turn the scoring gave it
+            arrays["sigma_xy_m"] = np.stack([np.interp(result.time_s, traj.time_s, traj.sigma_xy_m[:, c])
+                                             for c in range(2)], axis=1)
+            arrays["rotation_deg"] = np.asarray(result.alignment.rotation_deg)
     except RoninError as exc:
         row["error"] = str(exc)
         arrays = None
@@ -107,7 +111,7 @@ def run_task(task: BenchTask) -> dict:
     os.makedirs(os.path.dirname(task.stem), exist_ok=True)
     if arrays is not None:
         tmp = task.stem + ".tmp.npz"
-        np.savez(tmp, time_s=arrays["time_s"], pred_xy_m=arrays["pred_xy_m"], gt_xy_m=arrays["gt_xy_m"])
+        np.savez(tmp, **arrays)
         os.replace(tmp, task.stem + ".npz")
         _write_tum_pair(task, arrays)
     tmp = task.stem + ".json.tmp"

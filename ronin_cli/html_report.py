@@ -53,12 +53,35 @@ def plot_frame(gt_xy: np.ndarray, preds: list[np.ndarray]) -> tuple[np.ndarray, 
     return every.min(axis=0), every.max(axis=0), near
 
 
+def ellipses_svg(label: str, color: str, xy: np.ndarray, sigma_xy: np.ndarray, rotation_deg: float,
+                 every: int) -> str:
+    """SVG ellipses (metre coordinates) of 2 sigma about every ``every``-th of the (N, 2) positions
+    ``xy``: the axes (N, 2) ``sigma_xy`` of the trajectory's own frame, turned by ``rotation_deg``
+    as the alignment turned the trajectory."""
+    out = []
+    for k in range(0, xy.shape[0], max(every, 1)):
+        rx, ry = 2.0 * float(sigma_xy[k, 0]), 2.0 * float(sigma_xy[k, 1])
+        if not (np.isfinite(rx) and np.isfinite(ry)) or rx <= 0 or ry <= 0:
+            continue
+        cx, cy = float(xy[k, 0]), float(xy[k, 1])
+        out.append(f'<ellipse data-series="{html.escape(label)}" cx="{cx:.2f}" cy="{cy:.2f}" rx="{rx:.2f}" '
+                   f'ry="{ry:.2f}" transform="rotate({rotation_deg:.1f} {cx:.2f} {cy:.2f})" fill="{color}" '
+                   f'fill-opacity="0.08" stroke="{color}" stroke-opacity="0.5" stroke-width="0.6" '
+                   'vector-effect="non-scaling-stroke"/>')
+    return "".join(out)
+
+
+ELLIPSE_EVERY_S = 10.0   # the report's 2-sigma ellipses: one every this many seconds of a walk
+
+
 def trajectory_svg(title: str, gt_xy: np.ndarray, preds: list[tuple[str, np.ndarray, str]],
-                   size: int = 520) -> str:
+                   size: int = 520, sigmas: dict[int, tuple[np.ndarray, float, int]] | None = None) -> str:
     """An SVG of the ground truth (black) and each (label, (N, 2) aligned xy in m, note) prediction,
     framed on the ground truth and the predictions near it (``plot_frame``; one that strays is
     clipped, a marker where it leaves), equal axes, positions to the centimetre, a scale bar;
-    ``class="zoomable"`` for the page's zoom script."""
+    ``class="zoomable"`` for the page's zoom script. ``sigmas``: for the prediction at an index,
+    (its (N, 2) position sigmas, the alignment's turn in deg, positions between ellipses), drawn as
+    2-sigma ellipses."""
     lo, hi, near = plot_frame(gt_xy, [p for _, p, _ in preds])
     span = float(max(hi[0] - lo[0], hi[1] - lo[1], 1.0))
     pad = 0.05 * span
@@ -79,6 +102,8 @@ def trajectory_svg(title: str, gt_xy: np.ndarray, preds: list[tuple[str, np.ndar
     markers = []
     frame_lo, frame_hi = np.array([ox, oy]), np.array([ox + size / scale, oy + height / scale])
     for i, (label, xy, _note) in enumerate(preds):
+        if sigmas and i in sigmas:
+            parts.append(ellipses_svg(label, _color(i), xy, *sigmas[i]))
         parts.append(f'<polyline data-series="{html.escape(label)}" fill="none" stroke="{_color(i)}" '
                      f'stroke-width="1.4" vector-effect="non-scaling-stroke" points="{_points_m(xy)}"/>')
         if not near[i]:
@@ -205,7 +230,7 @@ _SCRIPT = """
   document.querySelectorAll('.legend span').forEach(function(item){
     item.addEventListener('click',function(){
       var box=item.closest('.seq'), name=item.getAttribute('data-series'), off=item.classList.toggle('off');
-      box.querySelectorAll('polyline[data-series]').forEach(function(p){
+      box.querySelectorAll('polyline[data-series], ellipse[data-series]').forEach(function(p){
         if(p.getAttribute('data-series')===name){p.style.display=off?'none':'';}});
     });
   });
@@ -261,11 +286,13 @@ def write_report(result, out_dir: str) -> str:
                     "every N seconds (0.3 m of noise) and fused (filter and smoother); the RMS position error on "
                     "the frames more than 1 s from a fix, mean over the sequences; dashed: the same method unfused, "
                     "aligned on its first 5 m.</p><div class=\"figs\">" + svg + "</div>")
-    body.append("<h2>Trajectories</h2><p>Aligned predictions and the ground truth (black). Wheel to zoom, "
-                "drag to pan, double-click to reset; click a legend entry to hide a method.</p>")
+    body.append("<h2>Trajectories</h2><p>Aligned predictions and the ground truth (black); shaded, the "
+                f"2-sigma ellipse of a model's position every {ELLIPSE_EVERY_S:g} s where it predicts its "
+                "uncertainty. Wheel to zoom, drag to pan, double-click to reset; click a legend entry to hide a "
+                "method.</p>")
     sequences = list(dict.fromkeys(n for names in result.groups.values() for n in names))
     for seq in sequences:
-        preds, gt, legend = [], None, []
+        preds, gt, legend, sigmas = [], None, [], {}
         for method in result.methods:
             row = result.row(method, seq)
             stem = os.path.join(out_dir, "runs", method, seq.replace(os.sep, "_"))
@@ -273,6 +300,9 @@ def write_report(result, out_dir: str) -> str:
                 legend.append(f'<span style="color:#999">{e(labels[method])}: failed</span>')
                 continue
             with np.load(stem + ".npz") as z:
+                if "sigma_xy_m" in z.files and z["time_s"].shape[0] > 1:
+                    every = int(round(ELLIPSE_EVERY_S / max(float(np.median(np.diff(z["time_s"]))), 1e-3)))
+                    sigmas[len(preds)] = (z["sigma_xy_m"], float(z["rotation_deg"]), every)
                 preds.append((labels[method], z["pred_xy_m"], ""))
                 if gt is None or z["gt_xy_m"].shape[0] > gt.shape[0]:
                     gt = z["gt_xy_m"]
@@ -280,7 +310,7 @@ def write_report(result, out_dir: str) -> str:
                           f'&#9632; {e(labels[method])} {row["ate_m"]:.2f} m</span>')
         if gt is None:
             continue
-        svg = trajectory_svg(seq, gt, preds)
+        svg = trajectory_svg(seq, gt, preds, sigmas=sigmas)
         with open(os.path.join(plots, f"{seq.replace(os.sep, '_')}.svg"), "w", encoding="utf-8") as handle:
             handle.write(svg)
         body.append(f'<div class="seq"><h3>{e(seq)}</h3><div class="legend">'

@@ -55,6 +55,14 @@ def test_tables_failures_and_resume(dataset, tmp_path):
     assert best in [c.strip() for c in row.split("|")]
     assert "(1/2)" in table and "broken" in table                         # counted, listed
     assert (out / "plots" / "walk0.svg").exists() and (out / "plots" / "threshold_ate.svg").exists()
+    # the ResNet predicts its uncertainty: its sigmas are kept and drawn as ellipses, PDR's are not
+    with np.load(out / "runs" / "resnet" / "walk0.npz") as z:
+        sigma = z["sigma_xy_m"]
+        assert sigma.shape == z["pred_xy_m"].shape and np.all(sigma >= 0) and np.all(sigma[-1] > sigma[1])
+    with np.load(out / "runs" / "pdr" / "walk0.npz") as z:
+        assert "sigma_xy_m" not in z.files
+    walk0 = (out / "plots" / "walk0.svg").read_text()
+    assert '<ellipse data-series="RoNIN ResNet"' in walk0 and '<ellipse data-series="PDR"' not in walk0
     # every scored trajectory and its ground truth as TUM, for evo: the same points the ATE is taken on
     from ronin_cli.core.metrics import position_metrics
     from ronin_cli.io.trajectory_formats import read_tum
@@ -229,6 +237,17 @@ def test_trajectory_plot_is_framed_on_the_truth_and_clips_a_diverging_method():
     gt_points = re.search(r'data-series="ground truth"[^>]*points="([^"]+)"', svg).group(1).split()
     assert all(len(p.split(",")[0].split(".")[1]) == 2 for p in gt_points[:5])   # centimetres
     assert f"NDI leaves the frame (up to {far:,.0f} m away)" in svg
+
+
+def test_the_report_draws_two_sigma_ellipses_turned_as_the_walk_was():
+    from ronin_cli.html_report import ellipses_svg
+
+    xy = np.column_stack([np.arange(30.0), np.zeros(30)])
+    sigma = np.column_stack([np.full(30, 0.5), np.full(30, 1.5)])
+    svg = ellipses_svg("ResNet", "#123456", xy, sigma, 30.0, every=10)
+    found = re.findall(r'cx="([\d.]+)" cy="[\d.]+" rx="([\d.]+)" ry="([\d.]+)" transform="rotate\(([\d.]+) ', svg)
+    assert found == [(f"{x:.2f}", "1.00", "3.00", "30.0") for x in (0, 10, 20)]
+    assert ellipses_svg("x", "#000", xy[:2], np.full((2, 2), np.nan), 0.0, every=1) == ""
 
 
 def test_benchmark_outage_table_and_plot(dataset, tmp_path):
