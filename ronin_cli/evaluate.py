@@ -88,6 +88,9 @@ class SequenceResult:
     # at the fixes' times only); None where pred_xy_m is the whole track
     track_xy_m: np.ndarray | None = None
     floorplan: dict | None = None   # ``floorplan_shares`` of the track and of the truth on a plan
+    # (M, 2) the position sigmas at the track's frames, in the trajectory's own frame (turn them by
+    # ``alignment.rotation_deg`` to draw them over the aligned track); None without sigmas
+    track_sigma_xy_m: np.ndarray | None = None
 
     @property
     def aligned_track_m(self) -> np.ndarray:
@@ -380,7 +383,13 @@ def evaluate_log(log: ImuLog, name: str, config: PredictConfig, align: str,
         uncertainty = uncertainty_metrics(traj.time_s, traj.v_m_s, traj.sigma_v_m_s, traj.xy_m, traj.sigma_xy_m,
                                           log.t0_s + gt.time_s, gt.pos_m[:, :2],
                                           np.radians(result.alignment.rotation_deg), traj.window_s)
-    return replace(result, gt_lag_s=lag, gt_lag_removed=removed, uncertainty=uncertainty), traj
+    track_sigma = None
+    if traj.sigma_xy_m is not None:
+        t = (result.time_s if result.track_xy_m is None else
+             traj.time_s[(traj.time_s >= result.time_s[0]) & (traj.time_s <= result.time_s[-1])])
+        track_sigma = np.stack([np.interp(t, traj.time_s, traj.sigma_xy_m[:, c]) for c in range(2)], axis=1)
+    return replace(result, gt_lag_s=lag, gt_lag_removed=removed, uncertainty=uncertainty,
+                   track_sigma_xy_m=track_sigma), traj
 
 
 def _no_ground_truth(log, where: str) -> RoninError:

@@ -73,6 +73,9 @@ def plot_trajectory(path: str, xy_m: np.ndarray, title: str, gt_xy_m: np.ndarray
     plt.close(fig)
 
 
+ELLIPSE_EVERY_S = 10.0   # the sequence plot's 2-sigma ellipses: one every this many seconds
+
+
 def plot_sequence(path: str, result, floor_grid=None) -> None:
     """Trajectory over ground truth, and position error over time, for a ``SequenceResult``; over
     the floor plan's ``io.floorplan.OccupancyGrid`` when given."""
@@ -92,6 +95,16 @@ def plot_sequence(path: str, result, floor_grid=None) -> None:
     sparse = result.track_xy_m is not None
     top.plot(result.gt_xy_m[:, 0], result.gt_xy_m[:, 1], color="0.3", lw=1.5, marker="o" if sparse else None,
              ms=4, label="ground truth" + (" (its fixes)" if sparse else ""))
+    sigma = result.track_sigma_xy_m
+    if sigma is not None and sigma.shape[0] == track.shape[0] and track.shape[0] > 1:
+        from matplotlib.patches import Ellipse
+
+        every = max(1, int(ELLIPSE_EVERY_S * (track.shape[0] - 1) / max(result.metrics.duration_s, 1e-9)))
+        for n, k in enumerate(range(every, track.shape[0], every)):
+            top.add_patch(Ellipse((float(track[k, 0]), float(track[k, 1])), 4.0 * float(sigma[k, 0]),
+                                  4.0 * float(sigma[k, 1]), angle=result.alignment.rotation_deg, facecolor="tab:red",
+                                  alpha=0.12, edgecolor="tab:red", lw=0.5,
+                                  label=f"2 sigma, every {ELLIPSE_EVERY_S:g} s" if n == 0 else None))
     top.plot(track[:, 0], track[:, 1], color="tab:red", lw=1.2, label=result.method)
     top.set_aspect("equal", adjustable="datalim")
     top.set_xlabel("x (m)")

@@ -222,3 +222,20 @@ def test_the_heading_drift_streams_as_it_sums_whole():
     _, pos = heading_variances(line_t, line, np.tile([1.0, 0.0], (line_t.shape[0], 1)), sigma0_rad=0.0,
                                walk_rad2_per_s=1e-3)
     assert pos[-1, 0] == pytest.approx(0.0, abs=1e-9) and pos[-1, 1] == pytest.approx(1e-3 * 100.0 ** 3 / 3, rel=1e-3)
+
+
+def test_an_evaluated_walk_keeps_its_sigmas_for_the_report(sim_files, tmp_path):
+    from ronin_cli.evaluate import evaluate_log_path
+    from ronin_cli.predict import PredictConfig
+
+    result, traj = evaluate_log_path(sim_files["hdf5_dir"], PredictConfig(method="model", heading="off"), "first5m")
+    assert traj.sigma_xy_m is not None
+    sigma = result.track_sigma_xy_m
+    assert sigma is not None and sigma.shape == result.aligned_track_m.shape and np.all(sigma[-1] > sigma[1])
+    pdr, _ = evaluate_log_path(sim_files["hdf5_dir"], PredictConfig(method="pdr", heading="off"), "first5m")
+    assert pdr.track_sigma_xy_m is None
+    pytest.importorskip("matplotlib")
+    from ronin_cli.report import plot_sequence
+
+    plot_sequence(str(tmp_path / "walk.png"), result)
+    assert (tmp_path / "walk.png").stat().st_size > 0
