@@ -92,6 +92,23 @@ def test_the_length_loss_keeps_the_speed_where_the_directions_scatter():
 
     assert best_speed("length") == pytest.approx(1.2, abs=0.011)
     assert best_speed("displacement") < 1.05                     # 1.2 x the mean cosine, 0.75: too slow
+    assert best_speed("displacement") < best_speed("both") < best_speed("length")
+
+
+def test_a_bounded_yaw_makes_a_backward_walk_pay():
+    k = 40
+    weights = integration_weights(np.arange(0, 21.0, 0.01), np.linspace(0.5, 20.0, k), np.array([1.0, 6.0, 11.0]))
+    east = (weights @ np.tile([1.2, 0.0], (k, 1))).astype(np.float32)
+    trace = SparseTrace("t", np.zeros((k, 6, 10), np.float32), np.zeros(k, np.float32), weights, east,
+                        np.array([5.0, 5.0], np.float32))
+    backward = _Constant([-1.2, 0.0])
+    assert float(sparse_loss(backward, [trace]).detach()) == pytest.approx(0.0, abs=1e-6)     # a free yaw: no cost
+    assert float(sparse_loss(backward, [trace], "length").detach()) == pytest.approx(0.0, abs=1e-6)
+    bounded = sparse_loss(backward, [trace], "displacement", max_yaw_deg=30.0)
+    assert float(bounded.detach()) > 1.0
+    bounded.backward()
+    assert backward.v.grad[0] < 0                                   # the gradient says: forwards, east
+    assert float(sparse_loss(_Constant([1.2, 0.0]), [trace], "both", 30.0).detach()) == pytest.approx(0.0, abs=1e-6)
 
 
 def test_a_trace_prepares_windows_weights_and_displacements(sim_files, tmp_path):

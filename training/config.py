@@ -18,6 +18,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
+from ronin_cli.choices import ORIENTATIONS
 from ronin_cli.errors import ConfigError
 from ronin_training.registry import ARCHITECTURES
 
@@ -81,6 +82,9 @@ class DataConfig:
     sparse_root: str = ""
     sparse_train_list: str = ""
     sparse_val_list: str = ""
+    # the sparse traces' orientation source: "device" keeps a magnetometer-referenced one, whose
+    # world is the map's to within a few degrees (what optim.sparse_max_yaw_deg relies on)
+    sparse_orientation: str = "auto"
 
 
 @dataclass(frozen=True)
@@ -123,8 +127,10 @@ class OptimConfig:
     # windows every sparse_stride frames. 0 = off.
     sparse_weight: float = 0.0
     # "displacement": |R d_j - D_j|^2 / T_j^2 with one fitted yaw per crop; "length": (|d_j| -
-    # |D_j|)^2 / T_j^2, blind to the heading (training/sparse.py says why it keeps the speed).
+    # |D_j|)^2 / T_j^2, blind to the heading (training/sparse.py says why it keeps the speed);
+    # "both": their mean. The fitted yaw is clipped to +-sparse_max_yaw_deg (180: free).
     sparse_loss: str = "displacement"
+    sparse_max_yaw_deg: float = 180.0
     sparse_traces: int = 4
     sparse_intervals: int = 3
     sparse_stride: int = 50
@@ -145,7 +151,7 @@ ARCH_DEFAULTS = {name: {"model": a.model_defaults, "optim": a.optim_defaults}
 
 RUN_KEYS = ("out_dir", "init")
 PRECISIONS = ("fp32", "bf16")
-SPARSE_LOSSES = ("displacement", "length")
+SPARSE_LOSSES = ("displacement", "length", "both")
 
 
 def _typed(value, default, key: str, where: str):
@@ -278,6 +284,13 @@ def load_config(path: str | None = None, overrides: tuple[str, ...] = (), arch: 
     )
     check_frame(config.model)
     check_latent_parts(config)
+    for key in ("orientation", "sparse_orientation"):
+        if getattr(config.data, key) not in ORIENTATIONS:
+            raise ConfigError(f"[data] {key} must be one of {', '.join(ORIENTATIONS)}, "
+                              f"got {getattr(config.data, key)!r}")
+    if not 0.0 <= config.optim.sparse_max_yaw_deg <= 180.0:
+        raise ConfigError(f"[optim] sparse_max_yaw_deg must be between 0 and 180, "
+                          f"got {config.optim.sparse_max_yaw_deg}")
     if config.optim.sparse_loss not in SPARSE_LOSSES:
         raise ConfigError(f"[optim] sparse_loss must be one of {', '.join(SPARSE_LOSSES)}, "
                           f"got {config.optim.sparse_loss!r}")

@@ -18,6 +18,14 @@ scatter widely (with the shipped ResNet, the median interval is 16 deg off after
 yaw and a quarter are off by more than 85 deg: the rotation vector's magnetometer in a mall), so
 the ``"length"`` loss compares lengths instead: ``(|d_j| - |D_j|)^2 / T_j^2``, blind to any heading
 error, learns the speed alone and leaves the direction to the dense labels.
+
+A free yaw also hides a walk predicted backwards: turned by 180 deg it fits as well as the right
+one. With a magnetometer-referenced orientation (``data.sparse_orientation = "device"``) the
+phone's world is the map's to within a few degrees (the indoor traces: PDR's best yaw has a
+median of -2 deg, 94 % of traces within 30 deg), so ``sparse_max_yaw_deg`` clips the fitted yaw and
+the loss teaches the direction too (a network that walks a phone held flat backwards, as the
+shipped ResNet does on a quarter of one mall floor's traces, pays for it). ``"both"``: the mean of
+the two losses, the direction from the one and an unshrunk speed from the other.
 """
 
 from __future__ import annotations
@@ -134,9 +142,10 @@ def fitted_yaw(pred_disp, true_disp):
     return torch.atan2(cross, dot)
 
 
-def sparse_loss(net, traces: list[SparseTrace], kind: str = "displacement"):
-    """Mean over the traces' intervals of ``|R d_j - D_j|^2 / T_j^2`` (``kind`` "displacement") or
-    of ``(|d_j| - |D_j|)^2 / T_j^2`` ("length"), (m/s)^2; see the module docstring."""
+def sparse_loss(net, traces: list[SparseTrace], kind: str = "displacement", max_yaw_deg: float = 180.0):
+    """Mean over the traces' intervals of ``|R d_j - D_j|^2 / T_j^2`` (``kind`` "displacement", the
+    yaw of ``R`` fitted and clipped to +-``max_yaw_deg``), of ``(|d_j| - |D_j|)^2 / T_j^2``
+    ("length"), or of their mean ("both"), (m/s)^2; see the module docstring."""
     import torch
 
     windows = torch.from_numpy(np.concatenate([t.windows for t in traces]))
@@ -152,14 +161,21 @@ def sparse_loss(net, traces: list[SparseTrace], kind: str = "displacement"):
         d = torch.from_numpy(t.weights) @ v[at:at + k]
         at += k
         true = torch.from_numpy(t.disp_m)
-        if kind == "length":
+        dur2 = torch.from_numpy(t.dur_s) ** 2
+        length_loss = displacement_loss = None
+        if kind in ("length", "both"):
             length = torch.sqrt((d ** 2).sum(dim=1) + 1e-8)
-            losses.append((length - true.norm(dim=1)) ** 2 / torch.from_numpy(t.dur_s) ** 2)
-            continue
-        theta = fitted_yaw(d.detach(), true)
-        ct, st = torch.cos(theta), torch.sin(theta)
-        turned = torch.stack([ct * d[:, 0] - st * d[:, 1], st * d[:, 0] + ct * d[:, 1]], dim=1)
-        losses.append(((turned - true) ** 2).sum(dim=1) / torch.from_numpy(t.dur_s) ** 2)
+            length_loss = (length - true.norm(dim=1)) ** 2 / dur2
+        if kind in ("displacement", "both"):
+            limit = float(np.radians(max_yaw_deg))
+            theta = torch.clamp(fitted_yaw(d.detach(), true), -limit, limit)
+            ct, st = torch.cos(theta), torch.sin(theta)
+            turned = torch.stack([ct * d[:, 0] - st * d[:, 1], st * d[:, 0] + ct * d[:, 1]], dim=1)
+            displacement_loss = ((turned - true) ** 2).sum(dim=1) / dur2
+        if length_loss is not None and displacement_loss is not None:
+            losses.append(0.5 * (length_loss + displacement_loss))
+        else:
+            losses.append(length_loss if length_loss is not None else displacement_loss)
     return torch.cat(losses).mean()
 
 
@@ -175,7 +191,8 @@ def sample_crops(traces: list[SparseTrace], count: int, intervals: int, rng: np.
     return out
 
 
-def sparse_validation(model, traces: list[SparseTrace], batch: int = 16, kind: str = "displacement") -> float:
+def sparse_validation(model, traces: list[SparseTrace], batch: int = 16, kind: str = "displacement",
+                      max_yaw_deg: float = 180.0) -> float:
     """The displacement loss over every interval of ``traces`` (no crops), without gradients."""
     import torch
 
@@ -185,7 +202,7 @@ def sparse_validation(model, traces: list[SparseTrace], batch: int = 16, kind: s
         for i in range(0, len(traces), batch):
             part = traces[i:i + batch]
             n = sum(t.dur_s.shape[0] for t in part)
-            total += float(sparse_loss(model, part, kind)) * n
+            total += float(sparse_loss(model, part, kind, max_yaw_deg)) * n
             count += n
     model.train()
     return total / max(count, 1)

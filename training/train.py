@@ -456,7 +456,8 @@ def _run_epoch(run: TrainingRun, epoch: int, progress) -> tuple[float, float, in
                 from ronin_training.sparse import sample_crops, sparse_loss
 
                 crops = sample_crops(run.sparse_train, config.optim.sparse_traces, config.optim.sparse_intervals, rng)
-                loss = loss + config.optim.sparse_weight * sparse_loss(run.net, crops, config.optim.sparse_loss)
+                loss = loss + config.optim.sparse_weight * sparse_loss(run.net, crops, config.optim.sparse_loss,
+                                                                        config.optim.sparse_max_yaw_deg)
         run.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         if config.optim.grad_clip > 0:
@@ -488,7 +489,8 @@ def _end_epoch(run: TrainingRun, epoch: int, train_loss: float, seconds: float, 
     if run.sparse_val:
         from ronin_training.sparse import sparse_validation
 
-        sparse_val = sparse_validation(run.model, run.sparse_val, kind=config.optim.sparse_loss)
+        sparse_val = sparse_validation(run.model, run.sparse_val, kind=config.optim.sparse_loss,
+                                       max_yaw_deg=config.optim.sparse_max_yaw_deg)
         say(f"  validation: dense {val_loss:.4f}, sparse positions {sparse_val:.4f} (m/s)^2")
         val_loss = val_loss + config.optim.sparse_weight * sparse_val
     run.scheduler.step(val_loss)
@@ -523,7 +525,7 @@ def _sparse_traces(config: TrainConfig, say) -> tuple[list, list]:
     from ronin_training.sparse import load_traces
 
     args = (config.model.window, config.model.frame, config.data.rate_hz, config.optim.sparse_stride,
-            config.data.orientation)
+            config.data.sparse_orientation)
     say(f"loading sparse-position traces from {config.data.sparse_root}")
     train = load_traces(config.data.sparse_root, read_names(config.data.sparse_train_list), *args, log=say)
     val = (load_traces(config.data.sparse_root, read_names(config.data.sparse_val_list), *args, log=say)
