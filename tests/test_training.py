@@ -142,7 +142,7 @@ def test_random_hacf_rotates_inputs_and_targets_together():
 
 @pytest.mark.parametrize("arch,extra", [("resnet", ()), ("tcn", ()), ("lstm", ()),
                                         ("resnet", ('model.frame="device_heading"', "optim.speed_augment=1.25",
-                                                    "optim.heading_dropout=0.5")),
+                                                    "optim.stride_augment=1.3", "optim.heading_dropout=0.5")),
                                         ("tcn", ('model.frame="device_heading"',)),
                                         ("lstm", ("model.input_norm=true", "optim.grad_clip=1.0")),
                                         ("lstm", ('model.frame="device_heading"', "optim.latent_parts=4",
@@ -437,6 +437,14 @@ def test_stretched_batch_replays_the_motion_faster():
     tk = (centre[0] + (np.arange(w) - 0.5 * (w - 1)) * 1.25) / rate
     np.testing.assert_allclose(x[0, 5], 9.80665 + 1.25 ** 2 * np.sin(2 * np.pi * 2.0 * tk), atol=5e-3)
     np.testing.assert_allclose(x[0, 0], 1.25 * 0.3 * np.cos(2 * np.pi * 2.0 * tk), atol=5e-3)
+    # longer steps at the same cadence: the horizontal motion x 1.3, the bounce and the turn rates kept
+    features[:, 2] = 0.2 * np.sin(2 * np.pi * 0.5 * t)
+    turning = WindowBank([PreparedSequence("s", features, velocity, ())], window=w)
+    xs, ys = turning.stretched_batch(starts, np.array([1.0, 1.25]), stride=np.array([1.3, 1.2]))
+    plain, _ = turning.stretched_batch(starts, np.array([1.0, 1.25]))
+    np.testing.assert_allclose(ys, [[1.3, 0.0], [1.25 * 1.2, 0.0]], atol=1e-5)
+    np.testing.assert_allclose(xs[:, 3:5], plain[:, 3:5] * np.array([1.3, 1.2])[:, None, None], atol=1e-5)
+    np.testing.assert_allclose(xs[:, [0, 1, 2, 5]], plain[:, [0, 1, 2, 5]], atol=1e-6)
     # near a sequence end the span moves inward instead of crossing it
     xe, ye = bank.stretched_batch(np.array([n - w]), np.array([1.25]))
     assert np.all(np.isfinite(xe)) and ye[0, 0] == pytest.approx(1.25, abs=1e-5)

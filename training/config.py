@@ -105,6 +105,10 @@ class OptimConfig:
     # Replay each window's motion s times faster, s log-uniform in [1/speed_augment, speed_augment]
     # (velocity, gyro x s; acceleration less gravity x s^2): other people's pace. 1 = off.
     speed_augment: float = 1.0
+    # ... and each window's steps k times longer at the same cadence, k log-uniform in
+    # [1/stride_augment, stride_augment] (horizontal acceleration and velocity x k): with
+    # speed_augment, a faster walk as people walk one. 1 = off.
+    stride_augment: float = 1.0
     # device-heading frame only: this fraction of the windows gets the paper's random yaw instead
     # (so the network keeps using the motion where the phone's heading says little). 0 = off.
     heading_dropout: float = 0.0
@@ -296,7 +300,8 @@ def load_config(path: str | None = None, overrides: tuple[str, ...] = (), arch: 
                           f"got {config.optim.sparse_loss!r}")
     if config.optim.precision not in PRECISIONS:
         raise ConfigError(f"[optim] precision must be one of {', '.join(PRECISIONS)}, got {config.optim.precision!r}")
-    if config.optim.speed_augment > 1.0 and not ARCHITECTURES[config.model.arch].speed_augment:
+    if max(config.optim.speed_augment, config.optim.stride_augment) > 1.0 and \
+            not ARCHITECTURES[config.model.arch].speed_augment:
         supported = ", ".join(a.name for a in ARCHITECTURES.values() if a.speed_augment)
         raise ConfigError(f"[optim] speed_augment is not implemented for {config.model.arch!r} "
                           f"(only for {supported}: velocity networks whose loss spans the whole window)",

@@ -317,7 +317,7 @@ class WindowBank:
         return starts[clean]
 
     def stretched_batch(self, starts: np.ndarray, speed: np.ndarray, gravity_m_s2: float = 9.80665,
-                        parts: int = 0) -> tuple[np.ndarray, np.ndarray]:
+                        parts: int = 0, stride: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Windows of the same motion played ``speed`` times faster (B,), with their targets.
 
         Each window is centred where ``starts`` puts it and samples the recording every
@@ -330,6 +330,12 @@ class WindowBank:
         speed 1: callers drop nothing). With ``parts`` the targets are (B, 1 + parts, 2): the
         span's mean velocity, then that of each of its ``parts`` equal pieces (as
         :meth:`part_velocities` for the whole window), all times s.
+
+        ``stride`` (B,): longer or shorter steps at the same cadence, the other half of a faster
+        walk (people walk faster by longer steps and a higher cadence together; ``speed`` alone is
+        only the cadence). The motion's horizontal part is scaled by k: the world-frame
+        horizontal acceleration and the target velocity times k; the rotation rates and the
+        vertical bounce stay.
         """
         w = self.window
         speed = np.asarray(speed, dtype=np.float64)
@@ -355,13 +361,16 @@ class WindowBank:
         x[..., :3] *= s[..., None]
         x[..., 3:] *= (s ** 2)[..., None]
         x[..., 5] += (1 - s ** 2) * gravity_m_s2
+        scale = speed if stride is None else speed * np.asarray(stride, dtype=np.float64)
+        if stride is not None:
+            x[..., 3:5] *= np.asarray(stride, dtype=np.float32)[:, None, None]
         x = np.ascontiguousarray(x.transpose(0, 2, 1))
-        y = speed[:, None] * (self.cum_velocity[hi] - self.cum_velocity[lo]) / (hi - lo)[:, None]
+        y = scale[:, None] * (self.cum_velocity[hi] - self.cum_velocity[lo]) / (hi - lo)[:, None]
         if parts:
             edges = lo[:, None] + part_edges(hi - lo, parts)   # (B, parts + 1)
             pieces = (self.cum_velocity[edges[:, 1:]] - self.cum_velocity[edges[:, :-1]]) \
                 / np.maximum(edges[:, 1:] - edges[:, :-1], 1)[..., None]
-            y = np.concatenate([y[:, None], speed[:, None, None] * pieces], axis=1)   # (B, 1 + parts, 2)
+            y = np.concatenate([y[:, None], scale[:, None, None] * pieces], axis=1)   # (B, 1 + parts, 2)
         if self.phasor_cumsum is not None:
             yaw = span_yaw_rad(self.phasor_cumsum, lo, hi, self.frame)
             x = rotate_windows_about_z(x, -yaw)

@@ -159,12 +159,17 @@ def velocity_inputs(bank: WindowBank, starts: np.ndarray, config: TrainConfig, s
     (B, 1 + parts, 2) with ``optim.latent_parts``. With ``generator`` every augmentation of the
     config is drawn (speed replay unless ``speed_replay`` is False, random yaw or heading dropout,
     mirror, tilt noise); without it the plain windows."""
-    speed_augment = config.optim.speed_augment if generator is not None and speed_replay else 1.0
+    replay = generator is not None and speed_replay
+    speed_augment = config.optim.speed_augment if replay else 1.0
+    stride_augment = config.optim.stride_augment if replay else 1.0
     parts = config.optim.latent_parts if architecture(config.model.arch).sequence else 0
-    if speed_augment > 1.0 and architecture(config.model.arch).speed_augment:
+    if max(speed_augment, stride_augment) > 1.0 and architecture(config.model.arch).speed_augment:
         log_s = (torch.rand(starts.shape[0], generator=generator).numpy() * 2 - 1) * np.log(speed_augment)
+        stride = None
+        if stride_augment > 1.0:
+            stride = np.exp((torch.rand(starts.shape[0], generator=generator).numpy() * 2 - 1) * np.log(stride_augment))
         # with parts, y is (B, 1 + parts, 2): the span's mean velocity, then its parts'
-        x, y = (torch.from_numpy(a) for a in bank.stretched_batch(starts, np.exp(log_s), parts=parts))
+        x, y = (torch.from_numpy(a) for a in bank.stretched_batch(starts, np.exp(log_s), parts=parts, stride=stride))
     else:
         x, y = (torch.from_numpy(a) for a in bank.batch(starts, span))
         if parts:
