@@ -96,12 +96,13 @@ def run_task(task: BenchTask) -> dict:
         row.update(result.row())
         row["method"] = task.method.name
         row["error"] = None
-        arrays: dict[str, np.ndarray] | None = {"time_s": result.time_s, "pred_xy_m": result.pred_xy_m,
-                                                "gt_xy_m": result.gt_xy_m}
+        scored: dict[str, np.ndarray] = {"time_s": result.time_s, "pred_xy_m": result.pred_xy_m,
+                                         "gt_xy_m": result.gt_xy_m}
         if traj.sigma_xy_m is not None:   # the position sigmas (trajectory frame) and the turn the scoring gave it
-            arrays["sigma_xy_m"] = np.stack([np.interp(result.time_s, traj.time_s, traj.sigma_xy_m[:, c])
+            scored["sigma_xy_m"] = np.stack([np.interp(result.time_s, traj.time_s, traj.sigma_xy_m[:, c])
                                              for c in range(2)], axis=1)
-            arrays["rotation_deg"] = np.asarray(result.alignment.rotation_deg)
+            scored["rotation_deg"] = np.asarray(result.alignment.rotation_deg)
+        arrays: dict[str, np.ndarray] | None = scored
     except RoninError as exc:
         row["error"] = str(exc)
         arrays = None
@@ -111,7 +112,7 @@ def run_task(task: BenchTask) -> dict:
     os.makedirs(os.path.dirname(task.stem), exist_ok=True)
     if arrays is not None:
         tmp = task.stem + ".tmp.npz"
-        np.savez(tmp, **arrays)
+        np.savez(tmp, **arrays)  # type: ignore[arg-type]
         os.replace(tmp, task.stem + ".npz")
         _write_tum_pair(task, arrays)
     tmp = task.stem + ".json.tmp"

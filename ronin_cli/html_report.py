@@ -292,7 +292,9 @@ def write_report(result, out_dir: str) -> str:
                 "method.</p>")
     sequences = list(dict.fromkeys(n for names in result.groups.values() for n in names))
     for seq in sequences:
-        preds, gt, legend, sigmas = [], None, [], {}
+        preds: list[tuple[str, np.ndarray, str]] = []
+        gt, legend = None, []
+        sigmas: dict[int, tuple[np.ndarray, float, int]] = {}
         for method in result.methods:
             row = result.row(method, seq)
             stem = os.path.join(out_dir, "runs", method, seq.replace(os.sep, "_"))
