@@ -99,13 +99,6 @@ def test_a_walk_fused_with_its_gps_goes_on_the_map_with_its_sigmas(tmp_path):
     want = 2 * np.array([last["properties"]["sigma_east_m"], last["properties"]["sigma_north_m"]])
     np.testing.assert_allclose(half, want, rtol=0.02, atol=0.002)
     assert ring[0].tolist() == ring[-1].tolist()
-    last = ellipses[-1]
-    ring = latlon_to_east_north_m(np.asarray(last["geometry"]["coordinates"][0])[:, 1],
-                                  np.asarray(last["geometry"]["coordinates"][0])[:, 0], lat0, lon0)
-    half = 0.5 * (ring.max(axis=0) - ring.min(axis=0))        # the ellipse's semi-axes: 2 sigma east, north
-    want = 2 * np.array([last["properties"]["sigma_east_m"], last["properties"]["sigma_north_m"]])
-    np.testing.assert_allclose(half, want, rtol=0.02, atol=0.002)
-    assert ring[0].tolist() == ring[-1].tolist()
     coords = np.asarray(line["geometry"]["coordinates"])
     track = latlon_to_east_north_m(coords[:, 1], coords[:, 0], lat0, lon0)
     gaps = [np.min(np.linalg.norm(track - p, axis=1)) for p in gps.pos_m[:, :2]]
