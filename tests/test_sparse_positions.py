@@ -95,6 +95,23 @@ def test_the_length_loss_keeps_the_speed_where_the_directions_scatter():
     assert best_speed("displacement") < best_speed("both") < best_speed("length")
 
 
+def test_the_loss_of_outputs_is_the_loss_of_the_network():
+    from ronin_training.sparse import sparse_loss_of_outputs, sparse_windows
+
+    rng = np.random.default_rng(3)
+    k = 30
+    weights = integration_weights(np.arange(0, 16.0, 0.01), np.linspace(0.5, 15.0, k), np.array([1.0, 6.0, 11.0]))
+    traces = [SparseTrace(f"t{i}", rng.normal(size=(k, 6, 10)).astype(np.float32),
+                          rng.uniform(-3, 3, k).astype(np.float32), weights,
+                          rng.normal(size=(2, 2)).astype(np.float32) * 4, np.array([5.0, 5.0], np.float32))
+              for i in range(2)]
+    net = torch.nn.Sequential(torch.nn.Flatten(), torch.nn.Linear(60, 2))
+    for kind in ("displacement", "length", "both"):
+        whole = sparse_loss(net, traces, kind, 25.0)
+        parts = sparse_loss_of_outputs(net(sparse_windows(traces)), traces, kind, 25.0)
+        assert float(whole.detach()) == pytest.approx(float(parts.detach()), rel=1e-6)
+
+
 def test_a_bounded_yaw_makes_a_backward_walk_pay():
     k = 40
     weights = integration_weights(np.arange(0, 21.0, 0.01), np.linspace(0.5, 20.0, k), np.array([1.0, 6.0, 11.0]))
@@ -123,7 +140,9 @@ def test_a_trace_prepares_windows_weights_and_displacements(sim_files, tmp_path)
     assert np.all(np.abs(trace.yaw_rad) <= np.pi + 1e-6)
 
 
-def test_a_run_mixes_sparse_positions_into_the_dense_loss(tmp_path):
+@pytest.mark.parametrize("extra", [(), ("optim.sparse_joint_batch=true", 'optim.sparse_loss="both"',
+                                         "optim.sparse_max_yaw_deg=20.0", 'data.sparse_orientation="device"')])
+def test_a_run_mixes_sparse_positions_into_the_dense_loss(tmp_path, extra):
     from ronin_training.config import load_config
     from ronin_training.train import train
 
@@ -148,7 +167,8 @@ def test_a_run_mixes_sparse_positions_into_the_dense_loss(tmp_path):
                                 'model.frame="device_heading"', f'data.sparse_root="{sparse}"',
                                 f'data.sparse_train_list="{sparse / "train.txt"}"',
                                 f'data.sparse_val_list="{sparse / "val.txt"}"', "optim.sparse_weight=0.5",
-                                "optim.sparse_traces=2", "optim.sparse_intervals=2", "optim.sparse_stride=25"),
+                                "optim.sparse_traces=2", "optim.sparse_intervals=2", "optim.sparse_stride=25",
+                                *extra),
                          "resnet")
     messages = []
     result = train(config, log=messages.append, progress=None)

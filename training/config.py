@@ -135,6 +135,10 @@ class OptimConfig:
     # "both": their mean. The fitted yaw is clipped to +-sparse_max_yaw_deg (180: free).
     sparse_loss: str = "displacement"
     sparse_max_yaw_deg: float = 180.0
+    # one forward pass for the dense batch and the sparse crops, so that batch normalisation sees
+    # both together (apart, the crops are normalised by their own statistics in training and by
+    # the running mix of both at run time)
+    sparse_joint_batch: bool = False
     sparse_traces: int = 4
     sparse_intervals: int = 3
     sparse_stride: int = 50
@@ -295,6 +299,8 @@ def load_config(path: str | None = None, overrides: tuple[str, ...] = (), arch: 
     if not 0.0 <= config.optim.sparse_max_yaw_deg <= 180.0:
         raise ConfigError(f"[optim] sparse_max_yaw_deg must be between 0 and 180, "
                           f"got {config.optim.sparse_max_yaw_deg}")
+    if config.optim.sparse_joint_batch and config.optim.latent_parts:
+        raise ConfigError("[optim] sparse_joint_batch does not take latent_parts (the sparse loss uses the mean)")
     if config.optim.sparse_loss not in SPARSE_LOSSES:
         raise ConfigError(f"[optim] sparse_loss must be one of {', '.join(SPARSE_LOSSES)}, "
                           f"got {config.optim.sparse_loss!r}")

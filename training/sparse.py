@@ -142,16 +142,28 @@ def fitted_yaw(pred_disp, true_disp):
     return torch.atan2(cross, dot)
 
 
+def sparse_windows(traces: list[SparseTrace]):
+    """The (sum K, 6, W) torch inputs of ``traces``' windows, in order (for one joint forward pass)."""
+    import torch
+
+    return torch.from_numpy(np.concatenate([t.windows for t in traces]))
+
+
 def sparse_loss(net, traces: list[SparseTrace], kind: str = "displacement", max_yaw_deg: float = 180.0):
     """Mean over the traces' intervals of ``|R d_j - D_j|^2 / T_j^2`` (``kind`` "displacement", the
     yaw of ``R`` fitted and clipped to +-``max_yaw_deg``), of ``(|d_j| - |D_j|)^2 / T_j^2``
     ("length"), or of their mean ("both"), (m/s)^2; see the module docstring."""
+    return sparse_loss_of_outputs(net(sparse_windows(traces)), traces, kind, max_yaw_deg)
+
+
+def sparse_loss_of_outputs(out, traces: list[SparseTrace], kind: str = "displacement", max_yaw_deg: float = 180.0):
+    """``sparse_loss`` from the network's outputs on ``sparse_windows(traces)``: (sum K, 2), or
+    (sum K, T, 2) for a per-frame model (averaged over T)."""
     import torch
 
-    windows = torch.from_numpy(np.concatenate([t.windows for t in traces]))
-    out = net(windows)
     if out.ndim == 3:
         out = out.mean(dim=1)
+    out = out.float()
     yaw = torch.from_numpy(np.concatenate([t.yaw_rad for t in traces]))
     c, s = torch.cos(yaw), torch.sin(yaw)
     v = torch.stack([c * out[:, 0] - s * out[:, 1], s * out[:, 0] + c * out[:, 1]], dim=1)   # world frame

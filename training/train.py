@@ -456,13 +456,10 @@ def _run_epoch(run: TrainingRun, epoch: int, progress) -> tuple[float, float, in
     for b in range(run.start_batch if epoch == run.start_epoch else 0, n_batches):
         chunk = starts[b * per_rank:(b + 1) * per_rank][ddp.rank::ddp.world]
         with training_precision(config.optim.precision):
-            loss = task_loss(run.net, run.train_bank, chunk, config, run.span, augment)
             if run.sparse_train:
-                from ronin_training.sparse import sample_crops, sparse_loss
-
-                crops = sample_crops(run.sparse_train, config.optim.sparse_traces, config.optim.sparse_intervals, rng)
-                loss = loss + config.optim.sparse_weight * sparse_loss(run.net, crops, config.optim.sparse_loss,
-                                                                        config.optim.sparse_max_yaw_deg)
+                loss = _dense_and_sparse_loss(run, chunk, augment, rng)
+            else:
+                loss = task_loss(run.net, run.train_bank, chunk, config, run.span, augment)
         run.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         if config.optim.grad_clip > 0:
@@ -484,6 +481,26 @@ def _run_epoch(run: TrainingRun, epoch: int, progress) -> tuple[float, float, in
             return None
     train_loss = float(np.mean(losses)) if losses else float("nan")
     return train_loss, time.time() - epoch_began, seen
+
+
+def _dense_and_sparse_loss(run: TrainingRun, chunk: np.ndarray, augment, rng: np.random.Generator):
+    """One step's loss with sparse positions: the dense loss plus ``optim.sparse_weight`` x the
+    sparse one on random crops, from one forward pass over both with ``optim.sparse_joint_batch``."""
+    from ronin_training.sparse import sample_crops, sparse_loss, sparse_loss_of_outputs, sparse_windows
+
+    config = run.config
+    optim = config.optim
+    if not optim.sparse_joint_batch:
+        loss = task_loss(run.net, run.train_bank, chunk, config, run.span, augment)
+        crops = sample_crops(run.sparse_train, optim.sparse_traces, optim.sparse_intervals, rng)
+        return loss + optim.sparse_weight * sparse_loss(run.net, crops, optim.sparse_loss, optim.sparse_max_yaw_deg)
+    x, y = velocity_inputs(run.train_bank, chunk, config, run.span, augment)
+    crops = sample_crops(run.sparse_train, optim.sparse_traces, optim.sparse_intervals, rng)
+    out = run.net(torch.cat([x, sparse_windows(crops)]))
+    dense = out[:x.shape[0]]
+    dense = dense if dense.ndim == 2 else dense[:, -run.span:].mean(dim=1)
+    sparse = sparse_loss_of_outputs(out[x.shape[0]:], crops, optim.sparse_loss, optim.sparse_max_yaw_deg)
+    return nn.functional.mse_loss(dense, y) + optim.sparse_weight * sparse
 
 
 def _end_epoch(run: TrainingRun, epoch: int, train_loss: float, seconds: float, seen: int, say) -> None:
