@@ -140,7 +140,7 @@ def test_a_trace_prepares_windows_weights_and_displacements(sim_files, tmp_path)
     assert np.all(np.abs(trace.yaw_rad) <= np.pi + 1e-6)
 
 
-@pytest.mark.parametrize("extra", [(), ("optim.sparse_joint_batch=true", 'optim.sparse_loss="both"',
+@pytest.mark.parametrize("extra", [("optim.sparse_joint_batch=false",), ('optim.sparse_loss="both"',
                                          "optim.sparse_max_yaw_deg=20.0", 'data.sparse_orientation="device"')])
 def test_a_run_mixes_sparse_positions_into_the_dense_loss(tmp_path, extra):
     from ronin_training.config import load_config

@@ -136,9 +136,9 @@ class OptimConfig:
     sparse_loss: str = "displacement"
     sparse_max_yaw_deg: float = 180.0
     # one forward pass for the dense batch and the sparse crops, so that batch normalisation sees
-    # both together (apart, the crops are normalised by their own statistics in training and by
-    # the running mix of both at run time)
-    sparse_joint_batch: bool = False
+    # both together. Apart (false), the crops are normalised by their own statistics in training
+    # and by the running mix at run time: a fit to the traces that does not carry over.
+    sparse_joint_batch: bool = True
     sparse_traces: int = 4
     sparse_intervals: int = 3
     sparse_stride: int = 50
