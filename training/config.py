@@ -299,8 +299,9 @@ def load_config(path: str | None = None, overrides: tuple[str, ...] = (), arch: 
     if not 0.0 <= config.optim.sparse_max_yaw_deg <= 180.0:
         raise ConfigError(f"[optim] sparse_max_yaw_deg must be between 0 and 180, "
                           f"got {config.optim.sparse_max_yaw_deg}")
-    if config.optim.sparse_joint_batch and config.optim.latent_parts:
-        raise ConfigError("[optim] sparse_joint_batch does not take latent_parts (the sparse loss uses the mean)")
+    if config.optim.sparse_weight > 0 and config.optim.sparse_joint_batch and config.optim.latent_parts:
+        raise ConfigError("[optim] sparse_joint_batch does not take latent_parts (the sparse loss uses the mean)",
+                          hint="Set optim.sparse_joint_batch = false")
     if config.optim.sparse_loss not in SPARSE_LOSSES:
         raise ConfigError(f"[optim] sparse_loss must be one of {', '.join(SPARSE_LOSSES)}, "
                           f"got {config.optim.sparse_loss!r}")
