@@ -19,6 +19,7 @@ import json
 import os
 import sys
 import time
+import zlib
 from dataclasses import replace
 
 import numpy as np
@@ -32,9 +33,19 @@ from ronin_cli.io.floorplan import rasterise, read_floorplan  # noqa: E402
 from ronin_cli.predict import PredictConfig, predict  # noqa: E402
 
 
+def _model_tag(model: str) -> str:
+    """A file-name-safe cache tag: a shipped name as it is; a model file by its name and a hash of
+    its path, size and time (a retrained model at the same path is not served stale)."""
+    if not os.path.isfile(model):
+        return model
+    stat = os.stat(model)
+    key = f"{os.path.abspath(model)}:{stat.st_size}:{stat.st_mtime_ns}".encode()
+    return f"{os.path.splitext(os.path.basename(model))[0]}-{zlib.crc32(key):08x}"
+
+
 def _trajectory(path: str, cache: str, model: str) -> dict:
     name = os.path.basename(path)
-    cached = os.path.join(cache, f"{model}_{name}.npz")
+    cached = os.path.join(cache, f"{_model_tag(model)}_{name}.npz")
     if os.path.exists(cached):
         return dict(np.load(cached))
     log = read_log(path)
