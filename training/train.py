@@ -490,12 +490,11 @@ def _dense_and_sparse_loss(run: TrainingRun, chunk: np.ndarray, augment, rng: np
 
     config = run.config
     optim = config.optim
+    crops = sample_crops(run.sparse_train, optim.sparse_traces, optim.sparse_intervals, rng)
     if not optim.sparse_joint_batch:
         loss = task_loss(run.net, run.train_bank, chunk, config, run.span, augment)
-        crops = sample_crops(run.sparse_train, optim.sparse_traces, optim.sparse_intervals, rng)
         return loss + optim.sparse_weight * sparse_loss(run.net, crops, optim.sparse_loss, optim.sparse_max_yaw_deg)
     x, y = velocity_inputs(run.train_bank, chunk, config, run.span, augment)
-    crops = sample_crops(run.sparse_train, optim.sparse_traces, optim.sparse_intervals, rng)
     out = run.net(torch.cat([x, sparse_windows(crops)]))
     dense = out[:x.shape[0]]
     dense = dense if dense.ndim == 2 else dense[:, -run.span:].mean(dim=1)
