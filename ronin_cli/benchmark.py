@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ronin_cli.core.resample import interp_vectors
 from ronin_cli.errors import RoninError
 from ronin_cli.executors import SERIAL, Executor, run_all
 from ronin_cli.predict import PredictConfig
@@ -99,8 +100,7 @@ def run_task(task: BenchTask) -> dict:
         scored: dict[str, np.ndarray] = {"time_s": result.time_s, "pred_xy_m": result.pred_xy_m,
                                          "gt_xy_m": result.gt_xy_m}
         if traj.sigma_xy_m is not None:   # the position sigmas (trajectory frame) and the turn the scoring gave it
-            scored["sigma_xy_m"] = np.stack([np.interp(result.time_s, traj.time_s, traj.sigma_xy_m[:, c])
-                                             for c in range(2)], axis=1)
+            scored["sigma_xy_m"] = interp_vectors(result.time_s, traj.time_s, traj.sigma_xy_m)
             scored["rotation_deg"] = np.asarray(result.alignment.rotation_deg)
         arrays: dict[str, np.ndarray] | None = scored
     except RoninError as exc:

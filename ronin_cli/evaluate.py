@@ -10,7 +10,7 @@ import numpy as np
 
 from ronin_cli.core.align import Alignment, align_trajectory
 from ronin_cli.core.metrics import PositionMetrics, heading_errors, path_length, position_metrics
-from ronin_cli.core.resample import interp_angle, slerp_quats_wxyz
+from ronin_cli.core.resample import interp_angle, interp_vectors, slerp_quats_wxyz
 from ronin_cli.core.sync import ClockOffset, estimate_clock_offset, yaw_rate_from_quats, yaw_rate_from_travel
 from ronin_cli.core.uncertainty import UncertaintyMetrics, uncertainty_metrics
 from ronin_cli.errors import RoninError
@@ -387,7 +387,7 @@ def evaluate_log(log: ImuLog, name: str, config: PredictConfig, align: str,
     if traj.sigma_xy_m is not None:
         t = (result.time_s if result.track_xy_m is None else
              traj.time_s[(traj.time_s >= result.time_s[0]) & (traj.time_s <= result.time_s[-1])])
-        track_sigma = np.stack([np.interp(t, traj.time_s, traj.sigma_xy_m[:, c]) for c in range(2)], axis=1)
+        track_sigma = interp_vectors(t, traj.time_s, traj.sigma_xy_m)
     return replace(result, gt_lag_s=lag, gt_lag_removed=removed, uncertainty=uncertainty,
                    track_sigma_xy_m=track_sigma), traj
 

@@ -71,9 +71,6 @@ def ellipses_svg(label: str, color: str, xy: np.ndarray, sigma_xy: np.ndarray, r
     return "".join(out)
 
 
-ELLIPSE_EVERY_S = 10.0   # the report's 2-sigma ellipses: one every this many seconds of a walk
-
-
 def trajectory_svg(title: str, gt_xy: np.ndarray, preds: list[tuple[str, np.ndarray, str]],
                    size: int = 520, sigmas: dict[int, tuple[np.ndarray, float, int]] | None = None) -> str:
     """An SVG of the ground truth (black) and each (label, (N, 2) aligned xy in m, note) prediction,
@@ -241,6 +238,7 @@ _SCRIPT = """
 def write_report(result, out_dir: str) -> str:
     """Write ``plots/*.svg`` and ``report.html`` for a ``BenchmarkResult``; returns the page's path."""
     from ronin_cli.benchmark import LABELS, table3_rows, threshold_curves
+    from ronin_cli.report import ELLIPSE_EVERY_S
 
     plots = os.path.join(out_dir, "plots")
     os.makedirs(plots, exist_ok=True)

@@ -33,32 +33,43 @@ def _save(fig, path: str) -> None:
             os.unlink(tmp)
 
 
+ELLIPSE_EVERY_S = 10.0   # the plots' and the report page's 2-sigma ellipses: one every this many seconds
+
+
+def _draw_ellipses(ax, xy_m: np.ndarray, sigma_xy_m: np.ndarray, at: np.ndarray, angle_deg: float = 0.0) -> None:
+    """2-sigma ellipses of the (N, 2) axis sigmas about the positions at indices ``at``, turned
+    by ``angle_deg`` (as an alignment turned the track)."""
+    from matplotlib.patches import Ellipse
+
+    for n, k in enumerate(at):
+        ax.add_patch(Ellipse((float(xy_m[k, 0]), float(xy_m[k, 1])), 4.0 * float(sigma_xy_m[k, 0]),
+                             4.0 * float(sigma_xy_m[k, 1]), angle=angle_deg, facecolor="tab:red", alpha=0.15,
+                             edgecolor="tab:red", lw=0.5,
+                             label=f"2 sigma, every {ELLIPSE_EVERY_S:g} s" if n == 0 else None))
+
+
+def _draw_plan(ax, floor_grid, xy_m: np.ndarray) -> None:
+    """The floor plan's grid under the plot, framed on the (N, 2) positions with 10 m around."""
+    from ronin_cli.floorplan_trajectory import plan_background
+
+    image, extent = plan_background(floor_grid)
+    ax.imshow(image, origin="lower", extent=extent, cmap="Greys", vmin=0, vmax=4, interpolation="nearest")
+    lo, hi = xy_m.min(axis=0) - 10.0, xy_m.max(axis=0) + 10.0
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+
+
 def plot_trajectory(path: str, xy_m: np.ndarray, title: str, gt_xy_m: np.ndarray | None = None,
-                    floor_grid=None, time_s: np.ndarray | None = None, sigma_xy_m: np.ndarray | None = None,
-                    ellipse_every_s: float = 10.0) -> None:
+                    floor_grid=None, time_s: np.ndarray | None = None, sigma_xy_m: np.ndarray | None = None) -> None:
     """Top view of a trajectory (and its ground truth), equal axes, metres; over the floor plan's
     ``io.floorplan.OccupancyGrid`` when given (rooms light, outside the floor dark); with the
-    2-sigma ellipses of ``sigma_xy_m`` (N, 2) every ``ellipse_every_s`` of ``time_s`` (N,) when given."""
+    2-sigma ellipses of ``sigma_xy_m`` (N, 2) every ``ELLIPSE_EVERY_S`` of ``time_s`` (N,) when given."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6, 6))
     if sigma_xy_m is not None and time_s is not None and time_s.shape[0] > 1:
-        from matplotlib.patches import Ellipse
-
-        marks = np.searchsorted(time_s, np.arange(time_s[0], time_s[-1], ellipse_every_s))
-        for n, k in enumerate(marks):
-            ax.add_patch(Ellipse((float(xy_m[k, 0]), float(xy_m[k, 1])), 4.0 * float(sigma_xy_m[k, 0]),
-                                 4.0 * float(sigma_xy_m[k, 1]), facecolor="tab:red", alpha=0.15,
-                                 edgecolor="tab:red", lw=0.5,
-                                 label=f"2 sigma, every {ellipse_every_s:g} s" if n == 0 else None))
+        _draw_ellipses(ax, xy_m, sigma_xy_m, np.searchsorted(time_s, np.arange(time_s[0], time_s[-1], ELLIPSE_EVERY_S)))
     if floor_grid is not None:
-        from ronin_cli.floorplan_trajectory import plan_background
-
-        image, extent = plan_background(floor_grid)
-        ax.imshow(image, origin="lower", extent=extent, cmap="Greys", vmin=0, vmax=4, interpolation="nearest")
-        pts = xy_m if gt_xy_m is None else np.concatenate([xy_m, gt_xy_m])
-        lo, hi = pts.min(axis=0) - 10.0, pts.max(axis=0) + 10.0
-        ax.set_xlim(lo[0], hi[0])
-        ax.set_ylim(lo[1], hi[1])
+        _draw_plan(ax, floor_grid, xy_m if gt_xy_m is None else np.concatenate([xy_m, gt_xy_m]))
     if gt_xy_m is not None:
         ax.plot(gt_xy_m[:, 0], gt_xy_m[:, 1], color="0.3", lw=1.5, label="ground truth")
     ax.plot(xy_m[:, 0], xy_m[:, 1], color="tab:red", lw=1.2, label="predicted")
@@ -73,9 +84,6 @@ def plot_trajectory(path: str, xy_m: np.ndarray, title: str, gt_xy_m: np.ndarray
     plt.close(fig)
 
 
-ELLIPSE_EVERY_S = 10.0   # the sequence plot's 2-sigma ellipses: one every this many seconds
-
-
 def plot_sequence(path: str, result, floor_grid=None) -> None:
     """Trajectory over ground truth, and position error over time, for a ``SequenceResult``; over
     the floor plan's ``io.floorplan.OccupancyGrid`` when given."""
@@ -84,27 +92,14 @@ def plot_sequence(path: str, result, floor_grid=None) -> None:
     fig, (top, bottom) = plt.subplots(1, 2, figsize=(12, 5.5), gridspec_kw={"width_ratios": [1, 1.3]})
     track = result.aligned_track_m
     if floor_grid is not None:
-        from ronin_cli.floorplan_trajectory import plan_background
-
-        image, extent = plan_background(floor_grid)
-        top.imshow(image, origin="lower", extent=extent, cmap="Greys", vmin=0, vmax=4, interpolation="nearest")
-        pts = np.concatenate([track, result.gt_xy_m])
-        lo, hi = pts.min(axis=0) - 10.0, pts.max(axis=0) + 10.0
-        top.set_xlim(lo[0], hi[0])
-        top.set_ylim(lo[1], hi[1])
+        _draw_plan(top, floor_grid, np.concatenate([track, result.gt_xy_m]))
     sparse = result.track_xy_m is not None
     top.plot(result.gt_xy_m[:, 0], result.gt_xy_m[:, 1], color="0.3", lw=1.5, marker="o" if sparse else None,
              ms=4, label="ground truth" + (" (its fixes)" if sparse else ""))
     sigma = result.track_sigma_xy_m
     if sigma is not None and sigma.shape[0] == track.shape[0] and track.shape[0] > 1:
-        from matplotlib.patches import Ellipse
-
         every = max(1, int(ELLIPSE_EVERY_S * (track.shape[0] - 1) / max(result.metrics.duration_s, 1e-9)))
-        for n, k in enumerate(range(every, track.shape[0], every)):
-            top.add_patch(Ellipse((float(track[k, 0]), float(track[k, 1])), 4.0 * float(sigma[k, 0]),
-                                  4.0 * float(sigma[k, 1]), angle=result.alignment.rotation_deg, facecolor="tab:red",
-                                  alpha=0.12, edgecolor="tab:red", lw=0.5,
-                                  label=f"2 sigma, every {ELLIPSE_EVERY_S:g} s" if n == 0 else None))
+        _draw_ellipses(top, track, sigma, np.arange(every, track.shape[0], every), result.alignment.rotation_deg)
     top.plot(track[:, 0], track[:, 1], color="tab:red", lw=1.2, label=result.method)
     top.set_aspect("equal", adjustable="datalim")
     top.set_xlabel("x (m)")
