@@ -60,12 +60,18 @@ def test_a_recipe_trains_its_stages_in_order_each_from_the_last(tmp_path, monkey
 
     final = run_recipe(recipe, fake_stage, log=lambda _m: None)
     names = [c[0] for c in calls]
-    assert names == ["oxiod", "speed", "heading_dropout", "speed_range", "placements", "settle"]
+    assert names == ["oxiod", "speed", "heading_dropout", "speed_range", "placements", "settle",
+                     "waypoints", "waypoints_settle"]
     assert calls[0][1] == "start.pt"
     assert calls[1][1].endswith("oxiod/best.pt")          # take = best
     assert calls[5][1].endswith("placements/latest.pt")   # take = last
-    assert final.endswith("settle/latest.pt")
+    assert final.endswith("waypoints_settle/latest.pt")
     assert calls[5][2] == pytest.approx(3e-6) and calls[4][3] and not calls[0][3]
+    # only the last two stages train on the sparse positions, with a bounded yaw and the device's orientation
+    weights = [s.config.optim.sparse_weight for s in recipe.stages]
+    assert weights == [0.0] * 6 + [0.3, 0.3]
+    assert all(s.config.data.sparse_orientation == "device" and s.config.optim.sparse_max_yaw_deg == 20.0
+               for s in recipe.stages[6:])
 
 
 def test_from_stage_needs_weights_or_the_earlier_stage(tmp_path, monkeypatch):
@@ -157,3 +163,26 @@ def test_a_rerun_recipe_keeps_finished_stages_and_resumes_the_interrupted_one(tm
     calls.clear()
     train_config_or_recipe(path, ("optim.batch_size=64",), log=lambda _m: None)
     assert [c[:2] for c in calls] == [("a", "init"), ("b", "init")]
+
+
+def test_a_checkpoint_older_than_a_config_key_counts_it_at_its_default(tmp_path, monkeypatch):
+    import torch
+
+    from ronin_training import train as train_module
+    from ronin_training.stages import stage_progress, train_config_or_recipe
+
+    calls: list = []
+    monkeypatch.setattr(train_module, "train", _fake_training(calls))
+    path = _two_stage_recipe(tmp_path)
+    train_config_or_recipe(path, (), log=lambda _m: None)
+    recipe = load_recipe(path)
+    assert recipe is not None
+    stage_a = recipe.stages[0].config
+    latest = os.path.join(stage_a.out_dir, "latest.pt")
+    state = torch.load(latest, weights_only=False)
+    del state["config"]["optim"]["stride_augment"]   # as a checkpoint written before the key existed
+    torch.save(state, latest)
+    assert stage_progress(stage_a) is not None and stage_progress(stage_a).done
+    # ... but a value other than the default is a different stage
+    changed = load_recipe(path, ("optim.stride_augment=1.3",))
+    assert changed is not None and stage_progress(changed.stages[0].config) is None

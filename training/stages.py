@@ -192,7 +192,7 @@ _RESTART_FREE = ("max_minutes", "threads", "checkpoint_minutes")
 def stage_progress(config: TrainConfig) -> StageProgress | None:
     """How far an earlier run of this very stage got: its ``latest.pt`` when that checkpoint was
     written with the same config (data, model and optimiser settings; the time limit and thread
-    count may differ), else None (the stage trains from the start)."""
+    count may differ; keys the checkpoint predates count at their defaults), else None (the stage trains from the start)."""
     from ronin_training.config import config_to_dict
     from ronin_training.train import load_checkpoint
 
@@ -206,6 +206,11 @@ def stage_progress(config: TrainConfig) -> StageProgress | None:
     saved, wanted = state.get("config"), config_to_dict(config)
     if not isinstance(saved, dict):
         return None
+    # a key added to the config after the checkpoint was written trained at its default value
+    defaults = config_to_dict(load_config(None, (), config.model.arch))
+    for section, values in defaults.items():
+        if isinstance(values, dict) and isinstance(saved.get(section), dict):
+            saved[section] = {**{k: v for k, v in values.items() if k not in saved[section]}, **saved[section]}
     for values in (saved, wanted):
         for key in _RESTART_FREE:
             values.get("optim", {}).pop(key, None)
