@@ -23,6 +23,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from ronin_cli.evaluate import evaluate_dataset  # noqa: E402
 from ronin_cli.predict import PredictConfig  # noqa: E402
+from ronin_cli.shipped import model_labels  # noqa: E402
 from ronin_cli.simulate import PLACEMENTS, SimConfig, simulate_walk, write_sequence  # noqa: E402
 
 
@@ -53,8 +54,8 @@ def main() -> None:
     args = ap.parse_args()
     names = placement_walks(args.root, args.per_placement, args.minutes, args.rate)
     methods = [("pdr", PredictConfig(method="pdr", heading="off"))]
-    methods += [(os.path.basename(m), PredictConfig(method="model", model=m, heading="off",
-                                                    threads=args.threads, stride=10)) for m in args.model]
+    methods += [(label, PredictConfig(method="model", model=m, heading="off", threads=args.threads, stride=10))
+                for label, m in zip(model_labels(args.model), args.model)]
     table: dict[str, dict[str, float]] = {}
     for placement, seqs in names.items():
         for label, config in methods:

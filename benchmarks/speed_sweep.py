@@ -27,6 +27,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from ronin_cli.evaluate import evaluate_dataset  # noqa: E402
 from ronin_cli.predict import PredictConfig  # noqa: E402
+from ronin_cli.shipped import model_labels  # noqa: E402
 from ronin_cli.simulate import SimConfig, simulate_walk, write_sequence  # noqa: E402
 from ronin_cli.simulate.config import MOTIONS  # noqa: E402
 
@@ -66,8 +67,9 @@ def main() -> None:
     placements = args.placements.split(",")
     walks = sweep_walks(args.root, speeds, placements, args.walks, args.minutes, args.rate)
     methods = {"pdr": PredictConfig(method="pdr", heading="off")}
-    for model in args.model or ["resnet"]:
-        methods[os.path.basename(model)] = PredictConfig(method="model", model=model, heading="off")
+    models = args.model or ["resnet"]
+    for label, model in zip(model_labels(models), models):
+        methods[label] = PredictConfig(method="model", model=model, heading="off")
     table: dict = {}
     for (placement, speed), names in walks.items():
         for label, config in methods.items():

@@ -36,6 +36,7 @@ from ronin_cli.imulog import ImuLog  # noqa: E402
 from ronin_cli.io import read_log  # noqa: E402
 from ronin_cli.io.sequence_list import read_list  # noqa: E402
 from ronin_cli.predict import PredictConfig  # noqa: E402
+from ronin_cli.shipped import model_labels  # noqa: E402
 
 
 def turned(log: ImuLog, angle_deg: float, axis: str = "z") -> ImuLog:
@@ -67,12 +68,13 @@ def main() -> None:
                          "default: each model's own (its metadata)")
     args = ap.parse_args()
     angles = [float(a) for a in args.angles.split(",")]
-    methods = [(os.path.basename(m), PredictConfig(method="model", model=m, heading="off", threads=args.threads,
-                                                   direction_span_s=args.direction_span))
-               for m in args.model]
+    methods = [(label, PredictConfig(method="model", model=m, heading="off", threads=args.threads,
+                                     direction_span_s=args.direction_span))
+               for label, m in zip(model_labels(args.model), args.model)]
     if args.pdr:
         methods.insert(0, ("pdr", PredictConfig(method="pdr", heading="off")))
-    logs = {name: read_log(os.path.join(args.root, name)) for name in read_list(args.list)}
+    root, list_path = os.path.expandvars(args.root), os.path.expandvars(args.list)
+    logs = {name: read_log(os.path.join(root, name)) for name in read_list(list_path)}
     table: dict[str, dict[str, dict]] = {}
     for label, config in methods:
         for angle in angles:

@@ -40,3 +40,11 @@ def resolve_model(name_or_path: str) -> str:
         raise RoninError(f"unknown model '{name_or_path}'",
                          hint=f"Give a path to an .onnx file or a shipped model ({have})")
     return path
+
+
+def model_labels(models: list[str]) -> list[str]:
+    """Labels for a benchmark's columns: each model's file name, or where two share one (two
+    ``ronin_resnet.onnx`` in different folders), the path as given, so no column hides another."""
+    names = [os.path.basename(m) for m in models]
+    return [m if names.count(n) > 1 else n for m, n in zip(models, names)]
+

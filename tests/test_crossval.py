@@ -8,6 +8,7 @@ import os
 
 import pytest
 
+from ronin_cli.errors import ConfigError
 from ronin_training.crossval import category_of, compare, group_of, inner_split, plan_folds, run_crossval
 
 OXIOD = ([f"handheld_data1_seq{k}" for k in (2, 3, 4)] + [f"large_scale_floor1_seq{k}" for k in range(1, 11)]
@@ -111,6 +112,41 @@ def test_sparse_position_walks_are_folded_by_floor_and_scored_on_their_own(tmp_p
     assert summary["all sparse-position walks"]["ate_m"]["n"] == len(traces)
     assert summary["all"]["ate_m"]["n"] == len(OXIOD)
     assert {"site1_F1", "site1_F2", "site2_B1"} <= set(summary)
+
+
+def test_a_tail_from_trained_weights_folds_only_the_sparse_walks(tmp_path):
+    traces = [f"site{s}_{f}_{k:024x}.txt" for s, f in ((1, "F1"), (1, "F2"), (2, "B1")) for k in range(3)]
+    (tmp_path / "train.txt").write_text("\n".join(OXIOD[:-6]) + "\n")
+    (tmp_path / "val.txt").write_text("\n".join(OXIOD[-6:]) + "\n")
+    (tmp_path / "sparse.txt").write_text("\n".join(traces) + "\n")
+    config = tmp_path / "c.toml"
+    config.write_text(f'[run]\nout_dir = "{tmp_path / "run"}"\n[data]\nroot = "{tmp_path / "dense"}"\n'
+                      f'train_list = "{tmp_path / "train.txt"}"\nval_list = "{tmp_path / "val.txt"}"\n'
+                      f'sparse_root = "{tmp_path / "sparse"}"\nsparse_train_list = "{tmp_path / "sparse.txt"}"\n')
+    seen_roots = []
+
+    def train_fold(fold_dir, overrides):
+        listed = {k: v.strip('"') for k, v in (o.split("=", 1) for o in overrides)}
+        assert "data.train_list" not in listed and "data.val_list" not in listed   # the config's dense lists
+        return "m.onnx"
+
+    def evaluate_fold(model, root, names):
+        seen_roots.append(os.path.basename(root))
+        return [{"sequence": n, "method": m, "ate_m": a, "rte_m": a}
+                for n in names for m, a in (("model", 2.0 + 0.1 * len(seen_roots)), ("baseline", 3.0))]
+
+    results = run_crossval(str(config), (), 3, train_fold, evaluate_fold, log=lambda _m: None, dense=False)
+    assert seen_roots == ["sparse"] * 3 and results["folds"] == results["sparse_folds"]
+    summary = results["summary"]
+    assert "all" not in summary["model"] and summary["model"]["all sparse-position walks"]["ate_m"]["n"] == 9
+    paired = "\n".join(compare(results, results, "baseline", "model"))
+    assert "B is better by more than its standard error" in paired   # 2.1-2.3 against 3.0 on every fold
+    with pytest.raises(ConfigError):
+        compare(results, results, "nonesuch", "model")
+    config.write_text(f'[run]\nout_dir = "{tmp_path / "run2"}"\n[data]\nroot = "{tmp_path / "dense"}"\n'
+                      f'train_list = "{tmp_path / "train.txt"}"\nval_list = "{tmp_path / "val.txt"}"\n')
+    with pytest.raises(ConfigError, match="sparse"):
+        run_crossval(str(config), (), 3, train_fold, evaluate_fold, log=lambda _m: None, dense=False)
 
 
 def test_sequences_no_method_scored_are_counted_not_compared():

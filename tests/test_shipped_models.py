@@ -51,3 +51,10 @@ def test_shipped_heading_is_on_by_default_and_off_when_asked(sim_files, tmp_path
                                     "-q", "--heading"]).exit_code == 0
     quat = np.loadtxt(tum)[:, 4:8]  # qx qy qz qw: a yaw about z
     assert np.allclose(quat[:, :2], 0.0) and np.allclose(np.linalg.norm(quat, axis=1), 1.0)
+
+
+def test_benchmark_labels_keep_two_models_of_one_file_name_apart():
+    from ronin_cli.shipped import model_labels
+
+    assert model_labels(["runs/a/ronin_resnet.onnx", "models/ronin_resnet.onnx", "m/light.onnx"]) == [
+        "runs/a/ronin_resnet.onnx", "models/ronin_resnet.onnx", "light.onnx"]

@@ -98,23 +98,30 @@ class FoldRun:
 def run_crossval(config_path: str, overrides: tuple[str, ...], k: int,
                  train_fold: Callable[[str, tuple[str, ...]], str],
                  evaluate_fold: Callable[[str, str, list[str]], list[dict]],
-                 log: Callable[[str], None], only_folds: tuple[int, ...] = ()) -> dict:
+                 log: Callable[[str], None], only_folds: tuple[int, ...] = (), dense: bool = True) -> dict:
     """Cross-validate the recipe ``config_path``. ``train_fold(out_dir, overrides)`` trains and
     exports one fold's model and returns its ONNX path; ``evaluate_fold(model, root, names)``
     scores it (and the baselines) on the held-out names, one row per method and sequence. Folds
-    whose ``fold_K/rows.json`` exists are kept (a run resumes). Returns the results."""
+    whose ``fold_K/rows.json`` exists are kept (a run resumes). ``dense=False`` folds only the
+    sparse-position traces and trains every fold on the config's dense lists as they are (for a
+    recipe's tail started from weights that already trained on them). Returns the results."""
     from ronin_training.config import load_config
 
     base = load_config(config_path, overrides)
-    names = sorted(set(read_list(base.data.train_list, error=ConfigError))
-                   | set(read_list(base.data.val_list, error=ConfigError)))
-    folds = plan_folds(names, k)
+    folds: list[list[str]] = [[] for _ in range(k)]
+    if dense:
+        names = sorted(set(read_list(base.data.train_list, error=ConfigError))
+                       | set(read_list(base.data.val_list, error=ConfigError)))
+        folds = plan_folds(names, k)
     sparse_folds: list[list[str]] = [[] for _ in range(k)]
     if base.data.sparse_root and base.data.sparse_train_list:   # sparse-position walks: folded by floor too
         pool = set(read_list(base.data.sparse_train_list, error=ConfigError))
         if base.data.sparse_val_list:
             pool |= set(read_list(base.data.sparse_val_list, error=ConfigError))
         sparse_folds = plan_folds(sorted(pool), k)
+    elif not dense:
+        raise ConfigError("folding only the sparse-position traces needs data.sparse_root and "
+                          "data.sparse_train_list", path=config_path)
     cv_dir = os.path.join(base.out_dir, "cv")
     os.makedirs(cv_dir, exist_ok=True)
     rows: list[dict] = []
@@ -129,15 +136,16 @@ def run_crossval(config_path: str, overrides: tuple[str, ...], k: int,
             log(f"fold {index}: already done")
             continue
         os.makedirs(fold_dir, exist_ok=True)
-        train, val = inner_split([n for f, fold in enumerate(folds) if f != index for n in fold])
-        for file_name, listed in (("train.txt", train), ("val.txt", val), ("test.txt", test)):
-            with open(os.path.join(fold_dir, file_name), "w", encoding="utf-8") as handle:
-                handle.write("\n".join(listed) + "\n")
-        log(f"fold {index}: {len(train)} training, {len(val)} validation, {len(test)} held-out sequences "
-            f"({', '.join(sorted({group_of(n) for n in test}))})")
-        fold_overrides = overrides + (f'data.train_list="{os.path.join(fold_dir, "train.txt")}"',
-                                      f'data.val_list="{os.path.join(fold_dir, "val.txt")}"',
-                                      f'run.out_dir="{os.path.join(fold_dir, "run")}"')
+        fold_overrides = overrides + (f'run.out_dir="{os.path.join(fold_dir, "run")}"',)
+        if dense:
+            train, val = inner_split([n for f, fold in enumerate(folds) if f != index for n in fold])
+            for file_name, listed in (("train.txt", train), ("val.txt", val), ("test.txt", test)):
+                with open(os.path.join(fold_dir, file_name), "w", encoding="utf-8") as handle:
+                    handle.write("\n".join(listed) + "\n")
+            log(f"fold {index}: {len(train)} training, {len(val)} validation, {len(test)} held-out sequences "
+                f"({', '.join(sorted({group_of(n) for n in test}))})")
+            fold_overrides += (f'data.train_list="{os.path.join(fold_dir, "train.txt")}"',
+                               f'data.val_list="{os.path.join(fold_dir, "val.txt")}"')
         sparse_test = sparse_folds[index]
         if sparse_test:
             s_train, s_val = inner_split([n for f, fold in enumerate(sparse_folds) if f != index for n in fold])
@@ -151,14 +159,15 @@ def run_crossval(config_path: str, overrides: tuple[str, ...], k: int,
                                f'data.sparse_val_list="{os.path.join(fold_dir, "sparse_val.txt")}"')
         model = train_fold(fold_dir, fold_overrides)
         fold_rows = [dict(row, fold=index, category=category_of(row["sequence"]), dataset="dense")
-                     for row in evaluate_fold(model, base.data.root, test)]
+                     for row in (evaluate_fold(model, base.data.root, test) if test else [])]
         if sparse_test:
             fold_rows += [dict(row, fold=index, category=category_of(row["sequence"]), dataset="sparse")
                           for row in evaluate_fold(model, base.data.sparse_root, sparse_test)]
         with open(done_path, "w", encoding="utf-8") as handle:
             json.dump(fold_rows, handle)
         rows += fold_rows
-    results = {"config": config_path, "overrides": list(overrides), "folds": folds, "sparse_folds": sparse_folds,
+    results = {"config": config_path, "overrides": list(overrides), "folds": folds if dense else sparse_folds,
+               "sparse_folds": sparse_folds, "dense": dense,
                "rows": rows, "summary": summarise(rows, len(folds))}
     with open(os.path.join(cv_dir, "results.json"), "w", encoding="utf-8") as handle:
         json.dump(results, handle, indent=1)
@@ -254,8 +263,11 @@ def compare(a: dict, b: dict, method_a: str | None = None, method_b: str | None 
     B minus A, and overall the fold-paired difference with its standard error."""
     if a["folds"] != b["folds"]:
         raise ConfigError("the two runs do not share their folds")
-    ma = method_a or next(x for x in sorted(a["summary"]) if x not in ("pdr", FAILED))
-    mb = method_b or next(x for x in sorted(b["summary"]) if x not in ("pdr", FAILED))
+    ma = method_a or next(x for x in sorted(a["summary"]) if x not in ("pdr", "baseline", FAILED))
+    mb = method_b or next(x for x in sorted(b["summary"]) if x not in ("pdr", "baseline", FAILED))
+    for method, run in ((ma, a), (mb, b)):
+        if method not in run["summary"]:
+            raise ConfigError(f"no method {method!r} in {run['config']} (methods: {', '.join(sorted(run['summary']))})")
     out = [f"B ({b['config']}, {mb}) minus A ({a['config']}, {ma}); negative is better for B"]
     for category in sorted(set(a["summary"][ma]) & set(b["summary"][mb])):
         sa, sb = a["summary"][ma][category], b["summary"][mb][category]
@@ -278,34 +290,49 @@ def compare(a: dict, b: dict, method_a: str | None = None, method_b: str | None 
     return out
 
 
-def evaluation_rows(model_path: str, root: str, names: list[str], threads: int | None = 1) -> list[dict]:
-    """The held-out fold's rows for the fold's model and PDR, through ``ronin evaluate``'s code."""
+def evaluation_rows(model_path: str, root: str, names: list[str], threads: int | None = 1,
+                    baseline: str | None = None) -> list[dict]:
+    """The held-out fold's rows for the fold's model and PDR (and the ``baseline`` model, method
+    ``baseline``: one that never trained on the held-out walks), through ``ronin evaluate``'s code."""
     from ronin_cli.evaluate import evaluate_methods
     from ronin_cli.predict import PredictConfig
 
-    configs = [PredictConfig(method="model", model=model_path, heading="off", threads=threads),
-               PredictConfig(method="pdr", heading="off")]
-    done = evaluate_methods(configs, root, "first5m", names=names)
+    configs = [("model", PredictConfig(method="model", model=model_path, heading="off", threads=threads)),
+               ("pdr", PredictConfig(method="pdr", heading="off"))]
+    if baseline:
+        configs.append(("baseline", PredictConfig(method="model", model=baseline, heading="off", threads=threads)))
     rows = []
-    for r in done.results:
-        row = r.row()
-        method = "model" if r.method.startswith("ronin") else r.method
-        rows.append({"sequence": row["sequence"], "method": method, "ate_m": row["ate_m"], "rte_m": row["rte_m"],
-                     "length_m": row.get("length_m"), "pred_length_m": row.get("pred_length_m"),
-                     "length_ratio": row.get("length_ratio")})
-    for name, error in done.failures:
-        rows.append({"sequence": name, "method": FAILED, "ate_m": float("nan"), "rte_m": float("nan"),
-                     "error": error})
+    failures: dict[str, str] = {}
+    for method, config in configs:
+        done = evaluate_methods([config], root, "first5m", names=names)
+        for r in done.results:
+            row = r.row()
+            rows.append({"sequence": row["sequence"], "method": method, "ate_m": row["ate_m"], "rte_m": row["rte_m"],
+                         "length_m": row.get("length_m"), "pred_length_m": row.get("pred_length_m"),
+                         "length_ratio": row.get("length_ratio")})
+        failures.update(done.failures)
+    scored = {r["sequence"] for r in rows}
+    for name, error in failures.items():
+        if name not in scored:   # a sequence no method could score
+            rows.append({"sequence": name, "method": FAILED, "ate_m": float("nan"), "rte_m": float("nan"),
+                         "error": error})
     return rows
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=compare.__doc__)
     parser.add_argument("a", help="results.json of the current recipe")
-    parser.add_argument("b", help="results.json of the candidate")
+    parser.add_argument("b", nargs="?", help="results.json of the candidate (default: A itself, two of its methods)")
+    parser.add_argument("--method-a", help="A's method (default: its network; 'baseline' for --baseline's model)")
+    parser.add_argument("--method-b", help="B's method (default: its network)")
     args = parser.parse_args()
-    with open(args.a, encoding="utf-8") as ha, open(args.b, encoding="utf-8") as hb:
-        print("\n".join(compare(json.load(ha), json.load(hb))))
+    with open(args.a, encoding="utf-8") as ha:
+        a = json.load(ha)
+    b = a
+    if args.b:
+        with open(args.b, encoding="utf-8") as hb:
+            b = json.load(hb)
+    print("\n".join(compare(a, b, args.method_a, args.method_b)))
 
 
 if __name__ == "__main__":
@@ -316,13 +343,14 @@ __all__ = ["category_of", "compare", "group_of", "plan_folds", "run_crossval"]
 
 
 def train_and_export(config_path: str, fold_dir: str, overrides: tuple[str, ...],
-                     log: Callable[[str], None]) -> str:
-    """Train one fold of ``config_path`` (its overrides name the fold's lists and folder) and
-    export it as the recipe's ``[export]`` table says; returns ``fold_dir/model.onnx``."""
+                     log: Callable[[str], None], init: str | None = None, from_stage: str | None = None) -> str:
+    """Train one fold of ``config_path`` (its overrides name the fold's lists and folder; a staged
+    recipe from ``from_stage`` on, starting from ``init``) and export it as the recipe's
+    ``[export]`` table says; returns ``fold_dir/model.onnx``."""
     from ronin_export.pipeline import ExportOptions, export_model
     from ronin_training.stages import export_settings, train_config_or_recipe
 
-    checkpoint = train_config_or_recipe(config_path, overrides, log)
+    checkpoint = train_config_or_recipe(config_path, overrides, log, init=init, from_stage=from_stage)
     settings = export_settings(config_path)
     model = os.path.join(fold_dir, "model.onnx")
     for line in export_model(checkpoint, model, ExportOptions(stride=settings.stride,

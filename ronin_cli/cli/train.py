@@ -44,8 +44,12 @@ def _train_command(config_path, arch, overrides, resume, init_path) -> str:
               help="Cross-validate instead: K grouped folds of the config's train + val lists, one model "
                    "per fold, scored on its held-out fold (docs/training.md).")
 @click.option("--fold", "only_folds", type=click.IntRange(min=0), multiple=True,
-              help="With --folds: run only this fold (repeatable; done folds are kept).")
-def train(config_path, arch, overrides, resume, init_path, from_stage, folds, only_folds):
+              help="With --folds: run only this fold (repeatable; done folds are kept). With --init "
+                   "or --from-stage, only the sparse-position traces are folded.")
+@click.option("--baseline", type=click.Path(exists=True, dir_okay=False), default=None,
+              help="With --folds: also score this ONNX model on each held-out fold (one that never "
+                   "trained on them, e.g. the current default).")
+def train(config_path, arch, overrides, resume, init_path, from_stage, folds, only_folds, baseline):
     """Train a RoNIN network (PyTorch). Checkpoints, config.toml and log.csv go to run.out_dir.
 
     Runs unchanged under `torchrun --nproc_per_node N -m ronin_cli.cli train ...`
@@ -56,10 +60,12 @@ def train(config_path, arch, overrides, resume, init_path, from_stage, folds, on
     from ronin_training.stages import load_recipe
 
     if folds:
-        _crossval(config_path, arch, overrides, folds, only_folds)
+        if resume:
+            raise RoninError("--folds trains each fold afresh: --resume does not apply")
+        _crossval(config_path, arch, overrides, folds, only_folds, init_path, from_stage, baseline)
         return
-    if only_folds:
-        raise RoninError("--fold needs --folds K")
+    if only_folds or baseline:
+        raise RoninError("--fold and --baseline need --folds K")
     recipe = load_recipe(config_path, tuple(overrides), arch) if config_path else None
     if recipe is not None:
         if resume:
@@ -107,7 +113,7 @@ def architecture_trainer(arch: str) -> str:
     return architecture(arch).trainer
 
 
-def _crossval(config_path, arch, overrides, folds, only_folds) -> None:
+def _crossval(config_path, arch, overrides, folds, only_folds, init_path, from_stage, baseline) -> None:
     if not config_path or arch:
         raise RoninError("--folds cross-validates a config: give --config (and no --arch)")
     require_torch("train")
@@ -119,8 +125,11 @@ def _crossval(config_path, arch, overrides, folds, only_folds) -> None:
         click.echo(msg, err=True)
 
     def train_fold(fold_dir: str, fold_overrides: tuple[str, ...]) -> str:
-        return train_and_export(config_path, fold_dir, fold_overrides, say)
+        return train_and_export(config_path, fold_dir, fold_overrides, say, init=init_path, from_stage=from_stage)
 
-    results = run_crossval(config_path, tuple(overrides), folds, train_fold, partial(evaluation_rows, threads=None),
-                           say, tuple(only_folds))
+    # weights to start from have trained on the dense walks already: only the sparse traces can be held out
+    dense = not (init_path or from_stage)
+    results = run_crossval(config_path, tuple(overrides), folds, train_fold,
+                           partial(evaluation_rows, threads=None, baseline=baseline), say, tuple(only_folds),
+                           dense=dense)
     click.echo(table(results))
