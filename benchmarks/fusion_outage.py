@@ -39,6 +39,8 @@ def main() -> None:
     ap.add_argument("--every", default="10,30,60,120", help="seconds between fixes, comma-separated")
     ap.add_argument("--sigma", type=float, default=0.3, help="fix noise, m per axis")
     ap.add_argument("--methods", default="model,pdr")
+    ap.add_argument("--model", default=None,
+                    help="the network of method 'model' (a shipped name or .onnx; default: the default model)")
     ap.add_argument("--heading-walk", type=float, default=FusionConfig.heading_walk_rad2_per_s,
                     help="the filter's heading random walk, rad^2/s")
     ap.add_argument("--alternate", action="store_true",
@@ -53,13 +55,19 @@ def main() -> None:
     rows = []
     for k, name in enumerate(read_list(args.list)):
         for method in args.methods.split(","):
-            rows += outage_rows(os.path.join(args.gt, name), PredictConfig(method=method, threads=1), method,
+            rows += outage_rows(os.path.join(args.gt, name), _config(method, args.model), method,
                                 every, args.sigma, seed=k, fusion=fusion)
     summary = outage_summary(rows)
     print(outage_markdown(summary), end="")
     os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)
     with open(args.out, "w", encoding="utf-8") as handle:
         json.dump({"rows": rows, "summary": summary, "sigma_m": args.sigma}, handle, indent=1)
+
+
+def _config(method: str, model: str | None) -> PredictConfig:
+    if method == "model" and model:
+        return PredictConfig(method=method, model=model, threads=1)
+    return PredictConfig(method=method, threads=1)
 
 
 def alternate(args, fusion: FusionConfig) -> None:
@@ -72,7 +80,7 @@ def alternate(args, fusion: FusionConfig) -> None:
         path = os.path.join(args.gt, name if os.path.exists(os.path.join(args.gt, name)) else name + ".txt")
         for method in args.methods.split(","):
             try:
-                rows += alternate_fix_rows(path, PredictConfig(method=method, threads=1), method, fusion=fusion)
+                rows += alternate_fix_rows(path, _config(method, args.model), method, fusion=fusion)
             except RoninError as exc:
                 print(f"skip {name} ({method}): {exc.detail}")
     print("| method | walks | fused, mean error at the other fixes m | unfused, fitted to the same fixes |")
