@@ -192,7 +192,8 @@ _RESTART_FREE = ("max_minutes", "threads", "checkpoint_minutes")
 def stage_progress(config: TrainConfig) -> StageProgress | None:
     """How far an earlier run of this very stage got: its ``latest.pt`` when that checkpoint was
     written with the same config (data, model and optimiser settings; the time limit and thread
-    count may differ; keys the checkpoint predates count at their defaults), else None (the stage trains from the start)."""
+    count may differ; keys the checkpoint predates count at their defaults), else None (the stage
+    trains from the start)."""
     from ronin_training.config import config_to_dict
     from ronin_training.train import load_checkpoint
 
