@@ -84,7 +84,8 @@ def test_crossval_trains_each_fold_without_its_held_out_walks_and_resumes(tmp_pa
         line for line in compare(results, worse) if line.startswith("  all: fold-paired ATE"))
 
 
-def test_sparse_position_walks_are_folded_by_floor_and_scored_on_their_own(tmp_path):
+def _dense_and_sparse_recipe(tmp_path):
+    """A config over the OXIOD names (dense) and nine traces on three floors (sparse positions)."""
     traces = [f"site{s}_{f}_{k:024x}.txt" for s, f in ((1, "F1"), (1, "F2"), (2, "B1")) for k in range(3)]
     (tmp_path / "train.txt").write_text("\n".join(OXIOD[:-6]) + "\n")
     (tmp_path / "val.txt").write_text("\n".join(OXIOD[-6:]) + "\n")
@@ -93,6 +94,11 @@ def test_sparse_position_walks_are_folded_by_floor_and_scored_on_their_own(tmp_p
     config.write_text(f'[run]\nout_dir = "{tmp_path / "run"}"\n[data]\nroot = "{tmp_path / "dense"}"\n'
                       f'train_list = "{tmp_path / "train.txt"}"\nval_list = "{tmp_path / "val.txt"}"\n'
                       f'sparse_root = "{tmp_path / "sparse"}"\nsparse_train_list = "{tmp_path / "sparse.txt"}"\n')
+    return traces, config
+
+
+def test_sparse_position_walks_are_folded_by_floor_and_scored_on_their_own(tmp_path):
+    traces, config = _dense_and_sparse_recipe(tmp_path)
     seen_roots = []
 
     def train_fold(fold_dir, overrides):
@@ -115,14 +121,7 @@ def test_sparse_position_walks_are_folded_by_floor_and_scored_on_their_own(tmp_p
 
 
 def test_a_tail_from_trained_weights_folds_only_the_sparse_walks(tmp_path):
-    traces = [f"site{s}_{f}_{k:024x}.txt" for s, f in ((1, "F1"), (1, "F2"), (2, "B1")) for k in range(3)]
-    (tmp_path / "train.txt").write_text("\n".join(OXIOD[:-6]) + "\n")
-    (tmp_path / "val.txt").write_text("\n".join(OXIOD[-6:]) + "\n")
-    (tmp_path / "sparse.txt").write_text("\n".join(traces) + "\n")
-    config = tmp_path / "c.toml"
-    config.write_text(f'[run]\nout_dir = "{tmp_path / "run"}"\n[data]\nroot = "{tmp_path / "dense"}"\n'
-                      f'train_list = "{tmp_path / "train.txt"}"\nval_list = "{tmp_path / "val.txt"}"\n'
-                      f'sparse_root = "{tmp_path / "sparse"}"\nsparse_train_list = "{tmp_path / "sparse.txt"}"\n')
+    traces, config = _dense_and_sparse_recipe(tmp_path)
     seen_roots = []
 
     def train_fold(fold_dir, overrides):

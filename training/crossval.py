@@ -139,9 +139,7 @@ def run_crossval(config_path: str, overrides: tuple[str, ...], k: int,
         fold_overrides = overrides + (f'run.out_dir="{os.path.join(fold_dir, "run")}"',)
         if dense:
             train, val = inner_split([n for f, fold in enumerate(folds) if f != index for n in fold])
-            for file_name, listed in (("train.txt", train), ("val.txt", val), ("test.txt", test)):
-                with open(os.path.join(fold_dir, file_name), "w", encoding="utf-8") as handle:
-                    handle.write("\n".join(listed) + "\n")
+            _write_lists(fold_dir, {"train.txt": train, "val.txt": val, "test.txt": test})
             log(f"fold {index}: {len(train)} training, {len(val)} validation, {len(test)} held-out sequences "
                 f"({', '.join(sorted({group_of(n) for n in test}))})")
             fold_overrides += (f'data.train_list="{os.path.join(fold_dir, "train.txt")}"',
@@ -149,10 +147,8 @@ def run_crossval(config_path: str, overrides: tuple[str, ...], k: int,
         sparse_test = sparse_folds[index]
         if sparse_test:
             s_train, s_val = inner_split([n for f, fold in enumerate(sparse_folds) if f != index for n in fold])
-            for file_name, listed in (("sparse_train.txt", s_train), ("sparse_val.txt", s_val),
-                                      ("sparse_test.txt", sparse_test)):
-                with open(os.path.join(fold_dir, file_name), "w", encoding="utf-8") as handle:
-                    handle.write("\n".join(listed) + "\n")
+            _write_lists(fold_dir, {"sparse_train.txt": s_train, "sparse_val.txt": s_val,
+                                    "sparse_test.txt": sparse_test})
             log(f"  sparse positions: {len(s_train)} training, {len(s_val)} validation, {len(sparse_test)} "
                 f"held-out traces ({', '.join(sorted({group_of(n) for n in sparse_test}))})")
             fold_overrides += (f'data.sparse_train_list="{os.path.join(fold_dir, "sparse_train.txt")}"',
@@ -174,6 +170,13 @@ def run_crossval(config_path: str, overrides: tuple[str, ...], k: int,
     with open(os.path.join(cv_dir, "table.md"), "w", encoding="utf-8") as handle:
         handle.write(table(results))
     return results
+
+
+def _write_lists(fold_dir: str, lists: dict[str, list[str]]) -> None:
+    """One sequence list per file name in ``fold_dir``, a name a line."""
+    for file_name, listed in lists.items():
+        with open(os.path.join(fold_dir, file_name), "w", encoding="utf-8") as handle:
+            handle.write("\n".join(listed) + "\n")
 
 
 def _stats(values: list[float]) -> dict:
