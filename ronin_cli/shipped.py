@@ -47,4 +47,3 @@ def model_labels(models: list[str]) -> list[str]:
     ``ronin_resnet.onnx`` in different folders), the path as given, so no column hides another."""
     names = [os.path.basename(m) for m in models]
     return [m if names.count(n) > 1 else n for m, n in zip(models, names)]
-

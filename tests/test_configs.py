@@ -186,3 +186,22 @@ def test_a_checkpoint_older_than_a_config_key_counts_it_at_its_default(tmp_path,
     # ... but a value other than the default is a different stage
     changed = load_recipe(path, ("optim.stride_augment=1.3",))
     assert changed is not None and stage_progress(changed.stages[0].config) is None
+
+
+def test_a_recipe_whose_later_stage_lacks_its_sparse_traces_is_refused_before_training(tmp_path):
+    path = tmp_path / "sparse.toml"
+    path.write_text(f'[run]\nout_dir = "{tmp_path / "r"}"\n[data]\nroot = "{tmp_path}"\ntrain_list = "t.txt"\n'
+                    f'val_list = "v.txt"\nsparse_root = "{tmp_path / "ilc"}"\n'
+                    f'sparse_train_list = "{tmp_path / "ilc" / "all.txt"}"\n[model]\narch = "resnet"\n'
+                    f'[[stage]]\nname = "dense"\noptim = {{ epochs = 1 }}\n'
+                    f'[[stage]]\nname = "waypoints"\noptim = {{ epochs = 1, sparse_weight = 0.3 }}\n')
+    recipe = load_recipe(str(path))
+    assert recipe is not None
+    trained: list = []
+    with pytest.raises(ConfigError, match="waypoints") as caught:
+        run_recipe(recipe, lambda config, init: trained.append(config) or "x.pt", log=lambda _m: None)
+    assert trained == [] and "ronin prepare indoor-location" in caught.value.hint
+    (tmp_path / "ilc").mkdir()
+    (tmp_path / "ilc" / "all.txt").write_text("site1_F1_" + "0" * 24 + ".txt\n")
+    run_recipe(recipe, lambda config, init: trained.append(config) or "x.pt", log=lambda _m: None)
+    assert len(trained) == 2

@@ -15,7 +15,7 @@ trained network is exported (``export_settings``; cross-validation exports each 
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from ronin_cli.errors import ConfigError
@@ -103,6 +103,7 @@ def run_recipe(recipe: Recipe, train_stage: Callable[[TrainConfig, str | None], 
         if not os.path.exists(weights):
             raise ConfigError(f"stage {names[start - 1]!r} has no checkpoint to start {from_stage!r} from",
                               path=weights, hint="Pass --init WEIGHTS, or train the earlier stages first")
+    check_sparse_lists(recipe.stages[start:], recipe.path)
     if recipe.simulate is not None:
         write_simulated(recipe.simulate, log)
     for stage in recipe.stages[start:]:
@@ -112,6 +113,21 @@ def run_recipe(recipe: Recipe, train_stage: Callable[[TrainConfig, str | None], 
         weights = handed_on(stage, best)
     assert weights is not None
     return weights
+
+
+def check_sparse_lists(stages: Sequence[Stage], path: str) -> None:
+    """Refuse, before the first stage trains, a recipe whose later stage needs sparse-position
+    traces that are not there (hours of earlier stages would otherwise end in that error)."""
+    for stage in stages:
+        data = stage.config.data
+        if stage.config.optim.sparse_weight <= 0:
+            continue
+        for listed in (data.sparse_train_list, data.sparse_val_list):
+            if listed and not os.path.exists(listed):
+                raise ConfigError(f"stage {stage.name!r} trains on the sparse positions listed in {listed}, "
+                                  "which does not exist", path=path,
+                                  hint="Prepare them first: ronin prepare indoor-location REPO -o runs/ilc "
+                                       "(docs/training.md, 'Sparse positions')")
 
 
 def handed_on(stage: Stage, best: str | None) -> str:
