@@ -49,7 +49,9 @@ def test_a_config_without_its_dataset_variable_says_so(monkeypatch):
 
 def test_a_recipe_trains_its_stages_in_order_each_from_the_last(tmp_path, monkeypatch):
     monkeypatch.setenv("OXIOD_DIR", str(tmp_path))
-    recipe = load_recipe(os.path.join(ROOT, "configs", "resnet.toml"), (f"run.out_dir={tmp_path / 'r'}",))
+    (tmp_path / "all.txt").write_text("site1_F1_" + "0" * 24 + ".txt\n")   # the prepared traces' list
+    recipe = load_recipe(os.path.join(ROOT, "configs", "resnet.toml"),
+                         (f"run.out_dir={tmp_path / 'r'}", f'data.sparse_train_list="{tmp_path / "all.txt"}"'))
     assert recipe is not None
     recipe = Recipe(recipe.path, recipe.stages, init="start.pt", simulate=None)
     calls = []
