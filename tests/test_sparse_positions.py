@@ -112,30 +112,6 @@ def test_the_loss_of_outputs_is_the_loss_of_the_network():
         assert float(whole.detach()) == pytest.approx(float(parts.detach()), rel=1e-6)
 
 
-def test_a_window_in_a_random_yaw_gives_a_motion_reading_network_the_same_loss():
-    from ronin_training.sparse import random_yaw
-
-    rng = np.random.default_rng(5)
-    k = 30
-    weights = integration_weights(np.arange(0, 16.0, 0.01), np.linspace(0.5, 15.0, k), np.array([1.0, 6.0, 11.0]))
-    trace = SparseTrace("t", rng.normal(size=(k, 6, 10)).astype(np.float32), rng.uniform(-3, 3, k).astype(np.float32),
-                        weights, rng.normal(size=(2, 2)).astype(np.float32) * 4, np.array([5.0, 5.0], np.float32))
-
-    def horizontal_acceleration(x):   # turns with its input: a network that reads the motion
-        return x[:, 3:5].mean(dim=2)
-
-    turned = random_yaw(trace, 1.0, rng)
-    assert not np.allclose(turned.windows[:, 3:5], trace.windows[:, 3:5])
-    assert np.array_equal(turned.windows[:, 2], trace.windows[:, 2]) and np.array_equal(turned.weights, trace.weights)
-    for kind in ("displacement", "length"):
-        before = float(sparse_loss(horizontal_acceleration, [trace], kind, 25.0))
-        assert float(sparse_loss(horizontal_acceleration, [turned], kind, 25.0)) == pytest.approx(before, rel=1e-5)
-    fixed = torch.nn.Sequential(torch.nn.Flatten(), torch.nn.Linear(60, 2))   # one that reads the heading
-    assert float(sparse_loss(fixed, [turned], "displacement").detach()) != pytest.approx(
-        float(sparse_loss(fixed, [trace], "displacement").detach()), rel=1e-3)
-    assert np.array_equal(random_yaw(trace, 0.0, rng).windows, trace.windows)
-
-
 def test_a_bounded_yaw_makes_a_backward_walk_pay():
     k = 40
     weights = integration_weights(np.arange(0, 21.0, 0.01), np.linspace(0.5, 20.0, k), np.array([1.0, 6.0, 11.0]))

@@ -139,9 +139,6 @@ class OptimConfig:
     # both together. Apart (false), the crops are normalised by their own statistics in training
     # and by the running mix at run time: a fit to the traces that does not carry over.
     sparse_joint_batch: bool = True
-    # each sparse crop's window in a random yaw with this probability (the dense batch's
-    # heading_dropout; the turn is taken out of the yaw its output is turned back by)
-    sparse_heading_dropout: float = 0.0
     sparse_traces: int = 4
     sparse_intervals: int = 3
     sparse_stride: int = 50
@@ -299,8 +296,6 @@ def load_config(path: str | None = None, overrides: tuple[str, ...] = (), arch: 
         if getattr(config.data, key) not in ORIENTATIONS:
             raise ConfigError(f"[data] {key} must be one of {', '.join(ORIENTATIONS)}, "
                               f"got {getattr(config.data, key)!r}")
-    if not 0.0 <= config.optim.sparse_heading_dropout <= 1.0:
-        raise ConfigError(f"[optim] sparse_heading_dropout is a probability, got {config.optim.sparse_heading_dropout}")
     if not 0.0 <= config.optim.sparse_max_yaw_deg <= 180.0:
         raise ConfigError(f"[optim] sparse_max_yaw_deg must be between 0 and 180, "
                           f"got {config.optim.sparse_max_yaw_deg}")

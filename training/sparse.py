@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -189,20 +189,6 @@ def sparse_loss_of_outputs(out, traces: list[SparseTrace], kind: str = "displace
         else:
             losses.append(length_loss if length_loss is not None else displacement_loss)
     return torch.cat(losses).mean()
-
-
-def random_yaw(trace: SparseTrace, probability: float, rng: np.random.Generator) -> SparseTrace:
-    """``trace`` with each window, with ``probability``, turned about z by a random angle (its gyro
-    and acceleration x, y), and that turn taken out of the yaw its output is turned back by: a
-    network that reads the motion gives the same displacements (the dense batch's heading dropout)."""
-    count = trace.windows.shape[0]
-    angle = np.where(rng.random(count) < probability, rng.uniform(0.0, 2.0 * np.pi, count), 0.0)
-    c, s = np.cos(angle).astype(np.float32)[:, None], np.sin(angle).astype(np.float32)[:, None]
-    windows = trace.windows.copy()
-    for i in (0, 3):
-        a, b = trace.windows[:, i], trace.windows[:, i + 1]
-        windows[:, i], windows[:, i + 1] = c * a - s * b, s * a + c * b
-    return replace(trace, windows=windows, yaw_rad=(trace.yaw_rad - angle).astype(trace.yaw_rad.dtype))
 
 
 def sample_crops(traces: list[SparseTrace], count: int, intervals: int, rng: np.random.Generator) -> list[SparseTrace]:

@@ -491,10 +491,6 @@ def _dense_and_sparse_loss(run: TrainingRun, chunk: np.ndarray, augment, rng: np
     config = run.config
     optim = config.optim
     crops = sample_crops(run.sparse_train, optim.sparse_traces, optim.sparse_intervals, rng)
-    if optim.sparse_heading_dropout > 0:
-        from ronin_training.sparse import random_yaw
-
-        crops = [random_yaw(c, optim.sparse_heading_dropout, rng) for c in crops]
     if not optim.sparse_joint_batch:
         loss = task_loss(run.net, run.train_bank, chunk, config, run.span, augment)
         return loss + optim.sparse_weight * sparse_loss(run.net, crops, optim.sparse_loss, optim.sparse_max_yaw_deg)
