@@ -305,7 +305,6 @@ def evaluation_rows(model_path: str, root: str, names: list[str], threads: int |
     if baseline:
         configs.append(("baseline", PredictConfig(method="model", model=baseline, heading="off", threads=threads)))
     rows = []
-    failures: dict[str, str] = {}
     for method, config in configs:
         done = evaluate_methods([config], root, "first5m", names=names)
         for r in done.results:
@@ -313,12 +312,9 @@ def evaluation_rows(model_path: str, root: str, names: list[str], threads: int |
             rows.append({"sequence": row["sequence"], "method": method, "ate_m": row["ate_m"], "rte_m": row["rte_m"],
                          "length_m": row.get("length_m"), "pred_length_m": row.get("pred_length_m"),
                          "length_ratio": row.get("length_ratio")})
-        failures.update(done.failures)
-    scored = {r["sequence"] for r in rows}
-    for name, error in failures.items():
-        if name not in scored:   # a sequence no method could score
+        for name, error in done.failures:   # every failure is counted (summarise counts a sequence once)
             rows.append({"sequence": name, "method": FAILED, "ate_m": float("nan"), "rte_m": float("nan"),
-                         "error": error})
+                         "error": f"{method}: {error}"})
     return rows
 
 
