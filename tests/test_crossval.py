@@ -164,3 +164,22 @@ def test_sequences_no_method_scored_are_counted_not_compared():
     text = table(results)
     assert "| site1_F1 | 1 | 3.00" in text and "| office floors | - | 1.00" in text and "nan" not in text
     assert "model" in compare(results, results)[0]     # the network, never the failed pseudo-method
+
+
+def test_length_ratio_is_tabled_by_the_walkers_speed():
+    from ronin_training.crossval import speed_bin, summarise, table
+
+    # walkers at 0.7, 1.1 and 1.5 m/s (length over duration); the network short only when fast
+    rows = [{"sequence": f"site1_F1_{k:024x}", "method": m, "ate_m": 1.0, "rte_m": 1.0, "fold": k % 2,
+             "category": "site1_F1", "dataset": "sparse", "length_m": 60.0 * v, "duration_s": 60.0,
+             "length_ratio": r}
+            for k, (v, model_ratio) in enumerate([(0.7, 1.0), (1.1, 1.0), (1.5, 0.8), (1.5, 0.9)])
+            for m, r in (("model", model_ratio), ("pdr", 1.1))]
+    assert [speed_bin(r) for r in rows[::2]] == ["under 0.8 m/s", "1.0-1.2 m/s", "1.4 m/s and over",
+                                                 "1.4 m/s and over"]
+    assert speed_bin({"length_m": 10.0}) is None
+    by_speed = summarise(rows, 2)["model"]["all sparse-position walks"]["length_ratio_by_speed"]
+    assert list(by_speed) == ["under 0.8 m/s", "1.0-1.2 m/s", "1.4 m/s and over"]
+    assert by_speed["1.4 m/s and over"]["median"] == pytest.approx(0.85) and by_speed["1.4 m/s and over"]["n"] == 2
+    text = table({"config": "c.toml", "overrides": [], "folds": [[], []], "summary": summarise(rows, 2)})
+    assert "| 1.4 m/s and over | 0.85 (n 2) | 1.10 (n 2) |" in text

@@ -192,6 +192,23 @@ def _fold_se(values: list[float]) -> float:
     return float(np.std(values, ddof=1) / math.sqrt(len(values))) if len(values) > 1 else float("nan")
 
 
+# The walker's mean speed (true path length / scored duration, m/s) binned for the length table.
+SPEED_BINS_M_S = (0.0, 0.8, 1.0, 1.2, 1.4, float("inf"))
+
+
+def speed_bin(row: dict) -> str | None:
+    """``row``'s walker speed bin ("1.0-1.2 m/s"), or None where the row has no length or duration."""
+    length, duration = row.get("length_m"), row.get("duration_s")
+    if not length or not duration:
+        return None
+    speed = length / duration
+    for lo, hi in zip(SPEED_BINS_M_S[:-1], SPEED_BINS_M_S[1:]):
+        if lo <= speed < hi:
+            return f"under {hi:.1f} m/s" if lo == 0 else (f"{lo:.1f} m/s and over" if math.isinf(hi)
+                                                          else f"{lo:.1f}-{hi:.1f} m/s")
+    return None
+
+
 def summarise(rows: list[dict], folds: int) -> dict:
     """Per method and category: ATE / RTE mean, std and median over sequences, the median path
     length ratio; per method overall: the same, plus the standard error of the mean over folds
@@ -220,10 +237,17 @@ def summarise(rows: list[dict], folds: int) -> dict:
             cats[ALL[dataset]] = {"ate_m": _stats([r["ate_m"] for r in part]),
                                   "rte_m": _stats([r["rte_m"] for r in part]),
                                   "length_ratio": _stats([r.get("length_ratio") for r in part]),
+                                  "length_ratio_by_speed": {
+                                      b: _stats([r.get("length_ratio") for r in part if speed_bin(r) == b])
+                                      for b in sorted({speed_bin(r) for r in part} - {None}, key=_bin_order)},
                                   "fold_ate_m": fold_means, "fold_rte_m": fold_rte,
                                   "fold_se_ate_m": _fold_se(fold_means), "fold_se_rte_m": _fold_se(fold_rte)}
         out[method] = cats
     return out
+
+
+def _bin_order(label: str) -> float:
+    return -1.0 if label.startswith("under") else float(label.split("-")[0].split(" ")[0])
 
 
 def table(results: dict) -> str:
@@ -258,6 +282,20 @@ def table(results: dict) -> str:
             means = ", ".join(f"{v:.2f}" for v in s["fold_ate_m"])
             lines.append(f"- {m}, {label}: fold means ATE {means}; standard error over folds "
                          f"{s['fold_se_ate_m']:.3f} m (ATE), {s['fold_se_rte_m']:.3f} m (RTE).")
+    for label in alls:
+        bins = sorted({b for m in methods for b in summary[m].get(label, {}).get("length_ratio_by_speed", {})},
+                      key=_bin_order)
+        if not bins:
+            continue
+        lines += ["", f"{label}: median predicted / true path length by the walker's mean speed (true path "
+                      "length over the scored time; 1.00 is right), and the sequences in each bin.", "",
+                  "| walker speed | " + " | ".join(methods) + " |", "| --- |" + " ---: |" * len(methods)]
+        for b in bins:
+            cells = []
+            for m in methods:
+                q = summary[m].get(label, {}).get("length_ratio_by_speed", {}).get(b, {})
+                cells.append(f"{q['median']:.2f} (n {q['n']})" if q.get("n") else "-")
+            lines.append(f"| {b} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -310,7 +348,8 @@ def evaluation_rows(model_path: str, root: str, names: list[str], threads: int |
         for r in done.results:
             row = r.row()
             rows.append({"sequence": row["sequence"], "method": method, "ate_m": row["ate_m"], "rte_m": row["rte_m"],
-                         "length_m": row.get("length_m"), "pred_length_m": row.get("pred_length_m"),
+                         "length_m": row.get("length_m"), "duration_s": row.get("duration_s"),
+                         "pred_length_m": row.get("pred_length_m"),
                          "length_ratio": row.get("length_ratio")})
         for name, error in done.failures:   # every failure is counted (summarise counts a sequence once)
             rows.append({"sequence": name, "method": FAILED, "ate_m": float("nan"), "rte_m": float("nan"),
