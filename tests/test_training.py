@@ -16,7 +16,7 @@ from ronin_cli.simulate import SimConfig, simulate_walk, write_sequence  # noqa:
 from ronin_training.config import load_config, to_toml  # noqa: E402
 from ronin_training.data import PreparedSequence, WindowBank  # noqa: E402
 from ronin_training.models import ModelConfig, RoninResNet, build_model, parameter_count  # noqa: E402
-from ronin_training.train import load_checkpoint, random_hacf, train, velocity_loss  # noqa: E402
+from ronin_training.train import load_checkpoint, random_hacf, train  # noqa: E402
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -140,30 +140,9 @@ def test_random_hacf_rotates_inputs_and_targets_together():
                                torch.zeros(16), atol=1e-4, rtol=0)
 
 
-def test_speed_term_keeps_the_speed_where_the_direction_is_uncertain():
-    # two equally likely directions 60 deg either side of x, at 1 m/s: the vector MSE alone is
-    # least at their mean, 0.5 m/s long; with the speed term at weight w the optimum's length is
-    # (cos 60 + 2 w) / (1 + 2 w) (d/dk of (k^2 - 2k cos60 + 1) / 2 + w (1 - k)^2 = 0)
-    angle = np.radians(60.0)
-    targets = torch.tensor([[np.cos(angle), np.sin(angle)], [np.cos(angle), -np.sin(angle)]], dtype=torch.float32)
-    for weight, length in ((0.0, 0.5), (3.0, (0.5 + 6.0) / 7.0)):
-        pred = torch.tensor([0.2, 0.1], requires_grad=True)
-        opt = torch.optim.SGD([pred], lr=0.1)
-        for _ in range(2000):
-            opt.zero_grad()
-            velocity_loss(pred.expand(2, 2), targets, weight).backward()
-            opt.step()
-        np.testing.assert_allclose(float(pred.norm()), length, atol=1e-3)
-        assert abs(float(pred[1])) < 1e-3
-    # a pure turn of the vectors is no speed error: the term adds nothing
-    turned = targets @ torch.tensor([[0.0, 1.0], [-1.0, 0.0]])
-    torch.testing.assert_close(velocity_loss(turned, targets, 5.0), velocity_loss(turned, targets, 0.0))
-
-
 @pytest.mark.parametrize("arch,extra", [("resnet", ()), ("tcn", ()), ("lstm", ()),
                                         ("resnet", ('model.frame="device_heading"', "optim.speed_augment=1.25",
-                                                    "optim.stride_augment=1.3", "optim.heading_dropout=0.5",
-                                                    "optim.speed_weight=1.0")),
+                                                    "optim.stride_augment=1.3", "optim.heading_dropout=0.5")),
                                         ("tcn", ('model.frame="device_heading"',)),
                                         ("lstm", ("model.input_norm=true", "optim.grad_clip=1.0")),
                                         ("lstm", ('model.frame="device_heading"', "optim.latent_parts=4",

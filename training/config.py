@@ -109,11 +109,6 @@ class OptimConfig:
     # [1/stride_augment, stride_augment] (horizontal acceleration and velocity x k): with
     # speed_augment, a faster walk as people walk one. 1 = off.
     stride_augment: float = 1.0
-    # velocity networks: loss = MSE(v) + speed_weight * MSE(|v|), the second on the speed alone.
-    # Where a window leaves the walking direction uncertain, the mean-squared error alone is
-    # least for a shorter vector (the mean of the likely directions), so such paths come out
-    # short; the speed term asks for the walker's speed whatever the direction. 0 = off.
-    speed_weight: float = 0.0
     # device-heading frame only: this fraction of the windows gets the paper's random yaw instead
     # (so the network keeps using the motion where the phone's heading says little). 0 = off.
     heading_dropout: float = 0.0

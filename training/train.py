@@ -153,17 +153,6 @@ def heading_loss(out: torch.Tensor, target: torch.Tensor, first_speed: torch.Ten
     return (per_window * weight).sum() / weight.sum().clamp(min=1.0)
 
 
-def velocity_loss(pred: torch.Tensor, target: torch.Tensor, speed_weight: float) -> torch.Tensor:
-    """MSE of (B, 2) velocities (m/s), plus ``speed_weight`` x the MSE of their norms (the speed,
-    whatever the direction; ``optim.speed_weight``)."""
-    loss = nn.functional.mse_loss(pred, target)
-    if speed_weight > 0:
-        # the epsilon keeps the norm's gradient finite at a standing window's zero vector
-        speed = torch.sqrt((pred.float() ** 2).sum(dim=-1) + 1e-6)
-        loss = loss + speed_weight * nn.functional.mse_loss(speed, torch.linalg.vector_norm(target.float(), dim=-1))
-    return loss
-
-
 def velocity_inputs(bank: WindowBank, starts: np.ndarray, config: TrainConfig, span: int,
                     generator: torch.Generator | None, speed_replay: bool = True) -> tuple[torch.Tensor, torch.Tensor]:
     """A velocity task's batch as training sees it: inputs (B, 6, window) and targets (B, 2), or
@@ -215,12 +204,11 @@ def task_loss(net, bank: WindowBank, starts: np.ndarray, config: TrainConfig, sp
     x, y = velocity_inputs(bank, starts, config, span, generator)
     parts = config.optim.latent_parts if architecture(config.model.arch).sequence else 0
     if not parts:
-        return velocity_loss(predict_mean_velocity(net, x, span), y, config.optim.speed_weight)
+        return nn.functional.mse_loss(predict_mean_velocity(net, x, span), y)
     out = net(x)[:, -span:]                                         # (B, span, 2)
     edges = part_edges(span, parts).tolist()
     part_means = torch.stack([out[:, a:b].mean(dim=1) for a, b in zip(edges[:-1], edges[1:])], dim=1)
-    return (velocity_loss(out.mean(dim=1), y[:, 0], config.optim.speed_weight)
-            + nn.functional.mse_loss(part_means, y[:, 1:]))
+    return nn.functional.mse_loss(out.mean(dim=1), y[:, 0]) + nn.functional.mse_loss(part_means, y[:, 1:])
 
 
 def training_precision(precision: str):
@@ -511,7 +499,7 @@ def _dense_and_sparse_loss(run: TrainingRun, chunk: np.ndarray, augment, rng: np
     dense = out[:x.shape[0]]
     dense = dense if dense.ndim == 2 else dense[:, -run.span:].mean(dim=1)
     sparse = sparse_loss_of_outputs(out[x.shape[0]:], crops, optim.sparse_loss, optim.sparse_max_yaw_deg)
-    return velocity_loss(dense, y, optim.speed_weight) + optim.sparse_weight * sparse
+    return nn.functional.mse_loss(dense, y) + optim.sparse_weight * sparse
 
 
 def _end_epoch(run: TrainingRun, epoch: int, train_loss: float, seconds: float, seen: int, say) -> None:
