@@ -19,7 +19,10 @@ and the ground truth stay as recorded):
   scale error does);
 - ``acc_noise_0.1``: white noise of 0.1 m/s^2 per axis and sample added to the accelerometer;
 - ``gyro_bias_0.02``: a constant 0.02 rad/s on every gyroscope axis (the attitude, from the
-  phone's own fusion, keeps the recorded one).
+  phone's own fusion, keeps the recorded one);
+- ``no_attitude``: the phone's own attitude dropped (an app that logs only the raw sensors, such
+  as phyphox: the AHRS estimates it); ``no_attitude_gyro_bias_0.01``: the same from a gyroscope
+  0.01 rad/s (0.6 deg/s) off on every axis, as an uncalibrated one is.
 
 Every method runs through ``ronin evaluate``'s library path (first5m alignment, heading off).
 Printed per change and method: mean ATE / RTE (m) and the median ratio of predicted to true path
@@ -112,6 +115,8 @@ PHONES: dict[str, Callable[[ImuLog], ImuLog]] = {
     "acc_scale_1.03": lambda log: replace(log, acc_m_s2=1.03 * log.acc_m_s2),
     "acc_noise_0.1": lambda log: noisy(log, 0.1),
     "gyro_bias_0.02": lambda log: replace(log, gyro_rad_s=log.gyro_rad_s + 0.02),
+    "no_attitude": lambda log: replace(log, quat_wxyz=None),
+    "no_attitude_gyro_bias_0.01": lambda log: replace(log, quat_wxyz=None, gyro_rad_s=log.gyro_rad_s + 0.01),
 }
 
 
