@@ -44,6 +44,7 @@ from scipy.signal import butter, decimate, sosfilt
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
+from ronin_cli.core.resample import resample_log  # noqa: E402
 from ronin_cli.evaluate import evaluate_log  # noqa: E402
 from ronin_cli.imulog import ImuLog  # noqa: E402
 from ronin_cli.io import read_log  # noqa: E402
@@ -53,30 +54,17 @@ from ronin_cli.shipped import model_labels  # noqa: E402
 
 
 def resampled(log: ImuLog, rate_hz: float) -> ImuLog:
-    """``log`` sampled at ``rate_hz``: an integer decimation (zero-phase anti-alias filter) or a
-    linear interpolation onto a finer uniform clock; the attitude and the magnetometer follow."""
-    factor = log.rate_hz / rate_hz
-    if factor > 1.0:
-        q = int(round(factor))
-
-        def down(x: np.ndarray | None) -> np.ndarray | None:
-            return None if x is None else decimate(x, q, axis=0, zero_phase=True)
-
-        quat = None if log.quat_wxyz is None else log.quat_wxyz[::q]
-        n = min(len(log.time_s[::q]), len(down(log.acc_m_s2)))
-        return replace(log, time_s=log.time_s[::q][:n], acc_m_s2=down(log.acc_m_s2)[:n],
-                       gyro_rad_s=down(log.gyro_rad_s)[:n], quat_wxyz=None if quat is None else quat[:n],
-                       mag_uT=None if log.mag_uT is None else log.mag_uT[::q][:n])
-    t = np.arange(log.time_s[0], log.time_s[-1], 1.0 / rate_hz)
-
-    def up(x: np.ndarray | None) -> np.ndarray | None:
-        return None if x is None else np.stack([np.interp(t, log.time_s, c) for c in x.T], axis=1)
-
-    quat = up(log.quat_wxyz)
-    if quat is not None:
-        quat /= np.linalg.norm(quat, axis=1, keepdims=True)  # neighbours are close: a renormalised lerp
-    return replace(log, time_s=t, acc_m_s2=up(log.acc_m_s2), gyro_rad_s=up(log.gyro_rad_s), quat_wxyz=quat,
-                   mag_uT=up(log.mag_uT))
+    """``log`` sampled at ``rate_hz``: an integer decimation behind a zero-phase anti-alias filter
+    (as a phone's own filter would precede its slower rate), or the runtime's resampling onto a
+    finer clock; the attitude and the magnetometer follow."""
+    q = int(round(log.rate_hz / rate_hz))
+    if q <= 1:
+        return resample_log(log, rate_hz)
+    acc, gyro = (decimate(x, q, axis=0, zero_phase=True) for x in (log.acc_m_s2, log.gyro_rad_s))
+    n = min(len(log.time_s[::q]), len(acc))
+    return replace(log, time_s=log.time_s[::q][:n], acc_m_s2=acc[:n], gyro_rad_s=gyro[:n],
+                   quat_wxyz=None if log.quat_wxyz is None else log.quat_wxyz[::q][:n],
+                   mag_uT=None if log.mag_uT is None else log.mag_uT[::q][:n])
 
 
 def jittered(log: ImuLog, late_s: float, seed: int = 0) -> ImuLog:
