@@ -194,6 +194,8 @@ def _fold_se(values: list[float]) -> float:
 
 # The walker's mean speed (true path length / scored duration, m/s) binned for the length table.
 SPEED_BINS_M_S = (0.0, 0.8, 1.0, 1.2, 1.4, float("inf"))
+SPEED_BIN_LABELS = tuple(f"under {hi:.1f} m/s" if lo == 0 else f"{lo:.1f} m/s and over" if math.isinf(hi)
+                         else f"{lo:.1f}-{hi:.1f} m/s" for lo, hi in zip(SPEED_BINS_M_S[:-1], SPEED_BINS_M_S[1:]))
 
 
 def speed_bin(row: dict) -> str | None:
@@ -201,12 +203,8 @@ def speed_bin(row: dict) -> str | None:
     length, duration = row.get("length_m"), row.get("duration_s")
     if not length or not duration:
         return None
-    speed = length / duration
-    for lo, hi in zip(SPEED_BINS_M_S[:-1], SPEED_BINS_M_S[1:]):
-        if lo <= speed < hi:
-            return f"under {hi:.1f} m/s" if lo == 0 else (f"{lo:.1f} m/s and over" if math.isinf(hi)
-                                                          else f"{lo:.1f}-{hi:.1f} m/s")
-    return None
+    index = int(np.searchsorted(SPEED_BINS_M_S, length / duration, side="right")) - 1
+    return SPEED_BIN_LABELS[index] if 0 <= index < len(SPEED_BIN_LABELS) else None
 
 
 def summarise(rows: list[dict], folds: int) -> dict:
@@ -239,15 +237,11 @@ def summarise(rows: list[dict], folds: int) -> dict:
                                   "length_ratio": _stats([r.get("length_ratio") for r in part]),
                                   "length_ratio_by_speed": {
                                       b: _stats([r.get("length_ratio") for r in part if speed_bin(r) == b])
-                                      for b in sorted({speed_bin(r) for r in part} - {None}, key=_bin_order)},
+                                      for b in SPEED_BIN_LABELS if any(speed_bin(r) == b for r in part)},
                                   "fold_ate_m": fold_means, "fold_rte_m": fold_rte,
                                   "fold_se_ate_m": _fold_se(fold_means), "fold_se_rte_m": _fold_se(fold_rte)}
         out[method] = cats
     return out
-
-
-def _bin_order(label: str) -> float:
-    return -1.0 if label.startswith("under") else float(label.split("-")[0].split(" ")[0])
 
 
 def table(results: dict) -> str:
@@ -283,8 +277,8 @@ def table(results: dict) -> str:
             lines.append(f"- {m}, {label}: fold means ATE {means}; standard error over folds "
                          f"{s['fold_se_ate_m']:.3f} m (ATE), {s['fold_se_rte_m']:.3f} m (RTE).")
     for label in alls:
-        bins = sorted({b for m in methods for b in summary[m].get(label, {}).get("length_ratio_by_speed", {})},
-                      key=_bin_order)
+        bins = [b for b in SPEED_BIN_LABELS
+                if any(b in summary[m].get(label, {}).get("length_ratio_by_speed", {}) for m in methods)]
         if not bins:
             continue
         lines += ["", f"{label}: median predicted / true path length by the walker's mean speed (true path "
