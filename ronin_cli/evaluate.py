@@ -127,7 +127,7 @@ class DatasetResult:
     def mean(self) -> dict:
         keys = ("ate_m", "rte_m", "ate_dist_m", "rte_dist_m", "duration_s", "length_m", "pred_length_m", "heading_mse",
                 "heading_mae_deg", "baseline_heading_mse", "baseline_heading_mae_deg", "v_inside_1_sigma",
-                "v_inside_2_sigma", "position_nees", "position_inside_2_sigma", "floorplan_pred_blocked",
+                "v_inside_2_sigma", "position_nees", "position_inside_2_sigma", "v_nll", "floorplan_pred_blocked",
                 "floorplan_gt_blocked")
         rows = [r.row() for r in self.results]
         out = {}

@@ -136,8 +136,12 @@ def test_calibration_figures_are_ideal_for_errors_drawn_from_the_predicted_gauss
     assert m is not None
     assert m.v_inside_1_sigma == pytest.approx(0.393, abs=0.03) and m.v_inside_2_sigma == pytest.approx(0.865, abs=0.03)
     assert m.position_nees == pytest.approx(2.0, rel=0.1)
+    assert m.v_nll == pytest.approx(2 * np.log(0.1) + 1.0, abs=0.05)   # sum log sigma + E[z^2] / 2
     overconfident = uncertainty_metrics(t, v, sigma_v / 3, xy, sigma_xy / 3, t, gt, 0.0, window)
     assert overconfident is not None and overconfident.v_inside_1_sigma < 0.15 and overconfident.position_nees > 10
+    wide = uncertainty_metrics(t, v, sigma_v * 3, xy, sigma_xy * 3, t, gt, 0.0, window)
+    assert wide is not None and wide.v_inside_2_sigma > 0.99
+    assert min(overconfident.v_nll, wide.v_nll) > m.v_nll + 0.5   # the proper score: neither too narrow nor too wide
 
 
 def test_a_fitted_head_follows_the_residuals_spread():
@@ -219,9 +223,13 @@ def test_the_heading_drift_streams_as_it_sums_whole():
     # a straight walk at 1 m/s: the random walk's share grows as q t^3 / 3 sideways, none along it
     line_t = np.arange(0.0, 100.0, 0.01)
     line = np.stack([line_t, np.zeros_like(line_t)], 1)
-    _, pos = heading_variances(line_t, line, np.tile([1.0, 0.0], (line_t.shape[0], 1)), sigma0_rad=0.0,
-                               walk_rad2_per_s=1e-3)
+    ahead = np.tile([1.0, 0.0], (line_t.shape[0], 1))
+    _, pos = heading_variances(line_t, line, ahead, sigma0_rad=0.0, walk_rad2_per_s=1e-3, rate_sd_rad_s=0.0)
     assert pos[-1, 0] == pytest.approx(0.0, abs=1e-9) and pos[-1, 1] == pytest.approx(1e-3 * 100.0 ** 3 / 3, rel=1e-3)
+    # ... and a constant drift rate b: sideways b t^2 / 2, variance rate_sd^2 t^4 / 4; the velocity's (rate_sd t)^2
+    vel, pos = heading_variances(line_t, line, ahead, sigma0_rad=0.0, walk_rad2_per_s=0.0, rate_sd_rad_s=0.01)
+    assert pos[-1, 0] == pytest.approx(0.0, abs=1e-9) and pos[-1, 1] == pytest.approx(1e-4 * 100.0 ** 4 / 4, rel=1e-3)
+    assert vel[-1, 1] == pytest.approx((0.01 * line_t[-1]) ** 2, rel=1e-9) and vel[-1, 0] == 0.0
 
 
 def test_an_evaluated_walk_keeps_its_sigmas_for_the_report(sim_files, tmp_path):

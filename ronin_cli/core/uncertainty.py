@@ -35,33 +35,41 @@ def turned_variances(log_var: np.ndarray, cos: np.ndarray | None, sin: np.ndarra
 
 # The walking direction's own error, which a velocity covariance in the model's frame does not see:
 # the phone orientation's drift and the error of the first metres' direction (what `ronin evaluate`
-# aligns on). Measured on 20 OxIOD training walks with the shipped ResNet (the direction of 5-s
-# displacements against the ground truth's after the first-5 m alignment; robust sd 5.8 deg in the
-# first 40 s, 8.9, 12.6 and 15.8 deg in the next 40-s spans): sd^2 = (5 deg)^2 + 5e-4 rad^2/s * t.
-HEADING_SIGMA0_RAD = math.radians(5.0)
-HEADING_WALK_RAD2_PER_S = 5e-4
+# aligns on). Its variance is sigma0^2 + q t + (rate_sd t)^2: a random walk, and a drift rate that
+# stays the same through a walk (a gyro's vertical bias the phone did not remove: on some OxIOD walks
+# a degree a second). Fitted by Gaussian maximum likelihood to the direction errors of 5-s
+# displacements on the 50 OxIOD training walks, the shipped ResNet, first-5 m alignment
+# (`benchmarks/heading_drift_fit.py`): sigma0 0, q 4.1e-4 rad^2/s, rate sd 0.186 deg/s; sd 6, 14, 26,
+# 41 deg at 20, 60, 120, 200 s. The errors are heavy-tailed (RMS 22 deg against a robust sd of 10
+# deg at 80-120 s), so a prior fitted to the robust spread leaves the drifting walks far outside.
+HEADING_SIGMA0_RAD = 0.0
+HEADING_WALK_RAD2_PER_S = 4.1e-4
+HEADING_RATE_SD_RAD_S = math.radians(0.186)
 
 
 def heading_variances(time_s: np.ndarray, xy_m: np.ndarray, v_m_s: np.ndarray,
-                      sigma0_rad: float = HEADING_SIGMA0_RAD, walk_rad2_per_s: float = HEADING_WALK_RAD2_PER_S
-                      ) -> tuple[np.ndarray, np.ndarray]:
+                      sigma0_rad: float = HEADING_SIGMA0_RAD, walk_rad2_per_s: float = HEADING_WALK_RAD2_PER_S,
+                      rate_sd_rad_s: float = HEADING_RATE_SD_RAD_S) -> tuple[np.ndarray, np.ndarray]:
     """(N, 2) variances, (m/s)^2 and m^2, that a heading error adds to the x and y of the (N,)
-    / (N, 2) trajectory's velocities and positions: an error of ``sigma0_rad`` at the start plus a
-    random walk of ``walk_rad2_per_s`` (``HeadingDrift`` carries the same sums through a stream).
+    / (N, 2) trajectory's velocities and positions: an error of ``sigma0_rad`` at the start, a
+    random walk of ``walk_rad2_per_s`` and a constant drift of ``rate_sd_rad_s`` (its standard
+    deviation over walks; ``HeadingDrift`` carries the same sums through a stream).
 
     A turn ``d`` of the path moves its velocity by ``d J v`` and its position by ``d J (p - p0)``
     (``J``: a quarter turn). For the random walk ``W`` the position error is
     ``int_0^t W(s) J v(s) ds = int_0^t dW(r) (S(t) - S(r))`` with ``S = J (p - p0)``, whose variance
-    is ``q (t S^2 - 2 S A1 + A2)``, ``A1 = int S``, ``A2 = int S^2`` (per axis)."""
-    drift = HeadingDrift(sigma0_rad, walk_rad2_per_s)
+    is ``q (t S^2 - 2 S A1 + A2)``, ``A1 = int S``, ``A2 = int S^2`` (per axis). A drift ``b t``
+    moves it by ``b int_0^t s dS(s) = b (t S - A1)``, of variance ``rate_sd^2 (t S - A1)^2``."""
+    drift = HeadingDrift(sigma0_rad, walk_rad2_per_s, rate_sd_rad_s)
     return drift.add(time_s, xy_m, v_m_s)
 
 
 class HeadingDrift:
     """``heading_variances`` frame block by frame block: the start, ``A1`` and ``A2`` carried."""
 
-    def __init__(self, sigma0_rad: float = HEADING_SIGMA0_RAD, walk_rad2_per_s: float = HEADING_WALK_RAD2_PER_S):
-        self.sigma0_rad, self.walk = sigma0_rad, walk_rad2_per_s
+    def __init__(self, sigma0_rad: float = HEADING_SIGMA0_RAD, walk_rad2_per_s: float = HEADING_WALK_RAD2_PER_S,
+                 rate_sd_rad_s: float = HEADING_RATE_SD_RAD_S):
+        self.sigma0_rad, self.walk, self.rate_var = sigma0_rad, walk_rad2_per_s, rate_sd_rad_s ** 2
         self._t0: float | None = None
         self._p0 = np.zeros(2)
         self._t_last = 0.0
@@ -85,9 +93,10 @@ class HeadingDrift:
         a1 = np.cumsum(np.concatenate([self._a1[None], s * dt[:, None]]), axis=0)[1:]
         a2 = np.cumsum(np.concatenate([self._a2[None], s * s * dt[:, None]]), axis=0)[1:]
         self._a1, self._a2, self._t_last = a1[-1], a2[-1], float(time_s[-1])
-        q, s0 = self.walk, self.sigma0_rad ** 2
-        position = s0 * s * s + q * (t[:, None] * s * s - 2.0 * s * a1 + a2)
-        velocity = (s0 + q * t)[:, None] * (v_m_s[:, ::-1] ** 2)
+        q, s0, r = self.walk, self.sigma0_rad ** 2, self.rate_var
+        tc = t[:, None]
+        position = s0 * s * s + q * (tc * s * s - 2.0 * s * a1 + a2) + r * (tc * s - a1) ** 2
+        velocity = (s0 + q * t + r * t * t)[:, None] * (v_m_s[:, ::-1] ** 2)
         return velocity, np.maximum(position, 0.0)
 
 
@@ -113,12 +122,16 @@ class UncertaintyMetrics:
     ground truth's displacement over one window centred on the frame, turned into the trajectory's
     world) lies inside the predicted 1- / 2-sigma ellipse (ideal for 2-D: 0.393 / 0.865);
     ``position_nees``: mean over frames of e^T P^-1 e for the position error from the start (ideal
-    2); ``position_inside_2_sigma``: fraction of frames whose position error lies inside 2 sigma."""
+    2); ``position_inside_2_sigma``: fraction of frames whose position error lies inside 2 sigma;
+    ``v_nll``: mean over frames of the velocity error's Gaussian negative log-likelihood,
+    ``sum_i log sigma_i + z_i^2 / 2`` (log 2 pi left out; lower is better, a proper score that
+    rewards sigmas as wide as the errors and no wider)."""
 
     v_inside_1_sigma: float
     v_inside_2_sigma: float
     position_nees: float
     position_inside_2_sigma: float
+    v_nll: float
 
 
 def uncertainty_metrics(time_s: np.ndarray, v_m_s: np.ndarray, sigma_v_m_s: np.ndarray, xy_m: np.ndarray,
@@ -138,7 +151,9 @@ def uncertainty_metrics(time_s: np.ndarray, v_m_s: np.ndarray, sigma_v_m_s: np.n
     c, s = np.cos(rotation_rad), np.sin(rotation_rad)
     back = np.array([[c, s], [-s, c]])            # the ground truth's world -> the trajectory's
     v_true = ((ahead - behind) / window_s) @ back.T
-    d2_v = np.sum(((v_m_s[ok] - v_true) / np.maximum(sigma_v_m_s[ok], 1e-9)) ** 2, axis=1)
+    sigma_v = np.maximum(sigma_v_m_s[ok], 1e-9)
+    d2_v = np.sum(((v_m_s[ok] - v_true) / sigma_v) ** 2, axis=1)
+    nll_v = float(np.mean(np.sum(np.log(sigma_v), axis=1) + 0.5 * d2_v))
     gt_at = np.stack([np.interp(time_s, gt_time_s, gt_xy_m[:, k]) for k in range(2)], axis=1)
     inside = (time_s >= gt_time_s[0]) & (time_s <= gt_time_s[-1])
     first = int(np.argmax(inside))
@@ -149,4 +164,4 @@ def uncertainty_metrics(time_s: np.ndarray, v_m_s: np.ndarray, sigma_v_m_s: np.n
         return None
     d2_p = np.sum((error[scored] / sigma[scored]) ** 2, axis=1)
     return UncertaintyMetrics(float(np.mean(d2_v <= 1.0)), float(np.mean(d2_v <= 4.0)), float(np.mean(d2_p)),
-                              float(np.mean(d2_p <= 4.0)))
+                              float(np.mean(d2_p <= 4.0)), nll_v)
