@@ -63,3 +63,53 @@ def test_no_orientation_falls_back_and_unknown_modes_fail():
         choose_orientation(log, "device")
     with pytest.raises(RoninError, match="unknown orientation"):
         choose_orientation(log, "compass")
+
+
+def _drifting_with_field(drift_deg_s: float, seconds: float = 200.0, field_turn_deg=None, seed=1) -> tuple[ImuLog, Rotation]:
+    """A turning phone whose device orientation drifts in yaw at ``drift_deg_s`` (its yaw still
+    follows its gyro: a bias the phone did not remove), with a magnetometer reading the earth's
+    field (40 uT, 60 deg down), optionally turned by ``field_turn_deg(t)`` (a disturbed building).
+    Returns the log and the true orientation."""
+    log = _turning_log(n=int(seconds * 100), seed=seed)
+    true = Rotation.from_quat(log.quat_wxyz, scalar_first=True)
+    t = log.time_s
+    drifted = Rotation.from_euler("z", np.radians(drift_deg_s) * t[:, None]) * true
+    turn = np.zeros_like(t) if field_turn_deg is None else np.radians(field_turn_deg(t))
+    incl = np.radians(-60.0)
+    world = 40.0 * np.column_stack([np.cos(incl) * np.cos(turn), np.cos(incl) * np.sin(turn), np.full_like(t, np.sin(incl))])
+    mag = true.inv().apply(world) + np.random.default_rng(seed).normal(0, 0.5, world.shape)
+    return replace(log, quat_wxyz=drifted.as_quat(scalar_first=True), mag_uT=mag), true
+
+
+def _yaw_error_deg(quat: np.ndarray, true: Rotation) -> np.ndarray:
+    return np.degrees((Rotation.from_quat(quat, scalar_first=True) * true.inv()).as_rotvec()[:, 2])
+
+
+def test_a_steady_yaw_drift_is_measured_against_the_magnetometer_and_taken_out():
+    from ronin_cli.core.mag_drift import measure_mag_drift
+
+    log, true = _drifting_with_field(0.8)
+    drift = measure_mag_drift(log.time_s, log.quat_wxyz, log.mag_uT, log.gyro_rad_s)
+    assert drift.applied and np.degrees(drift.rate_rad_s) == pytest.approx(0.8, abs=0.02)
+    quat, note = choose_orientation(log, "auto")
+    assert "device's own" in note and "yaw drift of +0.80 deg/s taken out" in note
+    assert abs(_yaw_error_deg(log.quat_wxyz, true)[-1]) > 150              # 0.8 deg/s for 200 s
+    assert np.abs(_yaw_error_deg(quat, true)).max() < 4.0
+    # asked for a source by name, the orientation is that source's, drift and all
+    assert choose_orientation(log, "device")[0] is log.quat_wxyz
+
+
+def test_no_drift_a_disturbed_field_or_a_short_log_leave_the_orientation_alone():
+    from ronin_cli.core.mag_drift import measure_mag_drift
+
+    steady, _ = _drifting_with_field(0.0)
+    quat, note = choose_orientation(steady, "auto")
+    assert quat is steady.quat_wxyz and "drift" not in note
+    # a field that turns one way in one part of the building and back in another
+    disturbed, _ = _drifting_with_field(0.0, field_turn_deg=lambda t: 80.0 * np.sin(2 * np.pi * t / 200.0))
+    d = measure_mag_drift(disturbed.time_s, disturbed.quat_wxyz, disturbed.mag_uT, disturbed.gyro_rad_s)
+    assert not d.applied
+    assert choose_orientation(disturbed, "auto")[0] is disturbed.quat_wxyz
+    short, _ = _drifting_with_field(0.8, seconds=40.0)
+    d = measure_mag_drift(short.time_s, short.quat_wxyz, short.mag_uT, short.gyro_rad_s)
+    assert not d.applied and "under 60 s" in d.reason

@@ -150,8 +150,10 @@ def choose_orientation(log: ImuLog, mode: str) -> tuple[np.ndarray, str]:
 
     ``auto``: the log's own orientation when it has one and its yaw agrees with its own gyro
     (``yaw_inconsistency_deg_s`` under ``MAX_YAW_INCONSISTENCY_DEG_S``), else the AHRS on gyro +
-    accelerometer. Never the magnetometer by default: on OxIOD the magnetometer-aided AHRS made
-    PDR worse on 47 of 58 sequences, better on 4 (office floors: ATE 2 -> 20-30 m).
+    accelerometer; then, where the log has a magnetometer, a steady yaw drift that the whole walk's
+    field agrees on is taken out (``core.mag_drift``). The magnetometer never steers the yaw
+    itself by default: on OxIOD the magnetometer-aided AHRS made PDR worse on 47 of 58 sequences,
+    better on 4 (office floors: ATE 2 -> 20-30 m).
     """
     if mode not in ORIENTATIONS:
         raise RoninError(f"unknown orientation source '{mode}'",
@@ -161,17 +163,29 @@ def choose_orientation(log: ImuLog, mode: str) -> tuple[np.ndarray, str]:
             raise RoninError("the log has no device orientation", path=log.source,
                              hint="Use --orientation ahrs to estimate one from gyro and accelerometer")
         return log.quat_wxyz, "orientation: the device's own (game rotation vector / attitude), as asked"
-    reason = ""
     if mode == "auto":
-        trusted, note = judge_device_orientation(log)
-        if trusted:
-            assert log.quat_wxyz is not None
-            return log.quat_wxyz, note
-        reason = f" ({note})"
+        quat, note = _auto_source(log)
+        if log.mag_uT is not None:
+            from ronin_cli.core.mag_drift import measure_mag_drift, remove_yaw_drift
+
+            drift = measure_mag_drift(log.time_s, quat, log.mag_uT, log.gyro_rad_s)
+            if drift.applied:
+                quat, note = remove_yaw_drift(log.time_s, quat, drift.rate_rad_s), f"{note}; {drift.reason}"
+        return quat, note
     use_mag = mode == "ahrs-mag"
     if use_mag and log.mag_uT is None:
         raise RoninError("the log has no magnetometer", path=log.source,
                          hint="Use --orientation ahrs")
     quat = estimate_orientation(log.time_s, log.gyro_rad_s, log.acc_m_s2,
                                 log.mag_uT if use_mag else None)
-    return quat, ahrs_note(reason, use_mag)
+    return quat, ahrs_note("", use_mag)
+
+
+def _auto_source(log: ImuLog) -> tuple[np.ndarray, str]:
+    """``auto``'s source before any drift is taken out: the device's own if trusted, else the AHRS."""
+    trusted, note = judge_device_orientation(log)
+    if trusted:
+        assert log.quat_wxyz is not None
+        return log.quat_wxyz, note
+    quat = estimate_orientation(log.time_s, log.gyro_rad_s, log.acc_m_s2)
+    return quat, ahrs_note(f" ({note})")
