@@ -211,7 +211,7 @@ def _predict(log: ImuLog, config: PredictConfig, on_stage: Callable[[str], None]
         add_v, add_xy = heading_variances(t, xy, velocity)
         sigma_v, sigma_xy = np.sqrt(sigma_v ** 2 + add_v), np.sqrt(sigma_xy ** 2 + add_xy)
         notes.append("uncertainty: with the walking direction's drift from its first metres (a random walk "
-                     "of 4.1e-4 rad^2/s and a drift rate of sd 0.19 deg/s)")
+                     "of 5.9e-4 rad^2/s and a drift rate of sd 0.033 deg/s)")
     heading_path = heading_model_path(config.heading)
     if heading_path is not None:
         on_stage("estimating the body heading")

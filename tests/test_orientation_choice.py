@@ -65,7 +65,8 @@ def test_no_orientation_falls_back_and_unknown_modes_fail():
         choose_orientation(log, "compass")
 
 
-def _drifting_with_field(drift_deg_s: float, seconds: float = 200.0, field_turn_deg=None, seed=1) -> tuple[ImuLog, Rotation]:
+def _drifting_with_field(drift_deg_s: float, seconds: float = 200.0, field_turn_deg=None,
+                         seed=1) -> tuple[ImuLog, Rotation]:
     """A turning phone whose device orientation drifts in yaw at ``drift_deg_s`` (its yaw still
     follows its gyro: a bias the phone did not remove), with a magnetometer reading the earth's
     field (40 uT, 60 deg down), optionally turned by ``field_turn_deg(t)`` (a disturbed building).
@@ -76,7 +77,8 @@ def _drifting_with_field(drift_deg_s: float, seconds: float = 200.0, field_turn_
     drifted = Rotation.from_euler("z", np.radians(drift_deg_s) * t[:, None]) * true
     turn = np.zeros_like(t) if field_turn_deg is None else np.radians(field_turn_deg(t))
     incl = np.radians(-60.0)
-    world = 40.0 * np.column_stack([np.cos(incl) * np.cos(turn), np.cos(incl) * np.sin(turn), np.full_like(t, np.sin(incl))])
+    world = 40.0 * np.column_stack([np.cos(incl) * np.cos(turn), np.cos(incl) * np.sin(turn),
+                                    np.full_like(t, np.sin(incl))])
     mag = true.inv().apply(world) + np.random.default_rng(seed).normal(0, 0.5, world.shape)
     return replace(log, quat_wxyz=drifted.as_quat(scalar_first=True), mag_uT=mag), true
 

@@ -36,15 +36,14 @@ def turned_variances(log_var: np.ndarray, cos: np.ndarray | None, sin: np.ndarra
 # The walking direction's own error, which a velocity covariance in the model's frame does not see:
 # the phone orientation's drift and the error of the first metres' direction (what `ronin evaluate`
 # aligns on). Its variance is sigma0^2 + q t + (rate_sd t)^2: a random walk, and a drift rate that
-# stays the same through a walk (a gyro's vertical bias the phone did not remove: on some OxIOD walks
-# a degree a second). Fitted by Gaussian maximum likelihood to the direction errors of 5-s
-# displacements on the 50 OxIOD training walks, the shipped ResNet, first-5 m alignment
-# (`benchmarks/heading_drift_fit.py`): sigma0 0, q 4.1e-4 rad^2/s, rate sd 0.186 deg/s; sd 6, 14, 26,
-# 41 deg at 20, 60, 120, 200 s. The errors are heavy-tailed (RMS 22 deg against a robust sd of 10
-# deg at 80-120 s), so a prior fitted to the robust spread leaves the drifting walks far outside.
+# stays the same through a walk (a gyro's vertical bias the phone did not remove). Fitted by Gaussian
+# maximum likelihood to the direction errors of 5-s displacements on the 50 OxIOD training walks,
+# the shipped ResNet, `--orientation auto` (its steady drifts against the magnetometer taken out),
+# first-5 m alignment (`benchmarks/heading_drift_fit.py`): sigma0 0, q 5.9e-4 rad^2/s, rate sd
+# 0.033 deg/s; sd 6, 11, 16, 21 deg at 20, 60, 120, 200 s.
 HEADING_SIGMA0_RAD = 0.0
-HEADING_WALK_RAD2_PER_S = 4.1e-4
-HEADING_RATE_SD_RAD_S = math.radians(0.186)
+HEADING_WALK_RAD2_PER_S = 5.9e-4
+HEADING_RATE_SD_RAD_S = math.radians(0.033)
 
 
 def heading_variances(time_s: np.ndarray, xy_m: np.ndarray, v_m_s: np.ndarray,
