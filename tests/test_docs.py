@@ -63,7 +63,7 @@ def test_info_shows_the_cards_key_facts():
     result = CliRunner().invoke(cli, ["info", "resnet_light_int8"])
     assert result.exit_code == 0, result.output
     assert "ronin_resnet_light_int8.md" in result.output
-    assert "OxIOD validation (mean of 8 walks): ATE 1.63 / RTE 1.88 m" in result.output
+    assert "OxIOD validation (mean of 8 walks): ATE 1.30 / RTE 1.52 m" in result.output
     assert "intended use:" in result.output and "ronin.quantization" in result.output
 
 
