@@ -39,9 +39,11 @@ SPAN_S = 5.0          # displacement span whose direction is compared
 MIN_DISPLACEMENT_M = 2.0
 
 
-def direction_errors(path: str, model: str) -> tuple[np.ndarray, np.ndarray]:
-    """(K,) seconds since the start and (K,) direction errors, rad, of one walk's 5-s displacements."""
-    result, traj = evaluate_log_path(path, PredictConfig(model=model, heading="off"), "first5m", sync_gt=True)
+def direction_errors(path: str, model: str, orientation: str = "auto") -> tuple[np.ndarray, np.ndarray]:
+    """(K,) seconds since the start and (K,) direction errors, rad, of one walk's 5-s displacements
+    (``orientation``: the `--orientation` mode)."""
+    config = PredictConfig(model=model, heading="off", orientation=orientation)
+    result, traj = evaluate_log_path(path, config, "first5m", sync_gt=True)
     log = read_log(path)
     gt = log.ground_truth
     assert gt is not None

@@ -164,7 +164,7 @@ def choose_orientation(log: ImuLog, mode: str) -> tuple[np.ndarray, str]:
                              hint="Use --orientation ahrs to estimate one from gyro and accelerometer")
         return log.quat_wxyz, "orientation: the device's own (game rotation vector / attitude), as asked"
     if mode == "auto":
-        quat, note = _auto_source(log)
+        quat, note = auto_source(log)
         if log.mag_uT is not None:
             from ronin_cli.core.mag_drift import measure_mag_drift, remove_yaw_drift
 
@@ -181,8 +181,9 @@ def choose_orientation(log: ImuLog, mode: str) -> tuple[np.ndarray, str]:
     return quat, ahrs_note("", use_mag)
 
 
-def _auto_source(log: ImuLog) -> tuple[np.ndarray, str]:
-    """``auto``'s source before any drift is taken out: the device's own if trusted, else the AHRS."""
+def auto_source(log: ImuLog) -> tuple[np.ndarray, str]:
+    """``auto``'s source before any drift is taken out: ((N, 4) quaternions, note), the device's own
+    orientation where ``judge_device_orientation`` trusts it, else the AHRS."""
     trusted, note = judge_device_orientation(log)
     if trusted:
         assert log.quat_wxyz is not None
