@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
@@ -206,12 +207,13 @@ def _predict(log: ImuLog, config: PredictConfig, on_stage: Callable[[str], None]
                          hint="A corrupt stretch of the log; check it, or try --method pdr")
     sigma_v_net = sigma_v
     if sigma_v is not None and sigma_xy is not None:   # the walking direction's own drift, on top
-        from ronin_cli.core.uncertainty import heading_variances
+        from ronin_cli.core.uncertainty import HEADING_RATE_SD_RAD_S, HEADING_WALK_RAD2_PER_S, heading_variances
 
         add_v, add_xy = heading_variances(t, xy, velocity)
         sigma_v, sigma_xy = np.sqrt(sigma_v ** 2 + add_v), np.sqrt(sigma_xy ** 2 + add_xy)
-        notes.append("uncertainty: with the walking direction's drift from its first metres (a random walk "
-                     "of 5.9e-4 rad^2/s and a drift rate of sd 0.033 deg/s)")
+        notes.append(f"uncertainty: with the walking direction's drift from its first metres (a random walk "
+                     f"of {HEADING_WALK_RAD2_PER_S:.1e} rad^2/s and a drift rate of sd "
+                     f"{math.degrees(HEADING_RATE_SD_RAD_S):.2g} deg/s)")
     heading_path = heading_model_path(config.heading)
     if heading_path is not None:
         on_stage("estimating the body heading")

@@ -13,6 +13,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ronin_cli.choices import ORIENTATIONS  # noqa: F401 - re-exported
+from ronin_cli.core.mag_drift import measure_mag_drift, remove_yaw_drift
 from ronin_cli.core.resample import resample_log
 from ronin_cli.errors import RoninError
 from ronin_cli.imulog import GRAVITY_M_S2, ImuLog
@@ -166,8 +167,6 @@ def choose_orientation(log: ImuLog, mode: str) -> tuple[np.ndarray, str]:
     if mode == "auto":
         quat, note = auto_source(log)
         if log.mag_uT is not None:
-            from ronin_cli.core.mag_drift import measure_mag_drift, remove_yaw_drift
-
             drift = measure_mag_drift(log.time_s, quat, log.mag_uT, log.gyro_rad_s)
             if drift.applied:
                 quat, note = remove_yaw_drift(log.time_s, quat, drift.rate_rad_s), f"{note}; {drift.reason}"
