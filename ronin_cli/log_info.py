@@ -2,8 +2,9 @@
 
 Every phone app has its own clocks, axes, signs and units; this prints what was read (format,
 reader notes), the clock (absolute start, duration, rate, gaps), the sensors' magnitudes, which
-orientation ``--orientation auto`` would use and why, how the phone was held (face up, upright,
-face down), the magnetometer's field steadiness, and
+orientation ``--orientation auto`` would use and why (and whether it would take a steady yaw drift
+out against the magnetometer), how the phone was held (face up, upright, face down), the
+magnetometer's field steadiness, and
 the ground truth, so a user can check a new app's export in one command.
 """
 
@@ -13,8 +14,9 @@ import datetime as dt
 
 import numpy as np
 
+from ronin_cli.core.mag_drift import measure_mag_drift
 from ronin_cli.core.metrics import path_length
-from ronin_cli.core.orientation import judge_device_orientation
+from ronin_cli.core.orientation import auto_source, judge_device_orientation
 from ronin_cli.core.resample import resample_log
 from ronin_cli.imulog import UNIX_AFTER_S, GroundTruth, ImuLog
 
@@ -41,17 +43,26 @@ def _sensors(log: ImuLog) -> list[str]:
     else:
         field = np.linalg.norm(log.mag_uT, axis=1)
         lines.append(f"  magnetometer: |B| median {np.median(field):.1f} uT, std {field.std():.1f} uT "
-                     "(steady fields are 2-3 uT; office floors 10-12 uT: never used by default)")
+                     "(steady fields are 2-3 uT; office floors 10-12 uT)")
     return lines
 
 
 def _orientation(log: ImuLog) -> list[str]:
-    if log.quat_wxyz is None:
-        return ["  orientation: none in the log: --orientation auto runs the AHRS (gyro + accelerometer)"]
     rate = 1.0 / float(np.median(np.diff(log.time_s)))
-    trusted, note = judge_device_orientation(resample_log(log, min(max(rate, 20.0), 200.0)))
-    note = note.removeprefix("orientation: ")
-    return [f"  orientation: the log's own; --orientation auto would use {'it' if trusted else 'the AHRS'}: {note}"]
+    uniform = resample_log(log, min(max(rate, 20.0), 200.0))
+    if log.quat_wxyz is None:
+        lines = ["  orientation: none in the log: --orientation auto runs the AHRS (gyro + accelerometer)"]
+    else:
+        trusted, note = judge_device_orientation(uniform)
+        note = note.removeprefix("orientation: ")
+        lines = [f"  orientation: the log's own; --orientation auto would use {'it' if trusted else 'the AHRS'}: "
+                 f"{note}"]
+    if uniform.mag_uT is not None:   # what auto's drift step makes of the field (core.mag_drift)
+        quat, _ = auto_source(uniform)
+        drift = measure_mag_drift(uniform.time_s, quat, uniform.mag_uT, uniform.gyro_rad_s)
+        lines.append(f"  yaw drift against the magnetometer (--orientation auto): {drift.reason}"
+                     + ("" if drift.applied else "; the yaw is left as it is"))
+    return lines
 
 
 def _pose(log: ImuLog) -> list[str]:

@@ -61,3 +61,36 @@ def test_the_pose_says_when_the_phone_lies_face_down(sim_files, tmp_path):
     frame.to_csv(path, index=False)
     code, out = _info(str(path))
     assert code == 0 and "face down 100%" in out, out
+
+
+def test_info_says_whether_auto_would_take_a_yaw_drift_out(tmp_path):
+    import numpy as np
+    import pandas as pd
+    from scipy.spatial.transform import Rotation
+
+    from ronin_cli.simulate import SimConfig, simulate_walk
+
+    walk = simulate_walk(SimConfig(duration_s=150.0, seed=5, rate_hz=100.0, placements=("reading",)))
+    t = walk.time_s
+    true = Rotation.from_quat(walk.device_quat_wxyz, scalar_first=True)
+    incl = np.radians(-60.0)
+    world = 40.0 * np.array([np.cos(incl), 0.0, np.sin(incl)])
+    frame = pd.DataFrame({"time_s": t})
+    for i, axis in enumerate("xyz"):
+        frame[f"gyro_{axis}"] = walk.gyro_rad_s[:, i]
+        frame[f"acc_{axis}"] = walk.acc_m_s2[:, i]
+    for rate_deg_s, name in ((1.2, "drifting"), (0.0, "steady")):
+        logged = Rotation.from_euler("z", np.radians(rate_deg_s) * t[:, None]) * true   # the attitude drifts
+        quat = logged.as_quat(scalar_first=True)
+        mag = true.inv().apply(np.tile(world, (t.shape[0], 1)))
+        out = frame.assign(qw=quat[:, 0], qx=quat[:, 1], qy=quat[:, 2], qz=quat[:, 3],
+                           mag_x=mag[:, 0], mag_y=mag[:, 1], mag_z=mag[:, 2])
+        path = tmp_path / f"{name}.csv"
+        out.to_csv(path, index=False)
+        code, text = _info(str(path))
+        assert code == 0, text
+        line = next(x for x in text.splitlines() if "yaw drift against the magnetometer" in x)
+        if rate_deg_s:
+            assert "a yaw drift of +1.20 deg/s taken out" in line, line
+        else:
+            assert "no steady drift" in line and "left as it is" in line, line
