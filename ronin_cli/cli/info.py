@@ -26,7 +26,8 @@ def info(model, fmt, max_gap_s):
     """Show what the ONNX model MODEL says about itself (its card's key facts and its ronin.*
     metadata), or what the
     readers make of the IMU log LOG: its format, clock and rate, sensors, which orientation
-    --orientation auto would use and why, its ground truth and the reader's notes."""
+    --orientation auto would use and why (and any steady yaw drift it would take out against the
+    magnetometer), its ground truth and the reader's notes."""
     from ronin_cli.shipped import available_models
 
     if not (model.lower().endswith(MODEL_SUFFIXES) or (not os.path.exists(model) and model in available_models())):
