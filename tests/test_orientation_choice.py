@@ -115,3 +115,24 @@ def test_no_drift_a_disturbed_field_or_a_short_log_leave_the_orientation_alone()
     short, _ = _drifting_with_field(0.8, seconds=40.0)
     d = measure_mag_drift(short.time_s, short.quat_wxyz, short.mag_uT, short.gyro_rad_s)
     assert not d.applied and "under 60 s" in d.reason
+
+
+def test_a_magnetometers_own_offset_is_not_taken_for_drift_on_a_walk_that_circles():
+    from ronin_cli.core.mag_drift import hard_iron_uT, measure_mag_drift
+
+    rate, n = 100.0, 30000
+    t = np.arange(n) / rate
+    yaw = np.radians(1.2) * t + 0.3 * np.sin(2 * np.pi * t / 7)      # round a track, swaying
+    true = Rotation.from_euler("ZX", np.column_stack([yaw, 0.2 * np.sin(2 * np.pi * 0.9 * t)]))
+    step = (true[:-1].inv() * true[1:]).as_rotvec() * rate
+    gyro = np.vstack([step, step[-1:]])
+    incl = np.radians(-60.0)
+    offset = np.array([48.0, 36.0, -18.0])                             # uncalibrated: 63 uT of its own
+    mag = true.inv().apply(np.tile(40.0 * np.array([np.cos(incl), 0.0, np.sin(incl)]), (n, 1))) + offset
+    found = hard_iron_uT(true[::50], mag[::50])
+    assert np.linalg.norm(found[:2] - offset[:2]) < 5.0                 # the turning axes see it
+    steady = measure_mag_drift(t, true.as_quat(scalar_first=True), mag, gyro)
+    assert not steady.applied, steady.reason                            # it turns with the phone: no drift
+    drifting = Rotation.from_euler("z", np.radians(1.0) * t[:, None]) * true
+    d = measure_mag_drift(t, drifting.as_quat(scalar_first=True), mag, gyro)
+    assert d.applied and np.degrees(d.rate_rad_s) == pytest.approx(1.0, abs=0.1)
