@@ -14,9 +14,8 @@ import datetime as dt
 
 import numpy as np
 
-from ronin_cli.core.mag_drift import measure_mag_drift
 from ronin_cli.core.metrics import path_length
-from ronin_cli.core.orientation import auto_source, judge_device_orientation
+from ronin_cli.core.orientation import auto_orientation, judge_device_orientation
 from ronin_cli.core.resample import resample_log
 from ronin_cli.imulog import UNIX_AFTER_S, GroundTruth, ImuLog
 
@@ -57,9 +56,8 @@ def _orientation(log: ImuLog) -> list[str]:
         note = note.removeprefix("orientation: ")
         lines = [f"  orientation: the log's own; --orientation auto would use {'it' if trusted else 'the AHRS'}: "
                  f"{note}"]
-    if uniform.mag_uT is not None:   # what auto's drift step makes of the field (core.mag_drift)
-        quat, _ = auto_source(uniform)
-        drift = measure_mag_drift(uniform.time_s, quat, uniform.mag_uT, uniform.gyro_rad_s)
+    drift = auto_orientation(uniform)[2] if uniform.mag_uT is not None else None
+    if drift is not None:   # what auto's drift step makes of the field (core.mag_drift)
         lines.append(f"  yaw drift against the magnetometer (--orientation auto): {drift.reason}"
                      + ("" if drift.applied else "; the yaw is left as it is"))
     return lines

@@ -14,8 +14,9 @@ agrees on is taken out:
 - taken out only when it explains much of the field's wander (``R(b) - R(0)`` at least 0.10, a
   drift of about 100 deg or more over the walk) and both halves of the walk, fitted alone, turn
   the same way at a third of ``b`` or more. On OxIOD's office floors (a disturbed field, no
-  drift) the halves disagree or the gain is under 0.08; on the five Vicon-room walks that drift by
-  0.55-1.1 deg/s the rate is found to within 0.07 deg/s.
+  drift) most walks hold under 60 s of such field and the rest gain at most 0.02; on the five
+  Vicon-room walks that drift by 0.55-1.1 deg/s the rate is found to within 0.05 deg/s
+  (``benchmarks/mag_drift_check.py``).
 
 A log whose orientation is magnetometer-referenced (Android's rotation vector) shows no drift and is
 left as it is. A magnetometer that reads a constant offset of its own in the device frame (hard
@@ -94,10 +95,7 @@ def measure_mag_drift(time_s: np.ndarray, quat_wxyz: np.ndarray, mag_uT: np.ndar
     idx = np.arange(0, time_s.shape[0], step)
     rotation = Rotation.from_quat(quat_wxyz[idx], scalar_first=True)
     reading = mag_uT[idx]
-    finite = np.isfinite(reading).all(axis=1)
-    offset = hard_iron_uT(rotation, np.where(finite[:, None], reading, 0.0)) if idx.shape[0] > 2 else np.zeros(3)
-    if not np.isfinite(offset).all():
-        offset = np.zeros(3)
+    offset = hard_iron_uT(rotation, reading) if idx.shape[0] > 2 else np.zeros(3)
     iron = (float(offset[0]), float(offset[1]), float(offset[2]))
     field = rotation.apply(reading - offset)
     magnitude = np.linalg.norm(field, axis=1)

@@ -13,7 +13,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ronin_cli.choices import ORIENTATIONS  # noqa: F401 - re-exported
-from ronin_cli.core.mag_drift import measure_mag_drift, remove_yaw_drift
+from ronin_cli.core.mag_drift import MagDrift, measure_mag_drift, remove_yaw_drift
 from ronin_cli.core.resample import resample_log
 from ronin_cli.errors import RoninError
 from ronin_cli.imulog import GRAVITY_M_S2, ImuLog
@@ -165,11 +165,7 @@ def choose_orientation(log: ImuLog, mode: str) -> tuple[np.ndarray, str]:
                              hint="Use --orientation ahrs to estimate one from gyro and accelerometer")
         return log.quat_wxyz, "orientation: the device's own (game rotation vector / attitude), as asked"
     if mode == "auto":
-        quat, note = auto_source(log)
-        if log.mag_uT is not None:
-            drift = measure_mag_drift(log.time_s, quat, log.mag_uT, log.gyro_rad_s)
-            if drift.applied:
-                quat, note = remove_yaw_drift(log.time_s, quat, drift.rate_rad_s), f"{note}; {drift.reason}"
+        quat, note, _ = auto_orientation(log)
         return quat, note
     use_mag = mode == "ahrs-mag"
     if use_mag and log.mag_uT is None:
@@ -178,6 +174,19 @@ def choose_orientation(log: ImuLog, mode: str) -> tuple[np.ndarray, str]:
     quat = estimate_orientation(log.time_s, log.gyro_rad_s, log.acc_m_s2,
                                 log.mag_uT if use_mag else None)
     return quat, ahrs_note("", use_mag)
+
+
+def auto_orientation(log: ImuLog) -> tuple[np.ndarray, str, MagDrift | None]:
+    """``auto`` on a resampled log: ((N, 4) quaternions, note, what the drift step measured or
+    None without a magnetometer). ``auto_source``'s orientation, its steady yaw drift taken out
+    where ``core.mag_drift`` finds one."""
+    quat, note = auto_source(log)
+    if log.mag_uT is None:
+        return quat, note, None
+    drift = measure_mag_drift(log.time_s, quat, log.mag_uT, log.gyro_rad_s)
+    if drift.applied:
+        quat, note = remove_yaw_drift(log.time_s, quat, drift.rate_rad_s), f"{note}; {drift.reason}"
+    return quat, note, drift
 
 
 def auto_source(log: ImuLog) -> tuple[np.ndarray, str]:
