@@ -61,7 +61,8 @@ def run_job(job: PredictJob) -> PredictOutcome:
             write_tum(job.output, traj.time_s, traj.xy_m, traj.heading_rad)
         else:
             write_trajectory_csv(job.output, traj.time_s, traj.xy_m, traj.v_m_s, traj.heading_rad,
-                                 sigma_v_m_s=traj.sigma_v_m_s, sigma_xy_m=traj.sigma_xy_m)
+                                 sigma_v_m_s=traj.sigma_v_m_s, sigma_xy_m=traj.sigma_xy_m,
+                             corr_v=traj.corr_v, corr_xy=traj.corr_xy)
         return PredictOutcome(job.log, job.output, None,
                               f"{traj.method}, {traj.time_s[-1] - traj.time_s[0]:.1f} s, "
                               f"{path_length(traj.xy_m):.1f} m")

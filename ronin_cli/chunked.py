@@ -17,7 +17,7 @@ import io
 import numpy as np
 
 from ronin_cli.errors import RoninError
-from ronin_cli.io.ronin_csv import SIGMA_COLUMNS, TRAJECTORY_COLUMNS, streamed_columns
+from ronin_cli.io.ronin_csv import CORR_COLUMNS, SIGMA_COLUMNS, TRAJECTORY_COLUMNS, streamed_columns
 from ronin_cli.io.table import header_name
 from ronin_cli.streaming_heading import HeadingJoin, StreamingHeading
 
@@ -94,7 +94,7 @@ def predict_csv_chunked(path: str, output: str, model: str | None, orientation: 
                                                    frame_sink=frames if heading_model else None)
                     sigmas = predictor.sigmas
                     handle.write(",".join(TRAJECTORY_COLUMNS + (["heading_rad"] if join else [])
-                                          + (SIGMA_COLUMNS if sigmas else [])) + "\n")
+                                          + (SIGMA_COLUMNS + CORR_COLUMNS if sigmas else [])) + "\n")
                     if predictor.info.speed_floor > 0:
                         notes.append(f"the model records a speed floor ({predictor.info.speed_floor:g}); "
                                      "--chunked does not apply it")
@@ -154,6 +154,8 @@ def _write(handle, result, heading_rad: np.ndarray | None = None) -> int:
         parts.append(heading_rad[:, None])
     if result.sigma_v_m_s is not None and result.sigma_xy_m is not None:
         parts += [result.sigma_v_m_s, result.sigma_xy_m]
+        if result.corr_m is not None:
+            parts.append(result.corr_m)
     values = np.concatenate(parts, axis=1)
     buffer = io.StringIO()
     np.savetxt(buffer, values, fmt="%.6f", delimiter=",")

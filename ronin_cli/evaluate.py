@@ -382,7 +382,8 @@ def evaluate_log(log: ImuLog, name: str, config: PredictConfig, align: str,
     if traj.sigma_v_m_s is not None and traj.sigma_xy_m is not None and traj.window_s and dense:
         uncertainty = uncertainty_metrics(traj.time_s, traj.v_m_s, traj.sigma_v_m_s, traj.xy_m, traj.sigma_xy_m,
                                           log.t0_s + gt.time_s, gt.pos_m[:, :2],
-                                          np.radians(result.alignment.rotation_deg), traj.window_s)
+                                          np.radians(result.alignment.rotation_deg), traj.window_s,
+                                          traj.corr_v, traj.corr_xy)
     track_sigma = None
     if traj.sigma_xy_m is not None:
         t = (result.time_s if result.track_xy_m is None else

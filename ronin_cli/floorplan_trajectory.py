@@ -44,7 +44,8 @@ def constrain_trajectory(traj: Trajectory, plan_path: str, start_xy_m: tuple[flo
                      "every particle met a wall (is the start right, and the plan the walk's floor?)")
     # the filter carries the heading: the velocity sigmas written are the network's own
     return replace(traj, xy_m=filtered.xy_m, v_m_s=filtered.v_m_s, sigma_v_m_s=network_sigma,
-                   sigma_xy_m=filtered.sigma_xy_m, notes=traj.notes + tuple(notes)), grid
+                   sigma_xy_m=filtered.sigma_xy_m, corr_v=None, corr_xy=None, corr_v_net=None,
+                   notes=traj.notes + tuple(notes)), grid
 
 
 def plan_background(grid: OccupancyGrid) -> tuple[np.ndarray, list[float]]:

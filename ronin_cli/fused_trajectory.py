@@ -28,4 +28,5 @@ def fuse_trajectory(traj: Trajectory, sources: tuple[str, ...] | list[str], log_
     sigma_v = (network_sigma if network_sigma is not None
                else np.full_like(traj.v_m_s, config.velocity_sigma_m_s))
     return replace(traj, xy_m=fused.xy_m, v_m_s=fused.v_m_s, sigma_v_m_s=sigma_v, sigma_v_net_m_s=sigma_v,
-                   sigma_xy_m=fused.sigma_xy_m, notes=traj.notes + (note,)), fixes.origin_latlon
+                   sigma_xy_m=fused.sigma_xy_m, corr_v=None, corr_xy=None, corr_v_net=None,
+                   notes=traj.notes + (note,)), fixes.origin_latlon

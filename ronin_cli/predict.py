@@ -86,6 +86,11 @@ class Trajectory:
     # state of its own (core.fusion, core.map_filter) takes
     sigma_v_net_m_s: np.ndarray | None = None
     window_s: float | None = None        # the model's window (s): what its velocity is a mean over
+    # (N,) correlation coefficients of the vx / vy errors and of the x / y errors (with the sigmas,
+    # each frame's ellipse); None: not known (a filter's output, a file without them)
+    corr_v: np.ndarray | None = None
+    corr_xy: np.ndarray | None = None
+    corr_v_net: np.ndarray | None = None  # the network's own (``sigma_v_net_m_s``'s)
 
     @property
     def network_sigma_v_m_s(self) -> np.ndarray | None:
@@ -138,6 +143,7 @@ def _predict(log: ImuLog, config: PredictConfig, on_stage: Callable[[str], None]
     t = uniform.time_s
     heading = None
     sigma_v = sigma_xy = None
+    v_cov = xy_cov = None                # (N, 2, 2) the network's velocity and position covariances
     if model is not None:
         from ronin_cli.inference.runner import predict_per_frame
 
@@ -156,13 +162,12 @@ def _predict(log: ImuLog, config: PredictConfig, on_stage: Callable[[str], None]
             notes.append("polar model (IONet): raw device-frame IMU, walking direction integrated "
                          "from its turns, started along the device heading")
         elif model.info.covariance_name is not None:
-            from ronin_cli.core.uncertainty import position_sigma_m
+            from ronin_cli.core.uncertainty import position_covariance
             from ronin_cli.inference.runner import predict_covariance_per_frame
 
             velocity, v_cov = predict_covariance_per_frame(model, t, features, stride=config.stride,
                                                            batch_size=config.batch_size, quat_wxyz=quat)
-            sigma_v = np.sqrt(np.stack([v_cov[:, 0, 0], v_cov[:, 1, 1]], axis=1))
-            sigma_xy = position_sigma_m(t, v_cov, model.info.window / rate)
+            xy_cov = position_covariance(t, v_cov, model.info.window / rate)
             notes.append("uncertainty: the model's learned velocity covariance; positions' standard deviation "
                          f"with the velocity errors correlated over one window ({model.info.window / rate:g} s)")
         else:
@@ -205,12 +210,19 @@ def _predict(log: ImuLog, config: PredictConfig, on_stage: Callable[[str], None]
     if not (np.isfinite(xy).all() and np.isfinite(velocity).all()):
         raise RoninError(f"the {method} trajectory has NaN/inf values", path=log.source,
                          hint="A corrupt stretch of the log; check it, or try --method pdr")
-    sigma_v_net = sigma_v
-    if sigma_v is not None and sigma_xy is not None:   # the walking direction's own drift, on top
-        from ronin_cli.core.uncertainty import HEADING_RATE_SD_RAD_S, HEADING_WALK_RAD2_PER_S, heading_variances
+    sigma_v_net = corr_v = corr_xy = corr_v_net = None
+    if v_cov is not None and xy_cov is not None:   # the walking direction's own drift, on top
+        from ronin_cli.core.uncertainty import (
+            HEADING_RATE_SD_RAD_S,
+            HEADING_WALK_RAD2_PER_S,
+            heading_covariances,
+            sigmas_and_correlation,
+        )
 
-        add_v, add_xy = heading_variances(t, xy, velocity)
-        sigma_v, sigma_xy = np.sqrt(sigma_v ** 2 + add_v), np.sqrt(sigma_xy ** 2 + add_xy)
+        add_v, add_xy = heading_covariances(t, xy, velocity)
+        sigma_v_net, corr_v_net = sigmas_and_correlation(v_cov)
+        sigma_v, corr_v = sigmas_and_correlation(v_cov + add_v)
+        sigma_xy, corr_xy = sigmas_and_correlation(xy_cov + add_xy)
         notes.append(f"uncertainty: with the walking direction's drift from its first metres (a random walk "
                      f"of {HEADING_WALK_RAD2_PER_S:.1e} rad^2/s and a drift rate of sd "
                      f"{math.degrees(HEADING_RATE_SD_RAD_S):.2g} deg/s)")
@@ -226,7 +238,8 @@ def _predict(log: ImuLog, config: PredictConfig, on_stage: Callable[[str], None]
                       yaw_rate_rad_s=to_world(uniform.gyro_rad_s, quat)[:, 2], method=method, rate_hz=rate,
                       notes=tuple(notes), timings_s=timings,
                       sigma_v_m_s=sigma_v, sigma_xy_m=sigma_xy, sigma_v_net_m_s=sigma_v_net,
-                      window_s=None if model is None else model.info.window / model.info.sample_rate_hz)
+                      window_s=None if model is None else model.info.window / model.info.sample_rate_hz,
+                      corr_v=corr_v, corr_xy=corr_xy, corr_v_net=corr_v_net)
 
 
 def _mean_angle(angles_rad: np.ndarray) -> float:

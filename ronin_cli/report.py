@@ -36,14 +36,20 @@ def _save(fig, path: str) -> None:
 ELLIPSE_EVERY_S = 10.0   # the plots' and the report page's 2-sigma ellipses: one every this many seconds
 
 
-def _draw_ellipses(ax, xy_m: np.ndarray, sigma_xy_m: np.ndarray, at: np.ndarray, angle_deg: float = 0.0) -> None:
-    """2-sigma ellipses of the (N, 2) axis sigmas about the positions at indices ``at``, turned
-    by ``angle_deg`` (as an alignment turned the track)."""
+def _draw_ellipses(ax, xy_m: np.ndarray, sigma_xy_m: np.ndarray, at: np.ndarray, angle_deg: float = 0.0,
+                   corr_xy: np.ndarray | None = None) -> None:
+    """2-sigma ellipses of the (N, 2) sigmas (with their (N,) x-y correlations, None: along the
+    axes) about the positions at indices ``at``, turned by ``angle_deg`` (as an alignment turned
+    the track)."""
     from matplotlib.patches import Ellipse
 
+    from ronin_cli.core.uncertainty import ellipse_axes
+
+    major, minor, tilt = ellipse_axes(sigma_xy_m[at], None if corr_xy is None else corr_xy[at])
     for n, k in enumerate(at):
-        ax.add_patch(Ellipse((float(xy_m[k, 0]), float(xy_m[k, 1])), 4.0 * float(sigma_xy_m[k, 0]),
-                             4.0 * float(sigma_xy_m[k, 1]), angle=angle_deg, facecolor="tab:red", alpha=0.15,
+        ax.add_patch(Ellipse((float(xy_m[k, 0]), float(xy_m[k, 1])), 4.0 * float(major[n]),
+                             4.0 * float(minor[n]), angle=angle_deg + float(np.degrees(tilt[n])),
+                             facecolor="tab:red", alpha=0.15,
                              edgecolor="tab:red", lw=0.5,
                              label=f"2 sigma, every {ELLIPSE_EVERY_S:g} s" if n == 0 else None))
 
@@ -60,14 +66,17 @@ def _draw_plan(ax, floor_grid, xy_m: np.ndarray) -> None:
 
 
 def plot_trajectory(path: str, xy_m: np.ndarray, title: str, gt_xy_m: np.ndarray | None = None,
-                    floor_grid=None, time_s: np.ndarray | None = None, sigma_xy_m: np.ndarray | None = None) -> None:
+                    floor_grid=None, time_s: np.ndarray | None = None, sigma_xy_m: np.ndarray | None = None,
+                    corr_xy: np.ndarray | None = None) -> None:
     """Top view of a trajectory (and its ground truth), equal axes, metres; over the floor plan's
     ``io.floorplan.OccupancyGrid`` when given (rooms light, outside the floor dark); with the
-    2-sigma ellipses of ``sigma_xy_m`` (N, 2) every ``ELLIPSE_EVERY_S`` of ``time_s`` (N,) when given."""
+    2-sigma ellipses of ``sigma_xy_m`` (N, 2) (tilted by their (N,) x-y correlations ``corr_xy``
+    when given) every ``ELLIPSE_EVERY_S`` of ``time_s`` (N,) when given."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6, 6))
     if sigma_xy_m is not None and time_s is not None and time_s.shape[0] > 1:
-        _draw_ellipses(ax, xy_m, sigma_xy_m, np.searchsorted(time_s, np.arange(time_s[0], time_s[-1], ELLIPSE_EVERY_S)))
+        _draw_ellipses(ax, xy_m, sigma_xy_m, np.searchsorted(time_s, np.arange(time_s[0], time_s[-1], ELLIPSE_EVERY_S)),
+                       corr_xy=corr_xy)
     if floor_grid is not None:
         _draw_plan(ax, floor_grid, xy_m if gt_xy_m is None else np.concatenate([xy_m, gt_xy_m]))
     if gt_xy_m is not None:

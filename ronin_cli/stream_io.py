@@ -10,7 +10,7 @@ from typing import IO
 import numpy as np
 
 from ronin_cli.errors import RoninError
-from ronin_cli.io.ronin_csv import SIGMA_COLUMNS, TRAJECTORY_COLUMNS, streamed_columns
+from ronin_cli.io.ronin_csv import CORR_COLUMNS, SIGMA_COLUMNS, TRAJECTORY_COLUMNS, streamed_columns
 from ronin_cli.io.table import header_name
 
 BATCH_LINES = 64        # lines parsed per push when they are already there (a file, a pipe burst)
@@ -74,7 +74,9 @@ def run_stream(source: str, model: str | None, orientation: str | None, stride: 
 
             fusion = StreamingFusion(fixes, FusionConfig(correlation_s=predictor.window / predictor.rate_hz))
         sigmas = predictor.sigmas or fusion is not None
-        out.write(",".join(TRAJECTORY_COLUMNS + (SIGMA_COLUMNS if sigmas else [])) + "\n")
+        # a filter's rows carry its sigmas, not the ellipses' tilt
+        tilt = CORR_COLUMNS if predictor.sigmas and fusion is None else []
+        out.write(",".join(TRAJECTORY_COLUMNS + (SIGMA_COLUMNS + tilt if sigmas else [])) + "\n")
         out.flush()
         rows = 0
         batch: list[list[float]] = []
@@ -164,6 +166,8 @@ def _write(result, out: IO[str], every_frame: bool) -> int:
     parts = [result.time_s[keep][:, None], result.xy_m[keep], result.v_m_s[keep]]
     if result.sigma_v_m_s is not None and result.sigma_xy_m is not None:
         parts += [result.sigma_v_m_s[keep], result.sigma_xy_m[keep]]
+        if result.corr_m is not None:
+            parts.append(result.corr_m[keep])
     values = np.concatenate(parts, axis=1)
     out.write("".join(",".join(f"{x:.6f}" for x in row) + "\n" for row in values.tolist()))
     out.flush()

@@ -71,6 +71,9 @@ class StreamOutput:
     sigma_v_m_s: np.ndarray | None = None
     sigma_xy_m: np.ndarray | None = None
     sigma_v_net_m_s: np.ndarray | None = None
+    # (K, 2): the correlation coefficients of the vx / vy and of the x / y errors (with the sigmas,
+    # each row's ellipses), with the sigmas
+    corr_m: np.ndarray | None = None
 
     @property
     def network_sigma_v_m_s(self) -> np.ndarray | None:
@@ -82,11 +85,12 @@ class StreamOutput:
 
     def rows(self, begin: int, end: int) -> StreamOutput:
         """The frames ``begin`` .. ``end - 1``."""
+        def cut(a: np.ndarray | None) -> np.ndarray | None:
+            return None if a is None else a[begin:end]
+
         return StreamOutput(self.time_s[begin:end], self.v_m_s[begin:end], self.xy_m[begin:end],
-                            self.window_last[begin:end],
-                            None if self.sigma_v_m_s is None else self.sigma_v_m_s[begin:end],
-                            None if self.sigma_xy_m is None else self.sigma_xy_m[begin:end],
-                            None if self.sigma_v_net_m_s is None else self.sigma_v_net_m_s[begin:end])
+                            self.window_last[begin:end], cut(self.sigma_v_m_s), cut(self.sigma_xy_m),
+                            cut(self.sigma_v_net_m_s), cut(self.corr_m))
 
 
 class _Ring:
@@ -229,7 +233,7 @@ class StreamingPredictor:
         # a covariance output: each window's (xx + i yy, xy) world covariance rides with its velocity
         self._cov = info.covariance_name is not None and self._window_mean and not self._raw_outputs and sigmas
         self._correlation_s = info.window / info.sample_rate_hz   # core.uncertainty's correlation time
-        self._pvar = np.zeros(2)                                  # position variance so far, m^2
+        self._pvar = np.zeros(3)                                  # position covariance so far (xx, yy, xy), m^2
         self._drift = HeadingDrift()                              # the walking direction's own
         names = [info.output_name] + ([info.covariance_name] if self._cov and info.covariance_name else [])
         self._run_args = (names, info.input_name)
@@ -713,17 +717,19 @@ class StreamingPredictor:
         self._emitted += n
         sigma_v = sigma_xy = None
         if cov is not None:
-            variance = np.ascontiguousarray(cov).view(np.float64)[:, 0:2]     # (xx, yy) of (xx + i yy, xy)
-            added = np.empty((n + 1, 2))
+            parts = np.ascontiguousarray(cov).view(np.float64)[:, 0:3]     # (xx, yy, xy) of (xx + i yy, xy)
+            added = np.empty((n + 1, 3))
             added[0] = self._pvar
-            added[1:] = variance * (self._correlation_s * dt)[:, None]
-            pvar = np.cumsum(added, axis=0)[1:]
-            self._pvar = pvar[-1]
+            added[1:] = parts * (self._correlation_s * dt)[:, None]
+            pcov = np.cumsum(added, axis=0)[1:]
+            self._pvar = pcov[-1]
             v_out, xy_out = both[1:].view(np.float64).reshape(-1, 2), xy.view(np.float64).reshape(-1, 2)
-            add_v, add_xy = self._drift.add(times, xy_out, v_out)
-            sigma_net = np.sqrt(variance)
-            return StreamOutput(times, v_out, xy_out, last, np.sqrt(variance + add_v), np.sqrt(pvar + add_xy),
-                                sigma_net)
+            add_v, add_xy = self._drift.add_covariances(times, xy_out, v_out)
+            sigma_v, corr_v = _sigmas(parts, add_v)
+            sigma_xy, corr_xy = _sigmas(pcov, add_xy)
+            corr = np.empty((n, 2))
+            corr[:, 0], corr[:, 1] = corr_v, corr_xy
+            return StreamOutput(times, v_out, xy_out, last, sigma_v, sigma_xy, np.sqrt(parts[:, 0:2]), corr)
         return StreamOutput(times, both[1:].view(np.float64).reshape(-1, 2), xy.view(np.float64).reshape(-1, 2), last,
                             sigma_v, sigma_xy)
 
@@ -818,16 +824,29 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 _EMPTY = StreamOutput(np.empty(0), np.empty((0, 2)), np.empty((0, 2)), np.empty(0, dtype=bool))
 
 
+def _sigmas(network: np.ndarray, heading: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(K, 2) sigmas and (K,) correlations of the (K, 3) network covariances (xx, yy, xy) plus the
+    (K, 2, 2) heading drift's."""
+    xx, yy = network[:, 0] + heading[:, 0, 0], network[:, 1] + heading[:, 1, 1]
+    sigma = np.empty((xx.shape[0], 2))
+    sigma[:, 0], sigma[:, 1] = np.sqrt(np.maximum(xx, 0.0)), np.sqrt(np.maximum(yy, 0.0))
+    scale = sigma[:, 0] * sigma[:, 1]
+    corr = np.divide(network[:, 2] + heading[:, 0, 1], scale, out=np.zeros(xx.shape[0]), where=scale > 0)
+    return sigma, np.clip(corr, -1.0, 1.0, out=corr)
+
+
 def concat_outputs(parts: list[StreamOutput]) -> StreamOutput:
     parts = [p for p in parts if len(p)]
     if not parts:
         return _EMPTY
     sigma = parts[0].sigma_v_m_s is not None
+
+    def joined(name: str) -> np.ndarray | None:
+        return np.concatenate([getattr(p, name) for p in parts]) if sigma else None
+
     return StreamOutput(np.concatenate([p.time_s for p in parts]), np.concatenate([p.v_m_s for p in parts]),
                         np.concatenate([p.xy_m for p in parts]), np.concatenate([p.window_last for p in parts]),
-                        np.concatenate([p.sigma_v_m_s for p in parts]) if sigma else None,
-                        np.concatenate([p.sigma_xy_m for p in parts]) if sigma else None,
-                        np.concatenate([p.sigma_v_net_m_s for p in parts]) if sigma else None)
+                        joined("sigma_v_m_s"), joined("sigma_xy_m"), joined("sigma_v_net_m_s"), joined("corr_m"))
 
 
 def _world_covariance(log_var: np.ndarray, turn: np.ndarray | None) -> np.ndarray:

@@ -183,3 +183,42 @@ def test_length_ratio_is_tabled_by_the_walkers_speed():
     assert by_speed["1.4 m/s and over"]["median"] == pytest.approx(0.85) and by_speed["1.4 m/s and over"]["n"] == 2
     text = table({"config": "c.toml", "overrides": [], "folds": [[], []], "summary": summarise(rows, 2)})
     assert "| 1.4 m/s and over | 0.85 (n 2) | 1.10 (n 2) |" in text
+
+
+def test_an_earlier_stage_is_scored_beside_the_folds_without_training_again(tmp_path):
+    traces, config = _dense_and_sparse_recipe(tmp_path)
+    trained, asked = [], []
+
+    def train_fold(fold_dir, overrides):
+        trained.append(fold_dir)
+        return os.path.join(fold_dir, "model.onnx")
+
+    def evaluate_fold(model, root, names):
+        return [{"sequence": n, "method": m, "ate_m": 1.0, "rte_m": 2.0} for n in names for m in ("model", "pdr")]
+
+    def score_extra(fold_dir, overrides, root, names):
+        assert f'run.out_dir="{os.path.join(fold_dir, "run")}"' in overrides
+        asked.append((fold_dir, root))
+        return [{"sequence": n, "method": "stage:settle", "ate_m": 3.0, "rte_m": 4.0} for n in names]
+
+    first = run_crossval(str(config), (), 3, train_fold, evaluate_fold, log=lambda _m: None)
+    assert "stage:settle" not in first["summary"] and len(trained) == 3
+    both = run_crossval(str(config), (), 3, train_fold, evaluate_fold, log=lambda _m: None,
+                        extra_methods=("stage:settle",), score_extra=score_extra)
+    assert len(trained) == 3                                    # the folds were kept, not trained again
+    assert both["summary"]["stage:settle"]["all"]["ate_m"]["mean"] == pytest.approx(3.0)
+    assert both["summary"]["stage:settle"]["all"]["ate_m"]["n"] == len(OXIOD)
+    assert {root for _, root in asked} == {str(tmp_path / "dense"), str(tmp_path / "sparse")}
+    again = run_crossval(str(config), (), 3, train_fold, evaluate_fold, log=lambda _m: None,
+                         extra_methods=("stage:settle",), score_extra=score_extra)
+    assert len(asked) == 6 and again["summary"] == both["summary"]   # scored once per fold and dataset
+
+
+def test_a_stage_to_score_must_be_one_of_the_recipe(tmp_path, monkeypatch):
+    from ronin_training.crossval import stage_scorer
+
+    monkeypatch.setenv("OXIOD_DIR", str(tmp_path))
+
+    with pytest.raises(ConfigError, match="not a stage of this recipe"):
+        stage_scorer("configs/resnet.toml", ("settled",), log=lambda _m: None)
+    stage_scorer("configs/resnet.toml", ("settle",), log=lambda _m: None)

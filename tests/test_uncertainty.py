@@ -104,9 +104,10 @@ def test_predict_writes_sigmas_that_grow_with_time(tmp_path, sim_files):
     assert result.exit_code == 0, result.output
     assert "uncertainty: the model's learned velocity covariance" in result.output
     header = out.read_text().splitlines()[0].split(",")
-    assert header[-4:] == ["sigma_vx_m_s", "sigma_vy_m_s", "sigma_x_m", "sigma_y_m"]
+    assert header[-6:] == ["sigma_vx_m_s", "sigma_vy_m_s", "sigma_x_m", "sigma_y_m", "corr_vx_vy", "corr_x_y"]
     rows = np.loadtxt(out, delimiter=",", skiprows=1)
     assert (rows[:, 5:7] > 0).all() and rows[0, 7] == 0.0
+    assert (np.abs(rows[:, 9:11]) <= 1.0).all() and np.abs(rows[:, 9]).max() > 0.01
     assert np.all(np.diff(rows[:, 7]) >= 0) and rows[-1, 7] > rows[len(rows) // 4, 7]
     plain = tmp_path / "plain_traj.csv"
     CliRunner().invoke(cli, ["predict", sim_files["csv"], "-o", str(plain), "--model", str(tmp_path / "plain.onnx"),
@@ -180,15 +181,18 @@ def test_stream_and_chunked_give_the_sigmas_predict_gives(tmp_path, sim_files, s
     parts = [p for p in parts if len(p)]
     sigma_v = np.concatenate([p.sigma_v_m_s for p in parts])
     sigma_xy = np.concatenate([p.sigma_xy_m for p in parts])
+    corr = np.concatenate([p.corr_m for p in parts])
     assert sigma_v.shape == traj.sigma_v_m_s.shape
     assert np.abs(sigma_v - traj.sigma_v_m_s).max() < 1e-9 and np.abs(sigma_xy - traj.sigma_xy_m).max() < 1e-9
+    assert np.abs(corr[:, 0] - traj.corr_v).max() < 1e-9 and np.abs(corr[:, 1] - traj.corr_xy).max() < 1e-9
     out = tmp_path / "chunked.csv"
     chunked_module.predict_csv_chunked(sim_files["csv"], str(out), model, "device", chunk_rows=500,
                                        direction_span_s=span_s)
-    assert out.read_text().splitlines()[0].endswith("sigma_vx_m_s,sigma_vy_m_s,sigma_x_m,sigma_y_m")
+    assert out.read_text().splitlines()[0].endswith("sigma_vx_m_s,sigma_vy_m_s,sigma_x_m,sigma_y_m,corr_vx_vy,corr_x_y")
     rows = np.loadtxt(out, delimiter=",", skiprows=1)
     assert np.abs(rows[:, 5:7] - traj.sigma_v_m_s).max() <= 2e-6
     assert np.abs(rows[:, 7:9] - traj.sigma_xy_m).max() <= 2e-6
+    assert np.abs(rows[:, 9] - traj.corr_v).max() <= 2e-6 and np.abs(rows[:, 10] - traj.corr_xy).max() <= 2e-6
 
 
 def test_stream_without_sigmas_writes_the_same_rows_less_their_columns(sim_files):
@@ -201,7 +205,7 @@ def test_stream_without_sigmas_writes_the_same_rows_less_their_columns(sim_files
     without = runner.invoke(cli, ["stream", sim_files["csv"], "--orientation", "device", "--no-sigmas"])
     assert with_sigmas.exit_code == 0 and without.exit_code == 0, with_sigmas.output + without.output
     a, b = with_sigmas.stdout.splitlines(), without.stdout.splitlines()
-    assert a[0].endswith("sigma_x_m,sigma_y_m") and b[0] == "time_s,x_m,y_m,vx_m_s,vy_m_s"
+    assert a[0].endswith("sigma_x_m,sigma_y_m,corr_vx_vy,corr_x_y") and b[0] == "time_s,x_m,y_m,vx_m_s,vy_m_s"
     assert len(a) == len(b) and all(x.split(",")[:5] == y.split(",") for x, y in zip(a[1:], b[1:]))
 
 
@@ -247,3 +251,67 @@ def test_an_evaluated_walk_keeps_its_sigmas_for_the_report(sim_files, tmp_path):
 
     plot_sequence(str(tmp_path / "walk.png"), result)
     assert (tmp_path / "walk.png").stat().st_size > 0
+
+
+def test_the_heading_drifts_covariance_matches_monte_carlo_and_streams_whole():
+    from ronin_cli.core.uncertainty import HeadingDrift, heading_covariances
+
+    dt = 0.05
+    t = np.arange(0.0, 60.0, dt)
+    v = np.stack([np.cos(t / 9), np.sin(t / 7)], 1)          # a curving walk: all of the cross terms matter
+    xy = np.cumsum(v * dt, axis=0)
+    q, rate_sd, sigma0 = 2e-3, np.radians(0.2), np.radians(3.0)
+    vel, pos = heading_covariances(t, xy, v, sigma0_rad=sigma0, walk_rad2_per_s=q, rate_sd_rad_s=rate_sd)
+    assert np.allclose(np.einsum("nij,nj->ni", vel, v), 0.0, atol=1e-12)   # a heading error moves v across only
+    # Monte Carlo: the same walk turned by a heading error sigma0 + random walk + steady drift
+    rng = np.random.default_rng(11)
+    runs = 4000
+    d = (rng.normal(0, sigma0, (runs, 1)) + np.cumsum(rng.normal(0, np.sqrt(q * dt), (runs, t.shape[0])), axis=1)
+         + rng.normal(0, rate_sd, (runs, 1)) * t)
+    err_v = d[:, :, None] * np.stack([-v[:, 1], v[:, 0]], 1)[None]         # d J v, small-angle
+    err_p = np.cumsum(err_v * dt, axis=1)
+    for k in (400, t.shape[0] - 1):
+        assert np.allclose(np.cov(err_p[:, k].T), pos[k], rtol=0.12, atol=0.02 * np.abs(pos[k]).max())
+        assert np.allclose(np.cov(err_v[:, k].T), vel[k], rtol=0.12, atol=0.02 * np.abs(vel[k]).max())
+    drift, parts, i = HeadingDrift(sigma0, q, rate_sd), [], 0
+    for n in rng.integers(1, 90, 40):
+        parts.append(drift.add_covariances(t[i:i + n], xy[i:i + n], v[i:i + n]))
+        i += n
+    parts.append(drift.add_covariances(t[i:], xy[i:], v[i:]))
+    assert np.allclose(np.concatenate([p[1] for p in parts]), pos, rtol=1e-9, atol=1e-12)
+
+
+def test_coverage_is_measured_in_the_whole_ellipse_not_its_axes():
+    from ronin_cli.core.uncertainty import sigmas_and_correlation
+
+    rng = np.random.default_rng(5)
+    t = np.arange(0, 600, 0.1)
+    gt = np.stack([np.cos(0.01 * t) * 50, np.sin(0.01 * t) * 50], axis=1)
+    window = 2.0
+    v_true = np.stack([np.interp(t + 1, t, gt[:, c]) - np.interp(t - 1, t, gt[:, c]) for c in range(2)], 1) / window
+    # errors mostly along one tilted line (a heading error's), a little across it
+    along = np.array([np.cos(0.6), np.sin(0.6)])
+    cov = 0.04 * np.outer(along, along) + 0.0004 * np.eye(2)
+    v = v_true + rng.multivariate_normal([0.0, 0.0], cov, t.shape[0])
+    sigma, corr = sigmas_and_correlation(np.repeat(cov[None], t.shape[0], axis=0))
+    sigma_xy = np.repeat(0.2 * np.sqrt(t)[:, None], 2, axis=1)
+    xy = gt + rng.normal(0, 1.0, gt.shape) * sigma_xy
+    whole = uncertainty_metrics(t, v, sigma, xy, sigma_xy, t, gt, 0.0, window, corr_v=corr,
+                                corr_xy=np.zeros(t.shape[0]))
+    axes = uncertainty_metrics(t, v, sigma, xy, sigma_xy, t, gt, 0.0, window)
+    assert whole is not None and axes is not None
+    assert whole.v_inside_1_sigma == pytest.approx(0.393, abs=0.03)
+    assert whole.v_inside_2_sigma == pytest.approx(0.865, abs=0.03)
+    assert axes.v_inside_1_sigma > 0.48                     # the axis-aligned box reads a calibrated line as too wide
+    assert whole.v_nll < axes.v_nll
+
+
+def test_ellipse_axes_are_the_covariances_eigenvectors():
+    from ronin_cli.core.uncertainty import ellipse_axes, sigmas_and_correlation
+
+    turn = 0.7
+    r = np.array([[np.cos(turn), -np.sin(turn)], [np.sin(turn), np.cos(turn)]])
+    cov = r @ np.diag([9.0, 1.0]) @ r.T
+    sigma, corr = sigmas_and_correlation(cov[None])
+    major, minor, angle = ellipse_axes(sigma, corr)
+    assert major[0] == pytest.approx(3.0) and minor[0] == pytest.approx(1.0) and angle[0] == pytest.approx(turn)

@@ -13,6 +13,10 @@ own code. Results go to ``<run.out_dir>/cv/``: ``results.json`` (every row, the 
 summary) and ``table.md`` (per category: mean ATE / RTE and their spread, the median ratio of
 predicted to true path length).
 
+``--score-stage NAME`` also scores a staged recipe's earlier stage on the same held-out folds
+(method ``stage:NAME``: the recipe without the stages after it, at no cost in training; a fold
+already done gains the rows).
+
 Compare two recipes on the same folds with ``python -m ronin_training.crossval A.json B.json``: the
 mean difference per category and its standard error over folds. A recipe change is adopted only
 when its mean beats the current one by more than that standard error.
@@ -95,16 +99,22 @@ class FoldRun:
     rows: list[dict]
 
 
+# (fold_dir, the fold's overrides, root, held-out names) -> rows of methods beside the fold's model
+ExtraScorer = Callable[[str, tuple[str, ...], str, list[str]], list[dict]]
+
+
 def run_crossval(config_path: str, overrides: tuple[str, ...], k: int,
                  train_fold: Callable[[str, tuple[str, ...]], str],
                  evaluate_fold: Callable[[str, str, list[str]], list[dict]],
-                 log: Callable[[str], None], only_folds: tuple[int, ...] = (), dense: bool = True) -> dict:
+                 log: Callable[[str], None], only_folds: tuple[int, ...] = (), dense: bool = True,
+                 extra_methods: tuple[str, ...] = (), score_extra: ExtraScorer | None = None) -> dict:
     """Cross-validate the recipe ``config_path``. ``train_fold(out_dir, overrides)`` trains and
     exports one fold's model and returns its ONNX path; ``evaluate_fold(model, root, names)``
     scores it (and the baselines) on the held-out names, one row per method and sequence. Folds
     whose ``fold_K/rows.json`` exists are kept (a run resumes). ``dense=False`` folds only the
     sparse-position traces and trains every fold on the config's dense lists as they are (for a
-    recipe's tail started from weights that already trained on them). Returns the results."""
+    recipe's tail started from weights that already trained on them). ``score_extra`` adds the
+    rows of ``extra_methods`` to each fold trained (or kept) that lacks them. Returns the results."""
     from ronin_training.config import load_config
 
     base = load_config(config_path, overrides)
@@ -130,37 +140,48 @@ def run_crossval(config_path: str, overrides: tuple[str, ...], k: int,
         done_path = os.path.join(fold_dir, "rows.json")
         if only_folds and index not in only_folds:
             continue
-        if os.path.exists(done_path):
-            with open(done_path, encoding="utf-8") as handle:
-                rows += json.load(handle)
-            log(f"fold {index}: already done")
-            continue
-        os.makedirs(fold_dir, exist_ok=True)
         fold_overrides = overrides + (f'run.out_dir="{os.path.join(fold_dir, "run")}"',)
-        if dense:
-            train, val = inner_split([n for f, fold in enumerate(folds) if f != index for n in fold])
-            _write_lists(fold_dir, {"train.txt": train, "val.txt": val, "test.txt": test})
-            log(f"fold {index}: {len(train)} training, {len(val)} validation, {len(test)} held-out sequences "
-                f"({', '.join(sorted({group_of(n) for n in test}))})")
-            fold_overrides += (f'data.train_list="{os.path.join(fold_dir, "train.txt")}"',
-                               f'data.val_list="{os.path.join(fold_dir, "val.txt")}"')
         sparse_test = sparse_folds[index]
-        if sparse_test:
-            s_train, s_val = inner_split([n for f, fold in enumerate(sparse_folds) if f != index for n in fold])
-            _write_lists(fold_dir, {"sparse_train.txt": s_train, "sparse_val.txt": s_val,
-                                    "sparse_test.txt": sparse_test})
-            log(f"  sparse positions: {len(s_train)} training, {len(s_val)} validation, {len(sparse_test)} "
-                f"held-out traces ({', '.join(sorted({group_of(n) for n in sparse_test}))})")
-            fold_overrides += (f'data.sparse_train_list="{os.path.join(fold_dir, "sparse_train.txt")}"',
-                               f'data.sparse_val_list="{os.path.join(fold_dir, "sparse_val.txt")}"')
-        model = train_fold(fold_dir, fold_overrides)
-        fold_rows = [dict(row, fold=index, category=category_of(row["sequence"]), dataset="dense")
-                     for row in (evaluate_fold(model, base.data.root, test) if test else [])]
-        if sparse_test:
-            fold_rows += [dict(row, fold=index, category=category_of(row["sequence"]), dataset="sparse")
-                          for row in evaluate_fold(model, base.data.sparse_root, sparse_test)]
-        with open(done_path, "w", encoding="utf-8") as handle:
-            json.dump(fold_rows, handle)
+        fresh = not os.path.exists(done_path)
+        if not fresh:
+            with open(done_path, encoding="utf-8") as handle:
+                fold_rows = json.load(handle)
+            log(f"fold {index}: already done")
+        else:
+            os.makedirs(fold_dir, exist_ok=True)
+            if dense:
+                train, val = inner_split([n for f, fold in enumerate(folds) if f != index for n in fold])
+                _write_lists(fold_dir, {"train.txt": train, "val.txt": val, "test.txt": test})
+                log(f"fold {index}: {len(train)} training, {len(val)} validation, {len(test)} held-out sequences "
+                    f"({', '.join(sorted({group_of(n) for n in test}))})")
+                fold_overrides += (f'data.train_list="{os.path.join(fold_dir, "train.txt")}"',
+                                   f'data.val_list="{os.path.join(fold_dir, "val.txt")}"')
+            if sparse_test:
+                s_train, s_val = inner_split([n for f, fold in enumerate(sparse_folds) if f != index for n in fold])
+                _write_lists(fold_dir, {"sparse_train.txt": s_train, "sparse_val.txt": s_val,
+                                        "sparse_test.txt": sparse_test})
+                log(f"  sparse positions: {len(s_train)} training, {len(s_val)} validation, {len(sparse_test)} "
+                    f"held-out traces ({', '.join(sorted({group_of(n) for n in sparse_test}))})")
+                fold_overrides += (f'data.sparse_train_list="{os.path.join(fold_dir, "sparse_train.txt")}"',
+                                   f'data.sparse_val_list="{os.path.join(fold_dir, "sparse_val.txt")}"')
+            model = train_fold(fold_dir, fold_overrides)
+            fold_rows = [dict(row, fold=index, category=category_of(row["sequence"]), dataset="dense")
+                         for row in (evaluate_fold(model, base.data.root, test) if test else [])]
+            if sparse_test:
+                fold_rows += [dict(row, fold=index, category=category_of(row["sequence"]), dataset="sparse")
+                              for row in evaluate_fold(model, base.data.sparse_root, sparse_test)]
+        missing = [m for m in extra_methods if not any(r["method"] == m for r in fold_rows)]
+        if missing and score_extra is not None:
+            log(f"fold {index}: scoring {', '.join(missing)}")
+            for root, names, dataset in ((base.data.root, test, "dense"),
+                                         (base.data.sparse_root, sparse_test, "sparse")):
+                if names and root:
+                    fold_rows += [dict(row, fold=index, category=category_of(row["sequence"]), dataset=dataset)
+                                  for row in score_extra(fold_dir, fold_overrides, root, names)
+                                  if row["method"] in missing]
+        if fresh or missing:
+            with open(done_path, "w", encoding="utf-8") as handle:
+                json.dump(fold_rows, handle)
         rows += fold_rows
     results = {"config": config_path, "overrides": list(overrides), "folds": folds if dense else sparse_folds,
                "sparse_folds": sparse_folds, "dense": dense,
@@ -329,13 +350,19 @@ def evaluation_rows(model_path: str, root: str, names: list[str], threads: int |
                     baseline: str | None = None) -> list[dict]:
     """The held-out fold's rows for the fold's model and PDR (and the ``baseline`` model, method
     ``baseline``: one that never trained on the held-out walks), through ``ronin evaluate``'s code."""
-    from ronin_cli.evaluate import evaluate_methods
     from ronin_cli.predict import PredictConfig
 
     configs = [("model", PredictConfig(method="model", model=model_path, heading="off", threads=threads)),
                ("pdr", PredictConfig(method="pdr", heading="off"))]
     if baseline:
         configs.append(("baseline", PredictConfig(method="model", model=baseline, heading="off", threads=threads)))
+    return _method_rows(configs, root, names)
+
+
+def _method_rows(configs: list, root: str, names: list[str]) -> list[dict]:
+    """One row per (method, ``PredictConfig``) of ``configs`` and sequence, failures as ``FAILED`` rows."""
+    from ronin_cli.evaluate import evaluate_methods
+
     rows = []
     for method, config in configs:
         done = evaluate_methods([config], root, "first5m", names=names)
@@ -379,12 +406,20 @@ def train_and_export(config_path: str, fold_dir: str, overrides: tuple[str, ...]
     """Train one fold of ``config_path`` (its overrides name the fold's lists and folder; a staged
     recipe from ``from_stage`` on, starting from ``init``) and export it as the recipe's
     ``[export]`` table says; returns ``fold_dir/model.onnx``."""
-    from ronin_export.pipeline import ExportOptions, export_model
-    from ronin_training.stages import export_settings, train_config_or_recipe
+    from ronin_training.stages import train_config_or_recipe
 
     checkpoint = train_config_or_recipe(config_path, overrides, log, init=init, from_stage=from_stage)
-    settings = export_settings(config_path)
     model = os.path.join(fold_dir, "model.onnx")
+    export_as_recipe(config_path, checkpoint, model, log)
+    return model
+
+
+def export_as_recipe(config_path: str, checkpoint: str, model: str, log: Callable[[str], None]) -> None:
+    """Export ``checkpoint`` to the ONNX file ``model`` as the recipe's ``[export]`` table says."""
+    from ronin_export.pipeline import ExportOptions, export_model
+    from ronin_training.stages import export_settings
+
+    settings = export_settings(config_path)
     for line in export_model(checkpoint, model, ExportOptions(stride=settings.stride,
                                                              direction_span_s=settings.direction_span_s), log=log):
         log(line)
@@ -392,4 +427,42 @@ def train_and_export(config_path: str, fold_dir: str, overrides: tuple[str, ...]
         from ronin_export.heading_frame import set_heading_frame
 
         set_heading_frame(model, settings.frame)
-    return model
+
+
+def stage_method(stage: str) -> str:
+    """The method name of a recipe stage's weights scored beside its end (``stage:NAME``)."""
+    return f"stage:{stage}"
+
+
+def stage_scorer(config_path: str, stages: tuple[str, ...], log: Callable[[str], None],
+                 threads: int | None = None) -> ExtraScorer:
+    """An ``ExtraScorer`` that scores the weights each of ``stages`` handed on in a fold's run
+    (exported once to ``fold_dir/stage_NAME.onnx``) as method ``stage:NAME``."""
+    from ronin_cli.predict import PredictConfig
+    from ronin_training.stages import handed_on, load_recipe
+
+    recipe = load_recipe(config_path)
+    known = [s.name for s in recipe.stages] if recipe is not None else []
+    unknown = [s for s in stages if s not in known]
+    if unknown:
+        raise ConfigError(f"--score-stage {', '.join(unknown)}: not a stage of this recipe "
+                          f"(stages: {', '.join(known) or 'none, it is not a staged recipe'})", path=config_path)
+
+    def score(fold_dir: str, fold_overrides: tuple[str, ...], root: str, names: list[str]) -> list[dict]:
+        fold_recipe = load_recipe(config_path, fold_overrides)
+        assert fold_recipe is not None
+        configs = []
+        for stage in fold_recipe.stages:
+            if stage.name not in stages:
+                continue
+            model = os.path.join(fold_dir, f"stage_{stage.name}.onnx")
+            if not os.path.exists(model):
+                checkpoint = handed_on(stage, None)
+                if not os.path.exists(checkpoint):
+                    raise ConfigError(f"the fold has no {stage.name!r} checkpoint to score", path=checkpoint)
+                export_as_recipe(config_path, checkpoint, model, log)
+            configs.append((stage_method(stage.name),
+                            PredictConfig(method="model", model=model, heading="off", threads=threads)))
+        return _method_rows(configs, root, names)
+
+    return score

@@ -134,12 +134,13 @@ def predict(logs, output, output_format, origin, start, plot_path, quiet, fuse_s
         _write_map(output, kind, log, imu, traj, origin, quiet, fused_origin)
     else:
         write_trajectory_csv(output, traj.time_s, traj.xy_m, traj.v_m_s, traj.heading_rad,
-                             sigma_v_m_s=traj.sigma_v_m_s, sigma_xy_m=traj.sigma_xy_m)
+                             sigma_v_m_s=traj.sigma_v_m_s, sigma_xy_m=traj.sigma_xy_m,
+                             corr_v=traj.corr_v, corr_xy=traj.corr_xy)
     if plot_path:
         from ronin_cli.report import plot_trajectory
 
         plot_trajectory(plot_path, traj.xy_m, f"{os.path.basename(log)} ({traj.method})", floor_grid=grid,
-                        time_s=traj.time_s, sigma_xy_m=traj.sigma_xy_m)
+                        time_s=traj.time_s, sigma_xy_m=traj.sigma_xy_m, corr_xy=traj.corr_xy)
     if not quiet:
         from ronin_cli.core.metrics import path_length
 

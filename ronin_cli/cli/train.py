@@ -49,7 +49,11 @@ def _train_command(config_path, arch, overrides, resume, init_path) -> str:
 @click.option("--baseline", type=click.Path(exists=True, dir_okay=False), default=None,
               help="With --folds: also score this ONNX model on each held-out fold (one that never "
                    "trained on them, e.g. the current default).")
-def train(config_path, arch, overrides, resume, init_path, from_stage, folds, only_folds, baseline):
+@click.option("--score-stage", "score_stages", multiple=True, metavar="NAME",
+              help="With --folds and a staged recipe: also score the weights this stage handed on, "
+                   "on each held-out fold (method stage:NAME: the recipe without its later stages; "
+                   "repeatable; folds already done gain the rows).")
+def train(config_path, arch, overrides, resume, init_path, from_stage, folds, only_folds, baseline, score_stages):
     """Train a RoNIN network (PyTorch). Checkpoints, config.toml and log.csv go to run.out_dir.
 
     Runs unchanged under `torchrun --nproc_per_node N -m ronin_cli.cli train ...`
@@ -62,10 +66,11 @@ def train(config_path, arch, overrides, resume, init_path, from_stage, folds, on
     if folds:
         if resume:
             raise RoninError("--folds trains each fold afresh: --resume does not apply")
-        _crossval(config_path, arch, overrides, folds, only_folds, init_path, from_stage, baseline)
+        _crossval(config_path, arch, overrides, folds, only_folds, init_path, from_stage, baseline,
+                  tuple(score_stages))
         return
-    if only_folds or baseline:
-        raise RoninError("--fold and --baseline need --folds K")
+    if only_folds or baseline or score_stages:
+        raise RoninError("--fold, --baseline and --score-stage need --folds K")
     recipe = load_recipe(config_path, tuple(overrides), arch) if config_path else None
     if recipe is not None:
         if resume:
@@ -113,13 +118,21 @@ def architecture_trainer(arch: str) -> str:
     return architecture(arch).trainer
 
 
-def _crossval(config_path, arch, overrides, folds, only_folds, init_path, from_stage, baseline) -> None:
+def _crossval(config_path, arch, overrides, folds, only_folds, init_path, from_stage, baseline,
+              score_stages: tuple[str, ...] = ()) -> None:
     if not config_path or arch:
         raise RoninError("--folds cross-validates a config: give --config (and no --arch)")
     require_torch("train")
     from functools import partial
 
-    from ronin_training.crossval import evaluation_rows, run_crossval, table, train_and_export
+    from ronin_training.crossval import (
+        evaluation_rows,
+        run_crossval,
+        stage_method,
+        stage_scorer,
+        table,
+        train_and_export,
+    )
 
     def say(msg: str) -> None:
         click.echo(msg, err=True)
@@ -129,7 +142,9 @@ def _crossval(config_path, arch, overrides, folds, only_folds, init_path, from_s
 
     # weights to start from have trained on the dense walks already: only the sparse traces can be held out
     dense = not (init_path or from_stage)
+    scorer = stage_scorer(config_path, score_stages, say) if score_stages else None
     results = run_crossval(config_path, tuple(overrides), folds, train_fold,
                            partial(evaluation_rows, threads=None, baseline=baseline), say, tuple(only_folds),
-                           dense=dense)
+                           dense=dense, extra_methods=tuple(stage_method(s) for s in score_stages),
+                           score_extra=scorer)
     click.echo(table(results))

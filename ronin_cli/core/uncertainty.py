@@ -37,13 +37,14 @@ def turned_variances(log_var: np.ndarray, cos: np.ndarray | None, sin: np.ndarra
 # the phone orientation's drift and the error of the first metres' direction (what `ronin evaluate`
 # aligns on). Its variance is sigma0^2 + q t + (rate_sd t)^2: a random walk, and a drift rate that
 # stays the same through a walk (a gyro's vertical bias the phone did not remove). Fitted by Gaussian
-# maximum likelihood to the direction errors of 5-s displacements on the 50 OxIOD training walks,
-# the shipped ResNet, `--orientation auto` (its steady drifts against the magnetometer taken out),
-# first-5 m alignment (`benchmarks/heading_drift_fit.py`): sigma0 0, q 5.9e-4 rad^2/s, rate sd
-# 0.033 deg/s; sd 6, 11, 16, 21 deg at 20, 60, 120, 200 s.
+# maximum likelihood to the direction errors of 5-s displacements on the 50 OxIOD training walks
+# beside the share of each that the network's own covariance already holds (median 4 deg), the
+# shipped ResNet, `--orientation auto` (its steady drifts against the magnetometer taken out),
+# first-5 m alignment (`benchmarks/heading_drift_fit.py`): sigma0 0, q 2.37e-4 rad^2/s, rate sd
+# 0.085 deg/s; sd 4, 9, 14, 21 deg at 20, 60, 120, 200 s.
 HEADING_SIGMA0_RAD = 0.0
-HEADING_WALK_RAD2_PER_S = 5.9e-4
-HEADING_RATE_SD_RAD_S = math.radians(0.033)
+HEADING_WALK_RAD2_PER_S = 2.37e-4
+HEADING_RATE_SD_RAD_S = math.radians(0.085)
 
 
 def heading_variances(time_s: np.ndarray, xy_m: np.ndarray, v_m_s: np.ndarray,
@@ -63,6 +64,16 @@ def heading_variances(time_s: np.ndarray, xy_m: np.ndarray, v_m_s: np.ndarray,
     return drift.add(time_s, xy_m, v_m_s)
 
 
+def heading_covariances(time_s: np.ndarray, xy_m: np.ndarray, v_m_s: np.ndarray,
+                        sigma0_rad: float = HEADING_SIGMA0_RAD, walk_rad2_per_s: float = HEADING_WALK_RAD2_PER_S,
+                        rate_sd_rad_s: float = HEADING_RATE_SD_RAD_S) -> tuple[np.ndarray, np.ndarray]:
+    """``heading_variances`` as whole (N, 2, 2) covariances, (m/s)^2 and m^2. A heading error moves
+    a velocity across its direction only (``d J v``): its covariance is a line, ``var_d J v (J v)^T``,
+    not two independent axes, and an ellipse drawn from the diagonal alone misstates it."""
+    drift = HeadingDrift(sigma0_rad, walk_rad2_per_s, rate_sd_rad_s)
+    return drift.add_covariances(time_s, xy_m, v_m_s)
+
+
 class HeadingDrift:
     """``heading_variances`` frame block by frame block: the start, ``A1`` and ``A2`` carried."""
 
@@ -73,30 +84,60 @@ class HeadingDrift:
         self._p0 = np.zeros(2)
         self._t_last = 0.0
         self._a1 = np.zeros(2)
-        self._a2 = np.zeros(2)
+        self._a2 = np.zeros(3)                   # integrals of S_x^2, S_y^2, S_x S_y
 
     def add(self, time_s: np.ndarray, xy_m: np.ndarray, v_m_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The next (K,) frames' added velocity and position variances, (K, 2) each."""
+        velocity, position = self.add_covariances(time_s, xy_m, v_m_s)
+        return np.stack([velocity[:, 0, 0], velocity[:, 1, 1]], axis=1), \
+            np.stack([position[:, 0, 0], position[:, 1, 1]], axis=1)
+
+    def add_covariances(self, time_s: np.ndarray, xy_m: np.ndarray, v_m_s: np.ndarray
+                        ) -> tuple[np.ndarray, np.ndarray]:
+        """The next (K,) frames' added velocity and position covariances, (K, 2, 2) each."""
         n = time_s.shape[0]
         if n == 0:
-            return np.zeros((0, 2)), np.zeros((0, 2))
+            return np.zeros((0, 2, 2)), np.zeros((0, 2, 2))
         if self._t0 is None:
             self._t0, self._p0, self._t_last = float(time_s[0]), xy_m[0].copy(), float(time_s[0])
         t = time_s - self._t0
         d = xy_m - self._p0
-        s = np.empty((n, 2))
+        s = np.empty((n, 2))                      # S = J (p - p0)
         s[:, 0], s[:, 1] = -d[:, 1], d[:, 0]
         dt = np.empty(n)
         dt[0] = time_s[0] - self._t_last
         np.subtract(time_s[1:], time_s[:-1], out=dt[1:])
         a1 = np.cumsum(np.concatenate([self._a1[None], s * dt[:, None]]), axis=0)[1:]
-        a2 = np.cumsum(np.concatenate([self._a2[None], s * s * dt[:, None]]), axis=0)[1:]
+        s2 = np.empty((n, 3))                     # S_x^2, S_y^2, S_x S_y
+        s2[:, :2] = s * s
+        s2[:, 2] = s[:, 0] * s[:, 1]
+        a2 = np.cumsum(np.concatenate([self._a2[None], s2 * dt[:, None]]), axis=0)[1:]
         self._a1, self._a2, self._t_last = a1[-1], a2[-1], float(time_s[-1])
         q, s0, r = self.walk, self.sigma0_rad ** 2, self.rate_var
         tc = t[:, None]
-        position = s0 * s * s + q * (tc * s * s - 2.0 * s * a1 + a2) + r * (tc * s - a1) ** 2
-        velocity = (s0 + q * t + r * t * t)[:, None] * (v_m_s[:, ::-1] ** 2)
-        return velocity, np.maximum(position, 0.0)
+        sx, sy = s[:, 0:1], s[:, 1:2]
+        lever = tc * s - a1                # t S - A1, what a steady drift turns
+        diag = s0 * s2[:, :2] + q * (tc * s2[:, :2] - 2.0 * s * a1 + a2[:, :2]) + r * lever ** 2
+        cross = (s0 * s2[:, 2:3] + q * (tc * s2[:, 2:3] - sx * a1[:, 1:2] - sy * a1[:, 0:1] + a2[:, 2:3])
+                 + r * lever[:, 0:1] * lever[:, 1:2])[:, 0]
+        position = np.empty((n, 2, 2))
+        position[:, 0, 0], position[:, 1, 1] = np.maximum(diag[:, 0], 0.0), np.maximum(diag[:, 1], 0.0)
+        limit = np.sqrt(position[:, 0, 0] * position[:, 1, 1])   # rounding must not make it indefinite
+        position[:, 0, 1] = position[:, 1, 0] = np.clip(cross, -limit, limit)
+        var_d = s0 + q * t + r * t * t
+        velocity = np.empty((n, 2, 2))
+        velocity[:, 0, 0] = var_d * v_m_s[:, 1] ** 2
+        velocity[:, 1, 1] = var_d * v_m_s[:, 0] ** 2
+        velocity[:, 0, 1] = velocity[:, 1, 0] = -var_d * v_m_s[:, 0] * v_m_s[:, 1]
+        return velocity, position
+
+
+def sigmas_and_correlation(cov: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(N, 2) standard deviations and (N,) correlation coefficients of (N, 2, 2) covariances."""
+    sigma = np.sqrt(np.maximum(np.stack([cov[:, 0, 0], cov[:, 1, 1]], axis=1), 0.0))
+    scale = sigma[:, 0] * sigma[:, 1]
+    corr = np.divide(cov[:, 0, 1], scale, out=np.zeros(cov.shape[0]), where=scale > 0)
+    return sigma, np.clip(corr, -1.0, 1.0)
 
 
 def position_covariance(time_s: np.ndarray, velocity_cov: np.ndarray, correlation_s: float) -> np.ndarray:
@@ -133,13 +174,43 @@ class UncertaintyMetrics:
     v_nll: float
 
 
+def ellipse_axes(sigma: np.ndarray, corr: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(K,) semi-major and semi-minor axes (the sigmas' units) and (K,) angles, rad from x towards
+    y, of the 1-sigma ellipses of (K, 2) sigmas with (K,) correlations (None: the axes)."""
+    if corr is None:
+        return sigma[:, 0], sigma[:, 1], np.zeros(sigma.shape[0])
+    a, b = sigma[:, 0] ** 2, sigma[:, 1] ** 2
+    c = corr * sigma[:, 0] * sigma[:, 1]
+    mid, half = 0.5 * (a + b), np.sqrt(0.25 * (a - b) ** 2 + c * c)
+    return np.sqrt(mid + half), np.sqrt(np.maximum(mid - half, 0.0)), 0.5 * np.arctan2(2.0 * c, a - b)
+
+
+def _mahalanobis2(error: np.ndarray, sigma: np.ndarray, corr: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """(K,) squared Mahalanobis distances of (K, 2) errors under sigmas (K, 2) and correlations
+    (K,) (None: independent axes), and (K,) half the log-determinant of each covariance."""
+    z = error / sigma
+    half_log_det = np.sum(np.log(sigma), axis=1)
+    if corr is None:
+        return np.sum(z * z, axis=1), half_log_det
+    rho = np.clip(corr, -MAX_CORRELATION, MAX_CORRELATION)
+    one_minus = 1.0 - rho * rho
+    d2 = (z[:, 0] ** 2 - 2.0 * rho * z[:, 0] * z[:, 1] + z[:, 1] ** 2) / one_minus
+    return d2, half_log_det + 0.5 * np.log(one_minus)
+
+
+# A covariance that is nearly a line (the heading's share of a velocity's) is held this far from
+# singular when distances are measured: it keeps a tiny error off its line finite.
+MAX_CORRELATION = 0.9999
+
+
 def uncertainty_metrics(time_s: np.ndarray, v_m_s: np.ndarray, sigma_v_m_s: np.ndarray, xy_m: np.ndarray,
                         sigma_xy_m: np.ndarray, gt_time_s: np.ndarray, gt_xy_m: np.ndarray, rotation_rad: float,
-                        window_s: float) -> UncertaintyMetrics | None:
+                        window_s: float, corr_v: np.ndarray | None = None,
+                        corr_xy: np.ndarray | None = None) -> UncertaintyMetrics | None:
     """``UncertaintyMetrics`` of a trajectory ((N,) times s, (N, 2) velocities, sigmas, positions and
-    position sigmas, its own world) against (M,) / (M, 2) ground truth, ``rotation_rad`` the
-    alignment's turn from the trajectory's world to the ground truth's (diagonal sigmas: the
-    ellipses' axes along x and y). None where no frame has a window of ground truth around it."""
+    position sigmas, its own world; (N,) correlations of the x and y errors, None: independent)
+    against (M,) / (M, 2) ground truth, ``rotation_rad`` the alignment's turn from the trajectory's
+    world to the ground truth's. None where no frame has a window of ground truth around it."""
     half = 0.5 * window_s
     ok = (time_s - half >= gt_time_s[0]) & (time_s + half <= gt_time_s[-1])
     if ok.sum() < 2:
@@ -151,16 +222,16 @@ def uncertainty_metrics(time_s: np.ndarray, v_m_s: np.ndarray, sigma_v_m_s: np.n
     back = np.array([[c, s], [-s, c]])            # the ground truth's world -> the trajectory's
     v_true = ((ahead - behind) / window_s) @ back.T
     sigma_v = np.maximum(sigma_v_m_s[ok], 1e-9)
-    d2_v = np.sum(((v_m_s[ok] - v_true) / sigma_v) ** 2, axis=1)
-    nll_v = float(np.mean(np.sum(np.log(sigma_v), axis=1) + 0.5 * d2_v))
+    d2_v, half_log_det = _mahalanobis2(v_m_s[ok] - v_true, sigma_v, None if corr_v is None else corr_v[ok])
+    nll_v = float(np.mean(half_log_det + 0.5 * d2_v))
     gt_at = np.stack([np.interp(time_s, gt_time_s, gt_xy_m[:, k]) for k in range(2)], axis=1)
     inside = (time_s >= gt_time_s[0]) & (time_s <= gt_time_s[-1])
     first = int(np.argmax(inside))
     error = (xy_m[inside] - xy_m[first]) - (gt_at[inside] - gt_at[first]) @ back.T
-    sigma = np.maximum(sigma_xy_m[inside] - 0.0, 1e-9)
+    sigma = np.maximum(sigma_xy_m[inside], 1e-9)
     scored = (time_s[inside] - time_s[first]) >= window_s   # the first window: P is still ~0
     if not scored.any():
         return None
-    d2_p = np.sum((error[scored] / sigma[scored]) ** 2, axis=1)
+    d2_p, _ = _mahalanobis2(error[scored], sigma[scored], None if corr_xy is None else corr_xy[inside][scored])
     return UncertaintyMetrics(float(np.mean(d2_v <= 1.0)), float(np.mean(d2_v <= 4.0)), float(np.mean(d2_p)),
                               float(np.mean(d2_p <= 4.0)), nll_v)

@@ -26,6 +26,7 @@ MAG_COLUMNS = ["mag_x", "mag_y", "mag_z"]
 GT_COLUMNS = ["time_s", "x_m", "y_m"]
 TRAJECTORY_COLUMNS = ["time_s", "x_m", "y_m", "vx_m_s", "vy_m_s"]
 SIGMA_COLUMNS = ["sigma_vx_m_s", "sigma_vy_m_s", "sigma_x_m", "sigma_y_m"]   # a model with a covariance
+CORR_COLUMNS = ["corr_vx_vy", "corr_x_y"]   # the ellipses' tilt: correlation of the x and y errors
 
 
 def streamed_columns(columns: list[str], orientation: str | None, path: str) -> tuple[list[str], str]:

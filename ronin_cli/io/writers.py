@@ -15,7 +15,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ronin_cli.errors import RoninError
-from ronin_cli.io.ronin_csv import SIGMA_COLUMNS, TRAJECTORY_COLUMNS
+from ronin_cli.io.ronin_csv import CORR_COLUMNS, SIGMA_COLUMNS, TRAJECTORY_COLUMNS
 
 
 def _umask() -> int:
@@ -108,9 +108,11 @@ def _format_table(columns: list[str], values: np.ndarray, fmt: str) -> str:
 
 def write_trajectory_csv(path: str, time_s: np.ndarray, xy_m: np.ndarray, v_m_s: np.ndarray,
                          heading_rad: np.ndarray | None = None, sigma_v_m_s: np.ndarray | None = None,
-                         sigma_xy_m: np.ndarray | None = None) -> None:
-    """``time_s,x_m,y_m,vx_m_s,vy_m_s[,heading_rad][,sigma_vx_m_s,sigma_vy_m_s,sigma_x_m,sigma_y_m]``,
-    one row per frame (the sigmas where the model has a covariance output)."""
+                         sigma_xy_m: np.ndarray | None = None, corr_v: np.ndarray | None = None,
+                         corr_xy: np.ndarray | None = None) -> None:
+    """``time_s,x_m,y_m,vx_m_s,vy_m_s[,heading_rad][,sigma_vx_m_s,sigma_vy_m_s,sigma_x_m,sigma_y_m]
+    [,corr_vx_vy,corr_x_y]``, one row per frame (the sigmas where the model has a covariance output;
+    the (N,) correlations of the velocity's and the position's x and y errors where known)."""
     columns = list(TRAJECTORY_COLUMNS)
     parts = [time_s[:, None], xy_m, v_m_s]
     if heading_rad is not None:
@@ -119,6 +121,9 @@ def write_trajectory_csv(path: str, time_s: np.ndarray, xy_m: np.ndarray, v_m_s:
     if sigma_v_m_s is not None and sigma_xy_m is not None:
         columns += list(SIGMA_COLUMNS)
         parts += [sigma_v_m_s, sigma_xy_m]
+        if corr_v is not None and corr_xy is not None:
+            columns += list(CORR_COLUMNS)
+            parts += [corr_v[:, None], corr_xy[:, None]]
     values = np.concatenate(parts, axis=1)
     text = _format_table(columns, values, "%.6f")
     with atomic_output(path) as handle:
