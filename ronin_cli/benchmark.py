@@ -102,6 +102,8 @@ def run_task(task: BenchTask) -> dict:
         if traj.sigma_xy_m is not None:   # the position sigmas (trajectory frame) and the turn the scoring gave it
             scored["sigma_xy_m"] = interp_vectors(result.time_s, traj.time_s, traj.sigma_xy_m)
             scored["rotation_deg"] = np.asarray(result.alignment.rotation_deg)
+            if traj.corr_xy is not None:   # the ellipses' tilt
+                scored["corr_xy"] = np.interp(result.time_s, traj.time_s, traj.corr_xy)
         arrays: dict[str, np.ndarray] | None = scored
     except RoninError as exc:
         row["error"] = str(exc)

@@ -54,31 +54,37 @@ def plot_frame(gt_xy: np.ndarray, preds: list[np.ndarray]) -> tuple[np.ndarray, 
 
 
 def ellipses_svg(label: str, color: str, xy: np.ndarray, sigma_xy: np.ndarray, rotation_deg: float,
-                 every: int) -> str:
+                 every: int, corr_xy: np.ndarray | None = None) -> str:
     """SVG ellipses (metre coordinates) of 2 sigma about every ``every``-th of the (N, 2) positions
-    ``xy``: the axes (N, 2) ``sigma_xy`` of the trajectory's own frame, turned by ``rotation_deg``
-    as the alignment turned the trajectory."""
+    ``xy``: the (N, 2) sigmas ``sigma_xy`` of the trajectory's own frame with their (N,) x-y
+    correlations ``corr_xy`` (None: along its axes), turned by ``rotation_deg`` as the alignment
+    turned the trajectory."""
+    from ronin_cli.core.uncertainty import ellipse_axes
+
+    at = np.arange(0, xy.shape[0], max(every, 1))
+    major, minor, tilt = ellipse_axes(sigma_xy[at], None if corr_xy is None else corr_xy[at])
     out = []
-    for k in range(0, xy.shape[0], max(every, 1)):
-        rx, ry = 2.0 * float(sigma_xy[k, 0]), 2.0 * float(sigma_xy[k, 1])
+    for n, k in enumerate(at):
+        rx, ry = 2.0 * float(major[n]), 2.0 * float(minor[n])
         if not (np.isfinite(rx) and np.isfinite(ry)) or rx <= 0 or ry <= 0:
             continue
         cx, cy = float(xy[k, 0]), float(xy[k, 1])
+        angle = rotation_deg + float(np.degrees(tilt[n]))
         out.append(f'<ellipse data-series="{html.escape(label)}" cx="{cx:.2f}" cy="{cy:.2f}" rx="{rx:.2f}" '
-                   f'ry="{ry:.2f}" transform="rotate({rotation_deg:.1f} {cx:.2f} {cy:.2f})" fill="{color}" '
+                   f'ry="{ry:.2f}" transform="rotate({angle:.1f} {cx:.2f} {cy:.2f})" fill="{color}" '
                    f'fill-opacity="0.08" stroke="{color}" stroke-opacity="0.5" stroke-width="0.6" '
                    'vector-effect="non-scaling-stroke"/>')
     return "".join(out)
 
 
 def trajectory_svg(title: str, gt_xy: np.ndarray, preds: list[tuple[str, np.ndarray, str]],
-                   size: int = 520, sigmas: dict[int, tuple[np.ndarray, float, int]] | None = None) -> str:
+                   size: int = 520, sigmas: dict[int, tuple] | None = None) -> str:
     """An SVG of the ground truth (black) and each (label, (N, 2) aligned xy in m, note) prediction,
     framed on the ground truth and the predictions near it (``plot_frame``; one that strays is
     clipped, a marker where it leaves), equal axes, positions to the centimetre, a scale bar;
     ``class="zoomable"`` for the page's zoom script. ``sigmas``: for the prediction at an index,
-    (its (N, 2) position sigmas, the alignment's turn in deg, positions between ellipses), drawn as
-    2-sigma ellipses."""
+    (its (N, 2) position sigmas, the alignment's turn in deg, positions between ellipses[, (N,) x-y
+    correlations]), drawn as 2-sigma ellipses."""
     lo, hi, near = plot_frame(gt_xy, [p for _, p, _ in preds])
     span = float(max(hi[0] - lo[0], hi[1] - lo[1], 1.0))
     pad = 0.05 * span
@@ -292,7 +298,7 @@ def write_report(result, out_dir: str) -> str:
     for seq in sequences:
         preds: list[tuple[str, np.ndarray, str]] = []
         gt, legend = None, []
-        sigmas: dict[int, tuple[np.ndarray, float, int]] = {}
+        sigmas: dict[int, tuple] = {}
         for method in result.methods:
             row = result.row(method, seq)
             stem = os.path.join(out_dir, "runs", method, seq.replace(os.sep, "_"))
@@ -302,7 +308,8 @@ def write_report(result, out_dir: str) -> str:
             with np.load(stem + ".npz") as z:
                 if "sigma_xy_m" in z.files and z["time_s"].shape[0] > 1:
                     every = int(round(ELLIPSE_EVERY_S / max(float(np.median(np.diff(z["time_s"]))), 1e-3)))
-                    sigmas[len(preds)] = (z["sigma_xy_m"], float(z["rotation_deg"]), every)
+                    sigmas[len(preds)] = (z["sigma_xy_m"], float(z["rotation_deg"]), every,
+                                          z["corr_xy"] if "corr_xy" in z.files else None)
                 preds.append((labels[method], z["pred_xy_m"], ""))
                 if gt is None or z["gt_xy_m"].shape[0] > gt.shape[0]:
                     gt = z["gt_xy_m"]

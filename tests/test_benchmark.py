@@ -248,6 +248,10 @@ def test_the_report_draws_two_sigma_ellipses_turned_as_the_walk_was():
     found = re.findall(r'cx="([\d.]+)" cy="[\d.]+" rx="([\d.]+)" ry="([\d.]+)" transform="rotate\(([\d.]+) ', svg)
     assert found == [(f"{x:.2f}", "1.00", "3.00", "30.0") for x in (0, 10, 20)]
     assert ellipses_svg("x", "#000", xy[:2], np.full((2, 2), np.nan), 0.0, every=1) == ""
+    # correlated x and y errors: the ellipse lies along the diagonal, its axes the covariance's
+    tilted = ellipses_svg("ResNet", "#123456", xy, np.ones((30, 2)), 30.0, every=10, corr_xy=np.full(30, 0.6))
+    found = re.findall(r'rx="([\d.]+)" ry="([\d.]+)" transform="rotate\(([\d.]+) ', tilted)
+    assert found[0] == (f"{2 * np.sqrt(1.6):.2f}", f"{2 * np.sqrt(0.4):.2f}", "75.0")
 
 
 def test_benchmark_outage_table_and_plot(dataset, tmp_path):
