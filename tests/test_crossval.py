@@ -222,3 +222,26 @@ def test_a_stage_to_score_must_be_one_of_the_recipe(tmp_path, monkeypatch):
     with pytest.raises(ConfigError, match="not a stage of this recipe"):
         stage_scorer("configs/resnet.toml", ("settled",), log=lambda _m: None)
     stage_scorer("configs/resnet.toml", ("settle",), log=lambda _m: None)
+
+
+def test_a_tail_reuses_each_folds_own_earlier_stage_and_refuses_other_folds(tmp_path):
+    from ronin_training.crossval import reused_start
+
+    config = tmp_path / "staged.toml"
+    config.write_text(f'[run]\nout_dir = "{tmp_path / "new"}"\n[data]\nroot = "{tmp_path}"\n'
+                      f'train_list = "{tmp_path / "train.txt"}"\nval_list = "{tmp_path / "val.txt"}"\n'
+                      '[[stage]]\nname = "first"\ntake = "best"\n[[stage]]\nname = "tail"\ntake = "last"\n')
+    earlier = tmp_path / "old" / "cv" / "fold_1"
+    (earlier / "run" / "first").mkdir(parents=True)
+    (earlier / "run" / "first" / "best.pt").write_bytes(b"weights")
+    (earlier / "test.txt").write_text("walk_a\nwalk_b\n")
+    fold_dir = tmp_path / "new" / "cv" / "fold_1"
+    fold_dir.mkdir(parents=True)
+    (fold_dir / "test.txt").write_text("walk_a\nwalk_b\n")
+    start = reused_start(str(config), (), str(tmp_path / "old"), "tail", str(fold_dir))
+    assert start == str(earlier / "run" / "first" / "best.pt")
+    with pytest.raises(ConfigError, match="after its first stage"):
+        reused_start(str(config), (), str(tmp_path / "old"), "first", str(fold_dir))
+    (fold_dir / "test.txt").write_text("walk_a\nwalk_c\n")     # that fold trained on walk_c
+    with pytest.raises(ConfigError, match="does not hold out the same walks"):
+        reused_start(str(config), (), str(tmp_path / "old"), "tail", str(fold_dir))

@@ -429,6 +429,32 @@ def export_as_recipe(config_path: str, checkpoint: str, model: str, log: Callabl
         set_heading_frame(model, settings.frame)
 
 
+def reused_start(config_path: str, overrides: tuple[str, ...], reuse_dir: str, from_stage: str,
+                 fold_dir: str) -> str:
+    """The checkpoint a fold of a recipe's tail (``from_stage`` on) starts from: the one the stage
+    before ``from_stage`` handed on in the same fold of the earlier cross-validation whose
+    ``run.out_dir`` is ``reuse_dir``. That fold must hold out the same walks (its lists are compared)."""
+    from ronin_training.stages import handed_on, load_recipe
+
+    fold = os.path.basename(os.path.normpath(fold_dir))
+    earlier = os.path.join(reuse_dir, "cv", fold)
+    for name in ("test.txt", "sparse_test.txt"):
+        mine, theirs = os.path.join(fold_dir, name), os.path.join(earlier, name)
+        if os.path.exists(mine) != os.path.exists(theirs) or (
+                os.path.exists(mine) and read_list(mine, error=ConfigError) != read_list(theirs, error=ConfigError)):
+            raise ConfigError(f"{fold} of {reuse_dir} does not hold out the same walks ({name})", path=theirs,
+                              hint="Reuse a cross-validation of the same lists and the same --folds K")
+    recipe = load_recipe(config_path, overrides + (f'run.out_dir="{os.path.join(earlier, "run")}"',))
+    names = [s.name for s in recipe.stages] if recipe is not None else []
+    if recipe is None or from_stage not in names or names.index(from_stage) == 0:
+        raise ConfigError(f"--reuse-folds needs a staged recipe and a --from-stage after its first stage "
+                          f"(stages: {', '.join(names) or 'none'})", path=config_path)
+    checkpoint = handed_on(recipe.stages[names.index(from_stage) - 1], None)
+    if not os.path.exists(checkpoint):
+        raise ConfigError(f"{fold} of {reuse_dir} has no checkpoint to start {from_stage!r} from", path=checkpoint)
+    return checkpoint
+
+
 def stage_method(stage: str) -> str:
     """The method name of a recipe stage's weights scored beside its end (``stage:NAME``)."""
     return f"stage:{stage}"

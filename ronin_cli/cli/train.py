@@ -53,7 +53,13 @@ def _train_command(config_path, arch, overrides, resume, init_path) -> str:
               help="With --folds and a staged recipe: also score the weights this stage handed on, "
                    "on each held-out fold (method stage:NAME: the recipe without its later stages; "
                    "repeatable; folds already done gain the rows).")
-def train(config_path, arch, overrides, resume, init_path, from_stage, folds, only_folds, baseline, score_stages):
+@click.option("--reuse-folds", "reuse_dir", type=click.Path(exists=True, file_okay=False), default=None,
+              metavar="RUN_DIR",
+              help="With --folds and --from-stage NAME: start each fold from the stage before NAME in "
+                   "that earlier cross-validation of the same folds (its run.out_dir), so the dense walks "
+                   "stay folded: a recipe's tail compared at the cost of the tail alone.")
+def train(config_path, arch, overrides, resume, init_path, from_stage, folds, only_folds, baseline, score_stages,
+          reuse_dir):
     """Train a RoNIN network (PyTorch). Checkpoints, config.toml and log.csv go to run.out_dir.
 
     Runs unchanged under `torchrun --nproc_per_node N -m ronin_cli.cli train ...`
@@ -67,10 +73,10 @@ def train(config_path, arch, overrides, resume, init_path, from_stage, folds, on
         if resume:
             raise RoninError("--folds trains each fold afresh: --resume does not apply")
         _crossval(config_path, arch, overrides, folds, only_folds, init_path, from_stage, baseline,
-                  tuple(score_stages))
+                  tuple(score_stages), reuse_dir)
         return
-    if only_folds or baseline or score_stages:
-        raise RoninError("--fold, --baseline and --score-stage need --folds K")
+    if only_folds or baseline or score_stages or reuse_dir:
+        raise RoninError("--fold, --baseline, --score-stage and --reuse-folds need --folds K")
     recipe = load_recipe(config_path, tuple(overrides), arch) if config_path else None
     if recipe is not None:
         if resume:
@@ -119,7 +125,7 @@ def architecture_trainer(arch: str) -> str:
 
 
 def _crossval(config_path, arch, overrides, folds, only_folds, init_path, from_stage, baseline,
-              score_stages: tuple[str, ...] = ()) -> None:
+              score_stages: tuple[str, ...] = (), reuse_dir: str | None = None) -> None:
     if not config_path or arch:
         raise RoninError("--folds cross-validates a config: give --config (and no --arch)")
     require_torch("train")
@@ -127,6 +133,7 @@ def _crossval(config_path, arch, overrides, folds, only_folds, init_path, from_s
 
     from ronin_training.crossval import (
         evaluation_rows,
+        reused_start,
         run_crossval,
         stage_method,
         stage_scorer,
@@ -137,11 +144,17 @@ def _crossval(config_path, arch, overrides, folds, only_folds, init_path, from_s
     def say(msg: str) -> None:
         click.echo(msg, err=True)
 
-    def train_fold(fold_dir: str, fold_overrides: tuple[str, ...]) -> str:
-        return train_and_export(config_path, fold_dir, fold_overrides, say, init=init_path, from_stage=from_stage)
+    if reuse_dir and (init_path or not from_stage):
+        raise RoninError("--reuse-folds starts each fold from its own earlier stage: give --from-stage NAME "
+                         "and no --init")
 
-    # weights to start from have trained on the dense walks already: only the sparse traces can be held out
-    dense = not (init_path or from_stage)
+    def train_fold(fold_dir: str, fold_overrides: tuple[str, ...]) -> str:
+        init = reused_start(config_path, tuple(overrides), reuse_dir, from_stage, fold_dir) if reuse_dir else init_path
+        return train_and_export(config_path, fold_dir, fold_overrides, say, init=init, from_stage=from_stage)
+
+    # weights to start from have trained on the dense walks already: only the sparse traces can be held
+    # out (unless each fold starts from its own fold's weights)
+    dense = bool(reuse_dir) or not (init_path or from_stage)
     scorer = stage_scorer(config_path, score_stages, say) if score_stages else None
     results = run_crossval(config_path, tuple(overrides), folds, train_fold,
                            partial(evaluation_rows, threads=None, baseline=baseline), say, tuple(only_folds),
