@@ -45,7 +45,7 @@ def _train_command(config_path, arch, overrides, resume, init_path) -> str:
                    "per fold, scored on its held-out fold (docs/training.md).")
 @click.option("--fold", "only_folds", type=click.IntRange(min=0), multiple=True,
               help="With --folds: run only this fold (repeatable; done folds are kept). With --init "
-                   "or --from-stage, only the sparse-position traces are folded.")
+                   "or --from-stage (without --reuse-folds), only the sparse-position traces are folded.")
 @click.option("--baseline", type=click.Path(exists=True, dir_okay=False), default=None,
               help="With --folds: also score this ONNX model on each held-out fold (one that never "
                    "trained on them, e.g. the current default).")
