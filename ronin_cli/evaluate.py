@@ -91,6 +91,7 @@ class SequenceResult:
     # (M, 2) the position sigmas at the track's frames, in the trajectory's own frame (turn them by
     # ``alignment.rotation_deg`` to draw them over the aligned track); None without sigmas
     track_sigma_xy_m: np.ndarray | None = None
+    track_corr_xy: np.ndarray | None = None   # (M,) their x-y correlations, where known
 
     @property
     def aligned_track_m(self) -> np.ndarray:
@@ -384,13 +385,15 @@ def evaluate_log(log: ImuLog, name: str, config: PredictConfig, align: str,
                                           log.t0_s + gt.time_s, gt.pos_m[:, :2],
                                           np.radians(result.alignment.rotation_deg), traj.window_s,
                                           traj.corr_v, traj.corr_xy)
-    track_sigma = None
+    track_sigma = track_corr = None
     if traj.sigma_xy_m is not None:
         t = (result.time_s if result.track_xy_m is None else
              traj.time_s[(traj.time_s >= result.time_s[0]) & (traj.time_s <= result.time_s[-1])])
         track_sigma = interp_vectors(t, traj.time_s, traj.sigma_xy_m)
+        if traj.corr_xy is not None:
+            track_corr = np.interp(t, traj.time_s, traj.corr_xy)
     return replace(result, gt_lag_s=lag, gt_lag_removed=removed, uncertainty=uncertainty,
-                   track_sigma_xy_m=track_sigma), traj
+                   track_sigma_xy_m=track_sigma, track_corr_xy=track_corr), traj
 
 
 def _no_ground_truth(log, where: str) -> RoninError:

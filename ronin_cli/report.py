@@ -108,7 +108,8 @@ def plot_sequence(path: str, result, floor_grid=None) -> None:
     sigma = result.track_sigma_xy_m
     if sigma is not None and sigma.shape[0] == track.shape[0] and track.shape[0] > 1:
         every = max(1, int(ELLIPSE_EVERY_S * (track.shape[0] - 1) / max(result.metrics.duration_s, 1e-9)))
-        _draw_ellipses(top, track, sigma, np.arange(every, track.shape[0], every), result.alignment.rotation_deg)
+        _draw_ellipses(top, track, sigma, np.arange(every, track.shape[0], every), result.alignment.rotation_deg,
+                       corr_xy=result.track_corr_xy)
     top.plot(track[:, 0], track[:, 1], color="tab:red", lw=1.2, label=result.method)
     top.set_aspect("equal", adjustable="datalim")
     top.set_xlabel("x (m)")

@@ -244,6 +244,8 @@ def test_an_evaluated_walk_keeps_its_sigmas_for_the_report(sim_files, tmp_path):
     assert traj.sigma_xy_m is not None
     sigma = result.track_sigma_xy_m
     assert sigma is not None and sigma.shape == result.aligned_track_m.shape and np.all(sigma[-1] > sigma[1])
+    corr = result.track_corr_xy
+    assert corr is not None and corr.shape == sigma.shape[:1] and np.all(np.abs(corr) <= 1.0)
     pdr, _ = evaluate_log_path(sim_files["hdf5_dir"], PredictConfig(method="pdr", heading="off"), "first5m")
     assert pdr.track_sigma_xy_m is None
     pytest.importorskip("matplotlib")
