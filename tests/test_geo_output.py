@@ -108,3 +108,19 @@ def test_a_walk_fused_with_its_gps_goes_on_the_map_with_its_sigmas(tmp_path):
     assert refused.exit_code != 0 and "--fuse gps alone" in refused.output
     plain = runner.invoke(cli, ["predict", zip_path, "-o", str(csv), "--no-heading", "--fuse", "gps", "-q"])
     assert plain.exit_code == 0
+
+
+def test_a_model_walk_on_the_map_has_its_ellipses_turned_with_the_track(tmp_path):
+    walk = os.path.join(EXAMPLES, "synthetic_walk.csv")
+    out = tmp_path / "walk.geojson"
+    result = CliRunner().invoke(cli, ["predict", walk, "-o", str(out), "--no-heading", "--origin", "48.85,2.35,30"])
+    assert result.exit_code == 0, result.output
+    ellipses = json.loads(out.read_text())["features"][1:]
+    assert ellipses and all("corr_east_north" in e["properties"] for e in ellipses)
+    assert max(abs(e["properties"]["corr_east_north"]) for e in ellipses) > 0.2   # tilted, not along east / north
+    for e in ellipses[1:]:
+        ring = latlon_to_east_north_m(np.asarray(e["geometry"]["coordinates"][0])[:, 1],
+                                      np.asarray(e["geometry"]["coordinates"][0])[:, 0], 48.85, 2.35)
+        half = 0.5 * (ring.max(axis=0) - ring.min(axis=0))    # a tilted 2-sigma ellipse still spans 2 sigma per axis
+        want = 2 * np.array([e["properties"]["sigma_east_m"], e["properties"]["sigma_north_m"]])
+        np.testing.assert_allclose(half, want, rtol=0.03, atol=0.01)

@@ -119,11 +119,14 @@ def _iso(t: float) -> str:
 
 
 def write_geojson(path: str, time_s: np.ndarray, latlon: np.ndarray, properties: dict,
-                  sigma_en_m: np.ndarray | None = None) -> None:
+                  sigma_en_m: np.ndarray | None = None, corr_en: np.ndarray | None = None) -> None:
     """A FeatureCollection with the walk as one LineString ([lon, lat] pairs, RFC 7946); with
     (M, 2) ``sigma_en_m``, also every ``SIGMA_EVERY`` positions the ``ELLIPSE_SIGMAS``-sigma ellipse
-    of the position as a Polygon (axes east and north), its properties the time and the standard
-    deviations east and north (m)."""
+    of the position as a Polygon (tilted by the (M,) east-north correlations ``corr_en`` where
+    given, else along east and north), its properties the time, the standard deviations east and
+    north (m) and their correlation."""
+    from ronin_cli.core.uncertainty import ellipse_axes
+
     from ronin_cli.io.writers import atomic_output
 
     props = dict(properties)
@@ -134,10 +137,13 @@ def write_geojson(path: str, time_s: np.ndarray, latlon: np.ndarray, properties:
                               "coordinates": [[round(float(lo), 7), round(float(la), 7)] for la, lo in latlon]}}]
     if sigma_en_m is not None:
         keep = np.arange(0, latlon.shape[0], SIGMA_EVERY)
-        rings = ellipse_rings(latlon[keep], ELLIPSE_SIGMAS * sigma_en_m[keep])
-        for k, ring in zip(keep, rings):
+        major, minor, tilt = ellipse_axes(sigma_en_m[keep], None if corr_en is None else corr_en[keep])
+        rings = ellipse_rings(latlon[keep], ELLIPSE_SIGMAS * np.stack([major, minor], axis=1), tilt_rad=tilt)
+        for n, (k, ring) in enumerate(zip(keep, rings)):
             point = {"time_s": round(float(time_s[k]), 3), "sigma_east_m": round(float(sigma_en_m[k, 0]), 3),
                      "sigma_north_m": round(float(sigma_en_m[k, 1]), 3), "ellipse_sigmas": ELLIPSE_SIGMAS}
+            if corr_en is not None:
+                point["corr_east_north"] = round(float(corr_en[k]), 4)
             features.append({"type": "Feature", "properties": point,
                              "geometry": {"type": "Polygon",
                                           "coordinates": [[[round(float(lo), 8), round(float(la), 8)]
@@ -147,14 +153,19 @@ def write_geojson(path: str, time_s: np.ndarray, latlon: np.ndarray, properties:
         handle.write("\n")
 
 
-def ellipse_rings(centre_latlon: np.ndarray, axes_en_m: np.ndarray, vertices: int = 24) -> np.ndarray:
+def ellipse_rings(centre_latlon: np.ndarray, axes_en_m: np.ndarray, vertices: int = 24,
+                  tilt_rad: np.ndarray | None = None) -> np.ndarray:
     """(K, vertices + 1, 2) closed lat/lon rings (counter-clockwise, as RFC 7946 asks) of the
-    ellipses with semi-axes (K, 2) ``axes_en_m`` east and north (m) about (K, 2) centres (deg)."""
+    ellipses with semi-axes (K, 2) ``axes_en_m`` (m) about (K, 2) centres (deg), the first axis
+    turned from east towards north by (K,) ``tilt_rad`` (None: along east)."""
     angle = np.linspace(0.0, 2.0 * np.pi, vertices + 1)
     angle[-1] = 0.0                          # the ring closes on its first vertex exactly
     out = np.empty((centre_latlon.shape[0], vertices + 1, 2))
+    tilt = np.zeros(centre_latlon.shape[0]) if tilt_rad is None else tilt_rad
     for k, ((lat, lon), (a, b)) in enumerate(zip(centre_latlon, axes_en_m)):
-        offsets = np.column_stack([a * np.cos(angle), b * np.sin(angle)])
+        c, s = np.cos(tilt[k]), np.sin(tilt[k])
+        u, v = a * np.cos(angle), b * np.sin(angle)
+        offsets = np.column_stack([c * u - s * v, s * u + c * v])
         out[k] = east_north_to_latlon(offsets, float(lat), float(lon))
     return out
 
