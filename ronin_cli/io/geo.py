@@ -126,7 +126,6 @@ def write_geojson(path: str, time_s: np.ndarray, latlon: np.ndarray, properties:
     given, else along east and north), its properties the time, the standard deviations east and
     north (m) and their correlation."""
     from ronin_cli.core.uncertainty import ellipse_axes
-
     from ronin_cli.io.writers import atomic_output
 
     props = dict(properties)
