@@ -138,7 +138,7 @@ def write_geojson(path: str, time_s: np.ndarray, latlon: np.ndarray, properties:
         keep = np.arange(0, latlon.shape[0], SIGMA_EVERY)
         major, minor, tilt = ellipse_axes(sigma_en_m[keep], None if corr_en is None else corr_en[keep])
         rings = ellipse_rings(latlon[keep], ELLIPSE_SIGMAS * np.stack([major, minor], axis=1), tilt_rad=tilt)
-        for n, (k, ring) in enumerate(zip(keep, rings)):
+        for k, ring in zip(keep, rings):
             point = {"time_s": round(float(time_s[k]), 3), "sigma_east_m": round(float(sigma_en_m[k, 0]), 3),
                      "sigma_north_m": round(float(sigma_en_m[k, 1]), 3), "ellipse_sigmas": ELLIPSE_SIGMAS}
             if corr_en is not None:
