@@ -245,3 +245,27 @@ def test_a_tail_reuses_each_folds_own_earlier_stage_and_refuses_other_folds(tmp_
     (fold_dir / "test.txt").write_text("walk_a\nwalk_c\n")     # that fold trained on walk_c
     with pytest.raises(ConfigError, match="does not hold out the same walks"):
         reused_start(str(config), (), str(tmp_path / "old"), "tail", str(fold_dir))
+
+
+def test_a_fold_scored_under_another_protocol_has_its_kept_model_scored_again(tmp_path):
+    traces, config = _dense_and_sparse_recipe(tmp_path)
+    trained, scored = [], []
+
+    def train_fold(fold_dir, overrides):
+        trained.append(fold_dir)
+        model = os.path.join(fold_dir, "model.onnx")
+        open(model, "wb").close()
+        return model
+
+    def evaluate_fold(model, root, names):
+        scored.append(model)
+        return [{"sequence": n, "method": m, "ate_m": 1.0, "rte_m": 2.0} for n in names for m in ("model", "pdr")]
+
+    run_crossval(str(config), (), 3, train_fold, evaluate_fold, log=lambda _m: None)
+    assert len(trained) == 3 and len(scored) == 6          # each fold: its dense walks and its traces
+    fold_rows = tmp_path / "run" / "cv" / "fold_1" / "rows.json"
+    old = [{k: v for k, v in r.items() if k != "scored"} for r in json.loads(fold_rows.read_text())]
+    fold_rows.write_text(json.dumps(old))                  # as an earlier protocol left it
+    again = run_crossval(str(config), (), 3, train_fold, evaluate_fold, log=lambda _m: None)
+    assert len(trained) == 3 and len(scored) == 8          # fold 1 scored again, nothing trained
+    assert all(r["scored"] == json.loads(fold_rows.read_text())[0]["scored"] for r in again["rows"])

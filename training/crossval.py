@@ -9,7 +9,9 @@ the groups are dealt into K folds of similar size (``ronin_cli.io.datasets.assig
 same folds every run). For fold k the recipe trains on the other folds, with every seventh of
 their sequences (at least two) kept aside to choose checkpoints, is exported as the recipe's
 ``[export]`` table says, and is scored with PDR beside it on fold k through ``ronin evaluate``'s
-own code. Results go to ``<run.out_dir>/cv/``: ``results.json`` (every row, the folds, the
+own code, the ground truth re-paired where it is mis-timed against the IMU (``ronin evaluate
+--sync-gt``: the lag both methods' logs show in their turns; some OxIOD walks lag by seconds, one
+by 26 s, and scored as recorded they measure the clock, not the method). Results go to ``<run.out_dir>/cv/``: ``results.json`` (every row, the folds, the
 summary) and ``table.md`` (per category: mean ATE / RTE and their spread, the median ratio of
 predicted to true path length).
 
@@ -99,6 +101,9 @@ class FoldRun:
     rows: list[dict]
 
 
+# How a fold's rows were scored; a kept fold scored otherwise has its model scored again.
+SCORING = "first5m, ground truth re-paired"
+
 # (fold_dir, the fold's overrides, root, held-out names) -> rows of methods beside the fold's model
 ExtraScorer = Callable[[str, tuple[str, ...], str, list[str]], list[dict]]
 
@@ -143,10 +148,15 @@ def run_crossval(config_path: str, overrides: tuple[str, ...], k: int,
         fold_overrides = overrides + (f'run.out_dir="{os.path.join(fold_dir, "run")}"',)
         sparse_test = sparse_folds[index]
         fresh = not os.path.exists(done_path)
+        rescored = False
         if not fresh:
             with open(done_path, encoding="utf-8") as handle:
                 fold_rows = json.load(handle)
             log(f"fold {index}: already done")
+            model = os.path.join(fold_dir, "model.onnx")
+            if any(r.get("scored") != SCORING for r in fold_rows) and os.path.exists(model):
+                log(f"fold {index}: scored otherwise than {SCORING!r}: scoring its model again")
+                fold_rows, rescored = _score_fold(model, index, base, test, sparse_test, evaluate_fold), True
         else:
             os.makedirs(fold_dir, exist_ok=True)
             if dense:
@@ -165,21 +175,18 @@ def run_crossval(config_path: str, overrides: tuple[str, ...], k: int,
                 fold_overrides += (f'data.sparse_train_list="{os.path.join(fold_dir, "sparse_train.txt")}"',
                                    f'data.sparse_val_list="{os.path.join(fold_dir, "sparse_val.txt")}"')
             model = train_fold(fold_dir, fold_overrides)
-            fold_rows = [dict(row, fold=index, category=category_of(row["sequence"]), dataset="dense")
-                         for row in (evaluate_fold(model, base.data.root, test) if test else [])]
-            if sparse_test:
-                fold_rows += [dict(row, fold=index, category=category_of(row["sequence"]), dataset="sparse")
-                              for row in evaluate_fold(model, base.data.sparse_root, sparse_test)]
+            fold_rows = _score_fold(model, index, base, test, sparse_test, evaluate_fold)
         missing = [m for m in extra_methods if not any(r["method"] == m for r in fold_rows)]
         if missing and score_extra is not None:
             log(f"fold {index}: scoring {', '.join(missing)}")
             for root, names, dataset in ((base.data.root, test, "dense"),
                                          (base.data.sparse_root, sparse_test, "sparse")):
                 if names and root:
-                    fold_rows += [dict(row, fold=index, category=category_of(row["sequence"]), dataset=dataset)
+                    fold_rows += [dict(row, fold=index, category=category_of(row["sequence"]), dataset=dataset,
+                                       scored=SCORING)
                                   for row in score_extra(fold_dir, fold_overrides, root, names)
                                   if row["method"] in missing]
-        if fresh or missing:
+        if fresh or rescored or missing:
             with open(done_path, "w", encoding="utf-8") as handle:
                 json.dump(fold_rows, handle)
         rows += fold_rows
@@ -191,6 +198,17 @@ def run_crossval(config_path: str, overrides: tuple[str, ...], k: int,
     with open(os.path.join(cv_dir, "table.md"), "w", encoding="utf-8") as handle:
         handle.write(table(results))
     return results
+
+
+def _score_fold(model: str, index: int, base, test: list[str], sparse_test: list[str],
+                evaluate_fold: Callable[[str, str, list[str]], list[dict]]) -> list[dict]:
+    """Fold ``index``'s rows: ``model`` (and the baselines) on its held-out dense walks and traces."""
+    rows = []
+    for root, names, dataset in ((base.data.root, test, "dense"), (base.data.sparse_root, sparse_test, "sparse")):
+        if names:
+            rows += [dict(row, fold=index, category=category_of(row["sequence"]), dataset=dataset, scored=SCORING)
+                     for row in evaluate_fold(model, root, names)]
+    return rows
 
 
 def _write_lists(fold_dir: str, lists: dict[str, list[str]]) -> None:
@@ -360,18 +378,20 @@ def evaluation_rows(model_path: str, root: str, names: list[str], threads: int |
 
 
 def _method_rows(configs: list, root: str, names: list[str]) -> list[dict]:
-    """One row per (method, ``PredictConfig``) of ``configs`` and sequence, failures as ``FAILED`` rows."""
+    """One row per (method, ``PredictConfig``) of ``configs`` and sequence, failures as ``FAILED``
+    rows; scored as ``SCORING`` says."""
     from ronin_cli.evaluate import evaluate_methods
 
     rows = []
     for method, config in configs:
-        done = evaluate_methods([config], root, "first5m", names=names)
+        done = evaluate_methods([config], root, "first5m", names=names, sync_gt=True)
         for r in done.results:
             row = r.row()
             rows.append({"sequence": row["sequence"], "method": method, "ate_m": row["ate_m"], "rte_m": row["rte_m"],
                          "length_m": row.get("length_m"), "duration_s": row.get("duration_s"),
                          "pred_length_m": row.get("pred_length_m"),
-                         "length_ratio": row.get("length_ratio")})
+                         "length_ratio": row.get("length_ratio"),
+                         "gt_lag_removed_s": r.gt_lag_s if r.gt_lag_removed else None})
         for name, error in done.failures:   # every failure is counted (summarise counts a sequence once)
             rows.append({"sequence": name, "method": FAILED, "ate_m": float("nan"), "rte_m": float("nan"),
                          "error": f"{method}: {error}"})
