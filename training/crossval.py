@@ -11,9 +11,9 @@ their sequences (at least two) kept aside to choose checkpoints, is exported as 
 ``[export]`` table says, and is scored with PDR beside it on fold k through ``ronin evaluate``'s
 own code, the ground truth re-paired where it is mis-timed against the IMU (``ronin evaluate
 --sync-gt``: the lag both methods' logs show in their turns; some OxIOD walks lag by seconds, one
-by 26 s, and scored as recorded they measure the clock, not the method). Results go to ``<run.out_dir>/cv/``: ``results.json`` (every row, the folds, the
-summary) and ``table.md`` (per category: mean ATE / RTE and their spread, the median ratio of
-predicted to true path length).
+by 26 s, and scored as recorded they measure the clock, not the method). Results go to
+``<run.out_dir>/cv/``: ``results.json`` (every row, the folds, the summary) and ``table.md`` (per
+category: mean ATE / RTE and their spread, the median ratio of predicted to true path length).
 
 ``--score-stage NAME`` also scores a staged recipe's earlier stage on the same held-out folds
 (method ``stage:NAME``: the recipe without the stages after it, at no cost in training; a fold
