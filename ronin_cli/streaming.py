@@ -49,7 +49,7 @@ from ronin_cli.core.input_frames import (
     yaw_of_sums,
 )
 from ronin_cli.core.orientation import STREAM_EVIDENCE_S, ahrs_note
-from ronin_cli.core.uncertainty import HeadingDrift, turned_variances
+from ronin_cli.core.uncertainty import HeadingDrift, sigmas_and_correlation, turned_variances
 from ronin_cli.errors import RoninError
 from ronin_cli.imulog import GRAVITY_M_S2
 
@@ -72,7 +72,7 @@ class StreamOutput:
     sigma_xy_m: np.ndarray | None = None
     sigma_v_net_m_s: np.ndarray | None = None
     # (K, 2): the correlation coefficients of the vx / vy and of the x / y errors (with the sigmas,
-    # each row's ellipses), with the sigmas
+    # each row's ellipses); None where the sigmas are a filter's
     corr_m: np.ndarray | None = None
 
     @property
@@ -724,9 +724,14 @@ class StreamingPredictor:
             pcov = np.cumsum(added, axis=0)[1:]
             self._pvar = pcov[-1]
             v_out, xy_out = both[1:].view(np.float64).reshape(-1, 2), xy.view(np.float64).reshape(-1, 2)
-            add_v, add_xy = self._drift.add_covariances(times, xy_out, v_out)
-            sigma_v, corr_v = _sigmas(parts, add_v)
-            sigma_xy, corr_xy = _sigmas(pcov, add_xy)
+            total_v, total_xy = self._drift.add_covariances(times, xy_out, v_out)   # + the network's, below
+            for total, net in ((total_v, parts), (total_xy, pcov)):
+                total[:, 0, 0] += net[:, 0]
+                total[:, 1, 1] += net[:, 1]
+                total[:, 0, 1] += net[:, 2]
+                total[:, 1, 0] += net[:, 2]
+            sigma_v, corr_v = sigmas_and_correlation(total_v)
+            sigma_xy, corr_xy = sigmas_and_correlation(total_xy)
             corr = np.empty((n, 2))
             corr[:, 0], corr[:, 1] = corr_v, corr_xy
             return StreamOutput(times, v_out, xy_out, last, sigma_v, sigma_xy, np.sqrt(parts[:, 0:2]), corr)
@@ -824,17 +829,6 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 _EMPTY = StreamOutput(np.empty(0), np.empty((0, 2)), np.empty((0, 2)), np.empty(0, dtype=bool))
 
 
-def _sigmas(network: np.ndarray, heading: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(K, 2) sigmas and (K,) correlations of the (K, 3) network covariances (xx, yy, xy) plus the
-    (K, 2, 2) heading drift's."""
-    xx, yy = network[:, 0] + heading[:, 0, 0], network[:, 1] + heading[:, 1, 1]
-    sigma = np.empty((xx.shape[0], 2))
-    sigma[:, 0], sigma[:, 1] = np.sqrt(np.maximum(xx, 0.0)), np.sqrt(np.maximum(yy, 0.0))
-    scale = sigma[:, 0] * sigma[:, 1]
-    corr = np.divide(network[:, 2] + heading[:, 0, 1], scale, out=np.zeros(xx.shape[0]), where=scale > 0)
-    return sigma, np.clip(corr, -1.0, 1.0, out=corr)
-
-
 def concat_outputs(parts: list[StreamOutput]) -> StreamOutput:
     parts = [p for p in parts if len(p)]
     if not parts:
@@ -842,7 +836,8 @@ def concat_outputs(parts: list[StreamOutput]) -> StreamOutput:
     sigma = parts[0].sigma_v_m_s is not None
 
     def joined(name: str) -> np.ndarray | None:
-        return np.concatenate([getattr(p, name) for p in parts]) if sigma else None
+        arrays = [getattr(p, name) for p in parts]
+        return np.concatenate(arrays) if sigma and all(a is not None for a in arrays) else None
 
     return StreamOutput(np.concatenate([p.time_s for p in parts]), np.concatenate([p.v_m_s for p in parts]),
                         np.concatenate([p.xy_m for p in parts]), np.concatenate([p.window_last for p in parts]),
