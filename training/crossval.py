@@ -33,6 +33,7 @@ import os
 import re
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 
@@ -156,7 +157,8 @@ def run_crossval(config_path: str, overrides: tuple[str, ...], k: int,
             model = os.path.join(fold_dir, "model.onnx")
             if any(r.get("scored") != SCORING for r in fold_rows) and os.path.exists(model):
                 log(f"fold {index}: scored otherwise than {SCORING!r}: scoring its model again")
-                fold_rows, rescored = _score_fold(model, index, base, test, sparse_test, evaluate_fold), True
+                fold_rows = _score_fold(index, base, test, sparse_test, partial(evaluate_fold, model))
+                rescored = True
         else:
             os.makedirs(fold_dir, exist_ok=True)
             if dense:
@@ -175,17 +177,13 @@ def run_crossval(config_path: str, overrides: tuple[str, ...], k: int,
                 fold_overrides += (f'data.sparse_train_list="{os.path.join(fold_dir, "sparse_train.txt")}"',
                                    f'data.sparse_val_list="{os.path.join(fold_dir, "sparse_val.txt")}"')
             model = train_fold(fold_dir, fold_overrides)
-            fold_rows = _score_fold(model, index, base, test, sparse_test, evaluate_fold)
+            fold_rows = _score_fold(index, base, test, sparse_test, partial(evaluate_fold, model))
         missing = [m for m in extra_methods if not any(r["method"] == m for r in fold_rows)]
         if missing and score_extra is not None:
             log(f"fold {index}: scoring {', '.join(missing)}")
-            for root, names, dataset in ((base.data.root, test, "dense"),
-                                         (base.data.sparse_root, sparse_test, "sparse")):
-                if names and root:
-                    fold_rows += [dict(row, fold=index, category=category_of(row["sequence"]), dataset=dataset,
-                                       scored=SCORING)
-                                  for row in score_extra(fold_dir, fold_overrides, root, names)
-                                  if row["method"] in missing]
+            fold_rows += [row for row in _score_fold(index, base, test, sparse_test,
+                                                     partial(score_extra, fold_dir, fold_overrides))
+                          if row["method"] in missing]
         if fresh or rescored or missing:
             with open(done_path, "w", encoding="utf-8") as handle:
                 json.dump(fold_rows, handle)
@@ -200,14 +198,14 @@ def run_crossval(config_path: str, overrides: tuple[str, ...], k: int,
     return results
 
 
-def _score_fold(model: str, index: int, base, test: list[str], sparse_test: list[str],
-                evaluate_fold: Callable[[str, str, list[str]], list[dict]]) -> list[dict]:
-    """Fold ``index``'s rows: ``model`` (and the baselines) on its held-out dense walks and traces."""
+def _score_fold(index: int, base, test: list[str], sparse_test: list[str],
+                evaluate: Callable[[str, list[str]], list[dict]]) -> list[dict]:
+    """Fold ``index``'s rows, ``evaluate(root, names)`` on its held-out dense walks and traces."""
     rows = []
     for root, names, dataset in ((base.data.root, test, "dense"), (base.data.sparse_root, sparse_test, "sparse")):
         if names:
             rows += [dict(row, fold=index, category=category_of(row["sequence"]), dataset=dataset, scored=SCORING)
-                     for row in evaluate_fold(model, root, names)]
+                     for row in evaluate(root, names)]
     return rows
 
 
