@@ -66,7 +66,7 @@ class StreamOutput:
     xy_m: np.ndarray
     window_last: np.ndarray
     # a model with a covariance output: (K, 2) standard deviations of vx, vy (m/s) and x, y (m),
-    # the walking direction's drift included (core.uncertainty.heading_variances), and the
+    # the walking direction's drift included (core.uncertainty.heading_covariances), and the
     # network's own velocity sigmas without it (what a filter with a heading state takes)
     sigma_v_m_s: np.ndarray | None = None
     sigma_xy_m: np.ndarray | None = None

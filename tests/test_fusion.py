@@ -201,11 +201,12 @@ def test_stream_fuse_is_the_whole_log_forward_filter_of_its_rows(tmp_path):
     b = np.loadtxt(fused.stdout.splitlines()[1:], delimiter=",")
     assert fused.stdout.splitlines()[0].endswith("sigma_x_m,sigma_y_m") and a.shape[0] == b.shape[0]
     from ronin_cli.core.fusion import FusionConfig
-    from ronin_cli.core.uncertainty import heading_variances
+    from ronin_cli.core.uncertainty import heading_covariances
     from ronin_cli.io.fixes import read_fixes
 
     # the filter takes the network's own sigmas: the written ones less the heading's drift
-    sigma_v = np.sqrt(np.maximum(a[:, 5:7] ** 2 - heading_variances(a[:, 0], a[:, 1:3], a[:, 3:5])[0], 0.0))
+    drift_v = heading_covariances(a[:, 0], a[:, 1:3], a[:, 3:5])[0]
+    sigma_v = np.sqrt(np.maximum(a[:, 5:7] ** 2 - np.stack([drift_v[:, 0, 0], drift_v[:, 1, 1]], axis=1), 0.0))
     whole = fuse(a[:, 0], a[:, 1:3], a[:, 3:5], read_fixes(str(waypoints), str(waypoints)), sigma_v,
                  FusionConfig(correlation_s=2.0), smooth=False)
     assert np.abs(b[:, 1:3] - whole.xy_m).max() < 1e-4            # the CSV's six decimals

@@ -123,12 +123,19 @@ def test_position_variance_adds_the_velocity_variance_times_its_correlation_time
     assert p[-1, 0, 0] == pytest.approx(0.04 * 2.0 * 10.0) and p[-1, 1, 1] == pytest.approx(0.01 * 2.0 * 10.0)
 
 
-def test_calibration_figures_are_ideal_for_errors_drawn_from_the_predicted_gaussian():
-    rng = np.random.default_rng(3)
+def _circle_walk():
+    """A 10-minute walk round a 50-m circle at 0.1 s: times, positions, the window (2 s) and the
+    true window velocities."""
     t = np.arange(0, 600, 0.1)
     gt = np.stack([np.cos(0.01 * t) * 50, np.sin(0.01 * t) * 50], axis=1)
     window = 2.0
     v_true = np.stack([np.interp(t + 1, t, gt[:, c]) - np.interp(t - 1, t, gt[:, c]) for c in range(2)], 1) / window
+    return t, gt, window, v_true
+
+
+def test_calibration_figures_are_ideal_for_errors_drawn_from_the_predicted_gaussian():
+    rng = np.random.default_rng(3)
+    t, gt, window, v_true = _circle_walk()
     sigma_v = np.full((t.shape[0], 2), 0.1)
     v = v_true + rng.normal(0, 0.1, v_true.shape)
     sigma_xy = np.repeat(0.2 * np.sqrt(t)[:, None], 2, axis=1)   # zero at the start, as a walk's
@@ -210,30 +217,32 @@ def test_stream_without_sigmas_writes_the_same_rows_less_their_columns(sim_files
 
 
 def test_the_heading_drift_streams_as_it_sums_whole():
-    from ronin_cli.core.uncertainty import HeadingDrift, heading_variances
+    from ronin_cli.core.uncertainty import HeadingDrift, heading_covariances
 
     rng = np.random.default_rng(4)
     t = np.arange(0.0, 120.0, 0.01)
     v = np.stack([np.cos(t / 15), np.sin(t / 25)], 1) + rng.normal(0, 0.1, (t.shape[0], 2))
     xy = np.cumsum(v * 0.01, axis=0)
-    whole_v, whole_xy = heading_variances(t, xy, v)
+    whole_v, whole_xy = heading_covariances(t, xy, v)
     drift, parts, i = HeadingDrift(), [], 0
     for k in rng.integers(1, 700, 100):
-        parts.append(drift.add(t[i:i + k], xy[i:i + k], v[i:i + k]))
+        parts.append(drift.add_covariances(t[i:i + k], xy[i:i + k], v[i:i + k]))
         i += k
-    parts.append(drift.add(t[i:], xy[i:], v[i:]))
+    parts.append(drift.add_covariances(t[i:], xy[i:], v[i:]))
     assert np.allclose(np.concatenate([p[0] for p in parts]), whole_v, rtol=1e-12, atol=0)
     assert np.allclose(np.concatenate([p[1] for p in parts]), whole_xy, rtol=1e-9, atol=1e-12)
     # a straight walk at 1 m/s: the random walk's share grows as q t^3 / 3 sideways, none along it
     line_t = np.arange(0.0, 100.0, 0.01)
     line = np.stack([line_t, np.zeros_like(line_t)], 1)
     ahead = np.tile([1.0, 0.0], (line_t.shape[0], 1))
-    _, pos = heading_variances(line_t, line, ahead, sigma0_rad=0.0, walk_rad2_per_s=1e-3, rate_sd_rad_s=0.0)
-    assert pos[-1, 0] == pytest.approx(0.0, abs=1e-9) and pos[-1, 1] == pytest.approx(1e-3 * 100.0 ** 3 / 3, rel=1e-3)
+    _, pos = heading_covariances(line_t, line, ahead, sigma0_rad=0.0, walk_rad2_per_s=1e-3, rate_sd_rad_s=0.0)
+    assert pos[-1, 0, 0] == pytest.approx(0.0, abs=1e-9)
+    assert pos[-1, 1, 1] == pytest.approx(1e-3 * 100.0 ** 3 / 3, rel=1e-3)
     # ... and a constant drift rate b: sideways b t^2 / 2, variance rate_sd^2 t^4 / 4; the velocity's (rate_sd t)^2
-    vel, pos = heading_variances(line_t, line, ahead, sigma0_rad=0.0, walk_rad2_per_s=0.0, rate_sd_rad_s=0.01)
-    assert pos[-1, 0] == pytest.approx(0.0, abs=1e-9) and pos[-1, 1] == pytest.approx(1e-4 * 100.0 ** 4 / 4, rel=1e-3)
-    assert vel[-1, 1] == pytest.approx((0.01 * line_t[-1]) ** 2, rel=1e-9) and vel[-1, 0] == 0.0
+    vel, pos = heading_covariances(line_t, line, ahead, sigma0_rad=0.0, walk_rad2_per_s=0.0, rate_sd_rad_s=0.01)
+    assert pos[-1, 0, 0] == pytest.approx(0.0, abs=1e-9)
+    assert pos[-1, 1, 1] == pytest.approx(1e-4 * 100.0 ** 4 / 4, rel=1e-3)
+    assert vel[-1, 1, 1] == pytest.approx((0.01 * line_t[-1]) ** 2, rel=1e-9) and vel[-1, 0, 0] == 0.0
 
 
 def test_an_evaluated_walk_keeps_its_sigmas_for_the_report(sim_files, tmp_path):
@@ -255,8 +264,8 @@ def test_an_evaluated_walk_keeps_its_sigmas_for_the_report(sim_files, tmp_path):
     assert (tmp_path / "walk.png").stat().st_size > 0
 
 
-def test_the_heading_drifts_covariance_matches_monte_carlo_and_streams_whole():
-    from ronin_cli.core.uncertainty import HeadingDrift, heading_covariances
+def test_the_heading_drifts_covariance_matches_monte_carlo():
+    from ronin_cli.core.uncertainty import heading_covariances
 
     dt = 0.05
     t = np.arange(0.0, 60.0, dt)
@@ -275,22 +284,13 @@ def test_the_heading_drifts_covariance_matches_monte_carlo_and_streams_whole():
     for k in (400, t.shape[0] - 1):
         assert np.allclose(np.cov(err_p[:, k].T), pos[k], rtol=0.12, atol=0.02 * np.abs(pos[k]).max())
         assert np.allclose(np.cov(err_v[:, k].T), vel[k], rtol=0.12, atol=0.02 * np.abs(vel[k]).max())
-    drift, parts, i = HeadingDrift(sigma0, q, rate_sd), [], 0
-    for n in rng.integers(1, 90, 40):
-        parts.append(drift.add_covariances(t[i:i + n], xy[i:i + n], v[i:i + n]))
-        i += n
-    parts.append(drift.add_covariances(t[i:], xy[i:], v[i:]))
-    assert np.allclose(np.concatenate([p[1] for p in parts]), pos, rtol=1e-9, atol=1e-12)
 
 
 def test_coverage_is_measured_in_the_whole_ellipse_not_its_axes():
     from ronin_cli.core.uncertainty import sigmas_and_correlation
 
     rng = np.random.default_rng(5)
-    t = np.arange(0, 600, 0.1)
-    gt = np.stack([np.cos(0.01 * t) * 50, np.sin(0.01 * t) * 50], axis=1)
-    window = 2.0
-    v_true = np.stack([np.interp(t + 1, t, gt[:, c]) - np.interp(t - 1, t, gt[:, c]) for c in range(2)], 1) / window
+    t, gt, window, v_true = _circle_walk()
     # errors mostly along one tilted line (a heading error's), a little across it
     along = np.array([np.cos(0.6), np.sin(0.6)])
     cov = 0.04 * np.outer(along, along) + 0.0004 * np.eye(2)

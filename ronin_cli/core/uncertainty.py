@@ -10,7 +10,7 @@ reports the position NEES (mean of e^T P^-1 e, ideal 2 for 2-D) against the grou
 
 The walking direction has an error of its own that no velocity covariance in the model's frame
 holds: the phone orientation drifts, and the first metres' direction is itself uncertain. It turns
-the whole path: ``heading_variances`` adds its share to the velocity and position variances.
+the whole path: ``heading_covariances`` adds its share to the velocity and position covariances.
 """
 
 from __future__ import annotations
@@ -47,35 +47,27 @@ HEADING_WALK_RAD2_PER_S = 2.37e-4
 HEADING_RATE_SD_RAD_S = math.radians(0.085)
 
 
-def heading_variances(time_s: np.ndarray, xy_m: np.ndarray, v_m_s: np.ndarray,
-                      sigma0_rad: float = HEADING_SIGMA0_RAD, walk_rad2_per_s: float = HEADING_WALK_RAD2_PER_S,
-                      rate_sd_rad_s: float = HEADING_RATE_SD_RAD_S) -> tuple[np.ndarray, np.ndarray]:
-    """(N, 2) variances, (m/s)^2 and m^2, that a heading error adds to the x and y of the (N,)
-    / (N, 2) trajectory's velocities and positions: an error of ``sigma0_rad`` at the start, a
-    random walk of ``walk_rad2_per_s`` and a constant drift of ``rate_sd_rad_s`` (its standard
-    deviation over walks; ``HeadingDrift`` carries the same sums through a stream).
-
-    A turn ``d`` of the path moves its velocity by ``d J v`` and its position by ``d J (p - p0)``
-    (``J``: a quarter turn). For the random walk ``W`` the position error is
-    ``int_0^t W(s) J v(s) ds = int_0^t dW(r) (S(t) - S(r))`` with ``S = J (p - p0)``, whose variance
-    is ``q (t S^2 - 2 S A1 + A2)``, ``A1 = int S``, ``A2 = int S^2`` (per axis). A drift ``b t``
-    moves it by ``b int_0^t s dS(s) = b (t S - A1)``, of variance ``rate_sd^2 (t S - A1)^2``."""
-    drift = HeadingDrift(sigma0_rad, walk_rad2_per_s, rate_sd_rad_s)
-    return drift.add(time_s, xy_m, v_m_s)
-
-
 def heading_covariances(time_s: np.ndarray, xy_m: np.ndarray, v_m_s: np.ndarray,
                         sigma0_rad: float = HEADING_SIGMA0_RAD, walk_rad2_per_s: float = HEADING_WALK_RAD2_PER_S,
                         rate_sd_rad_s: float = HEADING_RATE_SD_RAD_S) -> tuple[np.ndarray, np.ndarray]:
-    """``heading_variances`` as whole (N, 2, 2) covariances, (m/s)^2 and m^2. A heading error moves
-    a velocity across its direction only (``d J v``): its covariance is a line, ``var_d J v (J v)^T``,
-    not two independent axes, and an ellipse drawn from the diagonal alone misstates it."""
+    """(N, 2, 2) covariances, (m/s)^2 and m^2, that a heading error adds to the (N,) / (N, 2)
+    trajectory's velocities and positions: an error of ``sigma0_rad`` at the start, a random walk
+    of ``walk_rad2_per_s`` and a constant drift of ``rate_sd_rad_s`` (its standard deviation over
+    walks; ``HeadingDrift`` carries the same sums through a stream).
+
+    A turn ``d`` of the path moves its velocity by ``d J v`` and its position by ``d J (p - p0)``
+    (``J``: a quarter turn): across the velocity only, so the velocity's covariance is a line,
+    ``var_d J v (J v)^T``, and an ellipse drawn from its diagonal alone misstates it. For the random
+    walk ``W`` the position error is ``int_0^t W(s) J v(s) ds = int_0^t dW(r) (S(t) - S(r))`` with
+    ``S = J (p - p0)``, of covariance ``q (t S S^T - S A1^T - A1 S^T + A2)``, ``A1 = int S``,
+    ``A2 = int S S^T``. A drift ``b t`` moves it by ``b int_0^t s dS(s) = b (t S - A1)``, of
+    covariance ``rate_sd^2 (t S - A1)(t S - A1)^T``."""
     drift = HeadingDrift(sigma0_rad, walk_rad2_per_s, rate_sd_rad_s)
     return drift.add_covariances(time_s, xy_m, v_m_s)
 
 
 class HeadingDrift:
-    """``heading_variances`` frame block by frame block: the start, ``A1`` and ``A2`` carried."""
+    """``heading_covariances`` frame block by frame block: the start, ``A1`` and ``A2`` carried."""
 
     def __init__(self, sigma0_rad: float = HEADING_SIGMA0_RAD, walk_rad2_per_s: float = HEADING_WALK_RAD2_PER_S,
                  rate_sd_rad_s: float = HEADING_RATE_SD_RAD_S):
@@ -85,12 +77,6 @@ class HeadingDrift:
         self._t_last = 0.0
         self._a1 = np.zeros(2)
         self._a2 = np.zeros(3)                   # integrals of S_x^2, S_y^2, S_x S_y
-
-    def add(self, time_s: np.ndarray, xy_m: np.ndarray, v_m_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The next (K,) frames' added velocity and position variances, (K, 2) each."""
-        velocity, position = self.add_covariances(time_s, xy_m, v_m_s)
-        return np.stack([velocity[:, 0, 0], velocity[:, 1, 1]], axis=1), \
-            np.stack([position[:, 0, 0], position[:, 1, 1]], axis=1)
 
     def add_covariances(self, time_s: np.ndarray, xy_m: np.ndarray, v_m_s: np.ndarray
                         ) -> tuple[np.ndarray, np.ndarray]:
@@ -116,7 +102,7 @@ class HeadingDrift:
         q, s0, r = self.walk, self.sigma0_rad ** 2, self.rate_var
         tc = t[:, None]
         sx, sy = s[:, 0:1], s[:, 1:2]
-        lever = tc * s - a1                # t S - A1, what a steady drift turns
+        lever = tc * s - a1                       # t S - A1, what a steady drift turns
         diag = s0 * s2[:, :2] + q * (tc * s2[:, :2] - 2.0 * s * a1 + a2[:, :2]) + r * lever ** 2
         cross = (s0 * s2[:, 2:3] + q * (tc * s2[:, 2:3] - sx * a1[:, 1:2] - sy * a1[:, 0:1] + a2[:, 2:3])
                  + r * lever[:, 0:1] * lever[:, 1:2])[:, 0]
@@ -146,12 +132,6 @@ def position_covariance(time_s: np.ndarray, velocity_cov: np.ndarray, correlatio
     dt = np.diff(time_s, prepend=time_s[0])
     steps = velocity_cov * (correlation_s * dt)[:, None, None]
     return np.cumsum(steps, axis=0)
-
-
-def position_sigma_m(time_s: np.ndarray, velocity_cov: np.ndarray, correlation_s: float) -> np.ndarray:
-    """(N, 2) standard deviations of x and y, m (``position_covariance``'s diagonal, square-rooted)."""
-    cov = position_covariance(time_s, velocity_cov, correlation_s)
-    return np.sqrt(np.stack([cov[:, 0, 0], cov[:, 1, 1]], axis=1))
 
 
 @dataclass(frozen=True)
@@ -185,6 +165,11 @@ def ellipse_axes(sigma: np.ndarray, corr: np.ndarray | None) -> tuple[np.ndarray
     return np.sqrt(mid + half), np.sqrt(np.maximum(mid - half, 0.0)), 0.5 * np.arctan2(2.0 * c, a - b)
 
 
+# A covariance that is nearly a line (the heading's share of a velocity's) is held this far from
+# singular when distances are measured: it keeps a tiny error off its line finite.
+MAX_CORRELATION = 0.9999
+
+
 def _mahalanobis2(error: np.ndarray, sigma: np.ndarray, corr: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
     """(K,) squared Mahalanobis distances of (K, 2) errors under sigmas (K, 2) and correlations
     (K,) (None: independent axes), and (K,) half the log-determinant of each covariance."""
@@ -196,11 +181,6 @@ def _mahalanobis2(error: np.ndarray, sigma: np.ndarray, corr: np.ndarray | None)
     one_minus = 1.0 - rho * rho
     d2 = (z[:, 0] ** 2 - 2.0 * rho * z[:, 0] * z[:, 1] + z[:, 1] ** 2) / one_minus
     return d2, half_log_det + 0.5 * np.log(one_minus)
-
-
-# A covariance that is nearly a line (the heading's share of a velocity's) is held this far from
-# singular when distances are measured: it keeps a tiny error off its line finite.
-MAX_CORRELATION = 0.9999
 
 
 def uncertainty_metrics(time_s: np.ndarray, v_m_s: np.ndarray, sigma_v_m_s: np.ndarray, xy_m: np.ndarray,
