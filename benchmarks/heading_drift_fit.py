@@ -35,6 +35,7 @@ from scipy.optimize import minimize
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
+from ronin_cli.core.uncertainty import covariances, position_covariance  # noqa: E402
 from ronin_cli.evaluate import evaluate_log_path  # noqa: E402
 from ronin_cli.io import read_log  # noqa: E402
 from ronin_cli.predict import PredictConfig  # noqa: E402
@@ -69,11 +70,9 @@ def direction_errors(path: str, model: str, orientation: str = "auto"
     own = np.zeros(ticks.shape[0])
     if traj.sigma_v_net_m_s is not None and traj.window_s:
         # the span's displacement error across its direction from the network's covariance, its
-        # errors correlated over one window (core.uncertainty.position_covariance)
-        sx, sy = traj.sigma_v_net_m_s[:, 0], traj.sigma_v_net_m_s[:, 1]
-        rho = traj.corr_v_net if traj.corr_v_net is not None else np.zeros_like(sx)
-        dt = np.diff(t, prepend=t[0]) * traj.window_s
-        sums = np.cumsum(np.stack([sx * sx * dt, sy * sy * dt, rho * sx * sy * dt], axis=1), axis=0)
+        # errors correlated over one window, as the written position sigmas integrate it
+        grown = position_covariance(t, covariances(traj.sigma_v_net_m_s, traj.corr_v_net), traj.window_s)
+        sums = grown.reshape(-1, 4)[:, [0, 3, 1]]          # xx, yy, xy from the start
         span = at(ticks + SPAN_S, t, sums[:, :2]) - at(ticks, t, sums[:, :2])
         span_xy = np.interp(ticks + SPAN_S, t, sums[:, 2]) - np.interp(ticks, t, sums[:, 2])
         length2 = np.maximum(np.sum(pred * pred, axis=1), 1e-9)

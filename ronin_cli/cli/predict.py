@@ -178,12 +178,9 @@ def _write_map(output, kind, log, imu, traj, origin, quiet, fused_origin=None) -
         if traj.sigma_xy_m is not None:   # the positions' standard deviations, east and north, m
             sigma = np.stack([np.interp(times, traj.time_s, traj.sigma_xy_m[:, c]) for c in range(2)], axis=1)
             if traj.corr_xy is not None:    # the whole covariance, turned into east-north as the anchor turns
-                from ronin_cli.core.uncertainty import sigmas_and_correlation
+                from ronin_cli.core.uncertainty import covariances, sigmas_and_correlation
 
-                rho = np.interp(times, traj.time_s, traj.corr_xy)
-                cov = np.empty((times.shape[0], 2, 2))
-                cov[:, 0, 0], cov[:, 1, 1] = sigma[:, 0] ** 2, sigma[:, 1] ** 2
-                cov[:, 0, 1] = cov[:, 1, 0] = rho * sigma[:, 0] * sigma[:, 1]
+                cov = covariances(sigma, np.interp(times, traj.time_s, traj.corr_xy))
                 sigma, corr = sigmas_and_correlation(anchor.rotation @ cov @ anchor.rotation.T)
             elif fused_origin is None:      # turned into east-north by the anchor: keep the larger
                 sigma = np.repeat(sigma.max(axis=1, keepdims=True), 2, axis=1)

@@ -118,6 +118,15 @@ class HeadingDrift:
         return velocity, position
 
 
+def covariances(sigma: np.ndarray, corr: np.ndarray | None) -> np.ndarray:
+    """(N, 2, 2) covariances of (N, 2) standard deviations and (N,) correlations (None: 0), the
+    inverse of ``sigmas_and_correlation``."""
+    cov = np.empty((sigma.shape[0], 2, 2))
+    cov[:, 0, 0], cov[:, 1, 1] = sigma[:, 0] ** 2, sigma[:, 1] ** 2
+    cov[:, 0, 1] = cov[:, 1, 0] = 0.0 if corr is None else corr * sigma[:, 0] * sigma[:, 1]
+    return cov
+
+
 def sigmas_and_correlation(cov: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(N, 2) standard deviations and (N,) correlation coefficients of (N, 2, 2) covariances."""
     sigma = np.sqrt(np.maximum(np.stack([cov[:, 0, 0], cov[:, 1, 1]], axis=1), 0.0))
