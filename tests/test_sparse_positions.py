@@ -141,7 +141,8 @@ def test_a_trace_prepares_windows_weights_and_displacements(sim_files, tmp_path)
 
 
 @pytest.mark.parametrize("extra", [("optim.sparse_joint_batch=false",), ('optim.sparse_loss="both"',
-                                         "optim.sparse_max_yaw_deg=20.0", 'data.sparse_orientation="device"')])
+                                         "optim.sparse_max_yaw_deg=20.0", 'data.sparse_orientation="device"',
+                                         "optim.speed_balance=0.5")])
 def test_a_run_mixes_sparse_positions_into_the_dense_loss(tmp_path, extra):
     from ronin_training.config import load_config
     from ronin_training.train import train
@@ -175,3 +176,4 @@ def test_a_run_mixes_sparse_positions_into_the_dense_loss(tmp_path, extra):
     assert os.path.exists(result.best_checkpoint)
     assert any("2 training and 1 validation traces" in m for m in messages)
     assert any("sparse positions" in m for m in messages)
+    assert any("sparse balance 0.5" in m for m in messages) == ("optim.speed_balance=0.5" in extra)

@@ -71,9 +71,12 @@ def test_config_defaults_overrides_and_roundtrip(tmp_path):
     for bad, fragment in (("optim.lr=1e-4x", "lr must be a number"), ("run.outdir='x'", r"\[run\]"),
                           ("model.blocks=[1,'a']", "list of integers"), ("optim.mirror=1", "true or false"),
                           ("model.arch='gru'", "unknown architecture"),
-                          ("optim.precision='fp16'", "precision must be one of fp32, bf16")):
+                          ("optim.precision='fp16'", "precision must be one of fp32, bf16"),
+                          ("optim.speed_balance=-0.5", "speed_balance must be between")):
         with pytest.raises(ConfigError, match=fragment):
             load_config(None, (bad,))
+    with pytest.raises(ConfigError, match="weights velocity labels"):
+        load_config(None, ("optim.speed_balance=0.5",), "heading")
 
 
 def test_window_bank_targets_and_views():
@@ -88,6 +91,7 @@ def test_window_bank_targets_and_views():
     for k, s in enumerate(starts[:5]):
         np.testing.assert_allclose(x[k], bank.features[s:s + 40].T)
         np.testing.assert_allclose(y[k], np.concatenate([q.velocity for q in seqs])[s:s + 40].mean(0), atol=1e-5)
+    np.testing.assert_allclose(bank.target_speed(starts[:5]), np.linalg.norm(y, axis=1), rtol=1e-5)
     _, y_tail = bank.batch(starts[:1], target_span=10)
     np.testing.assert_allclose(y_tail[0], seqs[0].velocity[30:40].mean(0), atol=1e-5)
     parts = bank.part_velocities(starts[:1], 4)     # 4 pieces of 10 frames
@@ -142,7 +146,8 @@ def test_random_hacf_rotates_inputs_and_targets_together():
 
 @pytest.mark.parametrize("arch,extra", [("resnet", ()), ("tcn", ()), ("lstm", ()),
                                         ("resnet", ('model.frame="device_heading"', "optim.speed_augment=1.25",
-                                                    "optim.stride_augment=1.3", "optim.heading_dropout=0.5")),
+                                                    "optim.stride_augment=1.3", "optim.heading_dropout=0.5",
+                                                    "optim.speed_balance=1.0")),
                                         ("tcn", ('model.frame="device_heading"',)),
                                         ("lstm", ("model.input_norm=true", "optim.grad_clip=1.0")),
                                         ("lstm", ('model.frame="device_heading"', "optim.latent_parts=4",

@@ -18,7 +18,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-from ronin_cli.choices import ORIENTATIONS
+from ronin_cli.choices import ORIENTATIONS, Task
 from ronin_cli.errors import ConfigError
 from ronin_training.registry import ARCHITECTURES
 
@@ -109,6 +109,10 @@ class OptimConfig:
     # [1/stride_augment, stride_augment] (horizontal acceleration and velocity x k): with
     # speed_augment, a faster walk as people walk one. 1 = off.
     stride_augment: float = 1.0
+    # velocity networks: weight each label by its speed's smoothed inverse density to this power
+    # (training/speed_balance.py: every pace gets a more even say; 0.5 the square root). Dense
+    # windows and sparse-position intervals are balanced each on their own. 0 = off.
+    speed_balance: float = 0.0
     # device-heading frame only: this fraction of the windows gets the paper's random yaw instead
     # (so the network keeps using the motion where the phone's heading says little). 0 = off.
     heading_dropout: float = 0.0
@@ -307,6 +311,11 @@ def load_config(path: str | None = None, overrides: tuple[str, ...] = (), arch: 
                           f"got {config.optim.sparse_loss!r}")
     if config.optim.precision not in PRECISIONS:
         raise ConfigError(f"[optim] precision must be one of {', '.join(PRECISIONS)}, got {config.optim.precision!r}")
+    if not 0.0 <= config.optim.speed_balance <= 2.0:
+        raise ConfigError(f"[optim] speed_balance must be between 0 (off) and 2, got {config.optim.speed_balance}")
+    if config.optim.speed_balance > 0 and ARCHITECTURES[config.model.arch].task != Task.VELOCITY:
+        raise ConfigError(f"[optim] speed_balance weights velocity labels; {config.model.arch!r} predicts none",
+                          hint="Set optim.speed_balance = 0 (off)")
     if max(config.optim.speed_augment, config.optim.stride_augment) > 1.0 and \
             not ARCHITECTURES[config.model.arch].speed_augment:
         supported = ", ".join(a.name for a in ARCHITECTURES.values() if a.speed_augment)

@@ -411,6 +411,12 @@ class WindowBank:
             y = rotate_about_z(y, -yaw[:, None])
         return y.astype(np.float32)
 
+    def target_speed(self, starts: np.ndarray, target_span: int | None = None) -> np.ndarray:
+        """(B,) m/s: the speed of ``batch``'s target velocity for each start (no inputs read)."""
+        span = target_span or self.window
+        end = starts + self.window
+        return np.linalg.norm((self.cum_velocity[end] - self.cum_velocity[end - span]) / span, axis=1)
+
     def batch(self, starts: np.ndarray, target_span: int | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Inputs (B, 6, window) and target velocities (B, 2), both in the bank's frame (a
         ``device_heading`` bank turns each window and its target by minus its device heading,

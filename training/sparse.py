@@ -149,14 +149,17 @@ def sparse_windows(traces: list[SparseTrace]):
     return torch.from_numpy(np.concatenate([t.windows for t in traces]))
 
 
-def sparse_loss(net, traces: list[SparseTrace], kind: str = "displacement", max_yaw_deg: float = 180.0):
+def sparse_loss(net, traces: list[SparseTrace], kind: str = "displacement", max_yaw_deg: float = 180.0,
+                balance=None):
     """Mean over the traces' intervals of ``|R d_j - D_j|^2 / T_j^2`` (``kind`` "displacement", the
     yaw of ``R`` fitted and clipped to +-``max_yaw_deg``), of ``(|d_j| - |D_j|)^2 / T_j^2``
-    ("length"), or of their mean ("both"), (m/s)^2; see the module docstring."""
-    return sparse_loss_of_outputs(net(sparse_windows(traces)), traces, kind, max_yaw_deg)
+    ("length"), or of their mean ("both"), (m/s)^2; see the module docstring. ``balance`` (a
+    ``training.speed_balance.SpeedBalance``) weights each interval at its true mean speed."""
+    return sparse_loss_of_outputs(net(sparse_windows(traces)), traces, kind, max_yaw_deg, balance)
 
 
-def sparse_loss_of_outputs(out, traces: list[SparseTrace], kind: str = "displacement", max_yaw_deg: float = 180.0):
+def sparse_loss_of_outputs(out, traces: list[SparseTrace], kind: str = "displacement", max_yaw_deg: float = 180.0,
+                           balance=None):
     """``sparse_loss`` from the network's outputs on ``sparse_windows(traces)``: (sum K, 2), or
     (sum K, T, 2) for a per-frame model (averaged over T)."""
     import torch
@@ -188,7 +191,16 @@ def sparse_loss_of_outputs(out, traces: list[SparseTrace], kind: str = "displace
             losses.append(0.5 * (length_loss + displacement_loss))
         else:
             losses.append(length_loss if length_loss is not None else displacement_loss)
-    return torch.cat(losses).mean()
+    per_interval = torch.cat(losses)
+    if balance is None:
+        return per_interval.mean()
+    weight = torch.from_numpy(balance.weights(np.concatenate([interval_speed_m_s(t) for t in traces])))
+    return (per_interval * weight).sum() / weight.sum()
+
+
+def interval_speed_m_s(trace: SparseTrace) -> np.ndarray:
+    """(J,) m/s: each waypoint interval's straight-line mean speed."""
+    return np.linalg.norm(trace.disp_m, axis=1) / np.maximum(trace.dur_s, 1e-3)
 
 
 def sample_crops(traces: list[SparseTrace], count: int, intervals: int, rng: np.random.Generator) -> list[SparseTrace]:

@@ -28,6 +28,7 @@ from ronin_training.config import TrainConfig, apply_optim_overrides, config_fro
 from ronin_training.data import WindowBank, load_sequences, part_edges, read_names
 from ronin_training.models import build_model, parameter_count
 from ronin_training.registry import architecture
+from ronin_training.speed_balance import SpeedBalance, fit_speed_balance
 
 CHECKPOINT_FORMAT = 1
 
@@ -188,8 +189,9 @@ def velocity_inputs(bank: WindowBank, starts: np.ndarray, config: TrainConfig, s
 
 
 def task_loss(net, bank: WindowBank, starts: np.ndarray, config: TrainConfig, span: int,
-              generator: torch.Generator | None) -> torch.Tensor:
-    """The training loss of one batch (random HACF when ``generator`` is given)."""
+              generator: torch.Generator | None, balance: SpeedBalance | None = None) -> torch.Tensor:
+    """The training loss of one batch (random HACF when ``generator`` is given); a velocity
+    task's windows weighted by ``balance`` (``optim.speed_balance``) when given."""
     if architecture(config.model.arch).task == Task.HEADING:
         x, y, speed = (torch.from_numpy(a) for a in bank.heading_batch(starts))
         if generator is not None:
@@ -204,11 +206,24 @@ def task_loss(net, bank: WindowBank, starts: np.ndarray, config: TrainConfig, sp
     x, y = velocity_inputs(bank, starts, config, span, generator)
     parts = config.optim.latent_parts if architecture(config.model.arch).sequence else 0
     if not parts:
-        return nn.functional.mse_loss(predict_mean_velocity(net, x, span), y)
+        return weighted_mse(predict_mean_velocity(net, x, span), y, balance)
     out = net(x)[:, -span:]                                         # (B, span, 2)
     edges = part_edges(span, parts).tolist()
     part_means = torch.stack([out[:, a:b].mean(dim=1) for a, b in zip(edges[:-1], edges[1:])], dim=1)
-    return nn.functional.mse_loss(out.mean(dim=1), y[:, 0]) + nn.functional.mse_loss(part_means, y[:, 1:])
+    return weighted_mse(out.mean(dim=1), y[:, 0], balance) + weighted_mse(part_means, y[:, 1:], balance, y[:, 0])
+
+
+def weighted_mse(pred: torch.Tensor, target: torch.Tensor, balance: SpeedBalance | None,
+                 mean_velocity: torch.Tensor | None = None) -> torch.Tensor:
+    """The mean squared error of (B, ..., 2) velocities, each window weighted by ``balance`` at
+    its target speed (the speed of ``mean_velocity`` (B, 2) when given, else of ``target``);
+    without ``balance`` the plain mean."""
+    if balance is None:
+        return nn.functional.mse_loss(pred, target)
+    speed = (target if mean_velocity is None else mean_velocity).detach().float().norm(dim=-1)
+    weight = torch.from_numpy(balance.weights(speed.cpu().numpy()))
+    per_window = ((pred.float() - target.float()) ** 2).reshape(pred.shape[0], -1).mean(dim=1)
+    return (per_window * weight).sum() / weight.sum()
 
 
 def training_precision(precision: str):
@@ -316,6 +331,8 @@ class TrainingRun:
     last_checkpoint: float
     sparse_train: list = dataclasses.field(default_factory=list)   # training.sparse.SparseTrace
     sparse_val: list = dataclasses.field(default_factory=list)
+    balance: SpeedBalance | None = None          # optim.speed_balance's dense weights
+    sparse_balance: SpeedBalance | None = None   # ... and the sparse intervals' own
 
     @property
     def latest(self) -> str:
@@ -429,12 +446,30 @@ def _setup(config: TrainConfig, resume: str | None, init: str | None, log,
                       generator=torch.Generator().manual_seed(config.optim.seed + 1000 * ddp.rank),
                       start_epoch=start_epoch, start_batch=start_batch, step=step, best_val=best_val,
                       began=time.time(), last_checkpoint=time.time(), sparse_train=sparse_train,
-                      sparse_val=sparse_val)
+                      sparse_val=sparse_val, **_speed_balances(config, train_bank, span, sparse_train, say))
     if ddp.main and not os.path.exists(run.log_path):
         with open(run.log_path, "w", newline="", encoding="utf-8") as handle:
             csv.writer(handle).writerow(["epoch", "step", "train_loss", "val_loss", "lr", "seconds",
                                          "windows_per_s"])
     return run
+
+
+def _speed_balances(config: TrainConfig, bank: WindowBank, span: int, sparse_train: list, say) -> dict:
+    """``optim.speed_balance``'s weights: the dense windows' (their targets' speeds at the training
+    stride, before any replay) and the sparse intervals' (their waypoints' mean speed), each fitted
+    on its own labels; empty when off."""
+    alpha = config.optim.speed_balance
+    if alpha <= 0:
+        return {}
+    out = {"balance": fit_speed_balance(bank.target_speed(bank.starts(config.data.train_stride), span), alpha)}
+    if sparse_train:
+        from ronin_training.sparse import interval_speed_m_s
+
+        out["sparse_balance"] = fit_speed_balance(np.concatenate([interval_speed_m_s(t) for t in sparse_train]), alpha)
+    for key, balance in out.items():
+        w = balance.weights(np.array([0.5, 1.0, 1.5]))
+        say(f"  {key.replace('_', ' ')} {alpha:g}: weight {w[0]:.2f} / {w[1]:.2f} / {w[2]:.2f} at 0.5 / 1.0 / 1.5 m/s")
+    return out
 
 
 def _run_epoch(run: TrainingRun, epoch: int, progress) -> tuple[float, float, int] | None:
@@ -459,7 +494,7 @@ def _run_epoch(run: TrainingRun, epoch: int, progress) -> tuple[float, float, in
             if run.sparse_train:
                 loss = _dense_and_sparse_loss(run, chunk, augment, rng)
             else:
-                loss = task_loss(run.net, run.train_bank, chunk, config, run.span, augment)
+                loss = task_loss(run.net, run.train_bank, chunk, config, run.span, augment, run.balance)
         run.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         if config.optim.grad_clip > 0:
@@ -492,14 +527,16 @@ def _dense_and_sparse_loss(run: TrainingRun, chunk: np.ndarray, augment, rng: np
     optim = config.optim
     crops = sample_crops(run.sparse_train, optim.sparse_traces, optim.sparse_intervals, rng)
     if not optim.sparse_joint_batch:
-        loss = task_loss(run.net, run.train_bank, chunk, config, run.span, augment)
-        return loss + optim.sparse_weight * sparse_loss(run.net, crops, optim.sparse_loss, optim.sparse_max_yaw_deg)
+        loss = task_loss(run.net, run.train_bank, chunk, config, run.span, augment, run.balance)
+        return loss + optim.sparse_weight * sparse_loss(run.net, crops, optim.sparse_loss, optim.sparse_max_yaw_deg,
+                                                        run.sparse_balance)
     x, y = velocity_inputs(run.train_bank, chunk, config, run.span, augment)
     out = run.net(torch.cat([x, sparse_windows(crops)]))
     dense = out[:x.shape[0]]
     dense = dense if dense.ndim == 2 else dense[:, -run.span:].mean(dim=1)
-    sparse = sparse_loss_of_outputs(out[x.shape[0]:], crops, optim.sparse_loss, optim.sparse_max_yaw_deg)
-    return nn.functional.mse_loss(dense, y) + optim.sparse_weight * sparse
+    sparse = sparse_loss_of_outputs(out[x.shape[0]:], crops, optim.sparse_loss, optim.sparse_max_yaw_deg,
+                                    run.sparse_balance)
+    return weighted_mse(dense, y, run.balance) + optim.sparse_weight * sparse
 
 
 def _end_epoch(run: TrainingRun, epoch: int, train_loss: float, seconds: float, seen: int, say) -> None:
