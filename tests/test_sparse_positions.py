@@ -93,6 +93,7 @@ def test_the_length_loss_keeps_the_speed_where_the_directions_scatter():
     assert best_speed("length") == pytest.approx(1.2, abs=0.011)
     assert best_speed("displacement") < 1.05                     # 1.2 x the mean cosine, 0.75: too slow
     assert best_speed("displacement") < best_speed("both") < best_speed("length")
+    assert best_speed("split") == pytest.approx(1.2, abs=0.011)    # the direction's term leaves the speed be
 
 
 def test_the_loss_of_outputs_is_the_loss_of_the_network():
@@ -106,7 +107,7 @@ def test_the_loss_of_outputs_is_the_loss_of_the_network():
                           rng.normal(size=(2, 2)).astype(np.float32) * 4, np.array([5.0, 5.0], np.float32))
               for i in range(2)]
     net = torch.nn.Sequential(torch.nn.Flatten(), torch.nn.Linear(60, 2))
-    for kind in ("displacement", "length", "both"):
+    for kind in ("displacement", "length", "both", "split"):
         whole = sparse_loss(net, traces, kind, 25.0)
         parts = sparse_loss_of_outputs(net(sparse_windows(traces)), traces, kind, 25.0)
         assert float(whole.detach()) == pytest.approx(float(parts.detach()), rel=1e-6)
@@ -126,6 +127,9 @@ def test_a_bounded_yaw_makes_a_backward_walk_pay():
     bounded.backward()
     assert backward.v.grad[0] < 0                                   # the gradient says: forwards, east
     assert float(sparse_loss(_Constant([1.2, 0.0]), [trace], "both", 30.0).detach()) == pytest.approx(0.0, abs=1e-6)
+    split = sparse_loss(backward, [trace], "split", max_yaw_deg=30.0)   # backwards at the right speed: the
+    assert float(split.detach()) > 1.0                                   # direction's term alone pays
+    assert float(sparse_loss(_Constant([1.2, 0.0]), [trace], "split", 30.0).detach()) == pytest.approx(0.0, abs=1e-6)
 
 
 def test_a_trace_prepares_windows_weights_and_displacements(sim_files, tmp_path):
@@ -142,7 +146,8 @@ def test_a_trace_prepares_windows_weights_and_displacements(sim_files, tmp_path)
 
 @pytest.mark.parametrize("extra", [("optim.sparse_joint_batch=false",), ('optim.sparse_loss="both"',
                                          "optim.sparse_max_yaw_deg=20.0", 'data.sparse_orientation="device"',
-                                         "optim.speed_balance=0.5")])
+                                         "optim.speed_balance=0.5"),
+                                   ('optim.sparse_loss="split"', 'optim.velocity_loss="split"')])
 def test_a_run_mixes_sparse_positions_into_the_dense_loss(tmp_path, extra):
     from ronin_training.config import load_config
     from ronin_training.train import train

@@ -81,3 +81,23 @@ def test_balanced_sparse_intervals_weigh_by_their_mean_speed():
     # the slow interval's error (0.25 (m/s)^2) is smaller than the fast one's (0.36)
     assert float(sparse_loss_of_outputs(out, [trace], "length", balance=slow_rare)) < plain < \
         float(sparse_loss_of_outputs(out, [trace], "length", balance=fast_rare))
+
+
+def test_the_split_velocity_error_keeps_the_speed_where_the_direction_is_uncertain():
+    from ronin_training.train import velocity_error
+
+    angles = np.radians(np.linspace(-50, 50, 21))
+    targets = torch.from_numpy(np.stack([np.cos(angles), np.sin(angles)], axis=1).astype(np.float32)) * 1.2
+
+    def best_speed(kind):
+        speeds = np.linspace(0.6, 1.6, 201)
+        losses = [float(velocity_error(torch.tensor([[v, 0.0]]).expand(21, 2), targets, kind).mean())
+                  for v in speeds]
+        return speeds[int(np.argmin(losses))]
+
+    assert best_speed("mse") < 1.05                                # 1.2 x the mean cosine: short
+    assert best_speed("split") == pytest.approx(1.2, abs=0.006)
+    # where the direction is right the two are the same error
+    pred = targets * 0.7
+    np.testing.assert_allclose(velocity_error(pred, targets, "split").numpy(),
+                               velocity_error(pred, targets, "mse").numpy(), rtol=1e-5)

@@ -72,7 +72,8 @@ def test_config_defaults_overrides_and_roundtrip(tmp_path):
                           ("model.blocks=[1,'a']", "list of integers"), ("optim.mirror=1", "true or false"),
                           ("model.arch='gru'", "unknown architecture"),
                           ("optim.precision='fp16'", "precision must be one of fp32, bf16"),
-                          ("optim.speed_balance=-0.5", "speed_balance must be between")):
+                          ("optim.speed_balance=-0.5", "speed_balance must be between"),
+                          ("optim.velocity_loss='l1'", "velocity_loss must be one of mse, split")):
         with pytest.raises(ConfigError, match=fragment):
             load_config(None, (bad,))
     with pytest.raises(ConfigError, match="weights velocity labels"):
@@ -147,7 +148,7 @@ def test_random_hacf_rotates_inputs_and_targets_together():
 @pytest.mark.parametrize("arch,extra", [("resnet", ()), ("tcn", ()), ("lstm", ()),
                                         ("resnet", ('model.frame="device_heading"', "optim.speed_augment=1.25",
                                                     "optim.stride_augment=1.3", "optim.heading_dropout=0.5",
-                                                    "optim.speed_balance=1.0")),
+                                                    "optim.speed_balance=1.0", 'optim.velocity_loss="split"')),
                                         ("tcn", ('model.frame="device_heading"',)),
                                         ("lstm", ("model.input_norm=true", "optim.grad_clip=1.0")),
                                         ("lstm", ('model.frame="device_heading"', "optim.latent_parts=4",

@@ -113,6 +113,10 @@ class OptimConfig:
     # (training/speed_balance.py: every pace gets a more even say; 0.5 the square root). Dense
     # windows and sparse-position intervals are balanced each on their own. 0 = off.
     speed_balance: float = 0.0
+    # velocity networks' dense loss: "mse" (the paper's) or "split": the speed's squared error plus
+    # the direction's (training.train.velocity_error), which does not shorten the output where the
+    # direction is uncertain
+    velocity_loss: str = "mse"
     # device-heading frame only: this fraction of the windows gets the paper's random yaw instead
     # (so the network keeps using the motion where the phone's heading says little). 0 = off.
     heading_dropout: float = 0.0
@@ -136,7 +140,9 @@ class OptimConfig:
     sparse_weight: float = 0.0
     # "displacement": |R d_j - D_j|^2 / T_j^2 with one fitted yaw per crop; "length": (|d_j| -
     # |D_j|)^2 / T_j^2, blind to the heading (training/sparse.py says why it keeps the speed);
-    # "both": their mean. The fitted yaw is clipped to +-sparse_max_yaw_deg (180: free).
+    # "both": their mean; "split": the length loss and the direction's alone (the predicted
+    # displacement at the true length), which leaves the speed to the length loss. The fitted yaw
+    # is clipped to +-sparse_max_yaw_deg (180: free).
     sparse_loss: str = "displacement"
     sparse_max_yaw_deg: float = 180.0
     # one forward pass for the dense batch and the sparse crops, so that batch normalisation sees
@@ -163,7 +169,8 @@ ARCH_DEFAULTS = {name: {"model": a.model_defaults, "optim": a.optim_defaults}
 
 RUN_KEYS = ("out_dir", "init")
 PRECISIONS = ("fp32", "bf16")
-SPARSE_LOSSES = ("displacement", "length", "both")
+SPARSE_LOSSES = ("displacement", "length", "both", "split")
+VELOCITY_LOSSES = ("mse", "split")
 
 
 def _typed(value, default, key: str, where: str):
@@ -309,6 +316,9 @@ def load_config(path: str | None = None, overrides: tuple[str, ...] = (), arch: 
     if config.optim.sparse_loss not in SPARSE_LOSSES:
         raise ConfigError(f"[optim] sparse_loss must be one of {', '.join(SPARSE_LOSSES)}, "
                           f"got {config.optim.sparse_loss!r}")
+    if config.optim.velocity_loss not in VELOCITY_LOSSES:
+        raise ConfigError(f"[optim] velocity_loss must be one of {', '.join(VELOCITY_LOSSES)}, "
+                          f"got {config.optim.velocity_loss!r}")
     if config.optim.precision not in PRECISIONS:
         raise ConfigError(f"[optim] precision must be one of {', '.join(PRECISIONS)}, got {config.optim.precision!r}")
     if not 0.0 <= config.optim.speed_balance <= 2.0:

@@ -25,7 +25,9 @@ phone's world is the map's to within a few degrees (the indoor traces: PDR's bes
 median of -2 deg, 94 % of traces within 30 deg), so ``sparse_max_yaw_deg`` clips the fitted yaw and
 the loss teaches the direction too (a network that walks a phone held flat backwards, as the
 shipped ResNet does on a quarter of one mall floor's traces, pays for it). ``"both"``: the mean of
-the two losses, the direction from the one and an unshrunk speed from the other.
+the two losses; its speed lies between the two optima, still short of the walker's. ``"split"``:
+the mean of the length loss and the displacement loss of the predicted displacement set to the
+true length, which teaches the direction alone: the speed comes from the length loss only.
 """
 
 from __future__ import annotations
@@ -178,12 +180,14 @@ def sparse_loss_of_outputs(out, traces: list[SparseTrace], kind: str = "displace
         true = torch.from_numpy(t.disp_m)
         dur2 = torch.from_numpy(t.dur_s) ** 2
         length_loss = displacement_loss = None
-        if kind in ("length", "both"):
+        if kind in ("length", "both", "split"):
             length = torch.sqrt((d ** 2).sum(dim=1) + 1e-8)
             length_loss = (length - true.norm(dim=1)) ** 2 / dur2
-        if kind in ("displacement", "both"):
+        if kind in ("displacement", "both", "split"):
             limit = float(np.radians(max_yaw_deg))
             theta = torch.clamp(fitted_yaw(d.detach(), true), -limit, limit)
+            if kind == "split":   # the direction alone: the predicted displacement at the true length
+                d = d / torch.sqrt((d ** 2).sum(dim=1, keepdim=True) + 1e-8) * true.norm(dim=1, keepdim=True)
             ct, st = torch.cos(theta), torch.sin(theta)
             turned = torch.stack([ct * d[:, 0] - st * d[:, 1], st * d[:, 0] + ct * d[:, 1]], dim=1)
             displacement_loss = ((turned - true) ** 2).sum(dim=1) / dur2
@@ -194,7 +198,7 @@ def sparse_loss_of_outputs(out, traces: list[SparseTrace], kind: str = "displace
     per_interval = torch.cat(losses)
     if balance is None:
         return per_interval.mean()
-    weight = torch.from_numpy(balance.weights(np.concatenate([interval_speed_m_s(t) for t in traces])))
+    weight = torch.from_numpy(balance.weights(np.concatenate([interval_speed_m_s(t) for t in traces]))).to(out.device)
     return (per_interval * weight).sum() / weight.sum()
 
 

@@ -206,23 +206,40 @@ def task_loss(net, bank: WindowBank, starts: np.ndarray, config: TrainConfig, sp
     x, y = velocity_inputs(bank, starts, config, span, generator)
     parts = config.optim.latent_parts if architecture(config.model.arch).sequence else 0
     if not parts:
-        return weighted_mse(predict_mean_velocity(net, x, span), y, balance)
+        return weighted_mse(predict_mean_velocity(net, x, span), y, balance, kind=config.optim.velocity_loss)
     out = net(x)[:, -span:]                                         # (B, span, 2)
     edges = part_edges(span, parts).tolist()
     part_means = torch.stack([out[:, a:b].mean(dim=1) for a, b in zip(edges[:-1], edges[1:])], dim=1)
-    return weighted_mse(out.mean(dim=1), y[:, 0], balance) + weighted_mse(part_means, y[:, 1:], balance, y[:, 0])
+    kind = config.optim.velocity_loss
+    return weighted_mse(out.mean(dim=1), y[:, 0], balance, kind=kind) + \
+        weighted_mse(part_means, y[:, 1:], balance, y[:, 0], kind)
+
+
+def velocity_error(pred: torch.Tensor, target: torch.Tensor, kind: str = "mse") -> torch.Tensor:
+    """(B, ...) per-velocity squared error of (B, ..., 2) velocities, half the squared norm (the
+    mean over the two components, as ``mse_loss``). ``"split"``: the speed's error plus the
+    direction's, ``(|p| - |y|)^2 + |y|^2 |p/|p| - y/|y||^2``, the same error with the predicted
+    length put in for the true one in the direction term. The plain error is smallest, where the
+    direction is uncertain, for a vector shorter than the speed (the mean of the directions it
+    could be); the split one for the speed itself."""
+    if kind == "mse":
+        return 0.5 * ((pred - target) ** 2).sum(dim=-1)
+    speed_pred = torch.sqrt((pred ** 2).sum(dim=-1) + 1e-8)
+    speed_true = target.norm(dim=-1)
+    direction = pred / speed_pred[..., None] * speed_true[..., None]
+    return 0.5 * ((speed_pred - speed_true) ** 2 + ((direction - target) ** 2).sum(dim=-1))
 
 
 def weighted_mse(pred: torch.Tensor, target: torch.Tensor, balance: SpeedBalance | None,
-                 mean_velocity: torch.Tensor | None = None) -> torch.Tensor:
-    """The mean squared error of (B, ..., 2) velocities, each window weighted by ``balance`` at
-    its target speed (the speed of ``mean_velocity`` (B, 2) when given, else of ``target``);
-    without ``balance`` the plain mean."""
+                 mean_velocity: torch.Tensor | None = None, kind: str = "mse") -> torch.Tensor:
+    """The mean ``velocity_error`` (``kind``) of (B, ..., 2) velocities, each window weighted by
+    ``balance`` at its target speed (the speed of ``mean_velocity`` (B, 2) when given, else of
+    ``target``); without ``balance`` the plain mean."""
+    per_window = velocity_error(pred.float(), target.float(), kind).reshape(pred.shape[0], -1).mean(dim=1)
     if balance is None:
-        return nn.functional.mse_loss(pred, target)
+        return per_window.mean()
     speed = (target if mean_velocity is None else mean_velocity).detach().float().norm(dim=-1)
-    weight = torch.from_numpy(balance.weights(speed.cpu().numpy()))
-    per_window = ((pred.float() - target.float()) ** 2).reshape(pred.shape[0], -1).mean(dim=1)
+    weight = torch.from_numpy(balance.weights(speed.cpu().numpy())).to(pred.device)
     return (per_window * weight).sum() / weight.sum()
 
 
@@ -261,7 +278,8 @@ def _validate(model, bank: WindowBank, starts: np.ndarray, batch_size: int, span
     model.eval()
     total, count = 0.0, 0
     # the loss of what the runtime reads (the span's mean), comparable across runs with or without parts
-    config = dataclasses.replace(config, optim=dataclasses.replace(config.optim, latent_parts=0))
+    # and the plain error, whatever velocity_loss trains
+    config = dataclasses.replace(config, optim=dataclasses.replace(config.optim, latent_parts=0, velocity_loss="mse"))
     with torch.no_grad():
         for begin in range(0, starts.shape[0], batch_size):
             chunk = starts[begin:begin + batch_size]
@@ -536,7 +554,7 @@ def _dense_and_sparse_loss(run: TrainingRun, chunk: np.ndarray, augment, rng: np
     dense = dense if dense.ndim == 2 else dense[:, -run.span:].mean(dim=1)
     sparse = sparse_loss_of_outputs(out[x.shape[0]:], crops, optim.sparse_loss, optim.sparse_max_yaw_deg,
                                     run.sparse_balance)
-    return weighted_mse(dense, y, run.balance) + optim.sparse_weight * sparse
+    return weighted_mse(dense, y, run.balance, kind=optim.velocity_loss) + optim.sparse_weight * sparse
 
 
 def _end_epoch(run: TrainingRun, epoch: int, train_loss: float, seconds: float, seen: int, say) -> None:
