@@ -218,8 +218,8 @@ def task_loss(net, bank: WindowBank, starts: np.ndarray, config: TrainConfig, sp
 def velocity_error(pred: torch.Tensor, target: torch.Tensor, kind: str = "mse") -> torch.Tensor:
     """(B, ...) per-velocity squared error of (B, ..., 2) velocities, half the squared norm (the
     mean over the two components, as ``mse_loss``). ``"split"``: the speed's error plus the
-    direction's, ``(|p| - |y|)^2 + |y|^2 |p/|p| - y/|y||^2``, the same error with the predicted
-    length put in for the true one in the direction term. The plain error is smallest, where the
+    direction's, ``(|p| - |y|)^2 + |y|^2 |p/|p| - y/|y||^2``: the plain error with the true length
+    put in for the predicted one in its direction term. The plain error is smallest, where the
     direction is uncertain, for a vector shorter than the speed (the mean of the directions it
     could be); the split one for the speed itself."""
     if kind == "mse":
