@@ -78,6 +78,8 @@ def test_config_defaults_overrides_and_roundtrip(tmp_path):
             load_config(None, (bad,))
     with pytest.raises(ConfigError, match="weights velocity labels"):
         load_config(None, ("optim.speed_balance=0.5",), "heading")
+    with pytest.raises(ConfigError, match="predicts no velocity"):
+        load_config(None, ('optim.velocity_loss="split"',), "ionet")
 
 
 def test_window_bank_targets_and_views():

@@ -323,9 +323,13 @@ def load_config(path: str | None = None, overrides: tuple[str, ...] = (), arch: 
         raise ConfigError(f"[optim] precision must be one of {', '.join(PRECISIONS)}, got {config.optim.precision!r}")
     if not 0.0 <= config.optim.speed_balance <= 2.0:
         raise ConfigError(f"[optim] speed_balance must be between 0 (off) and 2, got {config.optim.speed_balance}")
-    if config.optim.speed_balance > 0 and ARCHITECTURES[config.model.arch].task != Task.VELOCITY:
-        raise ConfigError(f"[optim] speed_balance weights velocity labels; {config.model.arch!r} predicts none",
-                          hint="Set optim.speed_balance = 0 (off)")
+    if ARCHITECTURES[config.model.arch].task != Task.VELOCITY:
+        if config.optim.speed_balance > 0:
+            raise ConfigError(f"[optim] speed_balance weights velocity labels; {config.model.arch!r} predicts none",
+                              hint="Set optim.speed_balance = 0 (off)")
+        if config.optim.velocity_loss != "mse":
+            raise ConfigError(f"[optim] velocity_loss is a velocity network's loss; {config.model.arch!r} predicts "
+                              "no velocity", hint='Set optim.velocity_loss = "mse"')
     if max(config.optim.speed_augment, config.optim.stride_augment) > 1.0 and \
             not ARCHITECTURES[config.model.arch].speed_augment:
         supported = ", ".join(a.name for a in ARCHITECTURES.values() if a.speed_augment)

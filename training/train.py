@@ -206,13 +206,13 @@ def task_loss(net, bank: WindowBank, starts: np.ndarray, config: TrainConfig, sp
     x, y = velocity_inputs(bank, starts, config, span, generator)
     parts = config.optim.latent_parts if architecture(config.model.arch).sequence else 0
     if not parts:
-        return weighted_mse(predict_mean_velocity(net, x, span), y, balance, kind=config.optim.velocity_loss)
+        return mean_velocity_error(predict_mean_velocity(net, x, span), y, balance, kind=config.optim.velocity_loss)
     out = net(x)[:, -span:]                                         # (B, span, 2)
     edges = part_edges(span, parts).tolist()
     part_means = torch.stack([out[:, a:b].mean(dim=1) for a, b in zip(edges[:-1], edges[1:])], dim=1)
     kind = config.optim.velocity_loss
-    return weighted_mse(out.mean(dim=1), y[:, 0], balance, kind=kind) + \
-        weighted_mse(part_means, y[:, 1:], balance, y[:, 0], kind)
+    return mean_velocity_error(out.mean(dim=1), y[:, 0], balance, kind=kind) + \
+        mean_velocity_error(part_means, y[:, 1:], balance, y[:, 0], kind)
 
 
 def velocity_error(pred: torch.Tensor, target: torch.Tensor, kind: str = "mse") -> torch.Tensor:
@@ -230,8 +230,8 @@ def velocity_error(pred: torch.Tensor, target: torch.Tensor, kind: str = "mse") 
     return 0.5 * ((speed_pred - speed_true) ** 2 + ((direction - target) ** 2).sum(dim=-1))
 
 
-def weighted_mse(pred: torch.Tensor, target: torch.Tensor, balance: SpeedBalance | None,
-                 mean_velocity: torch.Tensor | None = None, kind: str = "mse") -> torch.Tensor:
+def mean_velocity_error(pred: torch.Tensor, target: torch.Tensor, balance: SpeedBalance | None,
+                        mean_velocity: torch.Tensor | None = None, kind: str = "mse") -> torch.Tensor:
     """The mean ``velocity_error`` (``kind``) of (B, ..., 2) velocities, each window weighted by
     ``balance`` at its target speed (the speed of ``mean_velocity`` (B, 2) when given, else of
     ``target``); without ``balance`` the plain mean."""
@@ -554,7 +554,7 @@ def _dense_and_sparse_loss(run: TrainingRun, chunk: np.ndarray, augment, rng: np
     dense = dense if dense.ndim == 2 else dense[:, -run.span:].mean(dim=1)
     sparse = sparse_loss_of_outputs(out[x.shape[0]:], crops, optim.sparse_loss, optim.sparse_max_yaw_deg,
                                     run.sparse_balance)
-    return weighted_mse(dense, y, run.balance, kind=optim.velocity_loss) + optim.sparse_weight * sparse
+    return mean_velocity_error(dense, y, run.balance, kind=optim.velocity_loss) + optim.sparse_weight * sparse
 
 
 def _end_epoch(run: TrainingRun, epoch: int, train_loss: float, seconds: float, seen: int, say) -> None:

@@ -1,4 +1,5 @@
-"""optim.speed_balance: each label weighted by its speed's smoothed inverse density."""
+"""The losses that decide the speed a velocity network learns: optim.speed_balance (each label weighted
+by its speed's smoothed inverse density) and optim.velocity_loss = "split"."""
 
 from __future__ import annotations
 
@@ -45,22 +46,22 @@ def test_a_balanced_even_sample_weighs_alike():
 
 
 def test_the_weighted_loss_is_the_plain_one_without_weights_and_leans_on_rare_windows():
-    from ronin_training.train import weighted_mse
+    from ronin_training.train import mean_velocity_error
 
     rng = np.random.default_rng(3)
     target = torch.from_numpy(rng.normal(0, 1, (64, 2)).astype(np.float32))
     pred = target + torch.from_numpy(rng.normal(0, 0.2, (64, 2)).astype(np.float32))
     plain = torch.nn.functional.mse_loss(pred, target)
-    assert float(weighted_mse(pred, target, None)) == pytest.approx(float(plain), rel=1e-6)
+    assert float(mean_velocity_error(pred, target, None)) == pytest.approx(float(plain), rel=1e-6)
     even = fit_speed_balance(np.random.default_rng(4).uniform(0, 4, 100000), 0.0)
-    assert float(weighted_mse(pred, target, even)) == pytest.approx(float(plain), rel=1e-5)
+    assert float(mean_velocity_error(pred, target, even)) == pytest.approx(float(plain), rel=1e-5)
     # an error on the one fast window counts for more once fast windows are rare in the labels
     speeds = target.norm(dim=1).numpy()
     fast = int(np.argmax(speeds))
     wrong = pred.clone()
     wrong[fast] += 1.0
     balance = fit_speed_balance(np.clip(speeds, 0, np.sort(speeds)[-2]), 1.0)
-    assert float(weighted_mse(wrong, target, balance) - weighted_mse(pred, target, balance)) > \
+    assert float(mean_velocity_error(wrong, target, balance) - mean_velocity_error(pred, target, balance)) > \
         float(torch.nn.functional.mse_loss(wrong, target) - plain)
 
 
