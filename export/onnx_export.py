@@ -108,6 +108,30 @@ def _verify(session, torch_model, window: int, sequence: bool, real: np.ndarray 
     return worst, notes
 
 
+def _source(root: str, list_path: str) -> str:
+    """One training source as "folder (list, N sequences)": its folder's name, never the local path."""
+    name = os.path.basename(os.path.normpath(root)) or root
+    listed = os.path.basename(list_path)
+    try:
+        with open(list_path, encoding="utf-8") as handle:
+            count = sum(1 for line in handle if line.strip() and not line.lstrip().startswith("#"))
+    except OSError:
+        return f"{name} ({listed})"
+    return f"{name} ({listed}, {count} sequence{'' if count == 1 else 's'})"
+
+
+def describe_training_data(config) -> str:
+    """``ronin.training_data``'s default: every source the checkpoint's config trained on (the dense
+    list, the mixed-in sequences, the sparse-position traces where their loss is on)."""
+    data = config.data
+    parts = [_source(data.root, data.train_list)]
+    if data.mix_root and data.mix_train_list:
+        parts.append(_source(data.mix_root, data.mix_train_list) + " mixed in")
+    if data.sparse_root and data.sparse_train_list and getattr(config.optim, "sparse_weight", 0) > 0:
+        parts.append(_source(data.sparse_root, data.sparse_train_list) + " at their waypoints")
+    return " + ".join(parts)
+
+
 def export_checkpoint(checkpoint: str, output: str, training_data: str | None = None,
                       stride: int | None = None, real_features: np.ndarray | None = None,
                       mirror_average: bool = False) -> ExportReport:
@@ -151,7 +175,7 @@ def export_checkpoint(checkpoint: str, output: str, training_data: str | None = 
                               dynamic_axes=axes, opset_version=OPSET, do_constant_folding=True, dynamo=False)
         proto = onnx.load(tmp)
         default_stride = stride or (window // 4 if sequence else max(1, window // 40))
-        data = training_data or f"{config.data.root} ({os.path.basename(config.data.train_list)})"
+        data = training_data or describe_training_data(config)
         for key, value in metadata_for(config, parameter_count(torch_model), data, default_stride).items():
             entry = proto.metadata_props.add()
             entry.key, entry.value = key, value

@@ -177,6 +177,10 @@ def convert_to_ort(onnx_path: str) -> str:
         _publish(produced, target)
         config = os.path.join(tmp, stem + ".required_operators.config")
         if os.path.exists(config):
+            with open(config, encoding="utf-8") as handle:
+                text = handle.read()
+            with open(config, "w", encoding="utf-8") as handle:   # named by file, not by the staging path
+                handle.write(text.replace(produced, stem + ".ort"))
             _publish(config, os.path.join(folder, stem + ".required_operators.config"))
     return target
 

@@ -18,7 +18,7 @@ import numpy as np
 from ronin_cli import __version__
 from ronin_cli.errors import ExportError
 from ronin_cli.inference.metadata import ModelMetadata
-from ronin_export.onnx_export import _publish
+from ronin_export.onnx_export import _publish, describe_training_data
 
 OPSET = 17
 TOLERANCE = 1e-3   # m/s: float32 features (squared accelerations) against the float64 reference
@@ -125,7 +125,7 @@ def export_ridi(checkpoint: str, output: str, training_data: str | None = None, 
         task="velocity", architecture="ridi", sample_rate_hz=float(config.data.rate_hz),
         window=params.window, stride=stride or 10, frame="device_heading", output_timing="window_mean",
         version=__version__,
-        training_data=training_data or f"{config.data.root} ({os.path.basename(config.data.train_list)})",
+        training_data=training_data or describe_training_data(config),
         output_units="m/s", parameters=parameter_count(params), orientation=config.data.orientation,
         extra=(("placements", placements),))
     for key, value in meta.to_props().items():
