@@ -44,7 +44,7 @@ def check_walk(path: str, model: str) -> dict | None:
     quat, _ = auto_source(log)
     source = "device" if judge_device_orientation(log)[0] else "ahrs"
     drift = measure_mag_drift(log.time_s, quat, log.mag_uT, log.gyro_rad_s)
-    t, err = direction_errors(path, model, orientation=source)
+    t, err, _ = direction_errors(path, model, orientation=source)
     path_drift = float(np.degrees(np.polyfit(t, np.unwrap(err), 1)[0])) if t.shape[0] > 10 else float("nan")
     scores = {}
     for name, orientation in (("as_is", source), ("auto", "auto")):
