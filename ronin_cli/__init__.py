@@ -4,7 +4,7 @@ Data flows one way: phone log -> reader -> ImuLog -> resample -> frame normalisa
 (ONNX) or baseline -> velocities -> integration -> trajectory -> writers / metrics / plots.
 """
 
-__version__ = "0.10.0"
+__version__ = "0.11.0"
 
 from ronin_cli.errors import RoninError  # noqa: E402
 from ronin_cli.imulog import GroundTruth, ImuLog  # noqa: E402
