@@ -323,12 +323,22 @@ def sequence_name(path: str) -> str:
     return base
 
 
+# The turns must be resolved in the ground truth: a fix at least once a second (1 Hz GPS, a tracker).
+# Between waypoints seconds apart the interpolated path turns only at the waypoints, and the turn-rate
+# correlation then finds a lag of its own making (on the Indoor Location traces, "removing" it made
+# every method's waypoint error larger).
+LAG_MAX_GT_STEP_S = 1.0
+
+
 def measure_gt_lag(traj: Trajectory, gt_t0_s: float, gt: GroundTruth) -> ClockOffset | None:
     """The ground truth's delay against the log, from the turns both see: the log's world-frame
     gyro z against the tracker's yaw rate (its orientation, or its direction of travel). None
-    when the log is too short to tell."""
+    when the log is too short to tell or the ground truth too sparse to show its turns (fixes
+    more than ``LAG_MAX_GT_STEP_S`` apart: waypoints)."""
     t = traj.time_s - gt_t0_s
     if t.shape[0] < 4 * traj.rate_hz or gt.time_s.shape[0] < 4:
+        return None
+    if float(np.median(np.diff(gt.time_s))) > LAG_MAX_GT_STEP_S:
         return None
     rate = traj.rate_hz
     device_rate = traj.yaw_rate_rad_s

@@ -103,7 +103,7 @@ class FoldRun:
 
 
 # How a fold's rows were scored; a kept fold scored otherwise has its model scored again.
-SCORING = "first5m, ground truth re-paired"
+SCORING = "first5m, dense ground truth re-paired, waypoints as recorded"
 
 # (fold_dir, the fold's overrides, root, held-out names) -> rows of methods beside the fold's model
 ExtraScorer = Callable[[str, tuple[str, ...], str, list[str]], list[dict]]

@@ -98,7 +98,7 @@ def _format_floorplan(by_method: dict) -> str:
 @click.option("--floorplan", "floorplan", type=click.Path(), default=None, metavar="PLAN",
               help="GeoJSON plan in the truth's metres: the aligned walk's share in rooms, on walls.")
 @click.option("--sync-gt", is_flag=True,
-              help="Remove a ground-truth clock lag of 0.5 s or more, measured from the turns.")
+              help="Remove a ground-truth lag of 0.5 s or more, seen in the turns (not waypoints).")
 @click.option("--gps-max-accuracy", type=click.FloatRange(min=0, min_open=True), default=20.0,
               show_default=True, help="Drop GPS fixes less accurate than this (m).")
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
