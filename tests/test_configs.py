@@ -71,7 +71,7 @@ def test_a_recipe_trains_its_stages_in_order_each_from_the_last(tmp_path, monkey
     assert calls[5][2] == pytest.approx(3e-6) and calls[4][3] and not calls[0][3]
     # only the last two stages train on the sparse positions, with a bounded yaw and the device's orientation
     weights = [s.config.optim.sparse_weight for s in recipe.stages]
-    assert weights == [0.0] * 6 + [0.3, 0.3]
+    assert weights == [0.0] * 6 + [1.0, 1.0]
     assert all(s.config.data.sparse_orientation == "device" and s.config.optim.sparse_max_yaw_deg == 20.0
                for s in recipe.stages[6:])
 
