@@ -54,8 +54,8 @@ def test_the_shipped_mobile_model_matches_its_onnx():
     ort_path = os.path.splitext(path)[0] + ".ort"
     a = ort.InferenceSession(path, providers=["CPUExecutionProvider"])
     b = ort.InferenceSession(ort_path, providers=["CPUExecutionProvider"])
-    # The golden vectors' windows: a walk's inputs, inside the calibrated ranges. On random noise the
-    # converter's fused kernels clip out-of-range activations differently from the QDQ graph's.
+    # The golden vectors' windows: a walk's inputs, inside the calibrated ranges, where the two agree to
+    # the bit. On random noise far outside them the converter's pre-optimised graph rounds differently.
     vectors = json.loads(open(golden_path(path), encoding="utf-8").read())
     x = np.asarray(vectors["windows"]["inputs"], dtype=np.float32)
     np.testing.assert_allclose(b.run(None, {"imu": x})[0], a.run(None, {"imu": x})[0], atol=1e-5)
