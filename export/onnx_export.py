@@ -18,8 +18,9 @@ import numpy as np
 
 from ronin_cli import __version__
 from ronin_cli.choices import Task
-from ronin_cli.errors import ExportError
+from ronin_cli.errors import ExportError, RoninError
 from ronin_cli.inference.metadata import ModelMetadata
+from ronin_cli.io.sequence_list import read_list
 
 OPSET = 17
 TOLERANCE = 1e-4
@@ -113,9 +114,8 @@ def _source(root: str, list_path: str) -> str:
     name = os.path.basename(os.path.normpath(root)) or root
     listed = os.path.basename(list_path)
     try:
-        with open(list_path, encoding="utf-8") as handle:
-            count = sum(1 for line in handle if line.strip() and not line.lstrip().startswith("#"))
-    except OSError:
+        count = len(read_list(list_path))
+    except RoninError:           # the list is gone from this machine: name it without a count
         return f"{name} ({listed})"
     return f"{name} ({listed}, {count} sequence{'' if count == 1 else 's'})"
 
@@ -127,7 +127,7 @@ def describe_training_data(config) -> str:
     parts = [_source(data.root, data.train_list)]
     if data.mix_root and data.mix_train_list:
         parts.append(_source(data.mix_root, data.mix_train_list) + " mixed in")
-    if data.sparse_root and data.sparse_train_list and getattr(config.optim, "sparse_weight", 0) > 0:
+    if data.sparse_root and data.sparse_train_list and config.optim.sparse_weight > 0:
         parts.append(_source(data.sparse_root, data.sparse_train_list) + " at their waypoints")
     return " + ".join(parts)
 
